@@ -1,0 +1,29 @@
+"""ament_python build of mirrorbot_sim (colcon build in ros2_ws/; pip users install the root pyproject)."""
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'mirrorbot_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    package_data={package_name: []},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='MirrorBot developers',
+    maintainer_email='mirrorbot@example.com',
+    description='MirrorBot arena simulator: the square arena with the table, robots' poses, clock and markers.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'sim = mirrorbot_sim.sim_node:main',
+        ],
+    },
+)

@@ -1,0 +1,32 @@
+"""ament_python build of mirrorbot_student (colcon build in ros2_ws/; pip users install the root pyproject)."""
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'mirrorbot_student'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    package_data={package_name: ['data/*']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='MirrorBot developers',
+    maintainer_email='mirrorbot@example.com',
+    description='MirrorBot student: multimodal codes, the Helmholtz-machine associator and HM+SOM models, bags, figures.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'student = mirrorbot_student.student_node:main',
+            'record = mirrorbot_student.record_node:main',
+            'play = mirrorbot_student.play_node:main',
+            'mirrorbot = mirrorbot_student.cli:main',
+        ],
+    },
+)

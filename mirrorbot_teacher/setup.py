@@ -1,0 +1,30 @@
+"""ament_python build of mirrorbot_teacher (colcon build in ros2_ws/; pip users install the root pyproject)."""
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'mirrorbot_teacher'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    package_data={package_name: ['data/*']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='MirrorBot developers',
+    maintainer_email='mirrorbot@example.com',
+    description='MirrorBot teacher: the go, pick (reinforcement-learned docking) and lift behaviours, and the language instructor.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'teacher = mirrorbot_teacher.teacher_node:main',
+            'language = mirrorbot_teacher.language_node:main',
+        ],
+    },
+)
