@@ -1,0 +1,140 @@
+"""The learning rules of section 5.3, checked on hand-set weights (reference kernels)."""
+import numpy as np
+import pytest
+
+from mirrorbot_student import kernels as K
+
+
+def test_grid_distance_and_envelope():
+    gs = (3, 4)
+    d2 = K.grid_d2(gs, 5)                      # unit 5 = row 1, col 1
+    assert d2[5] == 0 and d2[6] == 1 and d2[0] == 2 and d2[11] == 1 + 4
+    env = K.envelope(gs, 5, 1.0, 0.2)
+    assert env[5] == pytest.approx(1.0)
+    assert env[6] == pytest.approx(np.exp(-0.5))
+    assert env[0] == pytest.approx(np.exp(-1.0))
+    assert env[11] == 0.0                      # exp(-2.5) = 0.08 < trunc 0.2: outside the window
+    assert env.dtype == np.float32
+
+
+def test_blob_is_binary_half_height():
+    gs = (5, 5)
+    b = K.blob(gs, 12, 1.0)                    # centre; exp(-d2/2) >= 0.5 <=> d2 <= 1.386
+    assert set(np.unique(b)) == {0.0, 1.0}
+    assert b.sum() == 5 and b[12] == 1 and b[7] == 1 and b[6] == 0
+
+
+def test_sparse_transfer():
+    r = K.transfer(np.array([0.0, np.log(64) / 2, 100.0, -100.0]), 2.0, 64.0)
+    assert r[0] == pytest.approx(1 / 65)
+    assert r[1] == pytest.approx(0.5)
+    assert r[2] == pytest.approx(1.0) and r[3] == pytest.approx(0.0, abs=1e-30)
+    assert np.all(np.isfinite(r))
+
+
+def test_winner_first_on_ties():
+    w = np.array([[1, 0], [0, 1], [0, 1]], np.float32)
+    assert K.winner(w, np.array([0, 1], np.float32)) == 1
+
+
+def _single_setup():
+    gs = (1, 3)
+    w_bu = np.array([[1, 0], [0, 1], [0.6, 0.8]], np.float32)     # unit rows
+    w_td = np.array([[0.1, 0.2, 0.3], [0.0, 0.1, 0.0]], np.float32)
+    return gs, w_bu, w_td
+
+
+def test_eq1_wake_update_by_hand():
+    gs, w_bu, w_td = _single_setup()
+    z = np.array([[1.0, 0.0]], np.float32)
+    sig, trunc = 1.0, 0.01
+    expected_td = w_td.copy()
+    k = 0                                       # argmax(w_bu @ z) = unit 0
+    r_c = np.exp(-((np.arange(3) - k) ** 2) / 2.0).astype(np.float32)
+    z_rec = w_td @ r_c
+    expected_td += 0.5 * np.outer(z[0] - z_rec, r_c)               # Eq. (1) with eta = 0.5
+    expected_td = np.maximum(expected_td, 0)
+    wk, _ = K.train_single(w_bu, w_td, z, np.array([0.5]), np.array([0.0]),
+                           np.array([1]), gs, sig, 0.6, trunc)
+    assert wk[0] == 0
+    np.testing.assert_allclose(w_td, expected_td, rtol=1e-6)
+    assert np.all(w_td >= 0)
+
+
+def test_eq2_sleep_update_by_hand():
+    gs, w_bu, w_td = _single_setup()
+    w_td0 = w_td.copy()
+    z = np.array([[0.0, 0.0]], np.float32)     # zero input: wake changes w_td only by -eta*z~*r
+    eta0 = np.array([0.0])                      # no wake learning at all
+    centre = 2
+    r_r = np.array([0, 0, 1], np.float32)      # sigma 0.6: only the centre is >= 0.5
+    z_r = w_td0 @ r_r                           # (0.3, 0.0)
+    k2 = int(np.argmax(w_bu @ z_r))             # unit 0 (1*0.3)
+    env = np.exp(-((np.arange(3) - k2) ** 2) / 2.0)
+    expected = w_bu.astype(np.float64).copy()
+    for j in range(3):
+        expected[j] += 0.1 * env[j] * (z_r - expected[j])          # Eq. (2), sign z^r - w
+    expected = np.maximum(expected, 0)
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    _, sk = K.train_single(w_bu, w_td, z, eta0, np.array([0.1]), np.array([centre]),
+                           gs, 1.0, 0.6, 0.01)
+    assert sk[0] == k2
+    np.testing.assert_allclose(w_bu, expected, rtol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(w_bu, axis=1), 1.0, rtol=1e-6)
+
+
+def test_sleep_moves_bu_toward_generated_input():
+    # the corrected sign makes the winner's row point more toward z^r than before
+    rng = np.random.default_rng(1)
+    w_bu = rng.random((12, 6)).astype(np.float32)
+    w_bu /= np.linalg.norm(w_bu, axis=1, keepdims=True)
+    w_td = rng.random((6, 12)).astype(np.float32)
+    z_r = w_td @ K.blob((3, 4), 5, 0.6)
+    k = int(np.argmax(w_bu @ z_r))
+    before = w_bu[k] @ z_r / np.linalg.norm(z_r)
+    K.train_single(w_bu, w_td, np.zeros((1, 6), np.float32), np.zeros(1), np.array([0.2]),
+                   np.array([5]), (3, 4), 1.0, 0.6, 0.01)
+    assert w_bu[k] @ z_r / np.linalg.norm(z_r) > before
+
+
+def test_train_hm_by_hand():
+    gs = (1, 2)
+    w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
+    w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
+    z = np.array([[1.0, 0.0]], np.float32)
+    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
+    bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
+    r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
+    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * td), 0)
+    z_r = td @ np.array([1.0, 0.0])             # blob at centre 0, sigma 0.5: only unit 0
+    r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
+    bu = np.maximum(bu + eps * (r_t[:, None] * (z_r[None, :] - bu) - decay * bu), 0)
+    m = K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
+                   beta, n, decay, 0.5)
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    assert m[0] == pytest.approx(r_s.mean(), rel=1e-5)
+
+
+def test_train_som_by_hand():
+    gs = (1, 3)
+    w = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]], np.float32)
+    i = np.array([[0.9, 1.2]], np.float32)
+    alpha, sigma = 0.5, 1.0
+    expected = w.astype(np.float64).copy()
+    k = 1
+    for j in range(3):
+        expected[j] += alpha * np.exp(-((j - k) ** 2) / 2) * (i[0] - expected[j])
+    win = K.train_som(w, i, np.array([alpha]), np.array([sigma]), gs, 0.01)
+    assert win[0] == 1
+    np.testing.assert_allclose(w, expected, rtol=1e-6)
+
+
+def test_shapes_are_checked():
+    w_bu = np.ones((6, 4), np.float32)
+    with pytest.raises(ValueError, match="w_td"):
+        K.train_single(w_bu, np.ones((6, 4), np.float32), np.ones((1, 4), np.float32),
+                       np.ones(1), np.ones(1), np.zeros(1, np.int64), (2, 3), 1, 1, 0.01)
+    with pytest.raises(ValueError, match="grid_shape"):
+        K.train_single(w_bu, np.ones((4, 6), np.float32), np.ones((1, 4), np.float32),
+                       np.ones(1), np.ones(1), np.zeros(1, np.int64), (2, 2), 1, 1, 0.01)
