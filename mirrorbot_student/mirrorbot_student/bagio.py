@@ -1,0 +1,796 @@
+"""rosbag2 / MCAP bags without ROS: write, read, inspect, repair, and load demonstrations.
+
+The bags are rosbag2 directories exactly as a ROS 2 Jazzy ``ros2 bag record -s mcap`` leaves
+them, so a real ``ros2 bag play`` and Foxglove open them:
+
+* ``metadata.yaml`` version 9, ``storage_identifier: mcap``, ``serialization_format: cdr``,
+  per topic the ``offered_qos_profiles`` (in version 9 a YAML list of profiles with
+  ``history: keep_last``, ``reliability: reliable`` ..., Jazzy's format) and the type hash;
+* one ``<name>_0.mcap`` file (profile ``ros2``, ``ros2msg`` schemas, channel metadata
+  ``offered_qos_profiles`` as a YAML string) with zstd chunk compression (storage-level, so
+  ``compression_mode`` stays empty, as with Jazzy's ``--storage-preset-profile zstd_fast``).
+
+Writing goes through ``rosbags`` (``Writer(version=9, storage_plugin=MCAP)``) into
+``<out>.partial/``, renamed to ``<out>`` only when the bag is complete, so an existing output is
+never clobbered half-way. Chunks are flushed to disk as soon as they close (by size, and for a
+live recording also every ``chunk_seconds``), so a recorder killed with SIGKILL leaves a
+``.partial`` bag readable up to its last complete chunk; :func:`repair` rewrites it whole.
+
+This module imports no ``rclpy``: messages are (de)serialised with the ``rosbags`` Jazzy
+typestore, whose CDR is byte-identical to ``rclpy.serialization``.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import struct
+import time
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+#: Message type of every topic of the contract (docs/DESIGN.md, "Topic contract").
+POSE_TYPE = "geometry_msgs/msg/PoseStamped"
+TWIST_TYPE = "geometry_msgs/msg/TwistStamped"
+MARKER_TYPE = "visualization_msgs/msg/Marker"
+MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
+STRING_TYPE = "std_msgs/msg/String"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+
+#: topic -> (type, reliability, durability, depth): what the teacher side offers.
+TEACHER_TOPICS = {
+    "/teacher/pose": (POSE_TYPE, "reliable", "volatile", 100),
+    "/teacher/cmd_vel": (TWIST_TYPE, "reliable", "volatile", 100),
+    "/teacher/word": (STRING_TYPE, "reliable", "transient_local", 1),
+    "/teacher/behaviour": (MARKER_TYPE, "reliable", "volatile", 100),
+    "/teacher/behaviour_done": (STRING_TYPE, "reliable", "volatile", 10),
+    "/arena/target": (POSE_TYPE, "reliable", "transient_local", 1),
+    "/arena/markers": (MARKER_ARRAY_TYPE, "reliable", "transient_local", 1),
+    "/clock": (CLOCK_TYPE, "best_effort", "volatile", 10),
+}
+#: The rest of the contract (student side), so a recording of it gets the right types too.
+STUDENT_TOPICS = {
+    "/student/pose": (POSE_TYPE, "reliable", "volatile", 100),
+    "/student/cmd_vel": (TWIST_TYPE, "reliable", "volatile", 100),
+    "/student/instruction": (STRING_TYPE, "reliable", "volatile", 10),
+    "/student/recognised_word": (STRING_TYPE, "reliable", "volatile", 100),
+    "/student/activations/hidden": ("sensor_msgs/msg/Image", "best_effort", "volatile", 1),
+    "/student/activations/som": ("sensor_msgs/msg/Image", "best_effort", "volatile", 1),
+}
+CONTRACT_TOPICS = {**TEACHER_TOPICS, **STUDENT_TOPICS}
+
+#: The three topics paired into one training step by equal header.stamp.
+STEP_TOPICS = {"/teacher/pose": POSE_TYPE, "/teacher/cmd_vel": TWIST_TYPE,
+               "/teacher/behaviour": MARKER_TYPE}
+
+#: RMW_DURATION_INFINITE as rosbag2 writes it for unset deadline/lifespan/lease.
+INFINITE = (9223372036, 854775807)
+PARTIAL_SUFFIX = ".partial"
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class BagError(ValueError):
+    """A bag that is missing, truncated, not a bag, or not of the expected content."""
+
+
+_TYPESTORE = None
+
+
+def typestore():
+    """The rosbags ROS 2 Jazzy typestore (loaded once)."""
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        from rosbags.typesys import Stores, get_typestore
+        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+    return _TYPESTORE
+
+
+# ----------------------------------------------------------------------------------- QoS
+def make_qos(reliability="reliable", durability="volatile", depth=10, history="keep_last"):
+    """A rosbags ``Qos`` profile (deadline/lifespan/lease infinite, liveliness automatic).
+
+    Parameters
+    ----------
+    reliability : {'reliable', 'best_effort'}
+    durability : {'volatile', 'transient_local'}
+    depth : int
+    history : {'keep_last', 'keep_all'}
+    """
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+
+    def member(enum, value, what):
+        try:
+            return enum.__members__[str(value).upper()]
+        except KeyError:
+            raise ValueError(f"unknown QoS {what} {value!r}; expected one of "
+                             f"{[m.lower() for m in enum.__members__]}") from None
+
+    inf = QosTime(*INFINITE)
+    return Qos(member(QosHistory, history, "history"), int(depth),
+               member(QosReliability, reliability, "reliability"),
+               member(QosDurability, durability, "durability"), inf, inf,
+               QosLiveliness.AUTOMATIC, inf, False)
+
+
+def contract_qos(topic):
+    """The offered QoS of a contract topic, as a one-element list of rosbags ``Qos``."""
+    _, rel, dur, depth = CONTRACT_TOPICS[topic]
+    return [make_qos(rel, dur, depth)]
+
+
+def qos_summary(qos):
+    """Short text of a rosbags ``Qos`` ('reliable/transient_local/keep_last(1)')."""
+    return (f"{qos.reliability.name.lower()}/{qos.durability.name.lower()}/"
+            f"{qos.history.name.lower()}({qos.depth})")
+
+
+# -------------------------------------------------------------------------------- writing
+def _storage_class():
+    """rosbags' MCAP storage, with rosbag2's file name, disk flush per chunk, timed chunks."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+
+    class _Storage(McapWriter):
+        def __init__(self, path, compression, *, filename, chunk_seconds, level):
+            super().__init__(path, compression)
+            # rosbag2 names the file '<bag>_0.mcap' after the final directory, not the
+            # '.partial' one we write into; the open handle survives the rename.
+            new = path / filename
+            os.replace(self.path, new)
+            self.path = new
+            if self.compression and level is not None:
+                from backports import zstd
+                self.compressor = partial(zstd.compress, level=level)
+            self.chunk_seconds = chunk_seconds
+            self._last_close = time.monotonic()
+
+        def close_chunk(self):
+            super().close_chunk()
+            # A chunk on disk survives a SIGKILL of this process (page cache), one in the
+            # Python buffer does not.
+            self.bio.flush()
+            self._last_close = time.monotonic()
+
+        def write(self, connection, timestamp, data):
+            super().write(connection, timestamp, data)
+            if (self.chunk_seconds is not None and self.chunk.msgs
+                    and time.monotonic() - self._last_close >= self.chunk_seconds):
+                self.close_chunk()
+
+    return _Storage
+
+
+class BagWriter:
+    """Write a rosbag2 (MCAP, CDR, metadata v9) directory safely.
+
+    Parameters
+    ----------
+    out : str or Path
+        The bag directory to create.
+    force : bool
+        Replace an existing ``out`` (only once the new bag is complete).
+    compression : {'zstd', 'none'}
+        MCAP chunk compression.
+    level : int or None
+        zstd level (None = the library default, 3).
+    chunk_seconds : float or None
+        Also close (and flush) a chunk after this many wall-clock seconds: for live
+        recordings, bounds what a crash can lose.
+
+    Use as a context manager; ``close()`` returns the final path. On an exception the
+    partial directory is removed unless ``keep_partial`` is set.
+    """
+
+    def __init__(self, out, *, force=False, compression="zstd", level=None, chunk_seconds=None,
+                 keep_partial=False, work_dir=None):
+        self.out = Path(out)
+        if compression not in ("zstd", "none"):
+            raise ValueError(f"compression {compression!r}: expected 'zstd' or 'none'")
+        if self.out.name in ("", ".", ".."):
+            raise ValueError(f"bag output {str(out)!r}: expected a directory name")
+        if self.out.exists() and not force:
+            raise BagError(f"{self.out}: exists already; pass --force to replace it")
+        if self.out.exists() and not self.out.is_dir():
+            raise BagError(f"{self.out}: exists and is not a directory; not replacing it")
+        self.force = force
+        self.compression = compression
+        self.level = level
+        self.chunk_seconds = chunk_seconds
+        self.keep_partial = keep_partial
+        self.partial = (Path(work_dir) if work_dir is not None
+                        else self.out.with_name(self.out.name + PARTIAL_SUFFIX))
+        self._writer = None
+        self._conns = {}
+        self.counts = {}
+
+    # context manager ------------------------------------------------------------------
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+        return False
+
+    def open(self):
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        if self.partial.exists():
+            if not self.force:
+                raise BagError(f"{self.partial}: a partial bag from an earlier run is in the "
+                               f"way; repair it with 'mirrorbot bag-repair {self.partial}', "
+                               "delete it, or pass --force")
+            shutil.rmtree(self.partial)
+        storage = partial(_storage_class(), filename=f"{self.out.name}_0.mcap",
+                          chunk_seconds=self.chunk_seconds, level=self.level)
+        writer = Writer(self.partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
+        if self.compression == "zstd":
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        writer.open()
+        self._writer = writer
+        return self
+
+    def add_topic(self, topic, msgtype, qos_profiles=None, msgdef=None, rihs01=None):
+        """Register a topic (once); returns its connection.
+
+        Parameters
+        ----------
+        topic : str
+        msgtype : str
+            'pkg/msg/Type'.
+        qos_profiles : list of rosbags Qos, optional
+            The publishers' offered profiles (default: the contract's, else none).
+        msgdef, rihs01 : str, optional
+            Message definition and type hash, for types outside the Jazzy typestore.
+        """
+        if topic in self._conns:
+            conn = self._conns[topic]
+            if conn.msgtype != msgtype:
+                raise BagError(f"{self.partial}: topic {topic} already has type "
+                               f"{conn.msgtype}, not {msgtype}")
+            return conn
+        if qos_profiles is None:
+            qos_profiles = contract_qos(topic) if topic in CONTRACT_TOPICS else []
+        ts = typestore()
+        if msgdef is None:
+            if msgtype not in ts.types:
+                raise BagError(f"message type {msgtype!r} of {topic} is not in the ROS 2 "
+                               "Jazzy typestore; pass its definition")
+            msgdef, _ = ts.generate_msgdef(msgtype, ros_version=2)
+        if rihs01 is None:
+            if msgtype not in ts.types:
+                from rosbags.typesys import get_types_from_msg
+                ts.register(get_types_from_msg(msgdef, msgtype))
+            rihs01 = ts.hash_rihs01(msgtype)
+        conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
+                                           offered_qos_profiles=list(qos_profiles))
+        self._conns[topic] = conn
+        self.counts[topic] = 0
+        return conn
+
+    def write(self, topic, t_ns, data):
+        """Write one serialised (CDR) message received/logged at ``t_ns`` (int ns)."""
+        if self._writer is None:
+            raise BagError(f"{self.partial}: bag is not open")
+        try:
+            conn = self._conns[topic]
+        except KeyError:
+            raise BagError(f"topic {topic} was not added to {self.partial}") from None
+        self._writer.write(conn, int(t_ns), bytes(data))
+        self.counts[topic] += 1
+
+    def write_msg(self, topic, t_ns, msg):
+        """Serialise a rosbags message object with the Jazzy typestore and write it."""
+        conn = self._conns[topic]
+        self.write(topic, t_ns, typestore().serialize_cdr(msg, conn.msgtype))
+
+    def close(self):
+        """Finish the MCAP and metadata.yaml, then move the bag into place; returns its path."""
+        if self._writer is None:
+            return self.out
+        writer, self._writer = self._writer, None
+        writer.close()
+        if self.out.exists():
+            # force: the old bag goes only now that the new one is complete.
+            old = self.out.with_name(self.out.name + ".old")
+            if old.exists():
+                shutil.rmtree(old)
+            os.replace(self.out, old)
+            os.replace(self.partial, self.out)
+            shutil.rmtree(old)
+        else:
+            os.replace(self.partial, self.out)
+        return self.out
+
+    def abort(self):
+        """Drop the bag being written (the partial directory goes unless keep_partial)."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            try:
+                writer.abort()
+            except Exception:  # noqa: BLE001 - already failing; the cleanup must go on
+                pass
+        if not self.keep_partial and self.partial.exists():
+            shutil.rmtree(self.partial, ignore_errors=True)
+
+
+# -------------------------------------------------------------------------------- reading
+@dataclass
+class TopicStat:
+    """One topic of a bag, as metadata.yaml lists it."""
+
+    name: str
+    type: str
+    count: int
+    serialization_format: str = "cdr"
+    qos: list = field(default_factory=list)
+
+
+@dataclass
+class BagInfo:
+    """What ``mirrorbot bag-info`` shows."""
+
+    path: Path
+    files: list
+    size: int
+    storage: str
+    compression: str
+    start_ns: int
+    duration_ns: int
+    message_count: int
+    topics: list
+    ros_distro: str = ""
+
+    @property
+    def end_ns(self):
+        return self.start_ns + self.duration_ns
+
+
+def _mcap_files(path):
+    return sorted(p for p in path.glob("*.mcap") if p.is_file())
+
+
+def check_bag_dir(path):
+    """Validate that ``path`` is a complete rosbag2 MCAP directory; returns it as a Path.
+
+    Raises
+    ------
+    BagError
+        Naming the file and what is wrong: missing directory, not a directory, no
+        metadata.yaml, unreadable metadata, not MCAP storage, a missing or truncated
+        ``.mcap`` file.
+    """
+    path = Path(path)
+    if not path.exists():
+        hint = ""
+        if path.with_name(path.name + PARTIAL_SUFFIX).exists():
+            hint = (f" (an unfinished recording is at {path}{PARTIAL_SUFFIX}; run "
+                    f"'mirrorbot bag-repair {path}{PARTIAL_SUFFIX}')")
+        raise BagError(f"{path}: no such bag directory{hint}")
+    if not path.is_dir():
+        raise BagError(f"{path}: not a rosbag2 directory (expected a directory holding "
+                       "metadata.yaml and .mcap files)")
+    meta = path / "metadata.yaml"
+    if not meta.is_file():
+        if _mcap_files(path):
+            raise BagError(f"{meta}: missing; the recording was cut short; run "
+                           f"'mirrorbot bag-repair {path}' to rewrite it whole")
+        raise BagError(f"{path}: not a rosbag2 directory (no metadata.yaml, no .mcap file)")
+    info = _read_metadata(meta)
+    if info.get("storage_identifier") != "mcap":
+        raise BagError(f"{meta}: storage_identifier is {info.get('storage_identifier')!r}; "
+                       "expected 'mcap'")
+    for rel in info.get("relative_file_paths") or []:
+        f = path / rel
+        if not f.is_file():
+            raise BagError(f"{f}: listed in metadata.yaml but missing")
+        _check_mcap_file(f)
+    return path
+
+
+def _read_metadata(meta):
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise BagError(f"{meta}: not readable as rosbag2 metadata YAML ({exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("rosbag2_bagfile_information"),
+                                                   dict):
+        raise BagError(f"{meta}: not rosbag2 metadata (no 'rosbag2_bagfile_information' map)")
+    info = doc["rosbag2_bagfile_information"]
+    for key in ("version", "storage_identifier", "relative_file_paths",
+                "topics_with_message_count"):
+        if key not in info:
+            raise BagError(f"{meta}: rosbag2 metadata lacks the key {key!r}")
+    return info
+
+
+def _check_mcap_file(f):
+    size = f.stat().st_size
+    with f.open("rb") as fh:
+        head = fh.read(8)
+        if head != _MCAP_MAGIC:
+            raise BagError(f"{f}: not an MCAP file (bad magic {head[:8]!r})")
+        fh.seek(max(0, size - 8))
+        tail = fh.read(8)
+    if size < 16 or tail != _MCAP_MAGIC:
+        raise BagError(f"{f}: truncated MCAP file (no footer; {size} bytes); run "
+                       f"'mirrorbot bag-repair {f.parent}' to recover its complete chunks")
+
+
+def bag_info(path):
+    """Topics, types, counts, duration, size, storage and compression of a bag.
+
+    Returns
+    -------
+    BagInfo
+    """
+    from rosbags.rosbag2.metadata import parse_qos
+
+    path = check_bag_dir(path)
+    meta = path / "metadata.yaml"
+    info = _read_metadata(meta)
+    files = [path / rel for rel in info["relative_file_paths"]]
+    topics = []
+    for entry in info["topics_with_message_count"]:
+        tm = entry["topic_metadata"]
+        try:
+            qos = parse_qos(tm.get("offered_qos_profiles") or [])
+        except Exception as exc:  # noqa: BLE001 - any malformed profile is a metadata fault
+            raise BagError(f"{meta}: bad offered_qos_profiles of {tm.get('name')}: {exc}") \
+                from None
+        topics.append(TopicStat(tm["name"], tm["type"], int(entry["message_count"]),
+                                tm.get("serialization_format", "cdr"), qos))
+    comp = _chunk_compression(files[0]) if files else ""
+    mode = info.get("compression_mode") or ""
+    compression = (f"{info.get('compression_format')} ({mode})" if mode
+                   else (f"{comp} (mcap chunks)" if comp else "none"))
+    return BagInfo(path=path, files=files, size=sum(f.stat().st_size for f in files),
+                   storage=info["storage_identifier"], compression=compression,
+                   start_ns=int(info["starting_time"]["nanoseconds_since_epoch"]),
+                   duration_ns=int(info["duration"]["nanoseconds"]),
+                   message_count=int(info["message_count"]), topics=topics,
+                   ros_distro=str(info.get("ros_distro") or ""))
+
+
+def _chunk_compression(f):
+    """Compression of the first chunk of an MCAP file ('' if none)."""
+    with f.open("rb") as fh:
+        fh.seek(8)
+        while True:
+            head = fh.read(9)
+            if len(head) < 9:
+                return ""
+            op, length = head[0], struct.unpack("<Q", head[1:])[0]
+            if op == 0x06:  # Chunk: start, end, uncompressed size, crc, compression
+                body = fh.read(32)
+                (n,) = struct.unpack("<I", body[28:32])
+                return fh.read(n).decode()
+            if op in (0x0F, 0x02):  # DataEnd / Footer: no chunks
+                return ""
+            fh.seek(length, 1)
+
+
+def _fmt_ns(ns):
+    s = ns / 1e9
+    return f"{s:.9f}s" if s < 60 else f"{s:.3f}s ({s / 3600:.2f} h)" if s >= 3600 else f"{s:.3f}s"
+
+
+def _fmt_size(n):
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"
+        n /= 1024
+
+
+def format_info(info):
+    """The bag-info text, laid out like ``ros2 bag info``."""
+    width = max([len(t.name) for t in info.topics] + [1])
+    tw = max([len(t.type) for t in info.topics] + [1])
+    start = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.start_ns / 1e9))
+    end = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.end_ns / 1e9))
+    lines = [
+        f"Files:             {', '.join(f.name for f in info.files)}",
+        f"Bag size:          {_fmt_size(info.size)}",
+        f"Storage id:        {info.storage}",
+        f"ROS Distro:        {info.ros_distro}",
+        f"Duration:          {_fmt_ns(info.duration_ns)}",
+        f"Start:             {start}.{info.start_ns % 10**9:09d} ({info.start_ns / 1e9:.9f})",
+        f"End:               {end}.{info.end_ns % 10**9:09d} ({info.end_ns / 1e9:.9f})",
+        f"Messages:          {info.message_count}",
+        f"Compression:       {info.compression}",
+        "Topic information: " + ("" if info.topics else "(none)"),
+    ]
+    for i, t in enumerate(info.topics):
+        pre = "Topic information: " if i == 0 else " " * 19
+        qos = ", ".join(qos_summary(q) for q in t.qos) or "-"
+        row = (f"Topic: {t.name:<{width}} | Type: {t.type:<{tw}} | Count: {t.count:>8} | "
+               f"Serialization Format: {t.serialization_format} | QoS: {qos}")
+        if i == 0:
+            lines[-1] = pre + row
+        else:
+            lines.append(pre + row)
+    return "\n".join(lines)
+
+
+def iter_raw(path, topics=None, start_ns=None, stop_ns=None):
+    """Yield ``(topic, msgtype, t_ns, cdr_bytes)`` of a bag in log-time order.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory.
+    topics : iterable of str, optional
+        Only these topics (all by default).
+    start_ns, stop_ns : int, optional
+        Log-time window ``[start, stop)``.
+    """
+    from rosbags.rosbag2 import Reader
+
+    path = check_bag_dir(path)
+    try:
+        with Reader(path) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            if not conns:
+                return
+            for conn, t_ns, raw in reader.messages(conns, start=start_ns, stop=stop_ns):
+                yield conn.topic, conn.msgtype, t_ns, raw
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - name the bag in whatever rosbags raised
+        raise BagError(f"{path}: cannot read the bag: {exc}") from exc
+
+
+def deserialize(raw, msgtype):
+    """CDR bytes -> rosbags message object (same field names as the rclpy message)."""
+    return typestore().deserialize_cdr(raw, msgtype)
+
+
+def read_messages(path, topics=None):
+    """List of ``(topic, t_ns, message)`` (deserialised), in log-time order."""
+    return [(t, ns, deserialize(raw, ty)) for t, ty, ns, raw in iter_raw(path, topics)]
+
+
+# --------------------------------------------------------------------------------- repair
+def salvage(path):
+    """Read whatever complete chunks an MCAP bag (possibly cut short) holds.
+
+    Parameters
+    ----------
+    path : str or Path
+        A bag directory (with or without metadata.yaml) or one ``.mcap`` file.
+
+    Returns
+    -------
+    channels : dict
+        channel id -> (topic, msgtype, msgdef, encoding, qos list).
+    messages : list of (channel id, log_time_ns, bytes)
+    truncated : bool
+        Whether the file ended before its footer.
+    """
+    from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+    from mcap.stream_reader import StreamReader, breakup_chunk
+    from rosbags.rosbag2.metadata import parse_qos
+
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag directory or MCAP file")
+    if path.is_dir():
+        files = _mcap_files(path)
+        if not files:
+            raise BagError(f"{path}: not a rosbag2 MCAP directory (no .mcap file)")
+        if len(files) > 1:
+            raise BagError(f"{path}: holds {len(files)} .mcap files; expected one")
+        f = files[0]
+    else:
+        f = path
+    with f.open("rb") as fh:
+        if fh.read(8) != _MCAP_MAGIC:
+            raise BagError(f"{f}: not an MCAP file (bad magic)")
+    schemas, channels, messages = {}, {}, []
+    truncated = True
+
+    def take(rec):
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            sch = schemas.get(rec.schema_id)
+            try:
+                qos = parse_qos(rec.metadata.get("offered_qos_profiles", ""))
+            except Exception:  # noqa: BLE001 - keep the messages even if QoS text is bad
+                qos = []
+            channels[rec.id] = (rec.topic, sch.name if sch else "", sch.data.decode()
+                                if sch else "", rec.message_encoding, qos)
+        elif isinstance(rec, Message):
+            messages.append((rec.channel_id, rec.log_time, bytes(rec.data)))
+
+    with f.open("rb") as fh:
+        reader = StreamReader(fh, emit_chunks=True, record_size_limit=1 << 30)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Chunk):
+                    # A chunk is all-or-nothing: decode it fully before taking any of it.
+                    for sub in breakup_chunk(rec, validate_crc=True):
+                        take(sub)
+                elif isinstance(rec, (DataEnd, Footer)):
+                    truncated = False
+                    if isinstance(rec, Footer):
+                        break
+                else:
+                    take(rec)
+        except Exception:  # noqa: BLE001 - the cut: keep what was complete before it
+            truncated = True
+    messages.sort(key=lambda m: m[1])
+    return channels, messages, truncated
+
+
+def repair(path, out=None, force=False):
+    """Rewrite a bag cut short by a crash as a complete bag.
+
+    Parameters
+    ----------
+    path : str or Path
+        The damaged bag directory (e.g. ``<out>.partial`` left by a killed recorder).
+    out : str or Path, optional
+        Where to write the repaired bag: default ``path`` without ``.partial``, or ``path``
+        itself (replaced once the new bag is complete).
+    force : bool
+        Replace an existing ``out`` other than ``path``.
+
+    Returns
+    -------
+    out : Path
+    n_messages : int
+        Messages saved.
+    truncated : bool
+        Whether the input had been cut short.
+    """
+    path = Path(path)
+    if path.is_dir() and path.name.endswith(PARTIAL_SUFFIX) and out is None:
+        out = path.with_name(path.name[: -len(PARTIAL_SUFFIX)])
+    elif not path.exists() and out is None:
+        alt = path.with_name(path.name + PARTIAL_SUFFIX)
+        if alt.is_dir():
+            path, out = alt, path
+    out = Path(out) if out is not None else path
+    channels, messages, truncated = salvage(path)
+    in_place = out.exists() and out.resolve() == path.resolve()
+    # Everything salvaged is in memory; the new bag is built in its own work directory and
+    # moved into place only when complete (replacing the source when repairing in place).
+    with BagWriter(out, force=force or in_place,
+                   work_dir=out.with_name(out.name + ".repairing")) as w:
+        for cid in sorted(channels):
+            topic, msgtype, msgdef, enc, qos = channels[cid]
+            if enc != "cdr":
+                raise BagError(f"{path}: channel {topic} is {enc!r} encoded; expected cdr")
+            known = msgtype in typestore().types
+            w.add_topic(topic, msgtype, qos, msgdef=None if known else msgdef)
+        for cid, t_ns, data in messages:
+            if cid in channels:
+                w.write(channels[cid][0], t_ns, data)
+    if not in_place and path.is_dir() and path.name.endswith(PARTIAL_SUFFIX):
+        shutil.rmtree(path)
+    return out, sum(w.counts.values()), truncated
+
+
+# ---------------------------------------------------------------------- demonstrations
+def yaw_from_quaternion(qz, qw, qx=0.0, qy=0.0):
+    """Heading (rad) of a quaternion (the arena is planar: rotation about z)."""
+    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def _stamp_ns(header):
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def load_demonstrations(bag_dir):
+    """Training steps of a bag, paired as the online student pairs them.
+
+    A step is the triple (``/teacher/pose``, ``/teacher/cmd_vel``, ``/teacher/behaviour``)
+    with equal ``header.stamp`` (docs/DESIGN.md, pairing rule); steps are returned in stamp
+    order; incomplete triples are dropped.
+
+    Parameters
+    ----------
+    bag_dir : str or Path
+
+    Returns
+    -------
+    dict of arrays, as ``mirrorbot_teacher.sequencer.demonstrations``
+        ``pose`` (n, 3) float64 ``(X, Y, theta)``; ``action`` (n,) int64; ``word`` (n,)
+        str; ``episode`` (n,) int64 (a new behaviour run starts where the word changes);
+        ``motor_changed`` (n,) bool (recomputed within each run); plus ``stamp_ns`` (n,)
+        int64.
+
+    Raises
+    ------
+    BagError
+        Bag missing/truncated/not a bag, a step topic missing or of the wrong type, or no
+        complete step.
+    """
+    info = bag_info(bag_dir)
+    types = {t.name: t.type for t in info.topics}
+    for topic, want in STEP_TOPICS.items():
+        if topic not in types:
+            raise BagError(f"{info.path}: has no {topic} topic; a demonstration bag needs "
+                           f"{', '.join(STEP_TOPICS)}")
+        if types[topic] != want:
+            raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
+    poses, twists, words = {}, {}, {}
+    for topic, msgtype, _, raw in iter_raw(info.path, set(STEP_TOPICS)):
+        try:
+            msg = deserialize(raw, msgtype)
+        except Exception as exc:  # noqa: BLE001
+            raise BagError(f"{info.path}: a {topic} message does not decode as {msgtype}: "
+                           f"{exc}") from None
+        stamp = _stamp_ns(msg.header)
+        if topic == "/teacher/pose":
+            p, q = msg.pose.position, msg.pose.orientation
+            poses[stamp] = (p.x, p.y, q.x, q.y, q.z, q.w)
+        elif topic == "/teacher/cmd_vel":
+            twists[stamp] = (msg.twist.linear.x, msg.twist.angular.z)
+        else:
+            words[stamp] = msg.text
+    stamps = np.array(sorted(set(poses) & set(twists) & set(words)), dtype=np.int64)
+    if stamps.size == 0:
+        raise BagError(f"{info.path}: no complete training step (pose, cmd_vel and behaviour "
+                       "marker with equal header.stamp)")
+    pq = np.array([poses[s] for s in stamps], dtype=np.float64)
+    theta = yaw_from_quaternion(pq[:, 4], pq[:, 5], pq[:, 2], pq[:, 3])
+    tw = np.array([twists[s] for s in stamps], dtype=np.float64)
+    action = twist_to_action(tw[:, 0], tw[:, 1])
+    word = np.array([words[s] for s in stamps])
+    if np.any(action < 0):
+        bad = int(stamps[np.argmax(action < 0)])
+        raise BagError(f"{info.path}: /teacher/cmd_vel at stamp {bad} ns is no action "
+                       "(all-zero twist); a demonstration step needs one of the 4 actions")
+    episode = np.concatenate([[0], np.cumsum(word[1:] != word[:-1])]).astype(np.int64)
+    return {"pose": np.column_stack([pq[:, 0], pq[:, 1], theta]), "action": action,
+            "word": word, "episode": episode,
+            "motor_changed": motor_changed(action, episode), "stamp_ns": stamps}
+
+
+def motor_changed(action, episode):
+    """Whether each step's action differs from the previous step of the same run.
+
+    The first step of a run counts as a change (its motor command is new to the learner).
+    """
+    action = np.asarray(action)
+    episode = np.asarray(episode)
+    changed = np.ones(action.shape, dtype=bool)
+    if action.size > 1:
+        same_run = episode[1:] == episode[:-1]
+        changed[1:] = ~same_run | (action[1:] != action[:-1])
+    return changed
+
+
+def twist_to_action(linear_x, angular_z):
+    """Discrete action of twists (vectorised); -1 where the twist is all zero.
+
+    Forward +linear.x, backward -linear.x, turn left +angular.z, turn right -angular.z
+    (docs/DESIGN.md); action indices as ``mirrorbot_sim.frame``.
+    """
+    from mirrorbot_sim.frame import BACKWARD, FORWARD, TURN_LEFT, TURN_RIGHT
+
+    lx = np.atleast_1d(np.asarray(linear_x, dtype=float))
+    az = np.atleast_1d(np.asarray(angular_z, dtype=float))
+    out = np.full(lx.shape, -1, dtype=np.int64)
+    lin = np.abs(lx) >= np.abs(az)
+    out[lin & (lx > 0)] = FORWARD
+    out[lin & (lx < 0)] = BACKWARD
+    out[~lin & (az > 0)] = TURN_LEFT
+    out[~lin & (az < 0)] = TURN_RIGHT
+    return out
+
+
+def quaternion_from_yaw(theta):
+    """(qz, qw) of a heading in radians."""
+    return math.sin(theta / 2.0), math.cos(theta / 2.0)
