@@ -1,0 +1,329 @@
+"""``mirrorbot evaluate``: the honest numbers behind the paper's pictures.
+
+One JSON object with
+
+* ``recognition``: per-step and per-episode word recognition from vision + motor
+  (language omitted), the 3 x 3 confusion matrix (rows = true word), and the
+  ceiling -- the best per-step accuracy a classifier can reach on the same input,
+  estimated by k-nearest neighbours on >= 100k teacher steps;
+* ``performance``: closed-loop success of the student performing each word from the
+  start states the teacher meets in its loop, judged by the teacher's own criteria
+  (``behaviours.run_episode``), the teacher's rate on the same states, and the
+  per-state action agreement with the teacher;
+* ``mirror``: overlap of hidden activations while observing and while performing
+  from the same states (docs/models.md defines it), next to a mismatched baseline.
+
+All test data are drawn from ``--seed``, so each seed is a fresh, unseen test.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from .models import LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS, encode_demos, load_model, V, M, L
+
+#: Training steps of the k-NN ceiling classifier (>= 100k as required).
+CEILING_TRAIN_STEPS = 120_000
+#: Seed offset of the ceiling's training stream (never the evaluation stream).
+CEILING_SEED = 987_654
+#: Neighbour counts tried for the ceiling (the best one is reported).
+CEILING_K = (1, 5, 15, 45)
+
+
+def _cache_dir():
+    d = os.environ.get("MIRRORBOT_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "mirrorbot"))
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def eval_stream(episodes, seed):
+    """Teacher loop demonstration steps holding ``episodes`` episodes of each word.
+
+    Returns
+    -------
+    demos : dict of arrays (as ``sequencer.demonstrations``), cut at an episode boundary.
+    """
+    from mirrorbot_teacher.sequencer import demonstrations
+    n = int(episodes) * len(WORDS) * 40 + 200
+    while True:
+        d = demonstrations(n, seed=seed)
+        ep = np.asarray(d["episode"])
+        words = np.asarray(d["word"]).astype(str)
+        # per word, the episode ids in order; stop after the N-th full episode of each
+        starts = np.r_[0, np.nonzero(np.diff(ep))[0] + 1]
+        ep_words = words[starts]
+        counts = {w: np.cumsum(ep_words == w) for w in WORDS}
+        done = np.all([counts[w] >= episodes for w in WORDS], axis=0)
+        # the stream is complete after index i's episode if done[i] and that episode ended
+        idx = np.nonzero(done)[0]
+        if len(idx) and idx[0] + 1 < len(starts):
+            end = starts[idx[0] + 1]
+            return {k: np.asarray(v)[:end] for k, v in d.items()}
+        n *= 2
+
+
+def _episode_ids(demos):
+    ep = np.asarray(demos["episode"])
+    _, inv = np.unique(ep, return_inverse=True)
+    return inv
+
+
+# --------------------------------------------------------------------------- ceiling
+def _knn_votes(train_x, train_y, test_x, ks, block=2048):
+    """k-NN votes for several k at once (float32 BLAS distance blocks).
+
+    Returns
+    -------
+    dict k -> predicted labels (n_test,)
+    """
+    kmax = max(ks)
+    tx = train_x.astype(np.float32)
+    tn = (tx ** 2).sum(axis=1)
+    preds = {k: np.empty(len(test_x), np.int64) for k in ks}
+    nclass = int(train_y.max()) + 1
+    for s in range(0, len(test_x), block):
+        q = test_x[s:s + block].astype(np.float32)
+        d = tn[None, :] - 2.0 * q @ tx.T
+        nn = np.argpartition(d, kmax - 1, axis=1)[:, :kmax]
+        # order the kmax neighbours by distance so every k uses its true nearest ones
+        order = np.argsort(np.take_along_axis(d, nn, axis=1), axis=1)
+        nn = np.take_along_axis(nn, order, axis=1)
+        lab = train_y[nn]
+        for k in ks:
+            votes = np.zeros((len(q), nclass), np.int64)
+            for c in range(nclass):
+                votes[:, c] = (lab[:, :k] == c).sum(axis=1)
+            preds[k][s:s + block] = np.argmax(votes, axis=1)
+    return preds
+
+
+def ceiling(test_Z, test_y, test_key, n_train=CEILING_TRAIN_STEPS):
+    """Best per-step recognition accuracy from vision + motor, by k-NN on teacher steps.
+
+    The k-NN is run within each motor action (the one-hot motor code puts other actions
+    at distance sqrt(2), never nearer than a same-action neighbour for the k used).
+
+    Returns
+    -------
+    dict with ``step_accuracy`` (best over k), ``by_k``, ``n_train``, ``lookup_accuracy``
+    (majority word per coded state (x, y, phi bins + action) -- the Bayes rule at the
+    resolution the teacher acts on).
+    """
+    key = hashlib.sha256(test_Z[:, :100].tobytes() + test_y.tobytes()).hexdigest()[:16]
+    path = os.path.join(_cache_dir(), f"ceiling_{n_train}_{CEILING_SEED}_{key}.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    from mirrorbot_teacher.sequencer import demonstrations
+    tr = demonstrations(n_train, seed=CEILING_SEED)
+    trZ, _ = encode_demos(tr)
+    tr_y = np.array([WORDS.index(str(w)) for w in tr["word"]])
+    tr_act = np.asarray(tr["action"]).astype(int)
+    te_act = np.argmax(test_Z[:, M], axis=1)
+    by_k = {}
+    correct = {k: 0 for k in CEILING_K}
+    for a in range(MOTOR_SIZE):
+        te = np.nonzero(te_act == a)[0]
+        trn = np.nonzero(tr_act == a)[0]
+        if len(te) == 0:
+            continue
+        if len(trn) < max(CEILING_K):
+            continue
+        p = _knn_votes(trZ[trn, :VISION_SIZE], tr_y[trn], test_Z[te, :VISION_SIZE], CEILING_K)
+        for k in CEILING_K:
+            correct[k] += int((p[k] == test_y[te]).sum())
+    for k in CEILING_K:
+        by_k[str(k)] = correct[k] / len(test_y)
+    # coded-state lookup
+    tr_key = _coded_keys(tr["pose"], tr_act)
+    table = {}
+    for kk, y in zip(tr_key, tr_y):
+        table.setdefault(kk, np.zeros(3, int))[y] += 1
+    hits = [int(np.argmax(table[kk]) == y) if kk in table else 0 for kk, y in zip(test_key, test_y)]
+    out = {"step_accuracy": max(by_k.values()), "by_k": by_k, "n_train": n_train,
+           "lookup_accuracy": float(np.mean(hits))}
+    tmp = path + f".tmp{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(out, f)
+    os.replace(tmp, path)
+    return out
+
+
+def _coded_keys(poses, actions):
+    from mirrorbot_sim.frame import perceived_bins, world_to_perceived
+    p = np.asarray(poses, dtype=float)
+    ix, iy, ip = perceived_bins(*world_to_perceived(p[:, 0], p[:, 1], p[:, 2]))
+    return list(zip(np.asarray(ix).tolist(), np.asarray(iy).tolist(), np.asarray(ip).tolist(),
+                    np.asarray(actions).astype(int).tolist()))
+
+
+# --------------------------------------------------------------------------- parts
+def _decode_rows(acts):
+    from .codes import decode_word
+    words, _ = decode_word(np.atleast_2d(np.asarray(acts, np.float64)), WORDS)
+    return np.array([WORDS.index(str(w)) for w in np.atleast_1d(words)])
+
+
+def evaluate_recognition(model, Z, y, episode):
+    """Step and episode recognition (language omitted).
+
+    Returns
+    -------
+    dict (step_accuracy, episode_accuracy, confusion, prefix accuracy by episode fraction)
+    """
+    acts = model.recognise(Z[:, V], Z[:, M])
+    pred = _decode_rows(acts)
+    conf = np.zeros((3, 3), int)
+    np.add.at(conf, (y, pred), 1)
+    # per episode: language activation summed over the steps seen so far
+    n_ep = int(episode.max()) + 1
+    summed = np.zeros((n_ep, LANGUAGE_SIZE))
+    np.add.at(summed, episode, acts)
+    summed /= np.bincount(episode, minlength=n_ep)[:, None]     # mean evidence, same scale as a step
+    ep_true = np.zeros(n_ep, int)
+    ep_true[episode] = y
+    ep_pred = _decode_rows(summed)
+    # the running answer after each step (how soon the episode is recognised)
+    running = np.zeros_like(acts, dtype=np.float64)
+    for e in range(n_ep):
+        idx = np.nonzero(episode == e)[0]
+        running[idx] = np.cumsum(acts[idx], axis=0) / np.arange(1, len(idx) + 1)[:, None]
+    run_pred = _decode_rows(running)
+    ep_conf = np.zeros((3, 3), int)
+    np.add.at(ep_conf, (ep_true, ep_pred), 1)
+    return {"step_accuracy": float((pred == y).mean()),
+            "episode_accuracy": float((ep_pred == ep_true).mean()),
+            "running_step_accuracy": float((run_pred == y).mean()),
+            "confusion": conf.tolist(), "episode_confusion": ep_conf.tolist(),
+            "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
+
+
+def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS):
+    """Closed-loop success per word (student and teacher on the same start states) and the
+    per-state action agreement on the teacher's own trajectory."""
+    from mirrorbot_teacher.behaviours import run_episode, teacher_action
+    from mirrorbot_teacher.teacher_eval import loop_start_poses
+    from .codes import language_code, vision_code_world
+    out = {}
+    lcode = {w: np.asarray(language_code(w), np.float32) for w in WORDS}
+
+    def student(word, pose):
+        return model.act(np.asarray(vision_code_world(pose), np.float32), word)
+
+    for i, w in enumerate(words):
+        starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
+        s_res = [run_episode(w, p, student) for p in starts]
+        t_res = [run_episode(w, p, teacher_action) for p in starts]
+        out[w] = {"success_rate": float(np.mean([r.success for r in s_res])),
+                  "teacher_success_rate": float(np.mean([r.success for r in t_res])),
+                  "mean_steps": float(np.mean([r.steps for r in s_res])),
+                  "teacher_mean_steps": float(np.mean([r.steps for r in t_res])),
+                  "collisions_per_episode": float(np.mean([r.collisions for r in s_res])),
+                  "n_episodes": len(starts)}
+    word = np.asarray(demos["word"]).astype(str)
+    keep = np.isin(word, list(words))
+    lang = np.stack([lcode[w] for w in word[keep]]) if keep.any() else np.zeros((0, 80), np.float32)
+    motor = model.perform(Z[keep][:, V], lang)
+    agree = np.argmax(motor, axis=1) == np.asarray(demos["action"])[keep].astype(int)
+    out["action_agreement"] = float(agree.mean())
+    out["action_agreement_by_word"] = {w: float(agree[word[keep] == w].mean()) for w in words}
+    return out
+
+
+def evaluate_mirror(model, Z, word, seed):
+    """Mirror overlap: mean cosine similarity between the hidden activation while observing
+    (vision + the teacher's motor, language omitted) and while performing (vision + word,
+    motor omitted) in the same states; baseline: the same with the states shuffled."""
+    from .codes import language_code
+    lang = np.stack([np.asarray(language_code(w), np.float32) for w in word])
+    obs = np.asarray(model.hidden_activation(vision=Z[:, V], motor=Z[:, M]), np.float64)
+    perf = np.asarray(model.hidden_activation(vision=Z[:, V], language=lang), np.float64)
+
+    def cos(a, b):
+        na = np.linalg.norm(a, axis=1)
+        nb = np.linalg.norm(b, axis=1)
+        return float(np.mean((a * b).sum(axis=1) / np.maximum(na * nb, 1e-12)))
+
+    perm = np.random.default_rng(seed).permutation(len(Z))
+    return {"overlap": cos(obs, perf), "mismatched_baseline": cos(obs, perf[perm]),
+            "definition": "mean cosine(hidden | vision+motor, hidden | vision+word) over the "
+                          "same teacher states; baseline: states shuffled"}
+
+
+def evaluate(model, episodes=100, seed=1, with_ceiling=True):
+    """All figures as one dict (see module docstring)."""
+    t0 = time.time()
+    demos = eval_stream(episodes, seed)
+    Z, _ = encode_demos(demos)
+    y = np.array([WORDS.index(str(w)) for w in demos["word"]])
+    episode = _episode_ids(demos)
+    res = {"model": model.MODEL, "config": model.config, "train_seed": model.seed,
+           "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes}
+    if model.MODEL == "hm-pick":
+        keep = np.asarray(demos["word"]).astype(str) == "pick"
+        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, words=("pick",))
+        hm_obs = model.hidden_activation(Z[keep][:, V], Z[keep][:, M])
+        hm_perf = model.hidden_activation(Z[keep][:, V])
+        cs = (hm_obs * hm_perf).sum(1) / np.maximum(
+            np.linalg.norm(hm_obs, axis=1) * np.linalg.norm(hm_perf, axis=1), 1e-12)
+        res["mirror"] = {"overlap": float(cs.mean())}
+    else:
+        rec = evaluate_recognition(model, Z, y, episode)
+        if with_ceiling:
+            keys = _coded_keys(demos["pose"], demos["action"])
+            c = ceiling(Z, y, keys)
+            rec["ceiling_step_accuracy"] = c["step_accuracy"]
+            rec["ceiling"] = c
+            rec["gap_to_ceiling"] = c["step_accuracy"] - rec["step_accuracy"]
+        res["recognition"] = rec
+        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed)
+        res["mirror"] = evaluate_mirror(model, Z, np.asarray(demos["word"]).astype(str), seed)
+    res["seconds"] = round(time.time() - t0, 2)
+    return res
+
+
+def _summary(r):
+    parts = [f"{r['model']}/{r['config']}"]
+    if "recognition" in r:
+        rc = r["recognition"]
+        parts.append(f"rec step {rc['step_accuracy']:.3f} (ceiling {rc.get('ceiling_step_accuracy', float('nan')):.3f})"
+                     f" episode {rc['episode_accuracy']:.3f}")
+    p = r["performance"]
+    parts.append("success " + " ".join(f"{w} {p[w]['success_rate']:.2f}/{p[w]['teacher_success_rate']:.2f}"
+                                       for w in WORDS if w in p))
+    parts.append(f"agreement {p['action_agreement']:.3f}")
+    parts.append(f"mirror {r['mirror']['overlap']:.3f}")
+    return "; ".join(parts)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="mirrorbot evaluate", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--weights", required=True, help="a .npz written by 'mirrorbot train'")
+    ap.add_argument("--episodes", type=int, default=100, help="test episodes per word (default 100)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and start states")
+    ap.add_argument("--json", action="store_true", help="print the full JSON object")
+    ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
+    ap.add_argument("--out", help="also write the JSON to this file")
+    args = ap.parse_args(argv)
+    if args.episodes <= 0:
+        ap.error(f"--episodes must be positive, got {args.episodes}")
+    try:
+        model = load_model(args.weights)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"mirrorbot evaluate: {exc}", file=sys.stderr)
+        return 2
+    r = evaluate(model, episodes=args.episodes, seed=args.seed, with_ceiling=not args.no_ceiling)
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(r, f, indent=1)
+    if args.json:
+        print(json.dumps(r, indent=1))
+    else:
+        print(_summary(r))
+    return 0

@@ -1,0 +1,202 @@
+"""``mirrorbot train``: train a student from the teacher loop (or a recorded bag).
+
+    mirrorbot train --model {single,hierarchical,hm-pick} [--config {paper,best}]
+                    [--steps N] [--seed S | --seeds 0-7] [--bag DIR] [--set KEY=VALUE ...]
+                    --out FILE
+
+The training stream is the teacher's loop (``sequencer.demonstrations``) with a data
+seed derived from ``--seed`` (``DATA_SEED_OFFSET + seed``), so every training seed sees
+its own demonstrations and no evaluation seed (small integers) ever repeats them.
+Progress (steps/s, ETA) goes to stderr; the weights are written atomically.
+With ``--seeds`` several students are trained in parallel processes and ``--out`` is a
+pattern such as ``runs/single_{seed}.npz``; each gets its evaluation JSON beside it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+#: Training data seed = DATA_SEED_OFFSET + training seed (evaluation uses small seeds).
+DATA_SEED_OFFSET = 100_000
+
+
+def parse_seeds(text):
+    """'0-7' -> [0..7]; '0,2,5' -> [0, 2, 5]."""
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part[1:]:
+            a, b = part.split("-", 1) if not part.startswith("-") else (part, None)
+            lo, hi = int(a), int(b)
+            if hi < lo:
+                raise ValueError(f"seed range {part!r} is empty")
+            out.extend(range(lo, hi + 1))
+        else:
+            out.append(int(part))
+    if not out:
+        raise ValueError(f"no seeds in {text!r}")
+    return out
+
+
+def parse_overrides(items):
+    """``KEY=VALUE`` strings -> dict; VALUE parsed as JSON when possible (lists -> tuples)."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            val = json.loads(v)
+        except json.JSONDecodeError:
+            val = v
+        out[k.strip()] = tuple(val) if isinstance(val, list) else val
+    return out
+
+
+def training_data(model_name, steps, seed, bag=None, recovery=0.0):
+    """Demonstration dict for one student.
+
+    For 'hm-pick' only the 'pick' steps are wanted, so the loop is run until ``steps``
+    of them exist.
+    """
+    if bag is not None:
+        try:
+            from .bagio import load_demonstrations
+        except ImportError as exc:
+            raise ValueError(f"--bag needs mirrorbot_student.bagio ({exc})") from None
+        return load_demonstrations(bag)
+    from mirrorbot_teacher.sequencer import demonstrations
+    kwargs = {}
+    if recovery:
+        import inspect
+        sig = inspect.signature(demonstrations)
+        if "perturb" not in sig.parameters:
+            raise ValueError("recovery demonstrations need sequencer.demonstrations(..., perturb=p), "
+                             "which this teacher does not provide")
+        kwargs["perturb"] = float(recovery)
+    data_seed = DATA_SEED_OFFSET + int(seed)
+    if model_name != "hm-pick":
+        return demonstrations(int(steps), seed=data_seed, **kwargs)
+    n = int(steps) * 3
+    while True:
+        d = demonstrations(n, seed=data_seed, **kwargs)
+        if int((np.asarray(d["word"]).astype(str) == "pick").sum()) >= steps:
+            return d
+        n *= 2
+
+
+def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
+              progress=True, evaluate_episodes=0, eval_seed=None):
+    """Train one student and save it; returns a summary dict."""
+    from .models import encode_demos, make_model
+    overrides = dict(overrides or {})
+    model = make_model(model_name, config=config, seed=seed, total_steps=int(steps),
+                       backend=backend, **overrides)
+    t0 = time.time()
+    demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0))
+    if model_name == "hm-pick":
+        w = np.asarray(demos["word"]).astype(str)
+        n_total = min(int(steps), int((w == "pick").sum()))
+    else:
+        n_total = min(int(steps), len(demos["pose"]))
+    if bag is not None and n_total < int(steps):
+        # a bag holds what it holds: the schedule follows the data
+        model.total_steps = n_total
+    work = n_total * (2 if model_name == "hierarchical" else 1)
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+            bar = tqdm(total=work, unit="step", unit_scale=True, file=sys.stderr,
+                       desc=f"{model_name}/{config} seed {seed}", dynamic_ncols=True)
+        except ImportError:
+            bar = None
+    t1 = time.time()
+    if model_name == "hm-pick":
+        model.fit(demos, n_steps=n_total, progress=bar.update if bar else None)
+    else:
+        Z, changed = encode_demos(demos, n_total)
+        model.fit((Z, changed), progress=bar.update if bar else None)
+    if bar:
+        bar.close()
+    t2 = time.time()
+    model.save(out)
+    summary = {"out": os.fspath(out), "model": model_name, "config": config, "seed": seed,
+               "steps": n_total, "data_seconds": round(t1 - t0, 1), "train_seconds": round(t2 - t1, 1),
+               "steps_per_s": round(work / max(t2 - t1, 1e-9))}
+    if evaluate_episodes:
+        from .evaluate import evaluate
+        r = evaluate(model, episodes=evaluate_episodes, seed=eval_seed if eval_seed is not None else 1)
+        jpath = os.path.splitext(os.fspath(out))[0] + ".json"
+        with open(jpath + ".tmp", "w") as f:
+            json.dump(r, f, indent=1)
+        os.replace(jpath + ".tmp", jpath)
+        summary["evaluation"] = jpath
+    return summary
+
+
+def _worker(kw):
+    return train_one(**kw)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="mirrorbot train", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--model", required=True, choices=("single", "hierarchical", "hm-pick"))
+    ap.add_argument("--config", default="paper", choices=("paper", "best"))
+    ap.add_argument("--steps", type=int, default=500_000, help="training steps (paper: ~500,000)")
+    ap.add_argument("--seed", type=int, default=0, help="training seed (weights and data)")
+    ap.add_argument("--seeds", help="several seeds, e.g. 0-7 or 0,1,2 (parallel processes); "
+                                    "--out is then a pattern containing {seed}")
+    ap.add_argument("--bag", help="train from a recorded rosbag2 directory instead of the loop")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a hyperparameter (JSON value), e.g. --set sigma_wake=1.5")
+    ap.add_argument("--backend", default="auto", choices=("auto", "reference", "fast"))
+    ap.add_argument("--eval-episodes", type=int, default=None,
+                    help="evaluate after training (default: 100 with --seeds, else off)")
+    ap.add_argument("--eval-seed", type=int, default=1, help="evaluation seed (with --eval-episodes)")
+    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--out", required=True, help="weights file (.npz)")
+    args = ap.parse_args(argv)
+    if args.steps <= 0:
+        ap.error(f"--steps must be positive, got {args.steps}")
+    try:
+        overrides = parse_overrides(args.set)
+        seeds = parse_seeds(args.seeds) if args.seeds else None
+    except ValueError as exc:
+        ap.error(str(exc))
+    common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
+                  overrides=overrides, backend=args.backend, eval_seed=args.eval_seed)
+    try:
+        if seeds is None:
+            s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,
+                          evaluate_episodes=args.eval_episodes or 0, **common)
+            print(json.dumps(s))
+            return 0
+        if "{seed}" not in args.out:
+            ap.error("with --seeds, --out must contain '{seed}', e.g. runs/single_{seed}.npz")
+        episodes = 100 if args.eval_episodes is None else args.eval_episodes
+        jobs = [dict(common, seed=s, out=args.out.format(seed=s), progress=False,
+                     evaluate_episodes=episodes) for s in seeds]
+        workers = min(len(jobs), os.cpu_count() or 1)
+        if workers == 1:
+            results = [train_one(**j) for j in jobs]
+        else:
+            import multiprocessing as mp
+            with mp.get_context("spawn").Pool(workers) as pool:
+                results = []
+                for r in pool.imap(_worker, jobs):
+                    print(f"trained {r['out']} in {r['train_seconds']} s", file=sys.stderr)
+                    results.append(r)
+        for r in results:
+            print(json.dumps(r))
+        return 0
+    except ValueError as exc:
+        print(f"mirrorbot train: {exc}", file=sys.stderr)
+        return 2
