@@ -21,7 +21,6 @@ typestore, whose CDR is byte-identical to ``rclpy.serialization``.
 """
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import struct
@@ -495,16 +494,16 @@ def format_info(info):
     """The bag-info text, laid out like ``ros2 bag info``."""
     width = max([len(t.name) for t in info.topics] + [1])
     tw = max([len(t.type) for t in info.topics] + [1])
-    start = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.start_ns / 1e9))
-    end = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.end_ns / 1e9))
+    start = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.start_ns // 10**9))
+    end = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.end_ns // 10**9))
     lines = [
         f"Files:             {', '.join(f.name for f in info.files)}",
         f"Bag size:          {_fmt_size(info.size)}",
         f"Storage id:        {info.storage}",
         f"ROS Distro:        {info.ros_distro}",
         f"Duration:          {_fmt_ns(info.duration_ns)}",
-        f"Start:             {start}.{info.start_ns % 10**9:09d} ({info.start_ns / 1e9:.9f})",
-        f"End:               {end}.{info.end_ns % 10**9:09d} ({info.end_ns / 1e9:.9f})",
+        f"Start:             {start}.{info.start_ns % 10**9:09d} ({info.start_ns // 10**9}.{info.start_ns % 10**9:09d})",
+        f"End:               {end}.{info.end_ns % 10**9:09d} ({info.end_ns // 10**9}.{info.end_ns % 10**9:09d})",
         f"Messages:          {info.message_count}",
         f"Compression:       {info.compression}",
         "Topic information: " + ("" if info.topics else "(none)"),
@@ -682,15 +681,6 @@ def repair(path, out=None, force=False):
 
 
 # ---------------------------------------------------------------------- demonstrations
-def yaw_from_quaternion(qz, qw, qx=0.0, qy=0.0):
-    """Heading (rad) of a quaternion (the arena is planar: rotation about z)."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-
-
-def _stamp_ns(header):
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
 def load_demonstrations(bag_dir):
     """Training steps of a bag, paired as the online student pairs them.
 
@@ -724,37 +714,34 @@ def load_demonstrations(bag_dir):
                            f"{', '.join(STEP_TOPICS)}")
         if types[topic] != want:
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
-    poses, twists, words = {}, {}, {}
+    from mirrorbot_student import rosconv
+
+    poses, actions, words = {}, {}, {}
     for topic, msgtype, _, raw in iter_raw(info.path, set(STEP_TOPICS)):
         try:
             msg = deserialize(raw, msgtype)
-        except Exception as exc:  # noqa: BLE001
-            raise BagError(f"{info.path}: a {topic} message does not decode as {msgtype}: "
-                           f"{exc}") from None
-        stamp = _stamp_ns(msg.header)
-        if topic == "/teacher/pose":
-            p, q = msg.pose.position, msg.pose.orientation
-            poses[stamp] = (p.x, p.y, q.x, q.y, q.z, q.w)
-        elif topic == "/teacher/cmd_vel":
-            twists[stamp] = (msg.twist.linear.x, msg.twist.angular.z)
-        else:
-            words[stamp] = msg.text
-    stamps = np.array(sorted(set(poses) & set(twists) & set(words)), dtype=np.int64)
+            # The very decoders the online student uses (rosconv), on the rosbags objects.
+            stamp = rosconv.stamp_to_ns(msg.header.stamp)
+            if topic == "/teacher/pose":
+                poses[stamp] = rosconv.pose_from_msg(msg)
+            elif topic == "/teacher/cmd_vel":
+                actions[stamp] = rosconv.twist_to_action(msg)
+            else:
+                words[stamp] = rosconv.marker_word(msg)
+        except (ValueError, AssertionError, struct.error, IndexError) as exc:
+            raise BagError(f"{info.path}: a {topic} message is not a valid {msgtype} of the "
+                           f"topic contract: {exc}") from None
+    # A stop (all-zero twist) is no demonstrated action, so no training step.
+    stamps = np.array(sorted(s for s in set(poses) & set(actions) & set(words)
+                             if actions[s] is not None), dtype=np.int64)
     if stamps.size == 0:
         raise BagError(f"{info.path}: no complete training step (pose, cmd_vel and behaviour "
                        "marker with equal header.stamp)")
-    pq = np.array([poses[s] for s in stamps], dtype=np.float64)
-    theta = yaw_from_quaternion(pq[:, 4], pq[:, 5], pq[:, 2], pq[:, 3])
-    tw = np.array([twists[s] for s in stamps], dtype=np.float64)
-    action = twist_to_action(tw[:, 0], tw[:, 1])
+    pose = np.array([poses[s] for s in stamps], dtype=np.float64).reshape(-1, 3)
+    action = np.array([actions[s] for s in stamps], dtype=np.int64)
     word = np.array([words[s] for s in stamps])
-    if np.any(action < 0):
-        bad = int(stamps[np.argmax(action < 0)])
-        raise BagError(f"{info.path}: /teacher/cmd_vel at stamp {bad} ns is no action "
-                       "(all-zero twist); a demonstration step needs one of the 4 actions")
     episode = np.concatenate([[0], np.cumsum(word[1:] != word[:-1])]).astype(np.int64)
-    return {"pose": np.column_stack([pq[:, 0], pq[:, 1], theta]), "action": action,
-            "word": word, "episode": episode,
+    return {"pose": pose, "action": action, "word": word, "episode": episode,
             "motor_changed": motor_changed(action, episode), "stamp_ns": stamps}
 
 
@@ -770,27 +757,3 @@ def motor_changed(action, episode):
         same_run = episode[1:] == episode[:-1]
         changed[1:] = ~same_run | (action[1:] != action[:-1])
     return changed
-
-
-def twist_to_action(linear_x, angular_z):
-    """Discrete action of twists (vectorised); -1 where the twist is all zero.
-
-    Forward +linear.x, backward -linear.x, turn left +angular.z, turn right -angular.z
-    (docs/DESIGN.md); action indices as ``mirrorbot_sim.frame``.
-    """
-    from mirrorbot_sim.frame import BACKWARD, FORWARD, TURN_LEFT, TURN_RIGHT
-
-    lx = np.atleast_1d(np.asarray(linear_x, dtype=float))
-    az = np.atleast_1d(np.asarray(angular_z, dtype=float))
-    out = np.full(lx.shape, -1, dtype=np.int64)
-    lin = np.abs(lx) >= np.abs(az)
-    out[lin & (lx > 0)] = FORWARD
-    out[lin & (lx < 0)] = BACKWARD
-    out[~lin & (az > 0)] = TURN_LEFT
-    out[~lin & (az < 0)] = TURN_RIGHT
-    return out
-
-
-def quaternion_from_yaw(theta):
-    """(qz, qw) of a heading in radians."""
-    return math.sin(theta / 2.0), math.cos(theta / 2.0)

@@ -1,0 +1,175 @@
+"""``mirrorbot play``: publish a recorded MCAP rosbag2 directory (our ``ros2 bag play``).
+
+Messages go out raw (the recorded CDR bytes) on their topics, at their recorded log times
+scaled by ``--rate``, with the QoS the recording's publishers offered (reliability and
+durability as recorded; transient-local topics stay latched for late subscribers; a depth the
+graph did not report is taken from the topic contract). ``--clock`` publishes ``/clock``
+carrying the bag's time (and then the recorded ``/clock`` is not replayed).
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+
+from mirrorbot_student import bagio
+
+
+def playback_qos(topic, offers):
+    """rclpy QoS for replaying ``topic`` from its recorded offers (rosbags ``Qos`` list).
+
+    Like rosbag2's adapt_offer_to_recorded_offers: the recorded reliability/durability when
+    all offers agree, else the topic contract's (or rclpy's default); keep-last with the
+    recorded depth (the contract depth, or 10, when the recording did not know it).
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from mirrorbot_student.rosutil import TOPIC_QOS
+
+    base = TOPIC_QOS.get(topic, QoSProfile(depth=10))
+    rel = {o.reliability.name for o in offers}
+    dur = {o.durability.name for o in offers}
+    depths = [o.depth for o in offers if o.depth > 0]
+    reliability = (ReliabilityPolicy[rel.pop()] if len(rel) == 1 and
+                   next(iter(rel)) in ("RELIABLE", "BEST_EFFORT") else base.reliability)
+    durability = (DurabilityPolicy[dur.pop()] if len(dur) == 1 and
+                  next(iter(dur)) in ("VOLATILE", "TRANSIENT_LOCAL") else base.durability)
+    return QoSProfile(reliability=reliability, durability=durability,
+                      history=HistoryPolicy.KEEP_LAST,
+                      depth=max(depths) if depths else max(int(base.depth), 1))
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="mirrorbot play", description=__doc__.split("\n\n")[0])
+    ap.add_argument("bag", help="rosbag2 directory (metadata.yaml + .mcap)")
+    ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    ap.add_argument("--loop", action="store_true", help="play again from the start when done")
+    ap.add_argument("--topics", nargs="+", default=None, help="play only these topics")
+    ap.add_argument("--start-offset", type=float, default=0.0,
+                    help="start this many seconds into the bag (default 0)")
+    ap.add_argument("--clock", nargs="?", type=float, const=40.0, default=None, metavar="HZ",
+                    help="publish /clock with the bag's time at HZ (default 40 when given)")
+    ap.add_argument("--delay", type=float, default=1.0,
+                    help="seconds to wait after creating the publishers, for subscribers to "
+                         "discover them (default 1)")
+    ap.add_argument("--ack-timeout", type=float, default=5.0,
+                    help="at the end, wait up to this long for reliable messages to be "
+                         "acknowledged (default 5 s)")
+    return ap
+
+
+def _check(args):
+    if not args.rate > 0:
+        raise ValueError(f"--rate must be > 0, got {args.rate}")
+    if args.start_offset < 0:
+        raise ValueError(f"--start-offset must be >= 0 s, got {args.start_offset}")
+    if args.clock is not None and not args.clock > 0:
+        raise ValueError(f"--clock HZ must be > 0, got {args.clock}")
+    if args.delay < 0:
+        raise ValueError(f"--delay must be >= 0 s, got {args.delay}")
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        _check(args)
+        info = bagio.bag_info(args.bag)
+    except (ValueError, bagio.BagError) as exc:
+        print(f"mirrorbot play: {exc}", file=sys.stderr)
+        return 2 if not isinstance(exc, bagio.BagError) else 1
+    topics = {t.name: t for t in info.topics}
+    if args.topics:
+        missing = [t for t in args.topics if t not in topics]
+        if missing:
+            print(f"mirrorbot play: {info.path} has no topic(s) {missing}; it has "
+                  f"{sorted(topics)}", file=sys.stderr)
+            return 1
+        topics = {t: topics[t] for t in args.topics}
+    if args.clock is not None:
+        topics.pop("/clock", None)  # the generated clock replaces the recorded one
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from mirrorbot_student.record_node import message_class
+
+    stop = {"flag": False}
+
+    def on_signal(signum, _frame):
+        stop["flag"] = True
+
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = rclpy.create_node("mirrorbot_player")
+    count = 0
+    try:
+        pubs = {name: node.create_publisher(message_class(t.type), name,
+                                            playback_qos(name, t.qos))
+                for name, t in topics.items()}
+        clock_pub = None
+        if args.clock is not None:
+            from rosgraph_msgs.msg import Clock
+
+            from mirrorbot_student.rosutil import CLOCK_QOS
+            clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        t_wait = time.monotonic() + args.delay
+        while time.monotonic() < t_wait and not stop["flag"]:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        start_ns = info.start_ns + int(round(args.start_offset * 1e9))
+        clock_period = None if clock_pub is None else 1.0 / args.clock
+        while not stop["flag"]:
+            wall0 = time.monotonic()
+            next_clock = wall0
+            bag0 = None
+            for topic, _, t_ns, raw in bagio.iter_raw(info.path, set(topics), start_ns=start_ns):
+                if bag0 is None:
+                    bag0 = t_ns
+                due = wall0 + (t_ns - bag0) / 1e9 / args.rate
+                while True:
+                    now = time.monotonic()
+                    if stop["flag"] or now >= due:
+                        break
+                    if clock_pub is not None and now >= next_clock:
+                        _publish_clock(clock_pub, bag0 + int((now - wall0) * args.rate * 1e9))
+                        next_clock += clock_period
+                    wake = due if clock_pub is None else min(due, next_clock)
+                    time.sleep(max(0.0, min(wake - now, 0.05)))
+                if stop["flag"]:
+                    break
+                if clock_pub is not None and time.monotonic() >= next_clock:
+                    _publish_clock(clock_pub, t_ns)
+                    next_clock += clock_period
+                pubs[topic].publish(raw)
+                count += 1
+            if not args.loop:
+                break
+        # Reliable samples still in flight would die with the node: wait for the acks.
+        deadline = time.monotonic() + args.ack_timeout
+        for pub in pubs.values():
+            left = deadline - time.monotonic()
+            if left <= 0 or stop["flag"]:
+                break
+            pub.wait_for_all_acked(rclpy.duration.Duration(nanoseconds=int(left * 1e9)))
+    except bagio.BagError as exc:
+        print(f"mirrorbot play: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f"mirrorbot play: published {count} messages from {info.path}", flush=True)
+    return 0
+
+
+def _publish_clock(pub, t_ns):
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+
+    msg = Clock()
+    msg.clock = Time(sec=int(t_ns) // 1_000_000_000, nanosec=int(t_ns) % 1_000_000_000)
+    pub.publish(msg)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,209 @@
+"""``mirrorbot record``: record topics into an MCAP rosbag2 directory (our ``ros2 bag record``).
+
+Subscribes raw (the CDR bytes as they arrive, nothing re-serialised) to the chosen topics
+(default: everything the teacher side publishes, ``bagio.TEACHER_TOPICS``), takes each
+topic's type from the ROS graph (waiting up to ``--wait`` s for a publisher, else from the
+topic contract), and records the QoS profiles its publishers offer, like rosbag2: the
+subscription asks for reliable / transient-local only when every publisher offers it.
+
+The bag is written into ``OUT.partial/`` and renamed to ``OUT`` when closed (SIGINT,
+SIGTERM, ``--duration`` over): an existing OUT is never touched half-way (``--force`` replaces
+it at the end). Chunks go to disk at least every ``--chunk-seconds``, so after a SIGKILL
+``mirrorbot bag-repair OUT.partial`` recovers all but the last second.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+import time
+
+from mirrorbot_student import bagio
+
+
+def message_class(msgtype):
+    """'pkg/msg/Type' -> the rclpy message class."""
+    try:
+        pkg, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError):
+        raise ValueError(f"message type {msgtype!r} is not importable here "
+                         "(expected 'package/msg/Type' of an installed package)") from None
+
+
+def _duration_pair(d):
+    ns = int(d.nanoseconds)
+    if ns <= 0 or ns >= 9223372036854775807:
+        return bagio.INFINITE
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def qos_from_rclpy(profile):
+    """rclpy ``QoSProfile`` (as the graph reports an offer) -> rosbags ``Qos``."""
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                    QosReliability, QosTime)
+
+    def enum(cls, value):
+        try:
+            return cls(int(value))
+        except ValueError:
+            return cls.UNKNOWN
+
+    return Qos(enum(QosHistory, profile.history), int(profile.depth),
+               enum(QosReliability, profile.reliability), enum(QosDurability, profile.durability),
+               QosTime(*_duration_pair(profile.deadline)), QosTime(*_duration_pair(profile.lifespan)),
+               enum(QosLiveliness, profile.liveliness),
+               QosTime(*_duration_pair(profile.liveliness_lease_duration)),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def request_for_offers(offers, fallback):
+    """Subscription QoS that connects to every offer (rosbag2's adapt_request_to_offers)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    if not offers:
+        return fallback
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    depth = max(max(int(o.depth) for o in offers), 1)
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST, depth=max(depth, 10))
+
+
+class Recorder:
+    """The recording node: raw subscriptions feeding a :class:`bagio.BagWriter`."""
+
+    def __init__(self, node, writer, topics, wait_s):
+        self.node = node
+        self.writer = writer
+        self.pending = list(topics)
+        self.subs = {}
+        self.offers = {}
+        self.deadline = time.monotonic() + wait_s
+        self.timer = node.create_timer(0.2, self._discover)
+        self._discover()
+
+    def _offered(self, topic):
+        infos = self.node.get_publishers_info_by_topic(topic)
+        return [i.qos_profile for i in infos], sorted({i.topic_type for i in infos})
+
+    def _discover(self):
+        """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
+        from mirrorbot_student.rosutil import TOPIC_QOS
+
+        late = time.monotonic() >= self.deadline
+        for topic in list(self.pending):
+            offers, types = self._offered(topic)
+            if types:
+                msgtype = types[0]
+                if len(types) > 1:
+                    self.node.get_logger().warning(f"{topic} has several types {types}; "
+                                                   f"recording {msgtype}")
+            elif late and topic in bagio.CONTRACT_TOPICS:
+                msgtype = bagio.CONTRACT_TOPICS[topic][0]
+            else:
+                continue
+            fallback = TOPIC_QOS.get(topic)
+            if fallback is None:
+                from rclpy.qos import QoSProfile
+                fallback = QoSProfile(depth=10)
+            qos = request_for_offers(offers, fallback)
+            self.offers[topic] = offers
+            self.subs[topic] = self.node.create_subscription(
+                message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
+            self.pending.remove(topic)
+            self.node.get_logger().info(f"recording {topic} [{msgtype}] "
+                                        f"({len(offers)} publisher(s))")
+        if not self.pending:
+            self.timer.cancel()
+
+    def _callback(self, topic, msgtype):
+        def cb(data):
+            if topic not in self.writer.counts:
+                # Register on the first message: by then the publishers' offers are known.
+                offers = self.offers.get(topic) or self._offered(topic)[0]
+                qos = ([qos_from_rclpy(o) for o in offers] if offers
+                       else bagio.contract_qos(topic) if topic in bagio.CONTRACT_TOPICS else [])
+                self.writer.add_topic(topic, msgtype, qos)
+            self.writer.write(topic, time.time_ns(), data)
+        return cb
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="mirrorbot record", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", required=True, help="bag directory to create")
+    ap.add_argument("--topics", nargs="+", default=None,
+                    help=f"topics to record (default: the teacher side, "
+                         f"{' '.join(bagio.TEACHER_TOPICS)})")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="stop after this many seconds (default: until SIGINT/SIGTERM)")
+    ap.add_argument("--wait", type=float, default=2.0,
+                    help="seconds to wait for a topic's publisher before taking its type and "
+                         "QoS from the topic contract (default 2)")
+    ap.add_argument("--chunk-seconds", type=float, default=1.0,
+                    help="flush a chunk to disk at least this often (default 1 s)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out when done")
+    ap.add_argument("--no-compression", action="store_true", help="no zstd chunk compression")
+    return ap
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    if args.duration is not None and args.duration <= 0:
+        print(f"mirrorbot record: --duration must be > 0, got {args.duration}", file=sys.stderr)
+        return 2
+    topics = args.topics or list(bagio.TEACHER_TOPICS)
+    bad = [t for t in topics if not t.startswith("/")]
+    if bad:
+        print(f"mirrorbot record: topic names must be absolute ('/name'), got {bad}",
+              file=sys.stderr)
+        return 2
+    try:
+        writer = bagio.BagWriter(args.out, force=args.force, chunk_seconds=args.chunk_seconds,
+                                 compression="none" if args.no_compression else "zstd",
+                                 keep_partial=True).open()
+    except (bagio.BagError, ValueError) as exc:
+        print(f"mirrorbot record: {exc}", file=sys.stderr)
+        return 1
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {"flag": False}
+
+    def on_signal(signum, _frame):
+        stop["flag"] = True
+
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = rclpy.create_node("mirrorbot_recorder")
+    print(f"mirrorbot record: writing {writer.partial} (becomes {args.out} when stopped)",
+          flush=True)
+    code = 0
+    try:
+        rec = Recorder(node, writer, topics, args.wait)
+        t_end = None if args.duration is None else time.monotonic() + args.duration
+        while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
+            rclpy.spin_once(node, timeout_sec=0.1)
+        del rec
+    except Exception as exc:  # noqa: BLE001 - still close the bag with what it has
+        print(f"mirrorbot record: {exc}", file=sys.stderr)
+        code = 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        out = writer.close()
+    total = sum(writer.counts.values())
+    print(f"mirrorbot record: saved {total} messages on {len(writer.counts)} topics to {out}",
+          flush=True)
+    for topic, n in writer.counts.items():
+        print(f"  {topic}: {n}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
