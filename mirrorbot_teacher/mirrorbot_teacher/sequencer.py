@@ -1,0 +1,221 @@
+"""The teacher's loop: go -> pick -> lift -> go ... as a stream of demonstration steps.
+
+As in the paper (section 5), the teacher performs its behaviours one after
+another in a loop; each behaviour starts where the previous one ended.  A
+behaviour that fails (step cap reached) does not stop the loop: the next one
+simply starts from wherever the robot is.
+
+Options
+-------
+``p_restart``
+    At the start of every cycle (before each 'go') the robot is put at a fresh
+    uniformly random pose with this probability (the very first cycle always
+    starts from a random pose unless ``start_pose`` is given).  Widens the set of
+    states the student sees.
+``perturb``
+    Probability, per step, of injecting a uniformly random action instead of
+    the teacher's.  Such a step is marked ``teacher=False`` (it is not a
+    demonstration and :func:`demonstrations` leaves it out by default); the
+    teacher's recovery from the perturbed state is demonstrated as usual.  This
+    is the classic remedy for imitation's covariate shift (the student later
+    meets states the perfect teacher never visits).
+
+One ``np.random.Generator`` (from ``seed``) makes every draw, so a seed fixes
+the whole stream.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mirrorbot_sim.arena import Arena, random_pose, validate_pose
+
+from .behaviours import WORDS, EpisodeTracker, action_table, coded_state
+
+
+@dataclass(frozen=True)
+class DemoStep:
+    """One step of the loop.
+
+    Attributes
+    ----------
+    pose : tuple of 3 float
+        World pose ``(X, Y, theta)`` at which ``action`` was taken.
+    action : int
+        Motor action (``FORWARD=0, BACKWARD=1, TURN_RIGHT=2, TURN_LEFT=3``).
+    word : str
+        The behaviour being performed.
+    episode : int
+        Index of the behaviour episode in the stream (0, 1, ...).
+    t : int
+        Step index within the episode.
+    teacher : bool
+        False for an injected random (perturbation) action.
+    """
+
+    pose: tuple
+    action: int
+    word: str
+    episode: int
+    t: int
+    teacher: bool = True
+
+
+@dataclass(frozen=True)
+class EpisodeSummary:
+    """A finished behaviour episode of the loop (``Sequencer.completed_``)."""
+
+    word: str
+    episode: int
+    start_pose: tuple
+    end_pose: tuple
+    success: bool
+    steps: int
+    collisions: int
+    end_reason: str
+
+
+class Sequencer:
+    """The go -> pick -> lift loop, yielding :class:`DemoStep` s.
+
+    Parameters
+    ----------
+    seed : int, optional
+        Seeds the one generator (start poses, restarts, perturbations).
+    p_restart : float
+        Probability of a fresh random pose at the start of each cycle.
+    perturb : float
+        Per-step probability of a random, non-demonstration action.
+    start_pose : sequence of 3 floats, optional
+        World pose of the first cycle (random when omitted).
+    words : sequence of str
+        The loop order (default ``WORDS``, i.e. go, pick, lift).
+
+    Attributes
+    ----------
+    completed_ : list of EpisodeSummary
+        Episodes finished so far (includes 0-step episodes whose goal held at the start).
+    """
+
+    def __init__(self, seed=None, p_restart=0.1, perturb=0.0, start_pose=None, words=WORDS):
+        for name, p in (("p_restart", p_restart), ("perturb", perturb)):
+            if not 0.0 <= float(p) <= 1.0:
+                raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
+        words = tuple(words)
+        if not words or any(w not in WORDS for w in words):
+            raise ValueError(f"words must be a non-empty sequence of {WORDS}, got {words!r}")
+        if words[0] != "go" and "go" in words:
+            raise ValueError(f"the loop must start with 'go', got {words!r}")
+        self.seed = seed
+        self.p_restart = float(p_restart)
+        self.perturb = float(perturb)
+        self.start_pose = None if start_pose is None else validate_pose(start_pose, "start_pose")
+        self.words = words
+        self.rng_ = np.random.default_rng(seed)
+        self.arena_ = Arena()
+        self.arena_.reset(pose=self.start_pose if self.start_pose is not None
+                          else random_pose(self.rng_))
+        self.completed_ = []
+        self._word_index = -1
+        self._episode = -1
+        self._tracker = None
+        self._tables = {w: action_table(w) for w in set(words)}
+
+    def _start_next_episode(self):
+        self._word_index = (self._word_index + 1) % len(self.words)
+        word = self.words[self._word_index]
+        if self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart:
+            self.arena_.reset(pose=random_pose(self.rng_))
+        self._episode += 1
+        self._tracker = EpisodeTracker(word, self.arena_.pose_)
+        self._state = coded_state(self.arena_.pose_)
+        if self._tracker.done:  # goal already met at the start (0 steps)
+            self._record()
+
+    def _record(self):
+        tr = self._tracker
+        self.completed_.append(EpisodeSummary(
+            word=tr.word, episode=self._episode, start_pose=tr.start_pose,
+            end_pose=self.arena_.pose_, success=tr.success, steps=tr.steps,
+            collisions=tr.collisions, end_reason=tr.end_reason))
+
+    @property
+    def word(self):
+        """The behaviour currently being performed (None before the first step)."""
+        return None if self._tracker is None else self._tracker.word
+
+    def step(self):
+        """Perform one step of the loop and return it as a :class:`DemoStep`."""
+        while self._tracker is None or self._tracker.done:
+            self._start_next_episode()
+        tr = self._tracker
+        pose = self.arena_.pose_
+        if self.perturb > 0.0 and self.rng_.random() < self.perturb:
+            action, teacher = int(self.rng_.integers(4)), False
+        else:
+            action, teacher = int(self._tables[tr.word][self._state]), True
+        t = tr.steps
+        new_pose, events = self.arena_.step(action)
+        self._state = coded_state(new_pose)
+        if tr.update(new_pose, events, state=self._state):
+            self._record()
+        return DemoStep(pose=pose, action=action, word=tr.word, episode=self._episode, t=t,
+                        teacher=teacher)
+
+    def steps(self, n):
+        """Yield the next ``n`` steps of the loop (perturbation steps included)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"n must be a non-negative integer number of steps, got {n!r}")
+        for _ in range(int(n)):
+            yield self.step()
+
+
+def demonstrations(n_steps, seed=None, include_perturbations=False, **options):
+    """A stream of ``n_steps`` demonstration steps as arrays (for training the student).
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of steps returned (teacher steps only unless ``include_perturbations``).
+    seed : int, optional
+        Seeds the :class:`Sequencer`.
+    include_perturbations : bool
+        Also return the injected random steps (marked ``teacher=False``).
+    **options
+        Passed to :class:`Sequencer` (``p_restart``, ``perturb``, ``start_pose``).
+
+    Returns
+    -------
+    dict of ndarray
+        ``pose`` (n, 3) world X, Y, theta; ``action`` (n,) int; ``word`` (n,) str;
+        ``episode`` (n,) int; ``t`` (n,) int step within the episode;
+        ``teacher`` (n,) bool; ``motor_changed`` (n,) bool: the teacher's action
+        differs from that of its previous teacher step in the stream
+        (False for the first step).
+    """
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+        raise ValueError(f"n_steps must be a non-negative integer, got {n_steps!r}")
+    seq = Sequencer(seed, **options)
+    n = int(n_steps)
+    pose = np.empty((n, 3))
+    action = np.empty(n, dtype=np.int64)
+    episode = np.empty(n, dtype=np.int64)
+    t = np.empty(n, dtype=np.int64)
+    teacher = np.empty(n, dtype=bool)
+    word = np.empty(n, dtype="<U4")
+    i = 0
+    while i < n:
+        s = seq.step()
+        if not s.teacher and not include_perturbations:
+            continue
+        pose[i] = s.pose
+        action[i], episode[i], t[i], teacher[i], word[i] = s.action, s.episode, s.t, s.teacher, s.word
+        i += 1
+    motor_changed = np.zeros(n, dtype=bool)
+    # Compare each teacher step with the previous teacher step (perturbations skipped).
+    idx = np.flatnonzero(teacher)
+    if len(idx) > 1:
+        motor_changed[idx[1:]] = action[idx[1:]] != action[idx[:-1]]
+    return {"pose": pose, "action": action, "word": word, "episode": episode, "t": t,
+            "teacher": teacher, "motor_changed": motor_changed}
