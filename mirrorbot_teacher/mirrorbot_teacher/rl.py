@@ -230,7 +230,7 @@ class PickQLearner:
 
 
 def main(argv=None):
-    """``mirrorbot train-pick [--seed S] [--out FILE] [--steps N] [--robots N]``."""
+    """``mirrorbot train-pick [--seed S] [--out FILE] [--steps N] [--robots N] [--pool-size N]``."""
     parser = argparse.ArgumentParser(prog="mirrorbot train-pick", description=(
         "Train the 'pick' docking policy by tabular Q-learning over the coded state."))
     parser.add_argument("--seed", type=int, default=0)
@@ -239,9 +239,15 @@ def main(argv=None):
                         help="parallel training steps")
     parser.add_argument("--robots", type=int, default=PickQLearner().n_robots,
                         help="robots simulated in parallel")
+    parser.add_argument("--pool-size", type=int, default=PickQLearner().pool_size,
+                        help="loop start states pre-computed with the teacher's go")
     args = parser.parse_args(argv)
-    learner = PickQLearner(seed=args.seed, n_steps=args.steps, n_robots=args.robots)
-    learner.fit(progress=lambda line: print(line, file=sys.stderr, flush=True))
+    learner = PickQLearner(seed=args.seed, n_steps=args.steps, n_robots=args.robots,
+                           pool_size=args.pool_size)
+    try:
+        learner.fit(progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except ValueError as exc:
+        parser.error(str(exc))
     path = learner.save(args.out)
     last = learner.history_[-1]
     print(f"saved {path} ({path.stat().st_size / 1024:.0f} KiB): greedy success "
