@@ -1,0 +1,629 @@
+"""Fast (Numba) step-batch kernels, same signatures and semantics as ``kernels.py``.
+
+The reference kernels in :mod:`mirrorbot_student.kernels` implement the paper's
+learning rules (section 5.3, Eqs. 1 and 2, the HM transfer function and the SOM
+rule) as whole-array NumPy expressions: every step touches every weight.  The
+versions here do the same arithmetic but only where it can change anything:
+
+* **Single layer.**  The competitive code ``r^c`` is a Gaussian envelope that is
+  0 where it falls below ``trunc`` (the contract's window), so Eq. (1) only
+  changes the ``w_td`` columns and Eq. (2) only the ``w_bu`` rows under the
+  window; the non-negativity clip is then only needed there (after one full
+  clip at the first step, exactly as the reference's global clip).  ``w_bu`` is
+  kept transposed, ``(D, H)``, inside the kernel so that ``w_bu @ z`` is a sum
+  of contiguous rows (axpys, which vectorise without re-associating any sum)
+  over the *non-zero* entries of ``z`` only (exact: a zero contributes exactly
+  0).  The next step's wake activation is computed in the same sweep as this
+  step's sleep activation and patched for the few rows the sleep update changed.
+* **HM area.**  ``r^s`` is dense, so nothing can be skipped, but every update is
+  separable: row ``i`` of Eq. (1) needs only ``z~_i`` and row ``j`` of Eq. (2)
+  only ``r~_j``.  Each weight row is therefore read once per step while it sits
+  in L1 (dot product, update, clip, and the next dot product in one visit).
+* **SOM.**  The winner search is one pass over the 24x24 x 1,104 weights
+  (2.5 MB, resident in this machine's L2); the neighbourhood update only touches
+  rows under the truncated Gaussian and, in the same visit, computes those
+  rows' distances to the next input so the next search skips them.
+
+Every kernel is plain float32 arithmetic like the reference; results agree with
+it to rounding (summation order differs), see ``tests/test_kernels_fast.py``.
+
+Compilation is lazy and cached: importing this module imports only NumPy; the
+first call imports Numba and compiles (``cache=True``, so later processes load
+the machine code from ``NUMBA_CACHE_DIR`` or ``__pycache__``).  :func:`warmup`
+forces it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["train_single", "train_hm", "train_som", "warmup", "is_compiled",
+           "DEFAULT_TRUNC"]
+
+#: Suggested envelope/neighbourhood truncation: 1e-3 keeps everything within
+#: 3.7 sigma of the winner (see docs/performance.md for the study).
+DEFAULT_TRUNC = 1e-3
+
+# Only the reductions (dot products, squared distances) are allowed to be
+# re-associated so they vectorise; no finite-math or reciprocal tricks.
+_FASTMATH = {"reassoc", "contract", "nsz"}
+
+#: Smallest normal float32.  Weights and inputs below it are flushed to 0: denormal
+#: arithmetic is ~100x slower on x86 and the difference to the reference is < 1.2e-38.
+TINY = float(np.finfo(np.float32).tiny)
+
+
+# ---------------------------------------------------------------------------
+# Helpers (compiled on first use; plain Python until then)
+# ---------------------------------------------------------------------------
+
+def _window(k, rows, cols, sigma, trunc):
+    """Bounding box (r0, r1, c0, c1), inclusive, of units whose envelope can be >= trunc."""
+    kr = k // cols
+    kc = k % cols
+    if trunc <= 0.0:
+        return 0, rows - 1, 0, cols - 1
+    # exp(-d2 / (2 s^2)) >= trunc  <=>  d2 <= -2 s^2 ln(trunc); + 1e-9 guards rounding
+    rad2 = -2.0 * sigma * sigma * math.log(trunc)
+    if rad2 < 0.0:
+        rad2 = 0.0
+    rad = int(math.floor(math.sqrt(rad2) + 1e-9)) + 1   # one spare ring; exact test follows
+    r0 = max(kr - rad, 0)
+    r1 = min(kr + rad, rows - 1)
+    c0 = max(kc - rad, 0)
+    c1 = min(kc + rad, cols - 1)
+    return r0, r1, c0, c1
+
+
+def _envelope_window(k, rows, cols, sigma, trunc, idx, val):
+    """Units under the truncated envelope around ``k`` and their float32 values.
+
+    Writes the unit indices to ``idx`` and the values to ``val`` (both length >= H)
+    and returns their count.  Same arithmetic as ``kernels.envelope``: the
+    Gaussian in float64, zeroed where ``< trunc``, cast to float32, kept where
+    the float32 value is > 0.
+    """
+    r0, r1, c0, c1 = _window(k, rows, cols, sigma, trunc)
+    kr = k // cols
+    kc = k % cols
+    inv = 1.0 / (2.0 * sigma * sigma)
+    m = 0
+    for r in range(r0, r1 + 1):
+        dr = float(r - kr)
+        for c in range(c0, c1 + 1):
+            dc = float(c - kc)
+            g = math.exp(-(dr * dr + dc * dc) * inv)
+            if g < trunc:
+                continue
+            g32 = np.float32(g)
+            if g32 > 0:
+                idx[m] = r * cols + c
+                val[m] = g32
+                m += 1
+    return m
+
+
+def _blob_units(c, rows, cols, sigma, idx):
+    """Units of the binary sleep blob around ``c`` (Gaussian >= 0.5); returns the count."""
+    cr = c // cols
+    cc = c % cols
+    inv = 1.0 / (2.0 * sigma * sigma)
+    rad = int(math.floor(math.sqrt(2.0 * sigma * sigma * math.log(2.0)) + 1e-9)) + 1
+    m = 0
+    for r in range(max(cr - rad, 0), min(cr + rad, rows - 1) + 1):
+        dr = float(r - cr)
+        for q in range(max(cc - rad, 0), min(cc + rad, cols - 1) + 1):
+            dc = float(q - cc)
+            if math.exp(-(dr * dr + dc * dc) * inv) >= 0.5:
+                idx[m] = r * cols + q
+                m += 1
+    return m
+
+
+def _argmax_first(x):
+    best = 0
+    bv = x[0]
+    for j in range(1, x.shape[0]):
+        if x[j] > bv:
+            bv = x[j]
+            best = j
+    return best
+
+
+# ---------------------------------------------------------------------------
+# Single layer (Fig. 5a)
+# ---------------------------------------------------------------------------
+
+def _envelope_table(rows, cols, sigma, trunc):
+    """``G[dr, dc]``: the float32 envelope at grid offset (dr, dc), 0 where truncated.
+
+    Same arithmetic as ``kernels.envelope`` (float64 Gaussian, ``< trunc`` -> 0, cast).
+    """
+    G = np.zeros((rows, cols), np.float32)
+    inv = 1.0 / (2.0 * sigma * sigma)
+    for dr in range(rows):
+        for dc in range(cols):
+            g = math.exp(-float(dr * dr + dc * dc) * inv)
+            if g >= trunc:
+                G[dr, dc] = np.float32(g)
+    return G
+
+
+def _table_window(k, rows, cols, G, idx, val):
+    """Units with a non-zero envelope around ``k`` (from table ``G``); returns the count."""
+    kr = k // cols
+    kc = k % cols
+    m = 0
+    for r in range(rows):
+        dr = abs(r - kr)
+        if G[dr, 0] == 0:
+            continue                      # the envelope decreases with |dr|: row empty
+        for c in range(cols):
+            g = G[dr, abs(c - kc)]
+            if g > 0:
+                idx[m] = r * cols + c
+                val[m] = g
+                m += 1
+    return m
+
+
+def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
+                   sigma_wake, sigma_sleep, trunc, wake_w, sleep_w):
+    H, D = w_bu.shape
+    T = Z.shape[0]
+    if T == 0:
+        return
+    tiny = np.float32(TINY)
+    G = _envelope_table(rows, cols, sigma_wake, trunc)
+    wt = np.ascontiguousarray(w_td.T)          # (H, D): column j of W^td is row j here
+    x = np.zeros(H, np.float32)                # wake activation r^l = W^bu z of this step
+    xs = np.zeros(H, np.float32)               # sleep activation W^bu z_r
+    xn = np.zeros(H, np.float32)               # next step's wake activation
+    zr = np.zeros(D, np.float32)
+    e = np.zeros(D, np.float32)
+    win = np.empty(H, np.int64)
+    gv = np.empty(H, np.float32)
+    bidx = np.empty(H, np.int64)
+    for j in range(H):
+        s = np.float32(0.0)
+        for i in range(D):
+            s += w_bu[j, i] * Z[0, i]
+        x[j] = s
+
+    for t in range(T):
+        # ---- wake: winner, envelope r^c, z~ = W^td r^c, Eq. (1) on the window ----
+        k = _argmax_first(x)
+        nw = _table_window(k, rows, cols, G, win, gv)
+        et = np.float32(eta[t])
+        e[:] = 0
+        for q in range(nw):
+            g = gv[q]
+            j = win[q]
+            for i in range(D):
+                e[i] += g * wt[j, i]
+        for i in range(D):
+            e[i] = et * (Z[t, i] - e[i])
+        for q in range(nw):
+            g = gv[q]
+            j = win[q]
+            for i in range(D):
+                v = wt[j, i] + e[i] * g                              # Eq. (1)
+                wt[j, i] = v if v >= tiny else np.float32(0.0)
+        if t == 0:                          # the reference clips all of W^td every step
+            for j in range(H):
+                for i in range(D):
+                    if not wt[j, i] >= tiny:
+                        wt[j, i] = 0
+        # ---- sleep: z_r = W^td r^r from the binary blob (W^td just updated) ----
+        nb = _blob_units(sleep_centre[t], rows, cols, sigma_sleep, bidx)
+        zr[:] = 0
+        for q in range(nb):
+            j = bidx[q]
+            for i in range(D):
+                zr[i] += wt[j, i]
+        # W^bu z_r for this step and W^bu z for the next one in one sweep over W^bu
+        tn = t + 1 if t + 1 < T else t
+        for j in range(H):
+            s1 = np.float32(0.0)
+            s2 = np.float32(0.0)
+            for i in range(D):
+                wv = w_bu[j, i]
+                s1 += wv * zr[i]
+                s2 += wv * Z[tn, i]
+            xs[j] = s1
+            xn[j] = s2
+        k2 = _argmax_first(xs)
+        ns = _table_window(k2, rows, cols, G, win, gv)
+        ep = np.float32(eps[t])
+        # Eq. (2) on the window rows of W^bu, clip, unit length; patch the next wake
+        for q in range(ns):
+            j = win[q]
+            a = ep * gv[q]
+            nrm = np.float32(0.0)
+            for i in range(D):
+                v = w_bu[j, i]
+                v = v + a * (zr[i] - v)                              # Eq. (2)
+                v = v if v >= tiny else np.float32(0.0)
+                w_bu[j, i] = v
+                nrm += v * v
+            nrm = np.float32(math.sqrt(nrm))
+            if nrm < np.float32(1e-12):
+                nrm = np.float32(1e-12)
+            s2 = np.float32(0.0)
+            for i in range(D):
+                v = w_bu[j, i] / nrm
+                v = v if v >= tiny else np.float32(0.0)
+                w_bu[j, i] = v
+                s2 += v * Z[tn, i]
+            xn[j] = s2
+        if t == 0:
+            # The reference clips all of W^bu every step; only the first step can find a
+            # negative weight outside the window.  If it does, redo the next wake fully.
+            clipped = False
+            for j in range(H):
+                for i in range(D):
+                    if not w_bu[j, i] >= tiny and w_bu[j, i] != 0:
+                        w_bu[j, i] = 0
+                        clipped = True
+            if clipped:
+                for j in range(H):
+                    s2 = np.float32(0.0)
+                    for i in range(D):
+                        s2 += w_bu[j, i] * Z[tn, i]
+                    xn[j] = s2
+        wake_w[t] = k
+        sleep_w[t] = k2
+        x, xn = xn, x
+    w_td[:, :] = wt.T
+
+
+# ---------------------------------------------------------------------------
+# HM area (Fig. 5b, lower layer)
+# ---------------------------------------------------------------------------
+
+def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
+               beta, n, decay, sigma_sleep, mean_rs):
+    H, D = w_bu.shape
+    T = Z.shape[0]
+    if T == 0:
+        return
+    lnn = math.log(n)
+    tiny = np.float32(TINY)
+    dec = np.float32(decay)
+    x = np.zeros(H, np.float32)
+    rs = np.zeros(H, np.float32)
+    zr = np.zeros(D, np.float32)
+    bidx = np.empty(H, np.int64)
+    for j in range(H):
+        s = np.float32(0.0)
+        for i in range(D):
+            s += w_bu[j, i] * Z[0, i]
+        x[j] = s
+    for t in range(T):
+        # ---- wake: r^s = transfer(W^bu z), then Eq. (1) + decay, row by row ----
+        tot = 0.0
+        for j in range(H):
+            r = np.float32(1.0 / (1.0 + math.exp(lnn - beta * float(x[j]))))
+            rs[j] = r
+            tot += r
+        mean_rs[t] = tot / H
+        et = np.float32(eta[t])
+        nb = _blob_units(sleep_centre[t], rows, cols, sigma_sleep, bidx)
+        for i in range(D):
+            s = np.float32(0.0)
+            for j in range(H):
+                s += w_td[i, j] * rs[j]
+            e = Z[t, i] - s                                         # z_i - z~_i
+            for j in range(H):
+                v = w_td[i, j] + et * (e * rs[j] - dec * w_td[i, j])  # Eq. (1)
+                w_td[i, j] = v if v >= tiny else np.float32(0.0)
+            s = np.float32(0.0)
+            for q in range(nb):                                     # z_r = W^td r^r
+                s += w_td[i, bidx[q]]
+            zr[i] = s
+        # ---- sleep: r~ = transfer(W^bu z_r), Eq. (2) + decay, next wake dot ----
+        ep = np.float32(eps[t])
+        tn = t + 1 if t + 1 < T else t
+        for j in range(H):
+            s = np.float32(0.0)
+            for i in range(D):
+                s += w_bu[j, i] * zr[i]
+            rt = np.float32(1.0 / (1.0 + math.exp(lnn - beta * float(s))))
+            s2 = np.float32(0.0)
+            for i in range(D):
+                wv = w_bu[j, i]
+                v = wv + ep * (rt * (zr[i] - wv) - dec * wv)        # Eq. (2)
+                v = v if v >= tiny else np.float32(0.0)
+                w_bu[j, i] = v
+                s2 += v * Z[tn, i]
+            x[j] = s2
+
+
+# ---------------------------------------------------------------------------
+# SOM (Fig. 5b, upper layer)
+# ---------------------------------------------------------------------------
+
+def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, out):
+    K, D = w.shape
+    T = I.shape[0]
+    tiny = np.float32(TINY)
+    dist = np.empty(K, np.float32)
+    done = np.zeros(K, np.bool_)             # distance to I[t] already known
+    win = np.empty(K, np.int64)
+    gv = np.empty(K, np.float32)
+    for t in range(T):
+        for k in range(K):
+            if done[k]:
+                done[k] = False
+                continue
+            s = np.float32(0.0)
+            for i in range(D):
+                d = w[k, i] - I[t, i]
+                s += d * d
+            dist[k] = s
+        best = 0
+        bv = dist[0]
+        for k in range(1, K):
+            if dist[k] < bv:
+                bv = dist[k]
+                best = k
+        out[t] = best
+        nw = _envelope_window(best, rows, cols, sigma[t], trunc, win, gv)
+        a = np.float32(alpha[t])
+        has_next = t + 1 < T
+        for q in range(nw):
+            k = win[q]
+            g = a * gv[q]
+            s = np.float32(0.0)
+            if has_next:
+                for i in range(D):
+                    v = w[k, i] + g * (I[t, i] - w[k, i])
+                    v = v if abs(v) >= tiny else np.float32(0.0)
+                    w[k, i] = v
+                    d = v - I[t + 1, i]
+                    s += d * d
+                dist[k] = s
+                done[k] = True
+            else:
+                for i in range(D):
+                    v = w[k, i] + g * (I[t, i] - w[k, i])
+                    w[k, i] = v if abs(v) >= tiny else np.float32(0.0)
+
+
+# ---------------------------------------------------------------------------
+# Lazy compilation
+# ---------------------------------------------------------------------------
+
+_HELPERS = ("_window", "_envelope_window", "_blob_units", "_argmax_first",
+            "_envelope_table", "_table_window")
+_KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
+_JIT = {}
+
+
+def _compiled(name):
+    """The Numba dispatcher of kernel ``name``, created on first use (disk-cached)."""
+    if not _JIT:
+        import numba
+        g = globals()
+        # Rebind helper names to their dispatchers so the kernels call compiled code.
+        for h in _HELPERS:
+            if not hasattr(g[h], "py_func"):
+                g[h] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)(g[h])
+        for kname in _KERNELS:
+            _JIT[kname] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)(g[kname])
+    return _JIT[name]
+
+
+def is_compiled():
+    """True once every kernel has a compiled (or cache-loaded) specialisation."""
+    return bool(_JIT) and all(len(d.signatures) > 0 for d in _JIT.values())
+
+
+def warmup():
+    """Compile (or load from the disk cache) all kernels with tiny inputs; returns seconds."""
+    import time
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    H, D = 6, 5
+    w_bu = rng.random((H, D), dtype=np.float32)
+    w_td = rng.random((D, H), dtype=np.float32)
+    Z = rng.random((3, D), dtype=np.float32)
+    r = np.full(3, 0.01, np.float32)
+    c = np.zeros(3, np.int64)
+    train_single(w_bu, w_td, Z, r, r, c, (2, 3), 1.0, 1.0, DEFAULT_TRUNC)
+    train_hm(w_bu, w_td, Z, r, r, c, (2, 3), 2.0, 64.0, 0.015, 1.0)
+    train_som(w_bu, Z, r, np.ones(3, np.float32), (2, 3), DEFAULT_TRUNC)
+    return time.perf_counter() - t0
+
+
+# ---------------------------------------------------------------------------
+# Public API (validation, then the compiled kernel)
+# ---------------------------------------------------------------------------
+
+def _inputs(name, X, D):
+    """C-contiguous float32 copy-if-needed of the (T, D) inputs with denormals flushed to 0."""
+    X = np.asarray(X)
+    if X.ndim != 2 or X.shape[1] != D:
+        raise ValueError(f"{name} must have shape (T, {D}), got {X.shape}")
+    X = np.ascontiguousarray(X, dtype=np.float32)
+    if not np.all(np.isfinite(X)):
+        raise ValueError(f"{name} must be finite (found NaN or inf)")
+    small = (X != 0) & (np.abs(X) < TINY)
+    if small.any():
+        X = np.where(small, np.float32(0.0), X)
+    return X
+
+
+def _weights(name, a, shape=None):
+    if not isinstance(a, np.ndarray) or a.dtype != np.float32 or a.ndim != 2:
+        raise ValueError(f"{name} must be a 2-D float32 ndarray (updated in place), got "
+                         f"{type(a).__name__} {getattr(a, 'dtype', '')} {np.shape(a)}")
+    if not a.flags.c_contiguous or not a.flags.writeable:
+        raise ValueError(f"{name} must be C-contiguous and writeable (it is updated in place)")
+    if shape is not None and a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    return a
+
+
+def _grid(grid_shape, H, what):
+    try:
+        rows, cols = (int(v) for v in grid_shape)
+    except (TypeError, ValueError):
+        raise ValueError(f"grid_shape must be (rows, cols), got {grid_shape!r}") from None
+    if rows <= 0 or cols <= 0 or rows * cols != H:
+        raise ValueError(f"grid_shape {tuple(grid_shape)} does not hold {H} {what}")
+    return rows, cols
+
+
+def _per_step(name, a, T, dtype=np.float32):
+    a = np.ascontiguousarray(a, dtype=dtype)
+    if a.shape != (T,):
+        raise ValueError(f"{name} must have shape ({T},), got {a.shape}")
+    return a
+
+
+def _positive(name, v):
+    v = float(v)
+    if not v > 0 or not math.isfinite(v):
+        raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+    return v
+
+
+def _trunc(trunc):
+    trunc = float(trunc)
+    if not 0.0 <= trunc < 1.0:
+        raise ValueError(f"trunc must be in [0, 1), got {trunc!r}")
+    return trunc
+
+
+def _common(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape):
+    _weights("w_bu", w_bu)
+    H, D = w_bu.shape
+    _weights("w_td", w_td, (D, H))
+    Z = _inputs("Z", Z, D)
+    T = Z.shape[0]
+    eta = _per_step("eta", eta, T)
+    eps = _per_step("eps", eps, T)
+    sc = _per_step("sleep_centre", sleep_centre, T, np.int64)
+    if T and (sc.min() < 0 or sc.max() >= H):
+        raise ValueError(f"sleep_centre values must be unit indices in [0, {H}), got "
+                         f"[{sc.min()}, {sc.max()}]")
+    rows, cols = _grid(grid_shape, H, "hidden units")
+    return Z, eta, eps, sc, rows, cols, T
+
+
+def train_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape,
+                 sigma_wake, sigma_sleep, trunc):
+    """Wake-sleep training of the single-layer model (Fig. 5a), T steps (fast).
+
+    Same contract as :func:`mirrorbot_student.kernels.train_single`.
+
+    Parameters
+    ----------
+    w_bu : ndarray float32, shape (H, D), C-contiguous
+        Bottom-up weights, updated in place (window rows kept at unit length).
+    w_td : ndarray float32, shape (D, H), C-contiguous
+        Top-down weights, updated in place.
+    Z : ndarray float32, shape (T, D)
+        Inputs ``z = [vision | motor | language]``.
+    eta, eps : ndarray, shape (T,)
+        Per-step wake / sleep rates (schedule and motor-change boost applied).
+    sleep_centre : ndarray int64, shape (T,)
+        Centre unit of each step's sleep blob.
+    grid_shape : (rows, cols)
+    sigma_wake, sigma_sleep : float
+        Widths of the wake envelope and the sleep blob, in grid units.
+    trunc : float in [0, 1)
+        Envelope values below this are 0 (0 = no truncation, whole grid).
+
+    Returns
+    -------
+    wake_winner, sleep_winner : ndarray int64, shape (T,)
+    """
+    Z, eta, eps, sc, rows, cols, T = _common(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
+    sw = _positive("sigma_wake", sigma_wake)
+    ss = _positive("sigma_sleep", sigma_sleep)
+    tr = _trunc(trunc)
+    wake_w = np.empty(T, np.int64)
+    sleep_w = np.empty(T, np.int64)
+    _compiled("_single_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, sw, ss, tr,
+                                wake_w, sleep_w)
+    return wake_w, sleep_w
+
+
+def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep):
+    """Wake-sleep training of the HM area (Fig. 5b), T steps (fast).
+
+    Same contract as :func:`mirrorbot_student.kernels.train_hm`: transfer
+    ``r_s = e^{beta r_l} / (e^{beta r_l} + n)``, Eqs. (1) and (2) with the weight
+    decay ``-decay * w`` inside the rate products, non-negative weights.
+
+    Parameters
+    ----------
+    w_bu : ndarray float32, shape (H, D);  w_td : ndarray float32, shape (D, H)
+        Updated in place.
+    Z : ndarray float32, shape (T, D)
+    eta, eps : ndarray, shape (T,)
+    sleep_centre : ndarray int64, shape (T,)
+    grid_shape : (rows, cols)
+    beta, n : float
+        Transfer slope and sparseness (2 and 64 in the paper).
+    decay : float
+        Weight-decay coefficient (0.015 in the paper).
+    sigma_sleep : float
+
+    Returns
+    -------
+    ndarray float64, shape (T,)
+        Mean wake activation ``r_s`` of each step.
+    """
+    Z, eta, eps, sc, rows, cols, T = _common(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
+    beta = float(beta)
+    if not math.isfinite(beta):
+        raise ValueError(f"beta must be finite, got {beta!r}")
+    n = _positive("n", n)
+    decay = float(decay)
+    if not (decay >= 0 and math.isfinite(decay)):
+        raise ValueError(f"decay must be a non-negative finite number, got {decay!r}")
+    ss = _positive("sigma_sleep", sigma_sleep)
+    mean_rs = np.empty(T, np.float64)
+    _compiled("_hm_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, beta, n, decay, ss,
+                            mean_rs)
+    return mean_rs
+
+
+def train_som(w, I, alpha, sigma, grid_shape, trunc):
+    """Kohonen SOM training, T steps (fast).
+
+    Same contract as :func:`mirrorbot_student.kernels.train_som`:
+    ``k' = argmin_k ||w_k - i||`` (first on ties),
+    ``T_k = exp(-d2(k, k') / (2 sigma^2))`` (0 where ``< trunc``),
+    ``w_k += alpha T_k (i - w_k)``.
+
+    Parameters
+    ----------
+    w : ndarray float32, shape (K, D), C-contiguous
+        SOM weights, updated in place.
+    I : ndarray float32, shape (T, D)
+    alpha, sigma : ndarray, shape (T,)
+    grid_shape : (rows, cols)
+    trunc : float in [0, 1)
+
+    Returns
+    -------
+    ndarray int64, shape (T,)
+    """
+    _weights("w", w)
+    K, D = w.shape
+    I = _inputs("I", I, D)
+    T = I.shape[0]
+    alpha = _per_step("alpha", alpha, T, np.float64)
+    sigma = _per_step("sigma", sigma, T, np.float64)
+    if T and not (sigma.min() > 0):
+        raise ValueError(f"sigma must be positive at every step, got min {sigma.min()!r}")
+    rows, cols = _grid(grid_shape, K, "SOM units")
+    tr = _trunc(trunc)
+    out = np.empty(T, np.int64)
+    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, out)
+    return out
