@@ -107,7 +107,7 @@ def _vision_scalar(x, y, phi):
     return np.exp(out, out=out)
 
 
-def vision_code(x, y, phi):
+def vision_code(x, y, phi, *, out=None):
     """High-level vision code of a perceptual pose (paper section 5.2).
 
     Parameters
@@ -118,6 +118,8 @@ def vision_code(x, y, phi):
         Lateral offset from the table, metres, + right, in [-1, 1].
     phi : float or ndarray, shape (N,)
         Heading relative to facing the front wall, degrees (any value; wrapped).
+    out : ndarray of float32, shape (N, 96), optional
+        Write the codes of array input here (e.g. the vision slice of a ``z`` batch).
 
     Returns
     -------
@@ -147,7 +149,10 @@ def vision_code(x, y, phi):
     if xa.ndim == 0:
         return _vision_scalar(float(xa), float(ya), float(pa))
     n = xa.shape[0]
-    out = np.empty((n, VISION_SIZE), dtype=np.float32)
+    if out is None:
+        out = np.empty((n, VISION_SIZE), dtype=np.float32)
+    elif out.shape != (n, VISION_SIZE) or out.dtype != np.float32:
+        raise ValueError(f"out must be a float32 array of shape ({n}, 96), got {out.dtype} {out.shape}")
     k = np.float32(-0.5 / VISION_SIGMA**2)
     for s in range(0, n, _CHUNK):
         e = min(n, s + _CHUNK)
@@ -162,13 +167,16 @@ def vision_code(x, y, phi):
     return out
 
 
-def vision_code_world(pose):
+def vision_code_world(pose, *, out=None):
     """Vision code of a world pose ``(X, Y, theta)`` (or an array of them).
 
     Parameters
     ----------
     pose : sequence of 3 floats or ndarray, shape (N, 3)
         World-frame pose(s): X, Y in metres, theta in radians CCW from +X.
+
+    out : ndarray of float32, shape (N, 96), optional
+        Destination for an (N, 3) input.
 
     Returns
     -------
@@ -187,7 +195,7 @@ def vision_code_world(pose):
         # world_to_perceived, inlined: x = HALF - Y, y = X, phi = theta - 90 deg
         return vision_code(frame.HALF - Y, X, math.degrees(theta) - 90.0)
     x, y, phi = frame.world_to_perceived(p[:, 0], p[:, 1], p[:, 2])
-    return vision_code(x, y, phi)
+    return vision_code(x, y, phi, out=out)
 
 
 _EYE4 = np.eye(MOTOR_SIZE, dtype=np.float32)
@@ -256,14 +264,32 @@ def language_code(word):
     return _language_code_cached(normalise_word(word))
 
 
-def language_codes(words):
-    """Language codes of many words, shape (N, 80) float32 (each distinct word coded once)."""
+def language_codes(words, *, out=None):
+    """Language codes of many words (each distinct word coded once).
+
+    Parameters
+    ----------
+    words : sequence of str, shape (N,)
+    out : ndarray of float32, shape (N, 80), optional
+        Destination (e.g. the language slice of a ``z`` batch).
+
+    Returns
+    -------
+    ndarray of float32, shape (N, 80)
+    """
     words = np.asarray(words)
     if words.ndim != 1:
         raise ValueError(f"words must be a 1-D sequence of strings, got shape {words.shape}")
+    n = words.shape[0]
+    if out is None:
+        out = np.empty((n, LANGUAGE_SIZE), dtype=np.float32)
+    elif out.shape != (n, LANGUAGE_SIZE):
+        raise ValueError(f"out must have shape ({n}, 80), got {out.shape}")
     uniq, inv = np.unique(words, return_inverse=True)
-    table = np.stack([language_code(str(w)) for w in uniq]) if len(uniq) else np.zeros((0, LANGUAGE_SIZE), np.float32)
-    return table[inv.reshape(-1)]
+    inv = inv.reshape(-1)
+    for k, w in enumerate(uniq):  # a few distinct words: one masked fill each
+        out[inv == k] = language_code(str(w))
+    return out
 
 
 def encode(pose, action, word):
@@ -281,14 +307,16 @@ def encode(pose, action, word):
     ndarray of float32, shape (180,) or (N, 180)
         ``[vision | motor | language]`` as :data:`VISION`, :data:`MOTOR`, :data:`LANGUAGE`.
     """
-    v = vision_code_world(pose)
-    if v.ndim == 1:
-        return np.concatenate([v, motor_code(action), language_code(word)])
-    n = v.shape[0]
+    p = np.asarray(pose, dtype=np.float64)
+    if p.ndim == 1:
+        return np.concatenate([vision_code_world(p), motor_code(action), language_code(word)])
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"pose must be (X, Y, theta) or an (N, 3) array, got shape {p.shape}")
+    n = p.shape[0]
     z = np.empty((n, INPUT_SIZE), dtype=np.float32)
-    z[:, VISION] = v
+    vision_code_world(pose, out=z[:, VISION])
     z[:, MOTOR] = motor_code(np.broadcast_to(action, (n,)))
-    z[:, LANGUAGE] = language_codes(np.broadcast_to(np.asarray(word), (n,)))
+    language_codes(np.broadcast_to(np.asarray(word), (n,)), out=z[:, LANGUAGE])
     return z
 
 
