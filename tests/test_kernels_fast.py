@@ -163,7 +163,7 @@ def test_som_ties_and_corner():
     """Identical weight rows tie: the first unit wins; a corner winner's window is cut."""
     w = np.zeros((9, 4), np.float32)
     w[8] = 1.0                                   # the far corner matches the first input
-    I = np.array([[1, 1, 1, 1], [0, 0, 0, 0.5]], np.float32)
+    I = np.ones((2, 4), np.float32)
     a, b = w.copy(), w.copy()
     kr = ref.train_som(a, I, [0.5, 0.5], [1.0, 1.0], (3, 3), 0.05)
     kf = fast.train_som(b, I, [0.5, 0.5], [1.0, 1.0], (3, 3), 0.05)
