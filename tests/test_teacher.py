@@ -261,3 +261,27 @@ def test_arena_used_by_run_episode_matches_a_manual_rollout():
         assert a == teacher_action("pick", pose)
         pose, _ = arena.step(int(a))
         assert pose == pytest.approx(tuple(expected))
+
+
+def test_sequencer_fast_scalar_model_matches_the_arena():
+    from mirrorbot_sim.arena import step_world
+    from mirrorbot_teacher.sequencer import fast_coded_state, fast_docked, fast_step
+
+    rng = np.random.default_rng(12)
+    P = np.array([random_pose(rng) for _ in range(3000)])
+    P[:1000, :2] = np.clip(P[:1000, :2] * 1.2, -LIMIT, LIMIT)  # many on or near the walls
+    A = rng.integers(4, size=len(P))
+    nX, nY, nth, col = step_world(P[:, 0], P[:, 1], P[:, 2], A)
+    for i in range(len(P)):
+        fX, fY, fth, fcol = fast_step(*P[i], int(A[i]))
+        assert (fX, fY, fth) == pytest.approx((nX[i], nY[i], nth[i]), abs=1e-12)
+        assert fcol == col[i]
+        assert fast_coded_state(*P[i]) == coded_state(P[i])
+        assert fast_docked(*P[i]) == docked(*world_to_perceived(*P[i]))
+    # Replaying the loop's actions in an Arena gives the loop's poses.
+    steps = list(Sequencer(seed=1, p_restart=0.0).steps(300))
+    arena = Arena()
+    arena.reset(pose=steps[0].pose)
+    for s, nxt in zip(steps, steps[1:]):
+        pose, _ = arena.step(s.action)
+        assert pose == pytest.approx(nxt.pose, abs=1e-12)

@@ -22,16 +22,71 @@ Options
 
 One ``np.random.Generator`` (from ``seed``) makes every draw, so a seed fixes
 the whole stream.
+
+Speed: the loop produces the student's ~500k training steps, so one step is
+done in plain-float Python (:func:`fast_step`, :func:`fast_coded_state`), the
+same arithmetic in the same order as :func:`mirrorbot_sim.arena.step_world` and
+:func:`mirrorbot_sim.frame.perceived_bins` (tests check they agree); about 4x
+faster than going through ``Arena.step`` with one-element arrays.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from mirrorbot_sim.arena import Arena, random_pose, validate_pose
+from mirrorbot_sim.arena import (
+    DOCK_MAX_PHI, DOCK_MAX_X, DOCK_MAX_Y, Events, random_pose, validate_action, validate_pose,
+)
+from mirrorbot_sim.frame import (
+    BACKWARD, FORWARD, HALF, LIMIT, N_PHI, N_X, N_Y, STEP_LENGTH, TURN_DEG, TURN_LEFT,
+    TURN_RIGHT, X_CENTRES, Y_CENTRES,
+)
 
-from .behaviours import WORDS, EpisodeTracker, action_table, coded_state
+from .behaviours import WORDS, EpisodeTracker, action_table
+
+_X0, _DX = float(X_CENTRES[0]), float(X_CENTRES[1] - X_CENTRES[0])
+_Y0, _DY = float(Y_CENTRES[0]), float(Y_CENTRES[1] - Y_CENTRES[0])
+_TURN = math.radians(TURN_DEG)
+_TWO_PI = 2 * math.pi
+
+
+def _wrap(a):
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def fast_step(X, Y, theta, action):
+    """Scalar :func:`mirrorbot_sim.arena.step_world`: ``(X, Y, theta, collided)``."""
+    sign = 1.0 if action == FORWARD else (-1.0 if action == BACKWARD else 0.0)
+    nX = X + sign * STEP_LENGTH * math.cos(theta)
+    nY = Y + sign * STEP_LENGTH * math.sin(theta)
+    collided = abs(nX) > LIMIT or abs(nY) > LIMIT
+    nX = min(max(nX, -LIMIT), LIMIT)
+    nY = min(max(nY, -LIMIT), LIMIT)
+    turn = 1.0 if action == TURN_LEFT else (-1.0 if action == TURN_RIGHT else 0.0)
+    nth = (theta + turn * _TURN + math.pi) % _TWO_PI - math.pi
+    return nX, nY, nth, collided
+
+
+def fast_perceived(X, Y, theta):
+    """Scalar :func:`mirrorbot_sim.frame.world_to_perceived`."""
+    return HALF - Y, X, _wrap(math.degrees(theta) - 90.0)
+
+
+def fast_coded_state(X, Y, theta):
+    """Scalar :func:`mirrorbot_teacher.behaviours.coded_state` (no validation)."""
+    x, y, phi = fast_perceived(X, Y, theta)
+    ix = min(max(round((x - _X0) / _DX), 0), N_X - 1)
+    iy = min(max(round((y - _Y0) / _DY), 0), N_Y - 1)
+    iphi = round((_wrap(phi) + 180.0) / TURN_DEG) % N_PHI
+    return ix, iy, iphi
+
+
+def fast_docked(X, Y, theta):
+    """Scalar :func:`mirrorbot_sim.arena.docked` of a world pose."""
+    x, y, phi = fast_perceived(X, Y, theta)
+    return x <= DOCK_MAX_X and abs(y) <= DOCK_MAX_Y and abs(phi) <= DOCK_MAX_PHI
 
 
 @dataclass(frozen=True)
@@ -94,6 +149,8 @@ class Sequencer:
 
     Attributes
     ----------
+    pose_ : tuple of 3 float
+        The robot's current world pose.
     completed_ : list of EpisodeSummary
         Episodes finished so far (includes 0-step episodes whose goal held at the start).
     """
@@ -113,9 +170,7 @@ class Sequencer:
         self.start_pose = None if start_pose is None else validate_pose(start_pose, "start_pose")
         self.words = words
         self.rng_ = np.random.default_rng(seed)
-        self.arena_ = Arena()
-        self.arena_.reset(pose=self.start_pose if self.start_pose is not None
-                          else random_pose(self.rng_))
+        self.pose_ = self.start_pose if self.start_pose is not None else random_pose(self.rng_)
         self.completed_ = []
         self._word_index = -1
         self._episode = -1
@@ -126,10 +181,10 @@ class Sequencer:
         self._word_index = (self._word_index + 1) % len(self.words)
         word = self.words[self._word_index]
         if self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart:
-            self.arena_.reset(pose=random_pose(self.rng_))
+            self.pose_ = random_pose(self.rng_)
         self._episode += 1
-        self._tracker = EpisodeTracker(word, self.arena_.pose_)
-        self._state = coded_state(self.arena_.pose_)
+        self._tracker = EpisodeTracker(word, self.pose_)
+        self._state = fast_coded_state(*self.pose_)
         if self._tracker.done:  # goal already met at the start (0 steps)
             self._record()
 
@@ -137,7 +192,7 @@ class Sequencer:
         tr = self._tracker
         self.completed_.append(EpisodeSummary(
             word=tr.word, episode=self._episode, start_pose=tr.start_pose,
-            end_pose=self.arena_.pose_, success=tr.success, steps=tr.steps,
+            end_pose=self.pose_, success=tr.success, steps=tr.steps,
             collisions=tr.collisions, end_reason=tr.end_reason))
 
     @property
@@ -150,15 +205,17 @@ class Sequencer:
         while self._tracker is None or self._tracker.done:
             self._start_next_episode()
         tr = self._tracker
-        pose = self.arena_.pose_
+        pose = self.pose_
         if self.perturb > 0.0 and self.rng_.random() < self.perturb:
             action, teacher = int(self.rng_.integers(4)), False
         else:
             action, teacher = int(self._tables[tr.word][self._state]), True
         t = tr.steps
-        new_pose, events = self.arena_.step(action)
-        self._state = coded_state(new_pose)
-        if tr.update(new_pose, events, state=self._state):
+        X, Y, th, collided = fast_step(*pose, validate_action(action))
+        self.pose_ = (X, Y, th)
+        self._state = fast_coded_state(X, Y, th)
+        events = Events(collision=collided, target_reached=fast_docked(X, Y, th))
+        if tr.update(self.pose_, events, state=self._state):
             self._record()
         return DemoStep(pose=pose, action=action, word=tr.word, episode=self._episode, t=t,
                         teacher=teacher)
