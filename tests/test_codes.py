@@ -339,3 +339,36 @@ def test_importing_codes_does_not_load_the_dictionary():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=REPO)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "0"
+
+
+def test_arpabet_mapping_rules():
+    to = phonemes.arpabet_to_phonemes
+    assert to(["HH", "ER1", "IY0"], "hurry") == ["h", "ɜː", "r", "ɪ"]     # linking r, final IY0 -> ɪ
+    assert to(["B", "ER1", "D"], "bird") == ["b", "ɜː", "d"]             # no r before a consonant
+    assert to(["F", "AA1", "DH", "ER0"], "father") == ["f", "ɑː", "ð", "ə"]
+    assert to(["D", "AO1", "G"], "dog") == ["d", "ɒ", "g"]
+    assert to(["L", "AO1"], "law") == ["l", "ɔː"]
+    assert to(["K", "AH1", "P"], "cup") == ["k", "ʌ", "p"]
+    assert to(["L", "EH1", "M", "AH0", "N"], "lemon")[-2:] == ["ə", "n"]  # no syllabic n after m
+    assert to(["HH", "EH1", "R"], "hair") == ["h", "eə"]
+    assert to(["V", "EH1", "R", "IY0"], "very") == ["v", "e", "r", "ɪ"]   # r before a vowel stays
+    with pytest.raises(ValueError, match="unknown ARPAbet symbol 'QQ'"):
+        to(["QQ"])
+    for arpa in phonemes.BUILTIN_PRONUNCIATIONS.values():  # every output is a table phoneme
+        for ph in to(arpa.split()):
+            phonemes.phoneme_pattern(ph)
+    with pytest.raises(ValueError, match="unknown phoneme"):
+        phonemes.phoneme_pattern("x")
+
+
+def test_batch_codes_write_into_out():
+    z = np.full((3, codes.INPUT_SIZE), -1.0, dtype=np.float32)
+    pose = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 1.0], [-0.5, -0.9, 3.0]])
+    res = codes.vision_code_world(pose, out=z[:, codes.VISION])
+    assert np.shares_memory(res, z)
+    np.testing.assert_allclose(z[:, codes.VISION], codes.vision_code_world(pose))
+    codes.language_codes(["go", "lift", "go"], out=z[:, codes.LANGUAGE])
+    assert np.array_equal(z[2, codes.LANGUAGE], codes.language_code("go"))
+    assert np.all(z[:, codes.MOTOR] == -1.0)  # untouched
+    with pytest.raises(ValueError, match="out must"):
+        codes.vision_code_world(pose, out=np.zeros((2, 96), np.float32))
