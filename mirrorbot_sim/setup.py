@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
     description='MirrorBot arena simulator: the square arena with the table, robots' poses, clock and markers.',

@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
     description='MirrorBot teacher: the go, pick (reinforcement-learned docking) and lift behaviours, and the language instructor.',

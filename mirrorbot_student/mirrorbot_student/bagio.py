@@ -65,11 +65,14 @@ CONTRACT_TOPICS = {**TEACHER_TOPICS, **STUDENT_TOPICS}
 #: The three topics paired into one training step by equal header.stamp.
 STEP_TOPICS = {"/teacher/pose": POSE_TYPE, "/teacher/cmd_vel": TWIST_TYPE,
                "/teacher/behaviour": MARKER_TYPE}
+#: Announces the end of a behaviour run (numbers the episodes of a bag).
+DONE_TOPIC = "/teacher/behaviour_done"
 
 #: RMW_DURATION_INFINITE as rosbag2 writes it for unset deadline/lifespan/lease.
 INFINITE = (9223372036, 854775807)
 PARTIAL_SUFFIX = ".partial"
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
+_MSG_HEAD = struct.Struct("<BQHIQQ")
 
 
 class BagError(ValueError):
@@ -134,7 +137,7 @@ def _storage_class():
     from rosbags.rosbag2.storage_mcap import McapWriter
 
     class _Storage(McapWriter):
-        def __init__(self, path, compression, *, filename, chunk_seconds, level):
+        def __init__(self, path, compression, *, filename, chunk_seconds, level, chunk_bytes):
             super().__init__(path, compression)
             # rosbag2 names the file '<bag>_0.mcap' after the final directory, not the
             # '.partial' one we write into; the open handle survives the rename.
@@ -145,6 +148,7 @@ def _storage_class():
                 from backports import zstd
                 self.compressor = partial(zstd.compress, level=level)
             self.chunk_seconds = chunk_seconds
+            self.chunk_bytes = chunk_bytes
             self._last_close = time.monotonic()
 
         def close_chunk(self):
@@ -155,8 +159,20 @@ def _storage_class():
             self._last_close = time.monotonic()
 
         def write(self, connection, timestamp, data):
-            super().write(connection, timestamp, data)
-            if (self.chunk_seconds is not None and self.chunk.msgs
+            # As rosbags' McapWriter.write, with our chunk size (bigger chunks compress better).
+            self.message_start_time = min(timestamp, self.message_start_time)
+            self.message_end_time = max(timestamp, self.message_end_time)
+            self.channel_stats[connection.id] += 1
+            chunk = self.chunk
+            chunk.message_start_time = min(timestamp, chunk.message_start_time)
+            chunk.message_end_time = max(timestamp, chunk.message_end_time)
+            chunk.msgs[connection.id].append((timestamp, chunk.bio.tell()))
+            # Message record: opcode 0x05, length, channel id, sequence, log and publish time.
+            chunk.bio.write(_MSG_HEAD.pack(0x05, 22 + len(data), connection.id, 0, timestamp,
+                                           timestamp))
+            chunk.bio.write(data)
+            if chunk.bio.tell() > self.chunk_bytes or (
+                    self.chunk_seconds is not None
                     and time.monotonic() - self._last_close >= self.chunk_seconds):
                 self.close_chunk()
 
@@ -176,6 +192,8 @@ class BagWriter:
         MCAP chunk compression.
     level : int or None
         zstd level (None = the library default, 3).
+    chunk_bytes : int
+        Close a chunk once it holds this many (uncompressed) bytes (rosbags: 1 MiB).
     chunk_seconds : float or None
         Also close (and flush) a chunk after this many wall-clock seconds: for live
         recordings, bounds what a crash can lose.
@@ -185,7 +203,7 @@ class BagWriter:
     """
 
     def __init__(self, out, *, force=False, compression="zstd", level=None, chunk_seconds=None,
-                 keep_partial=False, work_dir=None):
+                 chunk_bytes=1 << 20, keep_partial=False, work_dir=None):
         self.out = Path(out)
         if compression not in ("zstd", "none"):
             raise ValueError(f"compression {compression!r}: expected 'zstd' or 'none'")
@@ -199,6 +217,7 @@ class BagWriter:
         self.compression = compression
         self.level = level
         self.chunk_seconds = chunk_seconds
+        self.chunk_bytes = int(chunk_bytes)
         self.keep_partial = keep_partial
         self.partial = (Path(work_dir) if work_dir is not None
                         else self.out.with_name(self.out.name + PARTIAL_SUFFIX))
@@ -229,7 +248,8 @@ class BagWriter:
                                "delete it, or pass --force")
             shutil.rmtree(self.partial)
         storage = partial(_storage_class(), filename=f"{self.out.name}_0.mcap",
-                          chunk_seconds=self.chunk_seconds, level=self.level)
+                          chunk_seconds=self.chunk_seconds, level=self.level,
+                          chunk_bytes=self.chunk_bytes)
         writer = Writer(self.partial, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
         if self.compression == "zstd":
@@ -696,9 +716,11 @@ def load_demonstrations(bag_dir):
     -------
     dict of arrays, as ``mirrorbot_teacher.sequencer.demonstrations``
         ``pose`` (n, 3) float64 ``(X, Y, theta)``; ``action`` (n,) int64; ``word`` (n,)
-        str; ``episode`` (n,) int64 (a new behaviour run starts where the word changes);
-        ``motor_changed`` (n,) bool (recomputed within each run); plus ``stamp_ns`` (n,)
-        int64.
+        str; ``episode`` (n,) int64 (the number of ``/teacher/behaviour_done`` logged before
+        the step's command; without that topic, a new run where the word changes);
+        ``t`` (n,) int64 step within the run; ``teacher`` (n,) bool (all True: a bag holds
+        what the teacher did); ``motor_changed`` (n,) bool (recomputed from the action
+        sequence, as ``demonstrations()`` defines it); plus ``stamp_ns`` (n,) int64.
 
     Raises
     ------
@@ -716,8 +738,12 @@ def load_demonstrations(bag_dir):
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
     from mirrorbot_student import rosconv
 
-    poses, actions, words = {}, {}, {}
-    for topic, msgtype, _, raw in iter_raw(info.path, set(STEP_TOPICS)):
+    poses, actions, words, cmd_log = {}, {}, {}, {}
+    done_log = []
+    for topic, msgtype, t_ns, raw in iter_raw(info.path, set(STEP_TOPICS) | {DONE_TOPIC}):
+        if topic == DONE_TOPIC:
+            done_log.append(t_ns)
+            continue
         try:
             msg = deserialize(raw, msgtype)
             # The very decoders the online student uses (rosconv), on the rosbags objects.
@@ -726,6 +752,7 @@ def load_demonstrations(bag_dir):
                 poses[stamp] = rosconv.pose_from_msg(msg)
             elif topic == "/teacher/cmd_vel":
                 actions[stamp] = rosconv.twist_to_action(msg)
+                cmd_log[stamp] = t_ns
             else:
                 words[stamp] = rosconv.marker_word(msg)
         except (ValueError, AssertionError, struct.error, IndexError) as exc:
@@ -740,20 +767,28 @@ def load_demonstrations(bag_dir):
     pose = np.array([poses[s] for s in stamps], dtype=np.float64).reshape(-1, 3)
     action = np.array([actions[s] for s in stamps], dtype=np.int64)
     word = np.array([words[s] for s in stamps])
-    episode = np.concatenate([[0], np.cumsum(word[1:] != word[:-1])]).astype(np.int64)
+    if done_log:
+        # Behaviour runs as the teacher counted them: the ends announced before each command
+        # (0-step behaviours included, so the numbers match the sequencer's episodes).
+        logged = np.array([cmd_log[s] for s in stamps], dtype=np.int64)
+        episode = np.searchsorted(np.sort(np.array(done_log, dtype=np.int64)), logged)
+    else:
+        episode = np.concatenate([[0], np.cumsum(word[1:] != word[:-1])])
+    episode = episode.astype(np.int64)
+    first = np.r_[True, episode[1:] != episode[:-1]]
+    start_idx = np.maximum.accumulate(np.where(first, np.arange(len(episode)), 0))
     return {"pose": pose, "action": action, "word": word, "episode": episode,
-            "motor_changed": motor_changed(action, episode), "stamp_ns": stamps}
+            "t": np.arange(len(episode)) - start_idx, "teacher": np.ones(len(episode), bool),
+            "motor_changed": motor_changed(action), "stamp_ns": stamps}
 
 
-def motor_changed(action, episode):
-    """Whether each step's action differs from the previous step of the same run.
+def motor_changed(action):
+    """Whether each step's action differs from the previous step's (False for the first).
 
-    The first step of a run counts as a change (its motor command is new to the learner).
+    The definition of ``mirrorbot_teacher.sequencer.demonstrations`` (the previous step in the
+    stream, across behaviour boundaries too), so a bag trains exactly like the loop.
     """
     action = np.asarray(action)
-    episode = np.asarray(episode)
-    changed = np.ones(action.shape, dtype=bool)
-    if action.size > 1:
-        same_run = episode[1:] == episode[:-1]
-        changed[1:] = ~same_run | (action[1:] != action[:-1])
+    changed = np.zeros(action.shape, dtype=bool)
+    changed[1:] = action[1:] != action[:-1]
     return changed

@@ -28,7 +28,8 @@ Behaviours
     End: the arena reports the target reached (:func:`mirrorbot_sim.arena.docked`).
 ``lift``
     While x (distance from the front wall) < :data:`LIFT_X`: move away from the
-    front wall (backward if facing it, i.e. ``|phi| <= 90``, else forward); then
+    front wall (backward if facing it, ``|phi| <= 60``; forward if facing away,
+    ``|phi| >= 120``; else, side-on, turn toward the centre); then
     turn toward the arena centre.  End: x >= :data:`LIFT_X` and the heading is
     within :data:`LIFT_HEADING_TOL` degrees of the direction to the centre.
 
@@ -67,6 +68,8 @@ GO_D_CLEAR = 0.65
 LIFT_X = 0.5
 #: ... then turn until the heading is within this angle of the centre (deg).
 LIFT_HEADING_TOL = 15.0
+#: lift near the wall: within this angle (deg) of side-on to it, turn instead of moving.
+LIFT_SIDE_ON = 30.0
 
 #: The shipped, trained docking policy.
 PICK_Q_PATH = Path(__file__).resolve().parent / "data" / "pick_q.npz"
@@ -137,7 +140,10 @@ def _build_tables():
     phi = PHI_CENTRES[None, None, :] + np.zeros_like(X)
     go_turn = (free < GO_D_NEAR) | ((dwall < GO_D_ZONE) & (free < GO_D_CLEAR))
     go = np.where(go_turn, _toward_centre(err), FORWARD)
-    away = np.where(np.abs(phi) <= 90.0, BACKWARD, FORWARD)
+    # Leave the wall straight: back off when facing it, drive off when facing away, and
+    # when side-on (a step would mostly run along the wall) turn toward the centre first.
+    away = np.where(np.abs(phi) <= 90.0 - LIFT_SIDE_ON, BACKWARD,
+                    np.where(np.abs(phi) >= 90.0 + LIFT_SIDE_ON, FORWARD, _toward_centre(err)))
     lift = np.where(x < LIFT_X, away, _toward_centre(err))
     lift_done = (x >= LIFT_X) & (np.abs(err) <= LIFT_HEADING_TOL)
     return {
@@ -359,7 +365,7 @@ def run_episode(word, start_pose, policy, cap=None):
 
 
 __all__ = [
-    "WORDS", "STEP_CAP", "GO_D_NEAR", "GO_D_ZONE", "GO_D_CLEAR", "LIFT_X", "LIFT_HEADING_TOL",
+    "WORDS", "STEP_CAP", "GO_D_NEAR", "GO_D_ZONE", "GO_D_CLEAR", "LIFT_X", "LIFT_HEADING_TOL", "LIFT_SIDE_ON",
     "check_word", "free_distance", "wall_distance", "centre_error_deg", "teacher_action",
     "action_table", "coded_state", "load_pick_policy", "set_pick_policy", "EpisodeTracker",
     "EpisodeResult", "run_episode", "TABLES",
