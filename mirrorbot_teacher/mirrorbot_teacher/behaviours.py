@@ -14,7 +14,8 @@ Behaviours
 ----------
 ``go``
     Forward until the free distance ahead (ray from the robot centre to the
-    inner limit box, see :func:`free_distance`) drops below :data:`GO_D_NEAR`,
+    inner limit box, see :func:`free_distance`; the worst case over the coded
+    state's cell) drops below :data:`GO_D_NEAR`,
     or the robot is within :data:`GO_D_ZONE` of a wall and the free distance is
     below :data:`GO_D_CLEAR`; then turn toward the arena centre.  Turning toward
     the centre (sign of the angle between heading and the direction to the
@@ -131,9 +132,30 @@ def _toward_centre(err):
     return np.where(err >= 0.0, TURN_LEFT, TURN_RIGHT)
 
 
+def _cell_free_distance():
+    """Worst case of :func:`free_distance` over each coded state's cell, (36, 36, 24).
+
+    The true pose lies anywhere within half a unit of the bin centre (and within
+    7.5 deg of its heading); a robot touching a wall with its coded heading
+    parallel to it may truly be heading slightly into it.  Taking the minimum
+    over the cell's corners and mid-points keeps 'go' collision-free.
+    """
+    hx = (X_CENTRES[1] - X_CENTRES[0]) / 2
+    hy = (Y_CENTRES[1] - Y_CENTRES[0]) / 2
+    x, y, phi = np.meshgrid(X_CENTRES, Y_CENTRES, PHI_CENTRES, indexing="ij")
+    worst = np.full(x.shape, np.inf)
+    for ox in (-hx, 0.0, hx):
+        for oy in (-hy, 0.0, hy):
+            for ophi in (-7.5, 0.0, 7.5):
+                X, Y, th = perceived_to_world(np.clip(x + ox, X_CENTRES[0], X_CENTRES[-1]),
+                                              np.clip(y + oy, -LIMIT, LIMIT), phi + ophi)
+                worst = np.minimum(worst, free_distance(X, Y, th))
+    return worst
+
+
 def _build_tables():
     X, Y, th = _coded_grid()
-    free = free_distance(X, Y, th)
+    free = _cell_free_distance()
     dwall = wall_distance(X, Y)
     err = centre_error_deg(X, Y, th)
     x = X_CENTRES[:, None, None] + np.zeros_like(X)
@@ -152,7 +174,8 @@ def _build_tables():
     }
 
 
-#: Per coded state [ix, iy, iphi]: geometry of the bin centre and the go / lift rules.
+#: Per coded state [ix, iy, iphi]: 'free' (worst case over the cell), 'dwall' and 'err' (at
+#: the bin centre), the go / lift actions and lift's end test.
 TABLES = _build_tables()
 _PICK = {}
 
