@@ -285,3 +285,16 @@ def test_sequencer_fast_scalar_model_matches_the_arena():
     for s, nxt in zip(steps, steps[1:]):
         pose, _ = arena.step(s.action)
         assert pose == pytest.approx(nxt.pose, abs=1e-12)
+
+
+def test_go_never_slides_along_a_wall_it_touches():
+    # Touching a wall with a heading within 10 degrees of parallel (possibly slightly into
+    # it): the coded heading may read 'parallel', so go must judge the worst case in the cell.
+    rng = np.random.default_rng(0)
+    for side in range(4):
+        for _ in range(25):
+            t, d = rng.uniform(-0.9, 0.9), math.radians(rng.uniform(-10, 10))
+            pose = [(LIMIT, t, math.pi / 2 + d), (-LIMIT, t, -math.pi / 2 + d),
+                    (t, LIMIT, math.pi + d), (t, -LIMIT, d)][side]
+            r = run_episode("go", pose, teacher_action)
+            assert r.success and r.collisions == 0
