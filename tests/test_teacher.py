@@ -298,3 +298,13 @@ def test_go_never_slides_along_a_wall_it_touches():
                     (t, LIMIT, math.pi + d), (t, -LIMIT, d)][side]
             r = run_episode("go", pose, teacher_action)
             assert r.success and r.collisions == 0
+
+
+def test_pick_only_loop_from_random_poses():
+    seq = Sequencer(seed=0, words=("pick",), p_restart=1.0)
+    steps = list(seq.steps(400))
+    assert {s.word for s in steps} == {"pick"}
+    picks = [e for e in seq.completed_ if e.steps > 0]
+    assert len(picks) >= 10 and np.mean([e.success for e in picks]) >= 0.9
+    # Even without restarts the loop does not stall at the table.
+    assert len(list(Sequencer(seed=0, words=("pick",), p_restart=0.0).steps(200))) == 200

@@ -145,7 +145,10 @@ class Sequencer:
     start_pose : sequence of 3 floats, optional
         World pose of the first cycle (random when omitted).
     words : sequence of str
-        The loop order (default ``WORDS``, i.e. go, pick, lift).
+        The loop order (default ``WORDS``, i.e. go, pick, lift); e.g. ``("pick",)``
+        with ``p_restart=1.0`` gives 'pick' alone from random poses (the paper's
+        HM-area experiment).  After a full round of 0-step episodes (every goal
+        already met) the robot is moved to a random pose.
 
     Attributes
     ----------
@@ -175,18 +178,26 @@ class Sequencer:
         self._word_index = -1
         self._episode = -1
         self._tracker = None
+        self._zero_run = 0
         self._tables = {w: action_table(w) for w in set(words)}
 
     def _start_next_episode(self):
         self._word_index = (self._word_index + 1) % len(self.words)
         word = self.words[self._word_index]
-        if self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart:
+        restart = self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart
+        # A loop without 'go' (e.g. words=('pick',)) would otherwise repeat 0-step episodes
+        # at the goal for ever: after a whole round of them, restart at a random pose.
+        if restart or self._zero_run >= len(self.words):
             self.pose_ = random_pose(self.rng_)
+            self._zero_run = 0
         self._episode += 1
         self._tracker = EpisodeTracker(word, self.pose_)
         self._state = fast_coded_state(*self.pose_)
         if self._tracker.done:  # goal already met at the start (0 steps)
+            self._zero_run += 1
             self._record()
+        else:
+            self._zero_run = 0
 
     def _record(self):
         tr = self._tracker
