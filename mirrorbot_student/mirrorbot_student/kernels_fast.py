@@ -344,39 +344,59 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
 # SOM (Fig. 5b, upper layer)
 # ---------------------------------------------------------------------------
 
-def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, out):
+def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
     K, D = w.shape
     T = I.shape[0]
     tiny = np.float32(TINY)
-    dist = np.empty(K, np.float32)
-    done = np.zeros(K, np.bool_)             # distance to I[t] already known
+    dist = np.empty(K, np.float32)           # exact squared distance to I[t] where done[k]
+    done = np.zeros(K, np.bool_)
+    lb = np.zeros(K, np.float64)             # lower bound on ||w_k - I[t]|| (0 = unknown)
     win = np.empty(K, np.int64)
     gv = np.empty(K, np.float32)
     for t in range(T):
+        # winner = argmin ||w_k - i||, first index on ties.  Rows whose distance the
+        # previous update already computed are exact; rows whose lower bound exceeds the
+        # best distance so far cannot win and are skipped (triangle inequality, exact).
+        bd = np.inf
+        bk = K
+        for k in range(K):
+            if done[k] and (dist[k] < bd or (dist[k] == bd and k < bk)):
+                bd = dist[k]
+                bk = k
+        ne = 0
         for k in range(K):
             if done[k]:
                 done[k] = False
+                continue
+            if prune and lb[k] * lb[k] > bd:
                 continue
             s = np.float32(0.0)
             for i in range(D):
                 d = w[k, i] - I[t, i]
                 s += d * d
-            dist[k] = s
-        best = 0
-        bv = dist[0]
-        for k in range(1, K):
-            if dist[k] < bv:
-                bv = dist[k]
-                best = k
-        out[t] = best
-        nw = _envelope_window(best, rows, cols, sigma[t], trunc, win, gv)
+            ne += 1
+            lb[k] = math.sqrt(s) * (1.0 - 1e-4)       # margin for float32 rounding
+            if s < bd or (s == bd and k < bk):
+                bd = s
+                bk = k
+        out[t] = bk
+        n_exact[t] = ne
+        nw = _envelope_window(bk, rows, cols, sigma[t], trunc, win, gv)
         a = np.float32(alpha[t])
-        has_next = t + 1 < T
-        for q in range(nw):
-            k = win[q]
-            g = a * gv[q]
-            s = np.float32(0.0)
-            if has_next:
+        if t + 1 < T:
+            if prune:
+                # the next input is at most |I[t+1] - I[t]| further from every unmoved row
+                s2 = 0.0
+                for i in range(D):
+                    d = float(I[t + 1, i]) - float(I[t, i])
+                    s2 += d * d
+                step = math.sqrt(s2) * (1.0 + 1e-4) + 1e-6
+                for k in range(K):
+                    lb[k] -= step
+            for q in range(nw):                        # update + distance to I[t+1]
+                k = win[q]
+                g = a * gv[q]
+                s = np.float32(0.0)
                 for i in range(D):
                     v = w[k, i] + g * (I[t, i] - w[k, i])
                     v = v if abs(v) >= tiny else np.float32(0.0)
@@ -385,7 +405,11 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, out):
                     s += d * d
                 dist[k] = s
                 done[k] = True
-            else:
+                lb[k] = math.sqrt(s) * (1.0 - 1e-4)
+        else:
+            for q in range(nw):
+                k = win[q]
+                g = a * gv[q]
                 for i in range(D):
                     v = w[k, i] + g * (I[t, i] - w[k, i])
                     w[k, i] = v if abs(v) >= tiny else np.float32(0.0)
@@ -593,7 +617,7 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     return mean_rs
 
 
-def train_som(w, I, alpha, sigma, grid_shape, trunc):
+def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, return_work=False):
     """Kohonen SOM training, T steps (fast).
 
     Same contract as :func:`mirrorbot_student.kernels.train_som`:
@@ -609,10 +633,16 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc):
     alpha, sigma : ndarray, shape (T,)
     grid_shape : (rows, cols)
     trunc : float in [0, 1)
+    prune : bool
+        Skip the distance of rows whose triangle-inequality lower bound already exceeds
+        the best distance found (same winners; False = plain full search).
+    return_work : bool
+        Also return the number of rows whose distance was computed in the search, (T,).
 
     Returns
     -------
     ndarray int64, shape (T,)
+        The winner of each step (and the work counts if ``return_work``).
     """
     _weights("w", w)
     K, D = w.shape
@@ -625,5 +655,6 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc):
     rows, cols = _grid(grid_shape, K, "SOM units")
     tr = _trunc(trunc)
     out = np.empty(T, np.int64)
-    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, out)
-    return out
+    work = np.empty(T, np.int64)
+    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, bool(prune), out, work)
+    return (out, work) if return_work else out
