@@ -267,13 +267,15 @@ def draw_fig04(ctx, entry, fig):
                     arrows=False)
     _draw_robot(ax, res.poses[-1], "tab:blue")
     ax.plot(*res.poses[0][:2], "o", ms=4, color="k", label="start")
-    # the perceptual frame: x from the front wall, y from the table, phi vs facing the wall
+    # the perceptual frame the student sees: x from the front wall, y from the table, phi
     X, Y, th = res.poses[-1]
     from mirrorbot_sim.frame import HALF, world_to_perceived
     x, y, phi = world_to_perceived(X, Y, th)
     ax.annotate("", xy=(X, HALF), xytext=(X, Y), arrowprops=dict(arrowstyle="<->", color="0.4", lw=0.8))
-    ax.text(X + 0.03, (Y + HALF) / 2, f"x={float(x):.2f} m", fontsize=7, color="0.3")
-    ax.text(X + 0.03, Y - 0.17, f"y={float(y):+.2f} m, phi={float(phi):+.0f} deg", fontsize=7, color="0.3")
+    ax.text(0.03, 0.97, f"final pose, perceptual frame:\nx = {float(x):.2f} m from the front wall\n"
+            f"y = {float(y):+.2f} m from the table\nphi = {float(phi):+.0f} deg (0 = facing the wall)",
+            transform=ax.transAxes, va="top", fontsize=7, color="0.25",
+            bbox=dict(fc="white", ec="0.8", lw=0.5))
     ax.legend(loc="lower left", frameon=False)
     acts = " ".join("FBRL"[a] for a in res.actions)
     return (f"The {who} performing 'go' for {res.steps} steps from a start pose of the teacher's loop "
@@ -326,7 +328,8 @@ def draw_fig07(ctx, entry, fig):
         res = run_episode(w, ctx.start, pol)
         t = run_episode(w, ctx.start, teacher_action)
         outcome = f"success in {res.steps} steps" if res.success else f"failed ({res.end_reason}, {res.steps} steps)"
-        _draw_arena(ax, f"'{w}': {outcome}")
+        n_act = np.bincount(res.actions, minlength=4)
+        _draw_arena(ax, f"'{w}': {outcome}\nforward {n_act[0]}, backward {n_act[1]}, turns {n_act[2] + n_act[3]}")
         _draw_trace(ax, t.poses, "0.55", label=f"teacher ({t.steps} steps)", ls="--", arrows=False)
         _draw_trace(ax, res.poses, WORD_COLOURS[w], label=f"student ({entry.label})")
         _draw_robot(ax, res.poses[-1], WORD_COLOURS[w])
@@ -706,15 +709,19 @@ def draw_fig14(ctx, entry, fig):
     ax.set_xlabel("training steps")
     ax.set_ylabel("accuracy / success rate")
     ax.set_title(f"Training curve, {entry.label} model ({c.get('source', 'curve file')})")
-    ax.legend(loc="lower right", frameon=False)
+    ax.legend(loc="best", frameon=True, framealpha=0.8)
     ax.grid(alpha=0.3)
     note = " (stopped early at the time budget)" if c.get("stopped_early") else ""
     last = ", ".join(f"{w} {v[-1]:.2f}" for w, v in c.get("success", {}).items() if v)
     rec = f"recognition {c['recognition'][-1]:.2f}; " if c.get("recognition") else ""
-    return (f"Recognition and performance of the {entry.label} model against training steps, a fresh copy with "
-            f"the same hyperparameters trained for {int(steps.max()) if len(steps) else 0} steps{note}; at the "
-            f"end: {rec}success {last}. Not the full run's curve: read from <weights>.curve.json when the "
-            f"trainer provides one.")
+    if c.get("source") == "trained here":
+        how = (f"a fresh copy with the same hyperparameters trained for {int(steps.max()) if len(steps) else 0} "
+               f"steps{note} (not the full run: the trainer saves no curve yet; a <weights>.curve.json "
+               f"beside the weights is used when present)")
+    else:
+        how = f"read from {os.path.basename(os.path.splitext(entry.path)[0])}.curve.json"
+    return (f"Recognition and performance of the {entry.label} model against training steps, {how}; at the "
+            f"end: {rec}success {last}.")
 
 
 def draw_fig15(ctx, entry, fig):
