@@ -58,6 +58,10 @@ def qos_from_rclpy(profile):
                bool(profile.avoid_ros_namespace_conventions))
 
 
+#: Queue depth of every recording subscription.
+RECORD_DEPTH = 1000
+
+
 def request_for_offers(offers, fallback):
     """Subscription QoS that connects to every offer (rosbag2's adapt_request_to_offers)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -66,11 +70,13 @@ def request_for_offers(offers, fallback):
         return fallback
     reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
     latched = all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
-    depth = max(max(int(o.depth) for o in offers), 1)
+    depth = max(int(o.depth) for o in offers)
+    # The graph often reports depth 0 (DDS does not share it); a recorder must not drop what
+    # a reliable publisher delivers while Python is busy, so its queue is deep.
     return QoSProfile(
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-        history=HistoryPolicy.KEEP_LAST, depth=max(depth, 10))
+        history=HistoryPolicy.KEEP_LAST, depth=max(depth, RECORD_DEPTH))
 
 
 class Recorder:
@@ -110,6 +116,11 @@ class Recorder:
             if fallback is None:
                 from rclpy.qos import QoSProfile
                 fallback = QoSProfile(depth=10)
+            if fallback.depth < RECORD_DEPTH:
+                from rclpy.qos import QoSProfile
+                fallback = QoSProfile(reliability=fallback.reliability,
+                                      durability=fallback.durability,
+                                      history=fallback.history, depth=RECORD_DEPTH)
             qos = request_for_offers(offers, fallback)
             self.offers[topic] = offers
             self.subs[topic] = self.node.create_subscription(
@@ -185,10 +196,16 @@ def main(argv=None):
           flush=True)
     code = 0
     try:
+        from rclpy.executors import SingleThreadedExecutor
+
+        # Not rclpy's experimental EventsExecutor: with raw subscriptions under it the
+        # recorder stalled a lock-step system (measured); the classic executor keeps up.
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         rec = Recorder(node, writer, topics, args.wait)
         t_end = None if args.duration is None else time.monotonic() + args.duration
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         del rec
     except Exception as exc:  # noqa: BLE001 - still close the bag with what it has
         print(f"mirrorbot record: {exc}", file=sys.stderr)
