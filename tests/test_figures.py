@@ -157,3 +157,19 @@ def test_training_curve_read_from_a_saved_curve_file(weights, tmp_path, monkeypa
     assert [r.name for r in res if r.path] == ["fig14_training_curve_single"]
     assert "recognition 0.60" in res[0].caption and "go 0.30" in res[0].caption
     assert "single.curve.json" in res[0].caption
+
+
+def test_maps_with_a_tiny_range_are_stretched_and_flat_maps_labelled():
+    import matplotlib.pyplot as plt
+    fig, (a1, a2) = plt.subplots(1, 2)
+    try:
+        # an HM area near the transfer function's floor: range 1e-6 on an offset of 0.02
+        figures._imshow(a1, 0.02 + 1e-6 * np.arange(16), (4, 4))
+        img = np.asarray(a1.images[0].get_array())
+        assert img.min() == 0.0 and img.max() == 1.0
+        figures._imshow(a2, np.full(16, 0.02), (4, 4))
+        assert np.all(np.asarray(a2.images[0].get_array()) == 0.5)
+        assert any("uniform" in t.get_text() for t in a2.texts)
+        assert not any("uniform" in t.get_text() for t in a1.texts)
+    finally:
+        plt.close(fig)

@@ -42,6 +42,8 @@ WORD_COLOURS = {"go": "tab:blue", "pick": "tab:green", "lift": "tab:purple"}
 #: Default start pose of Fig. 7 (world X, Y, theta): upper middle of the arena facing the
 #: front wall ("placed in the top middle of the arena facing upward").
 FIG7_START = (0.0, 0.3, math.pi / 2)
+#: Longest training-curve run by default (the curve copies the model's own total_steps up to this).
+CURVE_MAX_STEPS = 50_000
 #: Steps shown in Figs. 4, 11 and 12 ("ten movement steps").
 N_SEQ = 10
 
@@ -95,7 +97,7 @@ class Context:
     words: tuple = ()
     start: tuple = FIG7_START
     episodes: int = 20
-    curve_steps: int = 20_000
+    curve_steps: int | None = None     # None: the model's total_steps, at most CURVE_MAX_STEPS
     curve_points: int = 5
     curve_seconds: float = 180.0
     curves: bool = True
@@ -156,18 +158,38 @@ def _som_grid(model):
 
 
 def _imshow(ax, a, shape, title=None, cmap="Greys", vmin=None, vmax=None, colourbar=False, fig=None):
-    im = ax.imshow(np.asarray(a, float).reshape(shape), cmap=cmap, vmin=vmin, vmax=vmax, aspect="equal",
-                   origin="upper")
+    """Draw ``a`` reshaped to ``shape``, stretched from ``vmin`` (white) to ``vmax`` (dark).
+
+    The stretch is done here rather than by matplotlib, which draws a map whose range is
+    tiny next to its offset (an HM area near the transfer function's floor) as uniform.
+    A map without any spread is drawn mid-grey and labelled 'uniform'.
+    """
+    a = np.asarray(a, np.float64).reshape(shape)
+    lo = float(a.min()) if vmin is None else float(vmin)
+    hi = float(a.max()) if vmax is None else float(vmax)
+    flat = hi - lo <= 1e-9 * max(abs(hi), abs(lo), 1e-30)
+    img = np.full(shape, 0.5) if flat else np.clip((a - lo) / (hi - lo), 0.0, 1.0)
+    im = ax.imshow(img, cmap=cmap, vmin=0.0, vmax=1.0, aspect="equal", origin="upper")
+    if flat:
+        ax.text(shape[1] / 2 - 0.5, shape[0] / 2 - 0.5, f"uniform\n{hi:.3g}", ha="center", va="center",
+                fontsize=7, color="tab:red")
     if title:
         ax.set_title(title)
     ax.set_xticks([])
     ax.set_yticks([])
-    for s in ax.spines.values():
-        s.set_visible(True)
-        s.set_linewidth(0.5)
+    for sp in ax.spines.values():
+        sp.set_visible(True)
+        sp.set_linewidth(0.5)
     if colourbar and fig is not None:
-        fig.colorbar(im, ax=ax, fraction=0.03, pad=0.02)
+        cb = fig.colorbar(im, ax=ax, fraction=0.03, pad=0.02, ticks=[0.0, 0.5, 1.0])
+        cb.ax.set_yticklabels([f"{lo:.4g}", f"{(lo + hi) / 2:.4g}", f"{hi:.4g}"])
     return im
+
+
+def _row_range(arrays):
+    """Common (min, max) of a row of maps, so the steps of a sequence are comparable."""
+    a = np.asarray(arrays, np.float64)
+    return float(a.min()), float(a.max())
 
 
 def _area_axes(ax, shape, label):
@@ -229,16 +251,32 @@ def _motor_maps(model):
     return np.asarray(maps - base, float)
 
 
+def _hm_note(ctx, model):
+    """A warning for the captions when the HM area responds the same in every unit."""
+    from .models import M, V
+    _, Z, _, _ = ctx.test_stream()
+    r = np.asarray(model.hm_activation(Z[:50, V], Z[:50, M]), np.float64)
+    spread = float(np.mean(np.ptp(r, axis=1) / np.maximum(np.abs(r).max(axis=1), 1e-30)))
+    if spread < 1e-3:
+        return (f" NOTE: this HM area is (nearly) uniform - all units respond alike (relative spread "
+                f"{spread:.1e}), so its maps carry no pattern; the model, not the drawing, is at fault.")
+    return ""
+
+
 def _rf_centres(model):
     """Grid position (row, col) of the strongest unit of each motor unit's HM receptive field."""
     maps = _motor_maps(model)
     cols = _grid(model)[1]
     k = np.argmax(maps, axis=1)
-    return [(int(i // cols), int(i % cols)) for i in k]
+    # a field needs spread over the area: a uniform response marks no place
+    return [(int(i // cols), int(i % cols)) if np.ptp(maps[a]) > 1e-6 * max(np.abs(maps[a]).max(), 1e-30)
+            else None for a, i in enumerate(k)]
 
 
 def _circle(ax, rc, colour, radius=2.5):
     from matplotlib.patches import Circle
+    if rc is None:           # this motor unit has no receptive field on the area
+        return
     ax.add_patch(Circle((rc[1], rc[0]), radius, fill=False, ec=colour, lw=1.2))
 
 
@@ -263,8 +301,9 @@ def draw_fig04(ctx, entry, fig):
         who = "teacher (no performing model given)"
     _draw_trace(ax, res.poses, "tab:blue", label=f"{who} performing 'go'")
     if entry is not None:
-        _draw_trace(ax, poses_t, "0.5", label="teacher's 'go' from the same start", ls="--", alpha=0.8,
-                    arrows=False)
+        # wide and light underneath, so it stays visible where the student follows it exactly
+        ax.plot(poses_t[:, 0], poses_t[:, 1], "-", color="0.6", lw=5, alpha=0.45, zorder=1,
+                label="teacher's 'go' from the same start")
     _draw_robot(ax, res.poses[-1], "tab:blue")
     ax.plot(*res.poses[0][:2], "o", ms=4, color="k", label="start")
     # the perceptual frame the student sees: x from the front wall, y from the table, phi
@@ -272,15 +311,15 @@ def draw_fig04(ctx, entry, fig):
     from mirrorbot_sim.frame import HALF, world_to_perceived
     x, y, phi = world_to_perceived(X, Y, th)
     ax.annotate("", xy=(X, HALF), xytext=(X, Y), arrowprops=dict(arrowstyle="<->", color="0.4", lw=0.8))
-    ax.text(0.03, 0.97, f"final pose, perceptual frame:\nx = {float(x):.2f} m from the front wall\n"
+    ax.text(0.97, 0.03, f"final pose, perceptual frame:\nx = {float(x):.2f} m from the front wall\n"
             f"y = {float(y):+.2f} m from the table\nphi = {float(phi):+.0f} deg (0 = facing the wall)",
-            transform=ax.transAxes, va="top", fontsize=7, color="0.25",
+            transform=ax.transAxes, va="bottom", ha="right", fontsize=7, color="0.25",
             bbox=dict(fc="white", ec="0.8", lw=0.5))
     ax.legend(loc="lower left", frameon=False)
     acts = " ".join("FBRL"[a] for a in res.actions)
     return (f"The {who} performing 'go' for {res.steps} steps from a start pose of the teacher's loop "
             f"(actions {acts}; F forward, B backward, R/L turn right/left); heading ticks on the trace. "
-            f"Dashed: the teacher's ten steps from the same start.")
+            f"Wide grey: the teacher's ten steps from the same start.")
 
 
 def draw_fig06(ctx, entry, fig):
@@ -330,7 +369,8 @@ def draw_fig07(ctx, entry, fig):
         outcome = f"success in {res.steps} steps" if res.success else f"failed ({res.end_reason}, {res.steps} steps)"
         n_act = np.bincount(res.actions, minlength=4)
         _draw_arena(ax, f"'{w}': {outcome}\nforward {n_act[0]}, backward {n_act[1]}, turns {n_act[2] + n_act[3]}")
-        _draw_trace(ax, t.poses, "0.55", label=f"teacher ({t.steps} steps)", ls="--", arrows=False)
+        ax.plot(t.poses[:, 0], t.poses[:, 1], "-", color="0.6", lw=5, alpha=0.45, zorder=1,
+                label=f"teacher ({t.steps} steps)")
         _draw_trace(ax, res.poses, WORD_COLOURS[w], label=f"student ({entry.label})")
         _draw_robot(ax, res.poses[-1], WORD_COLOURS[w])
         ax.plot(*ctx.start[:2], "o", ms=4, color="k")
@@ -435,7 +475,8 @@ def draw_fig10a(ctx, entry, fig):
     c = float(np.corrcoef(motor_all, vision_all)[0, 1]) if motor_all.std() > 0 and vision_all.std() > 0 else 0.0
     return (f"Innervation of the {entry.label} HM area ({shape[0]} x {shape[1]}, sparse activation r^s): left "
             f"from all four motor units, right from all vision units. Correlation of the two maps over the "
-            f"units: {c:+.2f} (negative = motor patches avoid the vision-dense regions, as in the paper).")
+            f"units: {c:+.2f} (negative = motor patches avoid the vision-dense regions, as in the paper)."
+            + _hm_note(ctx, m))
 
 
 def _som_go_counts(ctx, m):
@@ -486,7 +527,8 @@ def draw_fig10b(ctx, entry, fig):
         binds.append(ACTION_NAMES[int(np.argmax(ov))])
     return (f"Receptive fields on the HM area of four neighbouring SOM units (the row most often winning "
             f"during observed 'go'), i.e. their weights from the HM area; contours: the 'forward' and "
-            f"'turn left' motor fields. Strongest motor overlap per unit: " + ", ".join(binds) + ".")
+            f"'turn left' motor fields. Strongest motor overlap per unit: " + ", ".join(binds) + "."
+            + _hm_note(ctx, m))
 
 
 def _sequence_axes(fig, n_rows, labels):
@@ -519,20 +561,23 @@ def draw_fig11(ctx, entry, fig):
     centres = _rf_centres(m)
     axes = _sequence_axes(fig, 3, ("HM area", "SOM area", "language area"))
     trail = np.zeros(som.shape[1])
+    lo, hi = _row_range(hm)
+    llo, lhi = _row_range(lang)
     for t in range(len(acts)):
         a = int(acts[t])
-        _imshow(axes[0, t], hm[t], shape, f"t={t + 1}\n{ACTION_NAMES[a]}")
+        _imshow(axes[0, t], hm[t], shape, f"t={t + 1}\n{ACTION_NAMES[a]}", vmin=lo, vmax=hi)
         _circle(axes[0, t], centres[a], MOTOR_COLOURS[a], radius=max(1.5, shape[0] / 12))
         _imshow(axes[1, t], _som_image(som[t], sshape, trail), sshape)
         trail += som[t]
-        _imshow(axes[2, t], _lang_image(lang[t]), (4, 20))
+        _imshow(axes[2, t], _lang_image(lang[t]), (4, 20), vmin=min(llo, 0.0), vmax=lhi)
         ok = words[t] == "go"
         axes[2, t].set_xlabel(f"'{words[t]}'", color="k" if ok else "tab:red", fontsize=8)
     n_ok = int(np.sum(np.asarray(words) == "go"))
     return (f"Observing the teacher's 'go' for ten steps (no language input), {entry.label} model. Top: HM "
             f"area from vision + motor, circle = receptive field of the teacher's active motor unit "
             f"(colour per unit); middle: SOM winner (earlier winners faint); bottom: language area read "
-            f"through the winner's weights, word decoded below (red = wrong). Recognised 'go' at {n_ok}/10 steps.")
+            f"through the winner's weights, word decoded below (red = wrong). Recognised 'go' at {n_ok}/10 steps. "
+            f"Each row on one grey scale." + _hm_note(ctx, m))
 
 
 def draw_fig12(ctx, entry, fig):
@@ -552,22 +597,26 @@ def draw_fig12(ctx, entry, fig):
     centres = _rf_centres(m)
     axes = _sequence_axes(fig, 3, ("HM from vision", "SOM area", "HM from SOM"))
     trail = np.zeros(som.shape[1])
+    # both HM rows on one scale: the paper compares them
+    lo, hi = _row_range(np.concatenate([hm_v, hm_s]))
     for t in range(N_SEQ):
         if t >= n:
             for r in range(3):
                 axes[r, t].axis("off")
             continue
         a = int(res.actions[t])
-        _imshow(axes[0, t], hm_v[t], shape, f"t={t + 1}\n{ACTION_NAMES[a]}\n(teacher: {ACTION_NAMES[int(acts_t[t])]})")
+        _imshow(axes[0, t], hm_v[t], shape, f"t={t + 1}\n{ACTION_NAMES[a]}\n(teacher: {ACTION_NAMES[int(acts_t[t])]})",
+                vmin=lo, vmax=hi)
         _imshow(axes[1, t], _som_image(som[t], sshape, trail), sshape)
         trail += som[t]
-        _imshow(axes[2, t], hm_s[t], shape)
+        _imshow(axes[2, t], hm_s[t], shape, vmin=lo, vmax=hi)
         _circle(axes[2, t], centres[a], MOTOR_COLOURS[a], radius=max(1.5, shape[0] / 12))
     same = int(np.sum(res.actions[:n] == acts_t[:n]))
     return (f"Performing 'go' from the start of Fig. 11 (no motor input), {entry.label} model. Top: HM area "
             f"from vision alone; middle: SOM winner for language 'go' + that HM pattern; bottom: the "
             f"winner's HM pattern that drives the motor units, circle = field of the performed action. "
-            f"The student's action equals the teacher's at {same}/{n} steps.")
+            f"The student's action equals the teacher's at {same}/{n} steps. Both HM rows on one grey scale."
+            + _hm_note(ctx, m))
 
 
 def draw_fig13(ctx, entry, fig):
@@ -626,8 +675,10 @@ def _read_curve(path):
 def training_curve(entry, ctx):
     """Recognition and performance against training steps for a fresh copy of ``entry``'s model.
 
-    The model is rebuilt with the same hyperparameters and ``total_steps = ctx.curve_steps``
-    (so its rate schedule anneals as a full run would) and trained on the teacher loop in
+    The model is rebuilt with the same hyperparameters and seed and ``total_steps =
+    ctx.curve_steps`` (default: the model's own ``total_steps``, at most :data:`CURVE_MAX_STEPS`;
+    its rate schedule anneals as a full run would) and trained on the training command's own
+    stream (data seed ``DATA_SEED_OFFSET + seed``) in
     ``ctx.curve_points`` stages, evaluated after each stage; stops early after
     ``ctx.curve_seconds``.
 
@@ -643,7 +694,7 @@ def training_curve(entry, ctx):
     from .train_command import DATA_SEED_OFFSET
     m0 = entry.model
     params = {k: v for k, v in m0.params.items()}
-    n = int(ctx.curve_steps)
+    n = int(ctx.curve_steps) if ctx.curve_steps else min(int(m0.total_steps), CURVE_MAX_STEPS)
     model = make_model(m0.MODEL, config=m0.config, seed=m0.seed, total_steps=n, backend=m0.backend, **params)
     demos = demonstrations(n * (3 if m0.MODEL == "hm-pick" else 1), seed=DATA_SEED_OFFSET + int(m0.seed))
     if m0.MODEL == "hm-pick":
@@ -721,7 +772,7 @@ def draw_fig14(ctx, entry, fig):
     else:
         how = f"read from {os.path.basename(os.path.splitext(entry.path)[0])}.curve.json"
     return (f"Recognition and performance of the {entry.label} model against training steps, {how}; at the "
-            f"end: {rec}success {last}.")
+            f"end: {rec}success {last} ({c.get('performance_episodes', '?')} episodes per word).")
 
 
 def draw_fig15(ctx, entry, fig):
@@ -767,10 +818,10 @@ FIGURES = [
            "Paper: from the top middle facing up, 'go' wanders round the arena, 'pick' reaches the table then "
            "alternates turns, 'lift' backs off and keeps turning. Ours: the same start and instructions; our "
            "episodes stop at the teacher's success criteria.", draw=draw_fig07),
-    Figure("fig08_wtd_language", PERFORMERS, (14.0, 3.4), "Fig. 8: weights of selected language units",
+    Figure("fig08_wtd_language", PERFORMERS, (14.0, 2.8), "Fig. 8: weights of selected language units",
            "Paper: each word-specific unit draws on its own region of the hidden area, the shared unit on all "
            "three. Compare how compact and separate our three regions are.", draw=draw_fig08),
-    Figure("fig09_wtd_motor", PERFORMERS + ("hm-pick",), (14.0, 3.4), "Fig. 9: weights of the four motor units",
+    Figure("fig09_wtd_motor", PERFORMERS + ("hm-pick",), (14.0, 2.8), "Fig. 9: weights of the four motor units",
            "Paper: the motor units draw on scattered patches (language dominates the clustering). Ours: compare "
            "the patchiness with Fig. 8.", draw=draw_fig09),
     Figure("fig10a_hm_innervation", HM, (10.0, 4.8), "Fig. 10a: motor and vision innervation of the HM area",
@@ -952,8 +1003,9 @@ def main(argv=None):
                     help=f"world start pose of Fig. 7 (m, m, rad; default {FIG7_START[0]} {FIG7_START[1]} "
                          f"{FIG7_START[2]:.3f})")
     ap.add_argument("--episodes", type=int, default=20, help="test episodes per word (default 20)")
-    ap.add_argument("--curve-steps", type=int, default=20_000,
-                    help="training steps of the training-curve run (default 20000)")
+    ap.add_argument("--curve-steps", type=int, default=None,
+                    help=f"training steps of the training-curve run (default: the model's own, "
+                         f"at most {CURVE_MAX_STEPS})")
     ap.add_argument("--curve-points", type=int, default=5, help="checkpoints on the training curve (default 5)")
     ap.add_argument("--curve-seconds", type=float, default=180.0,
                     help="time budget of each training curve; stops adding checkpoints after it (default 180)")
@@ -962,7 +1014,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="output folder (created)")
     args = ap.parse_args(argv)
     for name in ("episodes", "curve_steps", "curve_points"):
-        if getattr(args, name) <= 0:
+        if getattr(args, name) is not None and getattr(args, name) <= 0:
             ap.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
     start = FIG7_START
     if args.start is not None:
