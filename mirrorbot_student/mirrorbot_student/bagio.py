@@ -317,6 +317,10 @@ class BagWriter:
         if self._writer is None:
             return self.out
         writer, self._writer = self._writer, None
+        if not any(self.counts.values()):
+            # An empty bag starts at 0 (rosbags would write the 'no message yet' sentinel).
+            writer.min_timestamp = writer.max_timestamp = 0
+            writer.storage.message_start_time = writer.storage.message_end_time = 0
         writer.close()
         if self.out.exists():
             # force: the old bag goes only now that the new one is complete.

@@ -87,7 +87,6 @@ class Recorder:
         self.writer = writer
         self.pending = list(topics)
         self.subs = {}
-        self.offers = {}
         self.deadline = time.monotonic() + wait_s
         self.timer = node.create_timer(0.2, self._discover)
         self._discover()
@@ -122,7 +121,10 @@ class Recorder:
                                       durability=fallback.durability,
                                       history=fallback.history, depth=RECORD_DEPTH)
             qos = request_for_offers(offers, fallback)
-            self.offers[topic] = offers
+            # Registered now, as rosbag2 does: a topic without messages is still listed.
+            recorded = ([qos_from_rclpy(o) for o in offers] if offers
+                        else bagio.contract_qos(topic) if topic in bagio.CONTRACT_TOPICS else [])
+            self.writer.add_topic(topic, msgtype, recorded)
             self.subs[topic] = self.node.create_subscription(
                 message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
             self.pending.remove(topic)
@@ -133,12 +135,6 @@ class Recorder:
 
     def _callback(self, topic, msgtype):
         def cb(data):
-            if topic not in self.writer.counts:
-                # Register on the first message: by then the publishers' offers are known.
-                offers = self.offers.get(topic) or self._offered(topic)[0]
-                qos = ([qos_from_rclpy(o) for o in offers] if offers
-                       else bagio.contract_qos(topic) if topic in bagio.CONTRACT_TOPICS else [])
-                self.writer.add_topic(topic, msgtype, qos)
             self.writer.write(topic, time.time_ns(), data)
         return cb
 
