@@ -1,0 +1,349 @@
+"""What every MirrorBot node shares: the named QoS profiles, parameter declaration, main().
+
+The QoS profiles are the ones of the topic contract (docs/DESIGN.md); nodes,
+the bag recorder/player and the tests import them from here so a subscriber
+always matches its publisher.
+
+``run_node`` is the one ``main()`` of every node: it accepts the argument list
+with or without the program name (the ``mirrorbot`` CLI passes it without,
+``ros2 run`` leaves ``args=None`` so ``sys.argv`` is used), answers ``--help``
+with the node's parameters without starting ROS, shuts down cleanly on SIGINT
+and SIGTERM alike (:func:`install_signal_handlers`; the node's ``close()`` hook
+runs before the node is destroyed and ROS shut down, e.g. the student's final
+save), and returns an exit code.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+)
+
+# ---------------------------------------------------------------- QoS profiles
+#: Poses and motor commands: every step matters for training, so
+#: reliable (no silent loss), volatile (a late joiner needs no old steps),
+#: keep-last 100 (a burst of lock-step steps is buffered, not dropped).
+STEP_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+)
+#: State that a late joiner must see at once (the instructed word, the target,
+#: the arena markers): reliable, transient-local (the last sample is kept for
+#: subscribers that connect later, "latched"), keep-last 1 (only the newest counts).
+LATCHED_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+)
+#: Occasional events (behaviour ended, an instruction to the student): reliable,
+#: volatile (only meaningful now), keep-last 10 (a few can queue up).
+EVENT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+)
+#: /clock: best-effort (a lost tick is superseded by the next), volatile,
+#: keep-last 10, as ROS 2 publishes /clock.
+CLOCK_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+)
+#: Live views (activation images): best-effort (a viewer wants the newest
+#: frame, never a backlog), volatile, keep-last 1.
+VIEW_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+)
+
+#: topic -> QoS of the topic contract (used by nodes, bags and tests alike).
+TOPIC_QOS = {
+    "/teacher/pose": STEP_QOS,
+    "/student/pose": STEP_QOS,
+    "/teacher/cmd_vel": STEP_QOS,
+    "/student/cmd_vel": STEP_QOS,
+    "/teacher/word": LATCHED_QOS,
+    "/teacher/behaviour": STEP_QOS,
+    "/teacher/behaviour_done": EVENT_QOS,
+    "/arena/target": LATCHED_QOS,
+    "/arena/markers": LATCHED_QOS,
+    "/clock": CLOCK_QOS,
+    "/student/instruction": EVENT_QOS,
+    "/student/recognised_word": STEP_QOS,
+    "/student/recognition": STEP_QOS,
+    "/student/recognised_behaviour": EVENT_QOS,
+    "/student/behaviour_done": EVENT_QOS,
+    "/student/activations/hidden": VIEW_QOS,
+    "/student/activations/som": VIEW_QOS,
+}
+
+
+# ---------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class Param:
+    """One ROS parameter of a node: name, default, description (shown by ``--help``)."""
+
+    name: str
+    default: Any
+    description: str
+    read_only: bool = False
+    choices: Sequence[str] | None = None
+    #: any type allowed (e.g. an optional list whose default is None = unset)
+    dynamic: bool = False
+
+
+def declare_params(node, params):
+    """Declare ``params`` on ``node`` with descriptors; return ``{name: value}``.
+
+    Values may come from ``--ros-args -p`` or ``--params-file``; a value outside
+    ``choices`` raises ``ValueError`` naming the parameter.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    values = {}
+    for p in params:
+        desc = p.description
+        if p.choices:
+            desc += f" (one of: {', '.join(p.choices)})"
+        value = node.declare_parameter(
+            p.name, p.default, ParameterDescriptor(
+                description=desc, read_only=p.read_only, dynamic_typing=p.dynamic)).value
+        check_choice(p, value)
+        values[p.name] = value
+    return values
+
+
+def check_choice(param, value):
+    """Raise ``ValueError`` if ``value`` is not one of ``param.choices``."""
+    if param.choices and value not in param.choices:
+        raise ValueError(
+            f"parameter {param.name}={value!r} is not valid: expected one of {list(param.choices)}")
+
+
+def help_text(prog, summary, params):
+    """The ``--help`` text of a node: its summary and parameters with defaults."""
+    lines = [f"usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]", "", summary,
+             "", "parameters:"]
+    for p in params:
+        extra = f" (one of: {', '.join(p.choices)})" if p.choices else ""
+        lines.append(f"  {p.name} (default {p.default!r}){extra}")
+        lines.append(f"      {p.description}")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- main()
+def normalise_argv(args, prog):
+    """``sys.argv`` when ``args`` is None, else ``[prog] + args`` (the CLI strips the name)."""
+    if args is None:
+        return list(sys.argv)
+    return [prog] + [str(a) for a in args]
+
+
+class LeanExecutor:
+    """Spins one node with a fast path for its subscriptions.
+
+    rclpy's ``SingleThreadedExecutor`` rebuilds a wait set over every entity and
+    wraps each callback in a task on every ``spin_once``; at lock-step rates that
+    overhead dominates (a two-process ping-pong runs about twice as fast with this
+    loop).  Here one wait set holds the node's subscriptions, timers, services and
+    clients; ready subscriptions are drained directly (``take_message`` and the
+    callback), and everything else (timers, parameter services, clients, QoS
+    events) is handed to an inner ``SingleThreadedExecutor`` via ``spin_once(0)``
+    whenever it is ready, and at least every ``service_period`` seconds.
+
+    A subscription callback that raises is logged with its traceback and the node
+    goes on: no single bad message kills a node.
+
+    ``MIRRORBOT_EXECUTOR=single`` uses the plain ``SingleThreadedExecutor``
+    instead.  (rclpy's experimental C++ ``EventsExecutor`` of Jazzy was tried as
+    well: here it neither delivered the lock-step traffic nor stopped on
+    SIGINT/SIGTERM.)
+    """
+
+    def __init__(self, node, idle_timeout=0.1, service_period=0.05, drain=50):
+        import rclpy.executors
+
+        self.node = node
+        self.idle_timeout = float(idle_timeout)
+        self.service_period = float(service_period)
+        self.drain = int(drain)
+        self.inner = rclpy.executors.SingleThreadedExecutor(context=node.context)
+        self.inner.add_node(node)
+
+    def _call(self, sub, msg):
+        try:
+            sub.callback(msg)
+        except Exception as exc:  # keep the node alive; say what happened
+            if not self.node.context.ok():
+                return  # shutting down: a publish on the closed context
+            import traceback
+
+            self.node.get_logger().error(
+                f"callback of {sub.topic_name} failed: {exc!r}\n{traceback.format_exc()}")
+
+    def spin(self):
+        import contextlib
+        import time
+
+        from rclpy.executors import ExternalShutdownException
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        node, ctx = self.node, self.node.context
+        timeout_ns = int(self.idle_timeout * 1e9)
+        ws, shape = None, None
+        last_service = 0.0
+        _STOP["lean"] = True
+        while ctx.ok() and not _STOP["requested"]:
+            subs, timers = list(node.subscriptions), list(node.timers)
+            services, clients = list(node.services), list(node.clients)
+            if shape != (len(subs), len(timers), len(services), len(clients)):
+                shape = (len(subs), len(timers), len(services), len(clients))
+                ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services), 0,
+                                    ctx.handle)
+            with contextlib.ExitStack() as stack:
+                for e in subs + timers + services + clients:
+                    stack.enter_context(e.handle)
+                stack.enter_context(ctx.handle)
+                ws.clear_entities()
+                for sub in subs:
+                    ws.add_subscription(sub.handle)
+                for t in timers:
+                    ws.add_timer(t.handle)
+                for srv in services:
+                    ws.add_service(srv.handle)
+                for cli in clients:
+                    ws.add_client(cli.handle)
+                ws.wait(timeout_ns)
+                if not ctx.ok():
+                    break
+                ready = set(ws.get_ready_entities("subscription"))
+                others = (ws.get_ready_entities("timer") or ws.get_ready_entities("service")
+                          or ws.get_ready_entities("client"))
+                for sub in subs:
+                    if sub.handle.pointer not in ready:
+                        continue
+                    for _ in range(self.drain):
+                        info = sub.handle.take_message(sub.msg_type, sub.raw)
+                        if info is None:
+                            break
+                        self._call(sub, info[0])
+            now = time.monotonic()
+            if others or now - last_service >= self.service_period:
+                last_service = now
+                self.inner.spin_once(timeout_sec=0)
+        if _STOP["requested"]:
+            raise KeyboardInterrupt
+        raise ExternalShutdownException()
+
+
+def make_executor(node):
+    """The executor a node spins on (see :class:`LeanExecutor`)."""
+    import rclpy.executors
+
+    kind = os.environ.get("MIRRORBOT_EXECUTOR", "lean").lower()
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        ex = EventsExecutor()
+    elif kind == "single":
+        ex = rclpy.executors.SingleThreadedExecutor()
+    else:
+        return LeanExecutor(node)
+    ex.add_node(node)
+    return ex
+
+
+#: Signal state: the lean loop polls "requested"; other executors get a KeyboardInterrupt.
+_STOP = {"requested": False, "lean": False}
+
+
+def _on_signal(signum, frame):
+    """SIGINT/SIGTERM: ask the spin loop to stop (twice, or outside the loop: interrupt now)."""
+    if _STOP["lean"] and not _STOP["requested"]:
+        _STOP["requested"] = True
+        return
+    raise KeyboardInterrupt
+
+
+def install_signal_handlers():
+    """SIGINT and SIGTERM both stop the node cleanly, with its ROS context still valid.
+
+    rclpy's own handlers would shut the context down at once, so the node's
+    ``close()`` could no longer publish or log; ours only end the spin loop.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
+
+
+def run_node(make_node: Callable[[], Any], args=None, *, prog, summary, params) -> int:
+    """Start ROS, build the node, spin until SIGINT/SIGTERM, clean up; return the exit code.
+
+    Parameters
+    ----------
+    make_node : callable
+        Builds the node (called after ``rclpy.init``). If the node has a
+        ``close()`` method it runs before ``destroy_node()`` (final save, stop
+        the robot ...).
+    args : list of str or None
+        Command-line arguments, with or without the program name.
+    prog, summary, params
+        For ``--help``.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.utilities import remove_ros_args
+
+    RCLError = rclpy._rclpy_pybind11.RCLError
+
+    argv = normalise_argv(args, prog)
+    user = remove_ros_args(argv)[1:]
+    if any(a in ("-h", "--help") for a in user):
+        print(help_text(prog, summary, params))
+        return 0
+    if user:
+        print(f"{prog}: unexpected arguments {user}; node settings are ROS parameters "
+              f"(--ros-args -p NAME:=VALUE or --params-file FILE); see --help", file=sys.stderr)
+        return 2
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    install_signal_handlers()
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        make_executor(node).spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError:
+        # A callback publishing while SIGINT/SIGTERM shuts the context down: a clean stop.
+        if rclpy.ok():
+            raise
+    except (ValueError, FileNotFoundError) as exc:  # bad parameters / files at start-up
+        print(f"{prog}: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                try:
+                    close()
+                except Exception as exc:  # never lose the destroy/shutdown below
+                    print(f"{prog}: error while closing: {exc}", file=sys.stderr)
+                    code = code or 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,176 @@
+"""The ``teacher`` node: performs the behaviour it is told, one step per pose.
+
+Thin ROS shell around :func:`mirrorbot_teacher.behaviours.teacher_action` and
+:class:`~mirrorbot_teacher.behaviours.EpisodeTracker`:
+
+* ``/teacher/word`` (latched ``String``): each message starts a new behaviour
+  episode from the teacher's current pose;
+* ``/teacher/pose`` (``PoseStamped``) -> ``/teacher/cmd_vel`` (``TwistStamped``) and
+  ``/teacher/behaviour`` (``Marker``, ``text`` = the word acted on), both stamped
+  with the pose's stamp, so any listener pairs (pose, command, word) exactly;
+* when the episode's end condition holds (or its step cap is reached),
+  ``/teacher/behaviour_done`` (``String``, the word) is published once.
+
+Holding: with no behaviour running (none told yet, or the last one ended) the
+teacher does **not** answer; it keeps the newest pose and answers it as soon as
+the next word arrives.  So every command it publishes belongs to a behaviour
+(no idle steps in the training stream), and a lock-step sim simply waits (and
+re-publishes on its timeout) while the instructor chooses the next word.
+
+The step's events for the tracker are recomputed from the previous pose and
+action with the arena's own motion model (:func:`mirrorbot_sim.arena.step_world`,
+:func:`~mirrorbot_sim.arena.docked`), so no extra topic is needed.  A NaN or
+out-of-arena pose and an unknown word are logged as warnings and dropped.
+"""
+from __future__ import annotations
+
+from mirrorbot_student.rosutil import Param
+
+PROG = "mirrorbot teacher"
+SUMMARY = "The teacher: performs go / pick / lift from its pose, told on /teacher/word."
+PARAMS = (
+    Param("rate_hz", 10.0, "the sim's step rate: sets the twist magnitudes (one step per "
+          "1/rate_hz s); must match the sim"),
+    Param("step_cap", 0, "episode step cap for every word; 0 = the behaviour's own STEP_CAP"),
+)
+
+
+def step_events(prev_pose, action, pose):
+    """The :class:`~mirrorbot_sim.arena.Events` of the step ``prev_pose --action--> pose``.
+
+    Collision is re-derived with the arena's motion model (a wall cut the move
+    short); the target test is the arena's own :func:`~mirrorbot_sim.arena.docked`.
+    """
+    import numpy as np
+
+    from mirrorbot_sim.arena import Events, docked, step_world
+    from mirrorbot_sim.frame import world_to_perceived
+
+    collided = False
+    if prev_pose is not None and action is not None:
+        *_, col = step_world(np.array([prev_pose[0]]), np.array([prev_pose[1]]),
+                             np.array([prev_pose[2]]), np.array([action]))
+        collided = bool(col[0])
+    return Events(collision=collided, target_reached=bool(docked(*world_to_perceived(*pose))))
+
+
+def make_node():
+    """Build the teacher node (imports rclpy, the messages and the behaviours only now)."""
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from visualization_msgs.msg import Marker
+
+    from mirrorbot_student import rosconv
+    from mirrorbot_student.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
+    from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word, teacher_action
+
+    class TeacherNode(Node):
+        def __init__(self):
+            super().__init__("teacher")
+            p = declare_params(self, PARAMS)
+            if not p["rate_hz"] > 0:
+                raise ValueError(f"parameter rate_hz={p['rate_hz']!r} must be > 0")
+            if p["step_cap"] < 0:
+                raise ValueError(f"parameter step_cap={p['step_cap']!r} must be >= 0")
+            self.rate_hz = float(p["rate_hz"])
+            self.cap = int(p["step_cap"]) or None
+            self.tracker = None      # the running episode; None = holding
+            self.next_word = None    # word to start at the next pose
+            self.pending = None      # (stamp, pose): newest pose not answered (holding)
+            self.last = None         # (stamp ns, pose, action, word) of the last answer
+            self.last_in_episode = False  # the last answer belongs to self.tracker
+            self.episodes = 0
+            self.cmd_pub = self.create_publisher(TwistStamped, "/teacher/cmd_vel", STEP_QOS)
+            self.marker_pub = self.create_publisher(Marker, "/teacher/behaviour", STEP_QOS)
+            self.done_pub = self.create_publisher(String, "/teacher/behaviour_done", EVENT_QOS)
+            self.create_subscription(String, "/teacher/word", self.on_word, LATCHED_QOS)
+            self.create_subscription(PoseStamped, "/teacher/pose", self.on_pose, STEP_QOS)
+            self.get_logger().info(f"teacher ready; words {list(WORDS)}, waiting on /teacher/word")
+
+        # -------------------------------------------------------- episodes
+        def start(self, word, pose):
+            self.tracker = EpisodeTracker(word, pose, cap=self.cap)
+            self.last_in_episode = False
+            self.episodes += 1
+            self.get_logger().debug(f"episode {self.episodes}: {word}")
+            if self.tracker.done:  # goal already met at the start (a 0-step episode)
+                self.finish()
+
+        def finish(self):
+            t, self.tracker = self.tracker, None
+            self.get_logger().debug(f"{t.word} ended ({t.end_reason}) after {t.steps} steps, "
+                                    f"success={t.success}")
+            self.done_pub.publish(String(data=t.word))
+
+        # -------------------------------------------------------- callbacks
+        def on_word(self, msg):
+            word = msg.data.strip().lower()
+            try:
+                check_word(word)
+            except ValueError as exc:
+                self.get_logger().warn(f"/teacher/word: {exc}; ignored")
+                return
+            if self.pending is not None:
+                # Holding at a known pose: start there and answer it now.
+                stamp, pose = self.pending
+                self.start(word, pose)
+                if self.tracker is not None:
+                    self.pending = None
+                    self.answer(stamp, pose)
+                return
+            if self.tracker is not None:
+                self.get_logger().info(f"{self.tracker.word!r} interrupted by {word!r}")
+                self.tracker = None
+            # No pose yet (or our last command is in flight): start at the next pose.
+            self.next_word = word
+
+        def on_pose(self, msg):
+            try:
+                pose = rosconv.pose_from_msg(msg)
+            except ValueError as exc:
+                self.get_logger().warn(f"/teacher/pose dropped: {exc}", throttle_duration_sec=1.0)
+                return
+            stamp = msg.header.stamp
+            key = rosconv.stamp_to_ns(stamp)
+            if self.last is not None and key == self.last[0]:
+                # The sim re-published a pose we answered: that answer was lost, send it again.
+                self.publish(stamp, *self.last[1:])
+                return
+            if self.tracker is not None and self.last_in_episode:
+                # This pose is where our last action took the robot: account for that step.
+                prev_pose, prev_action = self.last[1], self.last[2]
+                if self.tracker.update(pose, step_events(prev_pose, prev_action, pose)):
+                    self.finish()
+            if self.tracker is None and self.next_word is not None:
+                word, self.next_word = self.next_word, None
+                self.start(word, pose)
+            if self.tracker is None:
+                self.pending = (stamp, pose)  # hold: answered when the next word arrives
+                return
+            self.pending = None
+            self.answer(stamp, pose)
+
+        def answer(self, stamp, pose):
+            word = self.tracker.word
+            action = teacher_action(word, pose)
+            self.last = (rosconv.stamp_to_ns(stamp), pose, action, word)
+            self.last_in_episode = True
+            self.publish(stamp, pose, action, word)
+
+        def publish(self, stamp, pose, action, word):
+            self.cmd_pub.publish(rosconv.action_to_twist(action, stamp, self.rate_hz))
+            self.marker_pub.publish(rosconv.behaviour_marker(word, stamp, pose))
+
+    return TeacherNode()
+
+
+def main(args=None):
+    """Entry point (``mirrorbot teacher`` and ``ros2 run mirrorbot_teacher teacher``)."""
+    from mirrorbot_student.rosutil import run_node
+
+    return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
