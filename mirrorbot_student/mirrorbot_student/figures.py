@@ -521,10 +521,11 @@ def draw_fig10b(ctx, entry, fig):
     axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2, frameon=False)
     # which motor field each RF binds: overlap of the RF with each motor unit's field
     binds = []
+    has_field = [c is not None for c in _rf_centres(m)]
     for k in units:
         rf = np.asarray(m.w_som_[k, 80:], float)
-        ov = [(rf * np.clip(maps[a], 0, None)).sum() for a in range(4)]
-        binds.append(ACTION_NAMES[int(np.argmax(ov))])
+        ov = [(rf * np.clip(maps[a], 0, None)).sum() if has_field[a] else -np.inf for a in range(4)]
+        binds.append(ACTION_NAMES[int(np.argmax(ov))] if any(has_field) else "none (no motor field)")
     return (f"Receptive fields on the HM area of four neighbouring SOM units (the row most often winning "
             f"during observed 'go'), i.e. their weights from the HM area; contours: the 'forward' and "
             f"'turn left' motor fields. Strongest motor overlap per unit: " + ", ".join(binds) + "."
@@ -766,8 +767,9 @@ def draw_fig14(ctx, entry, fig):
     last = ", ".join(f"{w} {v[-1]:.2f}" for w, v in c.get("success", {}).items() if v)
     rec = f"recognition {c['recognition'][-1]:.2f}; " if c.get("recognition") else ""
     if c.get("source") == "trained here":
+        phases = " (HM area, then SOM on the same stream)" if "phase_boundary" in c else ""
         how = (f"a fresh copy with the same hyperparameters trained for {int(steps.max()) if len(steps) else 0} "
-               f"steps{note} (not the full run: the trainer saves no curve yet; a <weights>.curve.json "
+               f"steps{phases}{note} (not the full run: the trainer saves no curve yet; a <weights>.curve.json "
                f"beside the weights is used when present)")
     else:
         how = f"read from {os.path.basename(os.path.splitext(entry.path)[0])}.curve.json"
