@@ -726,8 +726,13 @@ def training_curve(entry, ctx):
             a = done - part * n
             b = min(n, a + (mark - done))
             Zc, cc = flat[part][1], flat[part][2]
-            # the generic online path (HM first, then SOM for the hierarchical model)
-            _StudentBase.fit(model, (Zc[a:b], cc[a:b]))
+            if m0.MODEL == "hm-pick":
+                # its own fit: motor changes counted within the 'pick' episodes, as in training
+                model.fit({k: v[a:b] for k, v in demos.items()})
+            else:
+                # the generic online path (HM first, then SOM for the hierarchical model);
+                # HierarchicalStudent.fit itself always trains the SOM on the chunk it gets
+                _StudentBase.fit(model, (Zc[a:b], cc[a:b]))
             done += b - a
         out["steps"].append(int(done))
         if "recognition" in out:
