@@ -15,8 +15,8 @@ Two ways to advance:
   the latest command it received since the last step (none = it stays);
 * **lock-step mode** (``lockstep: true``): after publishing the poses of step k the
   sim waits until every commanded robot answered stamp k, then steps at once, so
-  online training runs as fast as the middleware allows.  The teacher is always
-  waited for; the student when something publishes ``/student/cmd_vel`` (the
+  online training runs as fast as the middleware allows:
+  the student when something publishes ``/student/cmd_vel`` (the
   student node answers every pose, with a zero twist when it is not performing)
   or as ``wait_for_student`` says.  If an answer is lost, the poses of step k are
   re-published after ``answer_timeout`` s, so nothing deadlocks.
@@ -44,9 +44,10 @@ PARAMS = (
           "pose stamp instead of on a timer"),
     Param("answer_timeout", 0.25, "lock-step: seconds to wait for an answer before the poses "
           "are re-published"),
-    Param("wait_for_student", "auto", "lock-step: wait for /student/cmd_vel answers too; auto = "
-          "whenever something publishes /student/cmd_vel",
-          choices=("auto", "always", "never")),
+    Param("wait_for_teacher", "auto", "lock-step: wait for /teacher/cmd_vel answers; auto = "
+          "whenever something publishes /teacher/cmd_vel", choices=("auto", "always", "never")),
+    Param("wait_for_student", "auto", "lock-step: wait for /student/cmd_vel answers; auto = "
+          "whenever something publishes /student/cmd_vel", choices=("auto", "always", "never")),
     Param("seed", 0, "seed of the random start poses (and of later resets)"),
     Param("teacher_start", None, "teacher start pose [x, y, phi] in the perceptual frame (m from "
           "the front wall, m lateral + right, degrees, 0 = facing the table); unset = random "
@@ -107,7 +108,7 @@ def make_node():
             self.rate_hz = float(p["rate_hz"])
             self.lockstep = bool(p["lockstep"])
             self.timeout = float(p["answer_timeout"])
-            self.wait_for_student = p["wait_for_student"]
+            self.wait_for = {r: p[f"wait_for_{r}"] for r in ROBOTS}
             self.markers_period = 1.0 / p["markers_hz"] if p["markers_hz"] > 0 else math.inf
             self.log_every = float(p["log_every"])
             self.rng = np.random.default_rng(int(p["seed"]))
@@ -121,7 +122,8 @@ def make_node():
             self.answers = {}               # robot -> action (None = stay) for step k
             self.latest = {}                # timer mode: robot -> latest action
             self.sent_at = 0.0
-            self.student_in_loop = self.wait_for_student == "always"
+            self.in_loop = {r: self.wait_for[r] == "always" for r in ROBOTS}
+            self.idle = None                # lock-step: all-"stay" answers waiting for rate_hz
             self.collisions = {r: 0 for r in ROBOTS}
             self.markers_at = -math.inf
             self.log_at = time.monotonic()
@@ -146,6 +148,7 @@ def make_node():
             self.target_pub.publish(rosconv.pose_to_msg(rosconv.target_pose(), 0))
             if self.lockstep:
                 self.create_timer(self.timeout / 2, self.on_watchdog)
+                self.create_timer(1.0 / self.rate_hz, self.on_idle)
             else:
                 self.create_timer(1.0 / self.rate_hz, self.on_tick)
             self.publish_step()
@@ -208,13 +211,29 @@ def make_node():
                 self.get_logger().debug(f"/{robot}/cmd_vel for stamp {key} ns ignored "
                                         f"(current step {self.k})")
                 return
-            if robot == "student" and self.wait_for_student != "never":
-                self.student_in_loop = True
+            if self.wait_for[robot] != "never":
+                self.in_loop[robot] = True
             self.answers[robot] = action
-            need = ("teacher", "student") if self.student_in_loop else ("teacher",)
-            if all(r in self.answers for r in need):
-                actions, self.answers = self.answers, {}
-                self.answer_wait += time.monotonic() - self.sent_at
+            self.maybe_advance()
+
+        def needed(self):
+            return [r for r in ROBOTS if self.in_loop[r]]
+
+        def maybe_advance(self):
+            """Lock-step: step once every robot in the loop answered the current stamp."""
+            need = self.needed()
+            if not need or not all(r in self.answers for r in need) or self.idle is not None:
+                return
+            actions, self.answers = self.answers, {}
+            self.answer_wait += time.monotonic() - self.sent_at
+            if all(a is None for a in actions.values()):
+                self.idle = actions  # nobody moves: take this step at rate_hz (on_idle)
+                return
+            self.advance(actions)
+
+        def on_idle(self):
+            if self.idle is not None and time.monotonic() - self.sent_at >= 0.9 / self.rate_hz:
+                actions, self.idle = self.idle, None
                 self.advance(actions)
 
         def on_tick(self):
@@ -222,16 +241,16 @@ def make_node():
             self.advance(actions)
 
         def on_watchdog(self):
-            if self.wait_for_student == "auto":
-                self.student_in_loop = self.count_publishers("/student/cmd_vel") > 0
-            if time.monotonic() - self.sent_at < self.timeout:
+            for r in ROBOTS:
+                if self.wait_for[r] == "auto":
+                    self.in_loop[r] = self.count_publishers(f"/{r}/cmd_vel") > 0
+            if self.idle is not None or time.monotonic() - self.sent_at < self.timeout:
                 return
-            need = ("teacher", "student") if self.student_in_loop else ("teacher",)
+            need = self.needed()
             if need and all(r in self.answers for r in need):
-                actions, self.answers = self.answers, {}
-                self.advance(actions)
+                self.maybe_advance()  # a robot left the loop: go on without it
                 return
-            # An answer is missing (a robot not up yet, or a lost message): ask again.
+            # An answer is missing (a robot not up yet, holding, or a lost message): ask again.
             self.get_logger().debug(f"step {self.k}: waiting for "
                                     f"{[r for r in need if r not in self.answers]}; re-publishing")
             self.republished += 1
@@ -252,17 +271,18 @@ def make_node():
                         pose = parse_start(prm.value, prm.name)
                         if pose is not None:
                             moves[prm.name.split("_")[0]] = pose
-                    elif prm.name == "wait_for_student":
-                        check_choice(PARAMS[3], prm.value)
+                    elif prm.name in ("wait_for_teacher", "wait_for_student"):
+                        check_choice(next(q for q in PARAMS if q.name == prm.name), prm.value)
                     elif prm.name in ("rate_hz", "lockstep", "answer_timeout", "seed"):
                         return SetParametersResult(
                             successful=False, reason=f"{prm.name} is fixed at start-up")
                 except ValueError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
             for prm in params:
-                if prm.name == "wait_for_student":
-                    self.wait_for_student = prm.value
-                    self.student_in_loop = prm.value == "always"
+                if prm.name in ("wait_for_teacher", "wait_for_student"):
+                    robot = prm.name.split("_")[-1]
+                    self.wait_for[robot] = prm.value
+                    self.in_loop[robot] = prm.value == "always"
                 elif prm.name == "markers_hz":
                     self.markers_period = 1.0 / prm.value if prm.value > 0 else math.inf
                 elif prm.name == "log_every":
@@ -278,7 +298,7 @@ def make_node():
             self.latest.pop(robot, None)
             if self.lockstep:
                 # Poses of a fresh stamp, so no answer to the old pose is applied to the new one.
-                actions, self.answers = self.answers, {}
+                actions, self.answers, self.idle = self.answers, {}, None
                 actions[robot] = None
                 self.advance(actions)
             return pose

@@ -18,8 +18,9 @@ parameter set):
     the recognised word on ``/student/recognised_word`` (``String``) and, stamped
     with the pose's stamp, on ``/student/recognition`` (``Marker``, ``text`` = word)
     so a listener can pair it with the step exactly; at each
-    ``/teacher/behaviour_done`` the majority word of the episode goes to
-    ``/student/recognised_behaviour``.
+    ``/teacher/behaviour_done`` the episode's word goes to
+    ``/student/recognised_behaviour`` (decoded from the language activation averaged
+    over the episode's steps).
 ``perform``
     Listens on ``/student/instruction`` (``String``) and drives its own robot:
     every ``/student/pose`` is answered on ``/student/cmd_vel`` with
@@ -41,7 +42,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 
 from mirrorbot_student.rosutil import Param
 
@@ -83,7 +84,8 @@ def make_node():
 
     from mirrorbot_student import rosconv
     from mirrorbot_student.codes import (
-        INPUT_SIZE, UncodableWordError, language_code, motor_code, vision_code_world,
+        INPUT_SIZE, UncodableWordError, decode_word, language_code, motor_code,
+        vision_code_world,
     )
     from mirrorbot_student.models import WORDS, load_model, make_model
     from mirrorbot_student.rosutil import (
@@ -123,7 +125,9 @@ def make_node():
                 self.model = make_model(p["model"], config=p["config"], seed=int(p["seed"]),
                                         total_steps=int(p["total_steps"]))
             self.total = training_length(self.model)
-            self.warm_up()
+            self.warm = False
+            if self.mode in ("train", "auto") and self.learned < self.total:
+                self.warm_up()
             self.learned = int(getattr(self.model, "n_steps_seen_", 0))
             self.saved_at = self.learned
             self.block_Z, self.block_changed = [], []
@@ -132,7 +136,7 @@ def make_node():
 
             # pairing buffers: stamp ns -> value, oldest first
             self.poses, self.cmds, self.words = OrderedDict(), OrderedDict(), OrderedDict()
-            self.episode_words = []
+            self.episode_act, self.episode_n = None, 0   # summed language activation
             self.act_at = -float("inf")
             # perform state
             self.task = None                  # (word, EpisodeTracker) while performing
@@ -177,8 +181,10 @@ def make_node():
             if getattr(self.model, "backend", "auto") == "reference" or kernels is not None \
                     and kernels is not kernels_fast:
                 return
-            seconds = kernels_fast.warmup()
-            self.get_logger().info(f"kernels ready in {seconds:.1f} s")
+            if not self.warm:
+                self.warm = True
+                seconds = kernels_fast.warmup()
+                self.get_logger().info(f"kernels ready in {seconds:.1f} s")
 
         # ---------------------------------------------------------- modes
         def learning(self):
@@ -207,6 +213,8 @@ def make_node():
                     self.get_logger().info(f"mode {self.mode} -> {prm.value}")
                     self.flush()
                     self.mode = prm.value
+                    if self.learning():
+                        self.warm_up()
                     if self.mode not in ("perform", "auto") and self.task is not None:
                         self.end_task("mode change")
                 elif prm.name == "publish_activations":
@@ -327,22 +335,26 @@ def make_node():
                                        "or train first)", throttle_duration_sec=5.0)
                 return
             vision, motor = vision_code_world(pose), motor_code(action)
-            word, _conf = self.model.recognise_word(vision, motor)
+            act = self.model.recognise(vision[None], motor[None])[0]    # language area (80,)
+            word, _conf = decode_word(act)
             self.word_pub.publish(String(data=word))
             m = rosconv.behaviour_marker(word, key, pose)
             m.ns = "student_recognition"
             self.recog_pub.publish(m)
-            self.episode_words.append(word)
+            self.episode_act = act if self.episode_act is None else self.episode_act + act
+            self.episode_n += 1
             if self.publish_activations:
                 self.publish_views(vision[None], motor=motor[None])
 
         def on_teacher_done(self, msg):
-            if not self.episode_words:
+            # Episode answer: the language activation averaged over the episode's steps
+            # (as `mirrorbot evaluate` scores episodes).
+            if not self.episode_n:
                 return
-            word = Counter(self.episode_words).most_common(1)[0][0]
+            word, _conf = decode_word(self.episode_act / self.episode_n)
             self.get_logger().debug(f"teacher finished {msg.data!r}; recognised {word!r}")
             self.behaviour_pub.publish(String(data=word))
-            self.episode_words = []
+            self.episode_act, self.episode_n = None, 0
 
         # ---------------------------------------------------------- live views
         def publish_views(self, vision, motor=None, language=None):
