@@ -282,6 +282,36 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
 # HM area (Fig. 5b, lower layer)
 # ---------------------------------------------------------------------------
 
+def _transfer_vec(x, out, ebuf, ibuf, fbuf, beta, lnn):
+    """``out = 1 / (1 + exp(ln n - beta x))`` (the HM transfer), vectorised float32.
+
+    exp is evaluated as 2^k p(f) (Cody-Waite reduction, degree-6 Taylor polynomial,
+    relative error < 2e-7) so the loops compile to SIMD; 2^k is built in ``ibuf``,
+    an int32 view of ``fbuf``.  The argument is clamped to [-87, 88], where the
+    result is 1 or < 1e-38 anyway.
+    """
+    H = x.shape[0]
+    b32 = np.float32(beta)
+    l32 = np.float32(lnn)
+    for j in range(H):
+        a = l32 - b32 * x[j]
+        a = min(max(a, np.float32(-87.0)), np.float32(88.0))
+        kf = np.float32(math.floor(a * np.float32(1.4426950408889634) + np.float32(0.5)))
+        f = a - kf * np.float32(0.693359375)
+        f = f + kf * np.float32(2.12194440e-4)
+        p = np.float32(1.0 / 720.0)
+        p = p * f + np.float32(1.0 / 120.0)
+        p = p * f + np.float32(1.0 / 24.0)
+        p = p * f + np.float32(1.0 / 6.0)
+        p = p * f + np.float32(0.5)
+        p = p * f + np.float32(1.0)
+        p = p * f + np.float32(1.0)
+        ebuf[j] = p
+        ibuf[j] = (np.int32(kf) + np.int32(127)) << np.int32(23)
+    for j in range(H):
+        out[j] = np.float32(1.0) / (np.float32(1.0) + ebuf[j] * fbuf[j])
+
+
 def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                beta, n, decay, sigma_sleep, mean_rs):
     H, D = w_bu.shape
@@ -291,22 +321,27 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     lnn = math.log(n)
     tiny = np.float32(TINY)
     dec = np.float32(decay)
+    wT = np.ascontiguousarray(w_bu.T)          # (D, H): long unit-stride rows over j
     x = np.zeros(H, np.float32)
+    xs = np.zeros(H, np.float32)
     rs = np.zeros(H, np.float32)
+    rt = np.zeros(H, np.float32)
+    ebuf = np.zeros(H, np.float32)
+    ibuf = np.zeros(H, np.int32)
+    fbuf = ibuf.view(np.float32)
     zr = np.zeros(D, np.float32)
     bidx = np.empty(H, np.int64)
-    for j in range(H):
-        s = np.float32(0.0)
-        for i in range(D):
-            s += w_bu[j, i] * Z[0, i]
-        x[j] = s
+    for i in range(D):
+        zi = Z[0, i]
+        if zi != 0:
+            for j in range(H):
+                x[j] += zi * wT[i, j]
     for t in range(T):
         # ---- wake: r^s = transfer(W^bu z), then Eq. (1) + decay, row by row ----
+        _transfer_vec(x, rs, ebuf, ibuf, fbuf, beta, lnn)
         tot = 0.0
         for j in range(H):
-            r = np.float32(1.0 / (1.0 + math.exp(lnn - beta * float(x[j]))))
-            rs[j] = r
-            tot += r
+            tot += rs[j]
         mean_rs[t] = tot / H
         et = np.float32(eta[t])
         nb = _blob_units(sleep_centre[t], rows, cols, sigma_sleep, bidx)
@@ -322,41 +357,51 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
             for q in range(nb):                                     # z_r = W^td r^r
                 s += w_td[i, bidx[q]]
             zr[i] = s
-        # ---- sleep: r~ = transfer(W^bu z_r), Eq. (2) + decay, next wake dot ----
+        # ---- sleep: r~ = transfer(W^bu z_r), Eq. (2) + decay, next wake activation ----
+        xs[:] = 0
+        for i in range(D):
+            zi = zr[i]
+            if zi != 0:
+                for j in range(H):
+                    xs[j] += zi * wT[i, j]
+        _transfer_vec(xs, rt, ebuf, ibuf, fbuf, beta, lnn)
         ep = np.float32(eps[t])
         tn = t + 1 if t + 1 < T else t
-        for j in range(H):
-            s = np.float32(0.0)
-            for i in range(D):
-                s += w_bu[j, i] * zr[i]
-            rt = np.float32(1.0 / (1.0 + math.exp(lnn - beta * float(s))))
-            s2 = np.float32(0.0)
-            for i in range(D):
-                wv = w_bu[j, i]
-                v = wv + ep * (rt * (zr[i] - wv) - dec * wv)        # Eq. (2)
+        x[:] = 0
+        for i in range(D):
+            zi = zr[i]
+            zn = Z[tn, i]
+            for j in range(H):
+                wv = wT[i, j]
+                v = wv + ep * (rt[j] * (zi - wv) - dec * wv)        # Eq. (2)
                 v = v if v >= tiny else np.float32(0.0)
-                w_bu[j, i] = v
-                s2 += v * Z[tn, i]
-            x[j] = s2
+                wT[i, j] = v
+                x[j] += zn * v
+    w_bu[:, :] = wT.T
 
 
 # ---------------------------------------------------------------------------
 # SOM (Fig. 5b, upper layer)
 # ---------------------------------------------------------------------------
 
-def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
+def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exact):
     K, D = w.shape
     T = I.shape[0]
     tiny = np.float32(TINY)
     dist = np.empty(K, np.float32)           # exact squared distance to I[t] where done[k]
     done = np.zeros(K, np.bool_)
-    lb = np.zeros(K, np.float64)             # lower bound on ||w_k - I[t]|| (0 = unknown)
+    # Lower bounds on the distance of row k to I[t] over the first `split` columns (the
+    # language code) and over the rest (<= 0: unknown).  Two parts so that a new word,
+    # a big jump confined to the language units, leaves the other bound tight.
+    lb1 = np.zeros(K, np.float64)
+    lb2 = np.zeros(K, np.float64)
     win = np.empty(K, np.int64)
     gv = np.empty(K, np.float32)
     for t in range(T):
         # winner = argmin ||w_k - i||, first index on ties.  Rows whose distance the
-        # previous update already computed are exact; rows whose lower bound exceeds the
-        # best distance so far cannot win and are skipped (triangle inequality, exact).
+        # previous update already computed are exact; a row whose bound lb1^2 + lb2^2
+        # exceeds the best distance so far cannot win and is skipped (triangle
+        # inequality: the same winner as a full search).
         bd = np.inf
         bk = K
         for k in range(K):
@@ -368,14 +413,24 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
             if done[k]:
                 done[k] = False
                 continue
-            if prune and lb[k] * lb[k] > bd:
-                continue
+            if prune:
+                v1 = lb1[k] if lb1[k] > 0 else 0.0
+                v2 = lb2[k] if lb2[k] > 0 else 0.0
+                if v1 * v1 + v2 * v2 > bd:
+                    continue
             s = np.float32(0.0)
-            for i in range(D):
+            for i in range(D):                 # one loop from 0: it vectorises best
                 d = w[k, i] - I[t, i]
                 s += d * d
             ne += 1
-            lb[k] = math.sqrt(s) * (1.0 - 1e-4)       # margin for float32 rounding
+            if prune:
+                s1 = np.float32(0.0)
+                for i in range(split):
+                    d = w[k, i] - I[t, i]
+                    s1 += d * d
+                # margins cover float32 rounding of the sums (relative ~1e-6)
+                lb1[k] = math.sqrt(s1) * (1.0 - 1e-4)
+                lb2[k] = math.sqrt(max(float(s) - float(s1) - 1e-5 * float(s), 0.0))
             if s < bd or (s == bd and k < bk):
                 bd = s
                 bk = k
@@ -385,14 +440,20 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
         a = np.float32(alpha[t])
         if t + 1 < T:
             if prune:
-                # the next input is at most |I[t+1] - I[t]| further from every unmoved row
+                # an unmoved row is at most |I[t+1] - I[t]| (per part) further away
+                s1 = 0.0
                 s2 = 0.0
                 for i in range(D):
                     d = float(I[t + 1, i]) - float(I[t, i])
-                    s2 += d * d
-                step = math.sqrt(s2) * (1.0 + 1e-4) + 1e-6
+                    if i < split:
+                        s1 += d * d
+                    else:
+                        s2 += d * d
+                st1 = math.sqrt(s1) * (1.0 + 1e-4) + 1e-7
+                st2 = math.sqrt(s2) * (1.0 + 1e-4) + 1e-7
                 for k in range(K):
-                    lb[k] -= step
+                    lb1[k] -= st1
+                    lb2[k] -= st2
             for q in range(nw):                        # update + distance to I[t+1]
                 k = win[q]
                 g = a * gv[q]
@@ -405,7 +466,13 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
                     s += d * d
                 dist[k] = s
                 done[k] = True
-                lb[k] = math.sqrt(s) * (1.0 - 1e-4)
+                if prune:
+                    s1 = np.float32(0.0)
+                    for i in range(split):
+                        d = w[k, i] - I[t + 1, i]
+                        s1 += d * d
+                    lb1[k] = math.sqrt(s1) * (1.0 - 1e-4)
+                    lb2[k] = math.sqrt(max(float(s) - float(s1) - 1e-5 * float(s), 0.0))
         else:
             for q in range(nw):
                 k = win[q]
@@ -420,7 +487,7 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, out, n_exact):
 # ---------------------------------------------------------------------------
 
 _HELPERS = ("_window", "_envelope_window", "_blob_units", "_argmax_first",
-            "_envelope_table", "_table_window")
+            "_envelope_table", "_table_window", "_transfer_vec")
 _KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
 _JIT = {}
 
@@ -617,7 +684,7 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     return mean_rs
 
 
-def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, return_work=False):
+def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, split=80, return_work=False):
     """Kohonen SOM training, T steps (fast).
 
     Same contract as :func:`mirrorbot_student.kernels.train_som`:
@@ -636,6 +703,10 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, return_work=Fal
     prune : bool
         Skip the distance of rows whose triangle-inequality lower bound already exceeds
         the best distance found (same winners; False = plain full search).
+    split : int
+        The bounds are kept separately for columns ``[0, split)`` and the rest; 80 = the
+        language part of the contract's ``I = [language | HM activation]``.  Any value
+        gives the same result, only the amount of skipped work differs.
     return_work : bool
         Also return the number of rows whose distance was computed in the search, (T,).
 
@@ -656,5 +727,6 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, return_work=Fal
     tr = _trunc(trunc)
     out = np.empty(T, np.int64)
     work = np.empty(T, np.int64)
-    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, bool(prune), out, work)
+    split = min(max(int(split), 0), D)
+    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, bool(prune), split, out, work)
     return (out, work) if return_work else out
