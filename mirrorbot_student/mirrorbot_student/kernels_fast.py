@@ -185,6 +185,10 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     win = np.empty(H, np.int64)
     gv = np.empty(H, np.float32)
     bidx = np.empty(H, np.int64)
+    # 1-D copies of this and the next input: indexing the 2-D Z inside the inner loops
+    # defeats LLVM's vectoriser (measured 20x slower)
+    zc = Z[0].copy()
+    zn = Z[0].copy()
     for j in range(H):
         s = np.float32(0.0)
         for i in range(D):
@@ -196,6 +200,8 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         k = _argmax_first(x)
         nw = _table_window(k, rows, cols, G, win, gv)
         et = np.float32(eta[t])
+        for i in range(D):
+            zc[i] = Z[t, i]
         e[:] = 0
         for q in range(nw):
             g = gv[q]
@@ -203,7 +209,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
             for i in range(D):
                 e[i] += g * wt[j, i]
         for i in range(D):
-            e[i] = et * (Z[t, i] - e[i])
+            e[i] = et * (zc[i] - e[i])
         for q in range(nw):
             g = gv[q]
             j = win[q]
@@ -224,13 +230,15 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 zr[i] += wt[j, i]
         # W^bu z_r for this step and W^bu z for the next one in one sweep over W^bu
         tn = t + 1 if t + 1 < T else t
+        for i in range(D):
+            zn[i] = Z[tn, i]
         for j in range(H):
             s1 = np.float32(0.0)
             s2 = np.float32(0.0)
             for i in range(D):
                 wv = w_bu[j, i]
                 s1 += wv * zr[i]
-                s2 += wv * Z[tn, i]
+                s2 += wv * zn[i]
             xs[j] = s1
             xn[j] = s2
         k2 = _argmax_first(xs)
@@ -255,7 +263,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 v = w_bu[j, i] / nrm
                 v = v if v >= tiny else np.float32(0.0)
                 w_bu[j, i] = v
-                s2 += v * Z[tn, i]
+                s2 += v * zn[i]
             xn[j] = s2
         if t == 0:
             # The reference clips all of W^bu every step; only the first step can find a
@@ -270,7 +278,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 for j in range(H):
                     s2 = np.float32(0.0)
                     for i in range(D):
-                        s2 += w_bu[j, i] * Z[tn, i]
+                        s2 += w_bu[j, i] * zn[i]
                     xn[j] = s2
         wake_w[t] = k
         sleep_w[t] = k2
@@ -397,7 +405,11 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
     lb2 = np.zeros(K, np.float64)
     win = np.empty(K, np.int64)
     gv = np.empty(K, np.float32)
+    x = I[0].copy()                           # 1-D copies of I[t] and I[t+1] (vectorise)
+    xn = I[0].copy()
     for t in range(T):
+        for i in range(D):
+            x[i] = I[t, i]
         # winner = argmin ||w_k - i||, first index on ties.  Rows whose distance the
         # previous update already computed are exact; a row whose bound lb1^2 + lb2^2
         # exceeds the best distance so far cannot win and is skipped (triangle
@@ -420,13 +432,13 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
                     continue
             s = np.float32(0.0)
             for i in range(D):                 # one loop from 0: it vectorises best
-                d = w[k, i] - I[t, i]
+                d = w[k, i] - x[i]
                 s += d * d
             ne += 1
             if prune:
                 s1 = np.float32(0.0)
                 for i in range(split):
-                    d = w[k, i] - I[t, i]
+                    d = w[k, i] - x[i]
                     s1 += d * d
                 # margins cover float32 rounding of the sums (relative ~1e-6)
                 lb1[k] = math.sqrt(s1) * (1.0 - 1e-4)
@@ -439,12 +451,14 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
         nw = _envelope_window(bk, rows, cols, sigma[t], trunc, win, gv)
         a = np.float32(alpha[t])
         if t + 1 < T:
+            for i in range(D):
+                xn[i] = I[t + 1, i]
             if prune:
                 # an unmoved row is at most |I[t+1] - I[t]| (per part) further away
                 s1 = 0.0
                 s2 = 0.0
                 for i in range(D):
-                    d = float(I[t + 1, i]) - float(I[t, i])
+                    d = float(xn[i]) - float(x[i])
                     if i < split:
                         s1 += d * d
                     else:
@@ -459,17 +473,17 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
                 g = a * gv[q]
                 s = np.float32(0.0)
                 for i in range(D):
-                    v = w[k, i] + g * (I[t, i] - w[k, i])
+                    v = w[k, i] + g * (x[i] - w[k, i])
                     v = v if abs(v) >= tiny else np.float32(0.0)
                     w[k, i] = v
-                    d = v - I[t + 1, i]
+                    d = v - xn[i]
                     s += d * d
                 dist[k] = s
                 done[k] = True
                 if prune:
                     s1 = np.float32(0.0)
                     for i in range(split):
-                        d = w[k, i] - I[t + 1, i]
+                        d = w[k, i] - xn[i]
                         s1 += d * d
                     lb1[k] = math.sqrt(s1) * (1.0 - 1e-4)
                     lb2[k] = math.sqrt(max(float(s) - float(s1) - 1e-5 * float(s), 0.0))
@@ -478,7 +492,7 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
                 k = win[q]
                 g = a * gv[q]
                 for i in range(D):
-                    v = w[k, i] + g * (I[t, i] - w[k, i])
+                    v = w[k, i] + g * (x[i] - w[k, i])
                     w[k, i] = v if abs(v) >= tiny else np.float32(0.0)
 
 
