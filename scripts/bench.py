@@ -1,0 +1,332 @@
+#!/usr/bin/env python3
+"""Training throughput of the student's kernels: fast (Numba) vs the plain NumPy reference.
+
+In one run, on realistic inputs (the teacher's go/pick/lift demonstrations coded as the
+student sees them):
+
+* single layer (16x48 hidden, 180 inputs): steps/s of ``kernels_fast.train_single`` and of
+  ``kernels.train_single``, their ratio, projected seconds for 500,000 steps;
+* hierarchical: HM area (32x32, 100 inputs) and SOM (24x24, 1,104 inputs) steps/s; the SOM
+  is timed at ten points of its 500,000-step sigma schedule (its cost depends on the
+  neighbourhood width) and the projection sums them;
+* MiniSom (the library a user would reach for) on the same 24x24 map and 1,104-dim input,
+  per online step (``winner`` + ``update``), and our SOM's ratio to it;
+* two seeds trained in parallel processes vs one: aggregate throughput ratio ``speedup_2``;
+* peak RSS.
+
+The reference kernels are timed on fewer steps and extrapolated (their cost per step is
+constant: they touch every weight at every step).  Timings are best-of-``--repeat`` wall
+clock; the machine is shared, so CPU seconds are shown too.
+
+Usage::
+
+    scripts/bench.py [--json FILE] [--steps N] [--quick] [--ros] [--profile]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+TOTAL = 500_000
+
+
+# --------------------------------------------------------------------------- inputs
+def demo_stream(n, seed=0):
+    """Coded demonstrations: Z (n, 180) float32 and motor_changed (n,) bool."""
+    try:
+        from mirrorbot_teacher.sequencer import demonstrations
+        from mirrorbot_student.models import encode_demos
+        Z, changed = encode_demos(demonstrations(n, seed=seed))
+        return np.ascontiguousarray(Z, dtype=np.float32), np.asarray(changed, bool)
+    except ImportError:
+        # synthesise: vision bumps of a random walk, one-hot motor, word codes
+        from mirrorbot_student import codes
+        rng = np.random.default_rng(seed)
+        x = np.clip(1.0 + np.cumsum(rng.normal(0, 0.05, n)), 0.05, 1.95)
+        y = np.clip(np.cumsum(rng.normal(0, 0.05, n)), -0.95, 0.95)
+        phi = (np.cumsum(rng.normal(0, 15, n)) + 180) % 360 - 180
+        act = rng.integers(0, 4, n)
+        words = np.array(codes.WORDS)[(np.arange(n) // 25) % 3]
+        Z = np.hstack([codes.vision_code(x, y, phi), np.eye(4, dtype=np.float32)[act],
+                       np.stack([codes.language_code(w) for w in words])])
+        return np.ascontiguousarray(Z, dtype=np.float32), np.r_[False, act[1:] != act[:-1]]
+
+
+def paper_params():
+    """(single-layer params, HM params, SOM params) as the estimators use them."""
+    single = dict(sigma_wake=1.0, sigma_sleep=1.0, trunc=0.01, eta=0.001, eps=0.01, boost=5.0)
+    hm = dict(beta=2.0, n=64.0, decay=0.015, sigma_sleep=1.0)
+    som = dict(alpha=0.01, sigma=(12.0, 0.1, 0.01), coarse=0.8, trunc=0.01)
+    try:
+        from mirrorbot_student.models import HierarchicalStudent, SingleLayerStudent
+        p = SingleLayerStudent.PAPER
+        single.update(sigma_wake=p["sigma_wake"], sigma_sleep=p["sigma_sleep"], trunc=p["trunc"],
+                      eta=p["eta"], eps=p["eps"], boost=p["motor_boost"])
+        q = HierarchicalStudent.PAPER
+        hm.update(beta=q["beta"], n=q["n"], decay=q["decay"], sigma_sleep=q["sigma_sleep"])
+        som.update(alpha=q["som_alpha"], sigma=tuple(q["som_sigma"]),
+                   coarse=q["som_coarse_fraction"], trunc=q["som_trunc"])
+    except (ImportError, AttributeError, KeyError):
+        pass
+    return single, hm, som
+
+
+def som_sigma(t, total, sigma, coarse):
+    """The SOM neighbourhood schedule (12 -> 0.1 exponentially, then 0.1 -> 0.01)."""
+    s0, s1, s2 = sigma
+    t = np.asarray(t, np.float64)
+    nc = coarse * total
+    f1 = np.clip(t / nc, 0, 1)
+    f2 = np.clip((t - nc) / max(total - nc, 1.0), 0, 1)
+    return np.where(t < nc, s0 * (s1 / s0) ** f1, s1 * (s2 / s1) ** f2).astype(np.float32)
+
+
+# --------------------------------------------------------------------------- models
+class Single:
+    grid = (16, 48)
+
+    def __init__(self, Z, changed, p, seed=0):
+        rng = np.random.default_rng(seed)
+        H, D = self.grid[0] * self.grid[1], Z.shape[1]
+        w = rng.random((H, D)).astype(np.float32)
+        self.w_bu = w / np.linalg.norm(w, axis=1, keepdims=True)
+        self.w_td = (rng.random((D, H)) * 0.01).astype(np.float32)
+        n = len(Z)
+        self.Z, self.p = Z, p
+        self.eta = np.where(changed, p["eta"] * p["boost"], p["eta"]).astype(np.float32)
+        self.eps = np.full(n, p["eps"], np.float32)
+        self.c = rng.integers(0, H, n).astype(np.int64)
+
+    def run(self, kern, s, e):
+        p = self.p
+        kern.train_single(self.w_bu, self.w_td, self.Z[s:e], self.eta[s:e], self.eps[s:e],
+                          self.c[s:e], self.grid, p["sigma_wake"], p["sigma_sleep"], p["trunc"])
+
+
+class HM:
+    grid = (32, 32)
+
+    def __init__(self, Z, changed, p, seed=0):
+        rng = np.random.default_rng(seed)
+        H, D = 1024, 100
+        self.w_bu = (rng.random((H, D)) * 0.01).astype(np.float32)
+        self.w_td = (rng.random((D, H)) * 0.01).astype(np.float32)
+        self.Z = np.ascontiguousarray(Z[:, :D])
+        n = len(Z)
+        self.eta = np.where(changed, 0.005, 0.001).astype(np.float32)
+        self.eps = np.full(n, 0.01, np.float32)
+        self.c = rng.integers(0, H, n).astype(np.int64)
+        self.p = p
+
+    def run(self, kern, s, e):
+        p = self.p
+        kern.train_hm(self.w_bu, self.w_td, self.Z[s:e], self.eta[s:e], self.eps[s:e],
+                      self.c[s:e], self.grid, p["beta"], p["n"], p["decay"], p["sigma_sleep"])
+
+    def activation(self, Z):
+        from mirrorbot_student.kernels import transfer
+        return transfer(Z[:, :100] @ self.w_bu.T, self.p["beta"], self.p["n"])
+
+
+def best_time(fn, repeat):
+    """Best-of-``repeat`` (wall, cpu) seconds of ``fn()``."""
+    best = (np.inf, np.inf)
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        best = min(best, (time.perf_counter() - t0, time.process_time() - c0))
+    return best
+
+
+# --------------------------------------------------------------------------- parallel seeds
+def _seed_worker(seed, steps, barrier, queue):
+    from mirrorbot_student import kernels_fast
+    Z, ch = demo_stream(steps, seed=seed)
+    m = Single(Z, ch, paper_params()[0], seed=seed)
+    m.run(kernels_fast, 0, 10)                   # load the cached machine code
+    barrier.wait()
+    t0 = time.perf_counter()
+    m.run(kernels_fast, 10, steps)
+    queue.put((t0, time.perf_counter(), steps - 10))
+
+
+def parallel_throughput(n_proc, steps):
+    """Aggregate steps/s of ``n_proc`` single-layer students trained in parallel processes."""
+    ctx = mp.get_context("fork")
+    barrier, queue = ctx.Barrier(n_proc), ctx.Queue()
+    procs = [ctx.Process(target=_seed_worker, args=(s, steps, barrier, queue)) for s in range(n_proc)]
+    for p in procs:
+        p.start()
+    res = [queue.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    start, end = min(r[0] for r in res), max(r[1] for r in res)
+    return sum(r[2] for r in res) / (end - start)
+
+
+# --------------------------------------------------------------------------- main
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="fast-kernel steps per model (default 50,000; --quick 5,000)")
+    ap.add_argument("--ref-steps", type=int, default=None,
+                    help="reference-kernel steps, extrapolated (default 1,000; --quick 200)")
+    ap.add_argument("--repeat", type=int, default=None, help="best of N (default 3; --quick 1)")
+    ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
+    ap.add_argument("--ros", action="store_true", help="also run scripts/bench_ros.py")
+    ap.add_argument("--no-minisom", action="store_true", help="skip the MiniSom comparison")
+    args = ap.parse_args(argv)
+    N = args.steps or (5_000 if args.quick else 50_000)
+    NR = args.ref_steps or (200 if args.quick else 1_000)
+    rep = args.repeat or (1 if args.quick else 3)
+    if N < 100 or NR < 10 or rep < 1:
+        ap.error(f"need --steps >= 100, --ref-steps >= 10, --repeat >= 1, got {N}, {NR}, {rep}")
+
+    from mirrorbot_student import kernels as ref
+    from mirrorbot_student import kernels_fast as fast
+    t0 = time.perf_counter()
+    fast.warmup()
+    jit_s = time.perf_counter() - t0
+    ps, ph, pm = paper_params()
+    Z, changed = demo_stream(N + NR, seed=0)
+    rows = []
+
+    def row(name, steps_s, cpu_steps_s, note=""):
+        rows.append((name, steps_s, cpu_steps_s, TOTAL / steps_s, note))
+
+    # single layer: fast (best of rep, each from the same start) vs reference
+    def single_fast():
+        m = Single(Z, changed, ps)
+        m.run(fast, 0, N)
+    wall, cpu = best_time(single_fast, rep)
+    single_fast_sps, single_fast_cpu = N / wall, N / cpu
+    m = Single(Z, changed, ps)
+    wall, cpu = best_time(lambda: m.run(ref, 0, NR), 1)
+    single_ref_sps, single_ref_cpu = NR / wall, NR / cpu
+    row("single fast", single_fast_sps, single_fast_cpu, f"{N} steps")
+    row("single reference", single_ref_sps, single_ref_cpu, f"{NR} steps, extrapolated")
+
+    # HM area
+    hm = HM(Z, changed, ph)
+    wall, cpu = best_time(lambda: HM(Z, changed, ph).run(fast, 0, N), rep)
+    hm_sps, hm_cpu = N / wall, N / cpu
+    hm.run(fast, 0, N)                          # a trained-ish HM area for the SOM inputs
+    wall, cpu = best_time(lambda: HM(Z, changed, ph).run(ref, 0, NR), 1)
+    hm_ref_sps, hm_ref_cpu = NR / wall, NR / cpu
+    row("HM fast", hm_sps, hm_cpu, f"{N} steps")
+    row("HM reference", hm_ref_sps, hm_ref_cpu, f"{NR} steps, extrapolated")
+
+    # SOM on [language | HM activation], timed at ten phases of its 500k schedule
+    I = np.ascontiguousarray(np.hstack([Z[:, 100:], hm.activation(Z)]), dtype=np.float32)
+    rng = np.random.default_rng(0)
+    seg = max(N // 10, 10)
+    som_s, som_cpu, work = 0.0, 0.0, []
+    best_som = None
+    for r in range(rep):
+        w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
+        tot_w, tot_c, wk = 0.0, 0.0, []
+        for k in range(10):
+            t_start = int((k / 10) * TOTAL)
+            sig = som_sigma(np.arange(t_start, t_start + seg), TOTAL, pm["sigma"], pm["coarse"])
+            s = (k * seg) % max(len(I) - seg, 1)
+            alpha = np.full(seg, pm["alpha"], np.float32)
+            t0, c0 = time.perf_counter(), time.process_time()
+            _, nw = fast.train_som(w, I[s:s + seg], alpha, sig, (24, 24), pm["trunc"],
+                                   return_work=True)
+            tot_w += (time.perf_counter() - t0) / seg * (TOTAL / 10)
+            tot_c += (time.process_time() - c0) / seg * (TOTAL / 10)
+            wk.append(float(nw.mean()))
+        if best_som is None or tot_w < best_som[0]:
+            best_som = (tot_w, tot_c, wk)
+    som_s, som_cpu, work = best_som
+    som_sps, som_cpu_sps = TOTAL / som_s, TOTAL / som_cpu
+    w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
+    sig = som_sigma(np.arange(NR), TOTAL, pm["sigma"], pm["coarse"])
+    wall, cpu = best_time(lambda: ref.train_som(w, I[:NR], np.full(NR, pm["alpha"], np.float32),
+                                                sig, (24, 24), pm["trunc"]), 1)
+    som_ref_sps, som_ref_cpu = NR / wall, NR / cpu
+    row("SOM fast", som_sps, som_cpu_sps, f"10 x {seg} steps over the sigma schedule")
+    row("SOM reference", som_ref_sps, som_ref_cpu, f"{NR} steps, extrapolated")
+
+    # MiniSom: same map, same inputs, online winner + update
+    mini_sps = mini_cpu = float("nan")
+    if not args.no_minisom:
+        try:
+            from minisom import MiniSom
+            nm = 50 if args.quick else 200
+            sm = MiniSom(24, 24, I.shape[1], sigma=1.0, learning_rate=pm["alpha"],
+                         neighborhood_function="gaussian", random_seed=0)
+
+            def mini():
+                for t in range(nm):
+                    x = I[t]
+                    sm.update(x, sm.winner(x), t, nm)
+            wall, cpu = best_time(mini, 1)
+            mini_sps, mini_cpu = nm / wall, nm / cpu
+            row("MiniSom update", mini_sps, mini_cpu, f"{nm} steps (winner + update)")
+        except ImportError:
+            print("bench: MiniSom not installed (pip install -e '.[bench]'); skipped",
+                  file=sys.stderr)
+
+    # two seeds in parallel processes vs one
+    NP = max(N, 2_000)
+    one = parallel_throughput(1, NP)
+    two = parallel_throughput(2, NP)
+    speedup_2 = two / one
+
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    out = {
+        "single": {"fast_steps_per_s": single_fast_sps, "reference_steps_per_s": single_ref_sps,
+                   "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps},
+        "hierarchical": {"hm_steps_per_s": hm_sps, "som_steps_per_s": som_sps,
+                         "seconds_500k_total": TOTAL / hm_sps + TOTAL / som_sps},
+        "minisom": {"steps_per_s": mini_sps, "ratio": som_sps / mini_sps},
+        "multi_seed": {"speedup_2": speedup_2},
+        "peak_rss_mb": peak_mb,
+    }
+    if args.ros:
+        path = HERE / "bench_ros.py"
+        if path.exists():
+            import importlib.util
+            spec = importlib.util.spec_from_file_location("bench_ros", path)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            out["ros"] = mod.run(quick=args.quick)
+        else:
+            print("bench: scripts/bench_ros.py not found; --ros skipped", file=sys.stderr)
+
+    print(f"kernels: JIT load/compile {jit_s:.2f} s (cached after the first run); "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"{'kernel':<18} {'steps/s':>10} {'cpu steps/s':>12} {'500k s':>9}  note")
+    for name, sps, cps, s500, note in rows:
+        print(f"{name:<18} {sps:>10.0f} {cps:>12.0f} {s500:>9.1f}  {note}")
+    print(f"single: fast/reference = {out['single']['ratio']:.1f}x   "
+          f"HM fast/reference = {hm_sps / hm_ref_sps:.1f}x   SOM fast/reference = "
+          f"{som_sps / som_ref_sps:.1f}x")
+    print(f"hierarchical: HM 500k + SOM 500k = {out['hierarchical']['seconds_500k_total']:.1f} s"
+          f"   SOM rows searched per step over the schedule: "
+          f"{' '.join(f'{v:.0f}' for v in work)} (of 576)")
+    print(f"MiniSom: {mini_sps:.0f} steps/s, ours {out['minisom']['ratio']:.0f}x faster")
+    print(f"two seeds in parallel: {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x")
+    print(f"peak RSS: {peak_mb:.0f} MB (children {peak_child_mb:.0f} MB)")
+    if "ros" in out:
+        print(f"ros: {out['ros']}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
