@@ -125,10 +125,10 @@ def make_node():
                 self.model = make_model(p["model"], config=p["config"], seed=int(p["seed"]),
                                         total_steps=int(p["total_steps"]))
             self.total = training_length(self.model)
+            self.learned = int(getattr(self.model, "n_steps_seen_", 0))
             self.warm = False
             if self.mode in ("train", "auto") and self.learned < self.total:
                 self.warm_up()
-            self.learned = int(getattr(self.model, "n_steps_seen_", 0))
             self.saved_at = self.learned
             self.block_Z, self.block_changed = [], []
             self.prev_action = None           # teacher's previous action (5x rate on change)

@@ -1,0 +1,382 @@
+"""The ROS 2 system as separate processes over real DDS (loopback only, a domain per test).
+
+Every node is started as its own OS process (``python -m mirrorbot_student.cli NODE
+--ros-args ...``, env from the ``ros_env`` fixture); the test listens and talks
+through the topics with a node of its own and always kills the process groups.
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+WORDS = ("go", "pick", "lift")
+
+
+# ---------------------------------------------------------------- helpers
+def _fmt(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+class System:
+    """Starts node processes, stops them all (SIGINT, then SIGKILL) and keeps their logs."""
+
+    def __init__(self, env, tmp_path):
+        self.env = dict(env)
+        self.env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
+        self.dir = tmp_path
+        self.procs = {}
+        self.running = set()   # started and not deliberately stopped
+
+    def start(self, name, node=None, **params):
+        node = node or name
+        cmd = [sys.executable, "-m", "mirrorbot_student.cli", node]
+        if params:
+            cmd.append("--ros-args")
+            for k, v in params.items():
+                cmd += ["-p", f"{k}:={_fmt(v)}"]
+        log = open(self.dir / f"{name}.log", "w")
+        self.running.add(name)
+        self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True, cwd=self.dir)
+        return self.procs[name]
+
+    def run(self, *args, timeout=30):
+        return subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", *args],
+                              env=self.env, capture_output=True, text=True, timeout=timeout)
+
+    def log(self, name):
+        return (self.dir / f"{name}.log").read_text()
+
+    def alive(self, *names):
+        return all(self.procs[n].poll() is None for n in names)
+
+    def stop(self, name, sig=signal.SIGINT, timeout=15):
+        p = self.procs[name]
+        self.running.discard(name)
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, sig)
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
+            except ProcessLookupError:
+                pass
+        return p.returncode
+
+    def stop_all(self):
+        for name in list(self.procs):
+            self.stop(name, timeout=10)
+
+
+class Probe:
+    """The test's own ROS node (own context, the test's domain)."""
+
+    def __init__(self, env):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("probe", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def listen(self, msg_type, topic, qos=None):
+        from mirrorbot_student.rosutil import TOPIC_QOS
+
+        got = []
+        self.node.create_subscription(msg_type, topic, got.append, qos or TOPIC_QOS[topic])
+        return got
+
+    def publisher(self, msg_type, topic):
+        from mirrorbot_student.rosutil import TOPIC_QOS
+
+        return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
+
+    def spin_until(self, pred, timeout, system=None):
+        """Spin until ``pred()``; False on timeout, or at once if a process of ``system`` died."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.02)
+            if pred():
+                return True
+            if system is not None and not system.alive(*system.running):
+                return False
+        return False
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, seconds)
+
+    def set_param(self, node_name, name, value, timeout=10.0):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        cli = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
+        assert self.spin_until(cli.service_is_ready, timeout), f"/{node_name}/set_parameters absent"
+        fut = cli.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        assert self.spin_until(fut.done, timeout)
+        return fut.result().results[0]
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def system(ros_env, tmp_path):
+    s = System(ros_env, tmp_path)
+    yield s
+    s.stop_all()
+
+
+@pytest.fixture
+def probe(ros_env):
+    p = Probe(ros_env)
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="session")
+def weights(tmp_path_factory):
+    """Trained single-layer weights: the shipped ones, else a small model trained here."""
+    shipped = ROOT / "bags" / "weights" / "single.npz"
+    if shipped.exists():
+        return shipped
+    from mirrorbot_student.models import make_model
+    from mirrorbot_teacher.sequencer import demonstrations
+
+    path = tmp_path_factory.mktemp("weights") / "single.npz"
+    make_model("single", config="best", total_steps=30_000, seed=0).fit(
+        demonstrations(30_000, seed=0)).save(path)
+    return path
+
+
+def pair_steps(poses, cmds, markers):
+    """(stamp -> pose, action, word) for the teacher steps seen completely."""
+    from mirrorbot_student import rosconv
+
+    P = {rosconv.stamp_to_ns(m.header.stamp): rosconv.pose_from_msg(m) for m in poses}
+    C = {rosconv.stamp_to_ns(m.header.stamp): rosconv.twist_to_action(m) for m in cmds}
+    W = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in markers}
+    return {k: (P[k], C[k], W[k]) for k in sorted(set(P) & set(C) & set(W)) if C[k] is not None}
+
+
+def offline_step_accuracy(model, steps):
+    """The offline recognition score of `mirrorbot evaluate` on the given teacher steps."""
+    from mirrorbot_student.codes import motor_code, vision_code_world
+    from mirrorbot_student.evaluate import _decode_rows
+
+    V = np.stack([vision_code_world(p) for p, _, _ in steps])
+    M = np.stack([motor_code(a) for _, a, _ in steps])
+    y = np.array([WORDS.index(w) for _, _, w in steps])
+    pred = _decode_rows(model.recognise(V, M))
+    return float((pred == y).mean()), [WORDS[i] for i in pred]
+
+
+def pick_start(model):
+    """A start pose (perceptual [x, y, phi]) from which this model docks, found offline."""
+    from mirrorbot_sim.frame import perceived_to_world
+    from mirrorbot_student.codes import vision_code_world
+    from mirrorbot_teacher.behaviours import run_episode
+
+    policy = lambda word, pose: model.act(vision_code_world(pose), word)  # noqa: E731
+    for x in (0.45, 0.6, 0.75, 0.9, 1.1):
+        for y in (0.0, 0.1, -0.1, 0.2, -0.2):
+            for phi in (0.0, 15.0, -15.0, 30.0, -30.0):
+                X, Y, th = perceived_to_world(x, y, phi)
+                res = run_episode("pick", (float(X), float(Y), float(th)), policy)
+                if res.success and res.steps >= 3:
+                    return [x, y, phi], res
+    pytest.fail("the test model docks from none of the candidate start poses")
+
+
+# ---------------------------------------------------------------- tests
+def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weights):
+    """The whole system over DDS, with trained weights loaded into the student.
+
+    1. The student's per-step recognition of the live teacher (``/student/recognition``,
+       paired by stamp) scores what `mirrorbot evaluate` scores offline on the same steps
+       (within 0.05), and also what it scores on a fresh offline teacher stream.
+    2. Bad input on every input topic kills no node and the loop goes on.
+    3. A parameter set switches the student to perform mode at run time: recognition stops.
+    4. `mirrorbot say pick` drives the student's robot to the target through
+       /student/cmd_vel and /student/pose, exactly as the offline episode does.
+    """
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from std_msgs.msg import String
+    from visualization_msgs.msg import Marker
+
+    from mirrorbot_sim.arena import docked
+    from mirrorbot_sim.frame import world_to_perceived
+    from mirrorbot_student import rosconv
+    from mirrorbot_student.evaluate import eval_stream, evaluate_recognition
+    from mirrorbot_student.models import encode_demos, load_model
+
+    model = load_model(weights)
+    start, offline_pick = pick_start(model)
+
+    t_poses = probe.listen(PoseStamped, "/teacher/pose")
+    t_cmds = probe.listen(TwistStamped, "/teacher/cmd_vel")
+    t_words = probe.listen(Marker, "/teacher/behaviour")
+    recog = probe.listen(Marker, "/student/recognition")
+    recog_words = probe.listen(String, "/student/recognised_word")
+    s_poses = probe.listen(PoseStamped, "/student/pose")
+    s_done = probe.listen(String, "/student/behaviour_done")
+
+    system.start("student", mode="recognise", weights=str(weights), publish_activations=True)
+    system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
+    system.start("teacher")
+    system.start("language", seed=3)
+
+    # 1. recognition of the live teacher
+    assert probe.spin_until(lambda: len(recog) >= 500, 120, system), (
+        f"only {len(recog)} recognitions\n" + system.log("student")[-3000:])
+    probe.spin_for(0.5)
+    steps = pair_steps(t_poses, t_cmds, t_words)
+    live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
+    keys = [k for k in steps if k in live]
+    assert len(keys) >= 400
+    assert len(recog_words) >= len(recog) - 5            # the String twin of every answer
+    live_acc = float(np.mean([live[k] == steps[k][2] for k in keys]))
+    same_acc, offline_pred = offline_step_accuracy(model, [steps[k] for k in keys])
+    assert abs(live_acc - same_acc) <= 0.05, (live_acc, same_acc)
+    agree = np.mean([live[k] == w for k, w in zip(keys, offline_pred)])
+    assert agree >= 0.95                                   # the same answers, step by step
+    # `mirrorbot evaluate`'s number: a fresh offline stream of the same teacher loop
+    ev = eval_stream(30, seed=1)
+    Z, _ = encode_demos(ev)
+    y = np.array([WORDS.index(w) for w in ev["word"]])
+    fresh = evaluate_recognition(model, Z, y, np.unique(ev["episode"], return_inverse=True)[1])
+    print(f"recognition: live {live_acc:.3f} on {len(keys)} steps, offline same steps "
+          f"{same_acc:.3f}, offline fresh stream {fresh['step_accuracy']:.3f}")
+    assert live_acc > 0.5                                  # far above chance (1/3)
+
+    # 2. bad input on every topic the nodes read: nothing dies, the loop goes on
+    bad_pose = rosconv.pose_to_msg((0.0, 0.0, 0.0), rosconv.step_to_ns(10 ** 9))
+    bad_pose.pose.position.x = math.nan
+    far_pose = rosconv.pose_to_msg((0.0, 0.0, 0.0), rosconv.step_to_ns(10 ** 9 + 1))
+    far_pose.pose.position.y = 7.0
+    garbage = rosconv.action_to_twist(0, rosconv.step_to_ns(10 ** 9))
+    garbage.twist.linear.x, garbage.twist.angular.z = math.nan, 1.0
+    pubs = {t: probe.publisher(PoseStamped, t) for t in ("/teacher/pose", "/student/pose")}
+    tw = {t: probe.publisher(TwistStamped, t) for t in ("/teacher/cmd_vel", "/student/cmd_vel")}
+    instr = probe.publisher(String, "/student/instruction")
+    bad_word = probe.publisher(String, "/teacher/word")
+    probe.spin_for(1.0)                                     # let discovery match them
+    n_before = len(recog)
+    for _ in range(3):
+        for p in pubs.values():
+            p.publish(bad_pose)
+            p.publish(far_pose)
+        for p in tw.values():
+            p.publish(garbage)
+        instr.publish(String(data="xyzzy"))                 # unknown (and not in perform mode)
+        bad_word.publish(String(data="dance"))              # unknown behaviour for the teacher
+        probe.spin_for(0.1)
+    assert probe.spin_until(lambda: len(recog) > n_before + 100, 30)
+    assert system.alive("sim", "teacher", "language", "student")
+    assert "dropped" in system.log("teacher") and "dropped" in system.log("student")
+    assert "stays" in system.log("sim")
+
+    # 3. run-time mode switch by a parameter set
+    res = probe.set_param("student", "mode", "perform")
+    assert res.successful, res.reason
+    assert not probe.set_param("student", "mode", "dance").successful
+    probe.spin_for(0.5)
+    n_after = len(recog)
+    probe.spin_for(1.0)
+    assert len(recog) == n_after                            # no more recognition
+    # an unknown / un-codable instruction in perform mode: a warning, the robot stays
+    moved_from = len(s_poses)
+    instr.publish(String(data="xyzzy"))
+    instr.publish(String(data="p1ck!"))
+    probe.spin_for(1.0)
+    assert "not performed" in system.log("student")
+    assert system.alive("student")
+    still = [rosconv.pose_from_msg(m) for m in s_poses[moved_from:]]
+    assert still and all(p == still[0] for p in still)
+
+    # 4. mirrorbot say pick: the student's own robot reaches the target
+    out = system.run("say", "pick", "--timeout", "10")
+    assert out.returncode == 0, out.stderr
+    assert probe.spin_until(lambda: s_done, 60), system.log("student")[-3000:]
+    result = json.loads(s_done[-1].data)
+    assert result["word"] == "pick" and result["success"], result
+    assert result["steps"] == offline_pick.steps             # the very episode of the offline run
+    final = [rosconv.pose_from_msg(m) for m in s_poses[-5:]]
+    assert any(bool(docked(*world_to_perceived(*p))) for p in final)
+    assert system.alive("sim", "teacher", "language", "student")
+
+    for name in ("teacher", "language", "student", "sim"):
+        assert system.stop(name, signal.SIGTERM) == 0, system.log(name)[-2000:]
+
+
+def test_online_training_through_topics_beats_chance_and_resumes(system, probe, tmp_path):
+    """A short online run (sim <-> teacher <-> student, lock-step) learns; a restart carries on."""
+    from std_msgs.msg import String
+
+    from mirrorbot_student.evaluate import eval_stream, evaluate_recognition
+    from mirrorbot_student.models import encode_demos, load_model
+
+    out = tmp_path / "online.npz"
+    total = 4000
+    params = dict(mode="train", model="single", config="best", total_steps=total,
+                  out=str(out), save_every=1000, publish_activations=False)
+    words = probe.listen(String, "/teacher/word")
+    system.start("student", **params)
+    system.start("sim", lockstep=True, seed=5, log_every=0.0)
+    system.start("teacher")
+    system.start("language", seed=5)
+
+    def saved_steps():
+        try:
+            return load_model(out).n_steps_seen_
+        except (FileNotFoundError, ValueError, OSError, KeyError):
+            return 0
+
+    assert probe.spin_until(lambda: saved_steps() >= 1000, 120, system), system.log("student")[-3000:]
+    assert system.stop("student", signal.SIGTERM) == 0          # saves at shutdown
+    first = saved_steps()
+    assert first >= 1000
+    assert "saved" in system.log("student")
+
+    # restart with weights = the last save: the step counter carries on
+    system.start("student2", node="student", weights=str(out), **params)
+    assert probe.spin_until(lambda: saved_steps() >= total, 150, system), system.log("student2")[-3000:]
+    assert f"{first} steps learned" in system.log("student2")
+    assert system.stop("student2", signal.SIGTERM) == 0
+    assert set(w.data for w in words) == set(WORDS)             # the whole loop was taught
+
+    model = load_model(out)
+    assert model.n_steps_seen_ == total
+    ev = eval_stream(20, seed=11)
+    Z, _ = encode_demos(ev)
+    y = np.array([WORDS.index(w) for w in ev["word"]])
+    r = evaluate_recognition(model, Z, y, np.unique(ev["episode"], return_inverse=True)[1])
+    majority = np.bincount(y).max() / len(y)                    # best constant guess
+    print(f"online {total} steps: step accuracy {r['step_accuracy']:.3f} "
+          f"(majority class {majority:.3f}), episode accuracy {r['episode_accuracy']:.3f}")
+    assert r["step_accuracy"] > max(1 / 3, majority) + 0.05
+
+
+def test_say_without_a_student_fails_clearly(system):
+    res = system.run("say", "go", "--timeout", "1")
+    assert res.returncode == 1
+    assert "no student listens" in res.stderr
