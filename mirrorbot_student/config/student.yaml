@@ -1,0 +1,17 @@
+# Parameters of the student node (`mirrorbot student --ros-args --params-file ...`).
+student:
+  ros__parameters:
+    model: single            # single | hierarchical | hm-pick (a new model; weights override)
+    config: paper            # paper | best
+    weights: ""              # .npz to load ('' = a new model)
+    mode: recognise          # train | recognise | perform | auto (settable at run time)
+    save_every: 10000        # learned steps between saves to `out` (0 = only at shutdown)
+    out: ""                  # where to save ('' = never)
+    total_steps: 500000      # training length of a new model
+    seed: 0
+    train_batch: 50          # steps learned per kernel call
+    publish_activations: true
+    activations_hz: 5.0
+    rate_hz: 10.0            # must match the sim
+    step_cap: 0
+    buffer: 1000
