@@ -200,7 +200,7 @@ def test_denormal_inputs_are_flushed_exactly_enough():
     """Denormal inputs (far tails of the vision bumps) are treated as 0: no visible change."""
     rng = np.random.default_rng(5)
     Z = _stream(rng, 50)
-    Z[:, 0] = 1e-40                                   # denormal float32
+    Z[:, 0] = 1e-40                                   # denormal float32 (< TINY)
     w_bu, w_td, eta, eps, c = _single_case(rng, Z)
     a = (w_bu.copy(), w_td.copy())
     b = (w_bu.copy(), w_td.copy())

@@ -49,9 +49,12 @@ DEFAULT_TRUNC = 1e-3
 # re-associated so they vectorise; no finite-math or reciprocal tricks.
 _FASTMATH = {"reassoc", "contract", "nsz"}
 
-#: Smallest normal float32.  Weights and inputs below it are flushed to 0: denormal
-#: arithmetic is ~100x slower on x86 and the difference to the reference is < 1.2e-38.
-TINY = float(np.finfo(np.float32).tiny)
+#: Inputs and weights smaller than this in magnitude are flushed to 0.  Products of
+#: two such small normals are denormal, and denormal arithmetic takes a microcode
+#: assist on x86: the vision bumps' far tails (exp(-d^2/2) ~ 1e-30 at 11 units) made
+#: the W^bu sweep 14x slower.  The change to any weight is < 1e-15 per step, far below
+#: the 1e-5 agreement with the reference (tests/test_kernels_fast.py).
+TINY = 1e-15
 
 
 # ---------------------------------------------------------------------------
@@ -547,14 +550,14 @@ def warmup():
 # ---------------------------------------------------------------------------
 
 def _inputs(name, X, D):
-    """C-contiguous float32 copy-if-needed of the (T, D) inputs with denormals flushed to 0."""
+    """C-contiguous float32 (T, D) inputs, values below ``TINY`` flushed to 0 (copy if needed)."""
     X = np.asarray(X)
     if X.ndim != 2 or X.shape[1] != D:
         raise ValueError(f"{name} must have shape (T, {D}), got {X.shape}")
     X = np.ascontiguousarray(X, dtype=np.float32)
     if not np.all(np.isfinite(X)):
         raise ValueError(f"{name} must be finite (found NaN or inf)")
-    small = (X != 0) & (np.abs(X) < TINY)
+    small = (X != 0) & (np.abs(X) < TINY)                       # see TINY
     if small.any():
         X = np.where(small, np.float32(0.0), X)
     return X
