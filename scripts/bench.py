@@ -173,6 +173,61 @@ def parallel_throughput(n_proc, steps):
     return sum(r[2] for r in res) / (end - start)
 
 
+# --------------------------------------------------------------------------- truncation
+def _trunc_worker(args):
+    seed, steps, trunc, episodes = args
+    from mirrorbot_student.evaluate import evaluate
+    from mirrorbot_student.models import SingleLayerStudent
+    from mirrorbot_teacher.sequencer import demonstrations
+    demos = demonstrations(steps, seed=seed)
+    t0 = time.perf_counter()
+    m = SingleLayerStudent(config="paper", seed=seed, total_steps=steps, backend="fast",
+                           trunc=trunc).fit(demos)
+    train_s = time.perf_counter() - t0
+    r = evaluate(m, episodes=episodes, seed=1000 + seed, with_ceiling=False)
+    p = r["performance"]
+    return {"seed": seed, "trunc": trunc, "train_s": train_s,
+            "rec_step": r["recognition"]["step_accuracy"],
+            "rec_episode": r["recognition"]["episode_accuracy"],
+            "success": {w: p[w]["success_rate"] for w in ("go", "pick", "lift")},
+            "agreement": p["action_agreement"], "mirror": r["mirror"]["overlap"],
+            "w_td": m.w_td_, "w_bu": m.w_bu_}
+
+
+def trunc_study(seeds, steps, truncs=(0.01, 0.0), episodes=30, out=None):
+    """Single-layer students trained with the default envelope truncation and without it
+    (trunc=0), same seeds and demonstrations; evaluation figures side by side."""
+    res = [_trunc_worker((s, steps, tr, episodes)) for s in seeds for tr in truncs]
+    keys = ("rec_step", "rec_episode", "agreement", "mirror")
+    print(f"truncation study: single layer, {steps} steps, seeds {list(seeds)}, "
+          f"{episodes} eval episodes per word")
+    print(f"{'trunc':>6} {'train s':>8} " + " ".join(f"{k:>11}" for k in keys)
+          + "  success go/pick/lift")
+    table = []
+    for tr in truncs:
+        rr = [r for r in res if r["trunc"] == tr]
+        for r in rr:
+            print(f"{tr:>6g} {r['train_s']:>8.1f} " + " ".join(f"{r[k]:>11.3f}" for k in keys)
+                  + "  " + "/".join(f"{r['success'][w]:.2f}" for w in ("go", "pick", "lift"))
+                  + f"  seed {r['seed']}")
+        mean = {k: float(np.mean([r[k] for r in rr])) for k in keys}
+        sd = {k: float(np.std([r[k] for r in rr], ddof=1)) if len(rr) > 1 else 0.0 for k in keys}
+        succ = {w: float(np.mean([r["success"][w] for r in rr])) for w in ("go", "pick", "lift")}
+        print(f"{tr:>6g} {'mean':>8} " + " ".join(f"{mean[k]:>5.3f}+-{sd[k]:.3f}" for k in keys)
+              + "  " + "/".join(f"{succ[w]:.2f}" for w in ("go", "pick", "lift")))
+        table.append({"trunc": tr, "mean": mean, "sd": sd, "success": succ,
+                      "train_s": [r["train_s"] for r in rr]})
+    # how far apart the learned weights are (same seed, truncated vs not)
+    for s in seeds:
+        a, b = [r for r in res if r["seed"] == s][:2]
+        print(f"seed {s}: max |w_td diff| {np.abs(a['w_td'] - b['w_td']).max():.4f}, "
+              f"max |w_bu diff| {np.abs(a['w_bu'] - b['w_bu']).max():.4f}")
+    if out:
+        rows = [{k: v for k, v in r.items() if k not in ("w_td", "w_bu")} for r in res]
+        Path(out).write_text(json.dumps({"runs": rows, "summary": table}, indent=2) + "\n")
+    return table
+
+
 # --------------------------------------------------------------------------- main
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -185,7 +240,17 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="small sizes, for a smoke run")
     ap.add_argument("--ros", action="store_true", help="also run scripts/bench_ros.py")
     ap.add_argument("--no-minisom", action="store_true", help="skip the MiniSom comparison")
+    ap.add_argument("--trunc-study", metavar="SEEDS", default=None,
+                    help="instead: train single-layer students with trunc=0.01 and trunc=0 for "
+                         "SEEDS (e.g. 0-3) and compare their evaluation figures")
+    ap.add_argument("--study-steps", type=int, default=100_000,
+                    help="training steps per student in --trunc-study (default 100,000)")
     args = ap.parse_args(argv)
+    if args.trunc_study:
+        a, _, b = args.trunc_study.partition("-")
+        seeds = range(int(a), int(b or a) + 1)
+        trunc_study(seeds, args.study_steps, out=args.json)
+        return 0
     N = args.steps or (5_000 if args.quick else 50_000)
     NR = args.ref_steps or (200 if args.quick else 1_000)
     rep = args.repeat or (1 if args.quick else 3)
