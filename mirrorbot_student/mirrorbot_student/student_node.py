@@ -349,7 +349,11 @@ def make_node():
         def on_teacher_done(self, msg):
             # Episode answer: the language activation averaged over the episode's steps
             # (as `mirrorbot evaluate` scores episodes).
+            # One answer per teacher episode ('' when none of its steps was recognised,
+            # e.g. not in recognise mode), so listeners can pair them in order.
             if not self.episode_n:
+                if self.recognising():
+                    self.behaviour_pub.publish(String(data=""))
                 return
             word, _conf = decode_word(self.episode_act / self.episode_n)
             self.get_logger().debug(f"teacher finished {msg.data!r}; recognised {word!r}")
