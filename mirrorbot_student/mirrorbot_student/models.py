@@ -364,8 +364,9 @@ class SingleLayerStudent(_StudentBase):
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=0.01, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
-                 recovery=0.0)
-    BEST = dict(winner_rule="reconstruction", modality_weights=(1.0, 3.0, 1.0))
+                 recovery=0.0, init_from_data=False)
+    BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0), init_from_data=True,
+                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1)
     ARRAYS = ("w_bu_", "w_td_")
 
     def _init_weights(self):
@@ -418,6 +419,13 @@ class SingleLayerStudent(_StudentBase):
         return wk, sk
 
     def _fit_encoded(self, Z, changed, progress, chunk):
+        if self.params["init_from_data"] and self.n_steps_seen_ == 0 and len(Z) >= self.n_hidden:
+            # 'best' option: every unit starts as a random training input (no dead units
+            # from a random start): W^td columns = inputs, W^bu rows = the same, unit length
+            pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
+            X = Z[pick] * self._weights_vector()[None, :]
+            self.w_td_[:] = X.T
+            self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
         if self.params["sigma_wake_start"] is not None:
             chunk = min(chunk, max(100, self.total_steps // 200))  # envelope annealed per chunk
         super()._fit_encoded(Z, changed, progress, chunk)
@@ -519,9 +527,9 @@ class HMAreaStudent(_StudentBase):
     PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
-                 recovery=0.0)
-    BEST = dict()
-    ARRAYS = ("w_bu_", "w_td_")
+                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None)
+    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0)
+    ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     HM_D = VISION_SIZE + MOTOR_SIZE
 
     @property
@@ -540,6 +548,10 @@ class HMAreaStudent(_StudentBase):
         H = self.n_hidden
         self.w_bu_ = (self.rng_.random((H, self.HM_D)) * p["init_bu"]).astype(np.float32)
         self.w_td_ = (self.rng_.random((self.HM_D, H)) * p["init_td"]).astype(np.float32)
+        self.hm_n_ = np.array([p["n"]], np.float32)
+        self._n_fresh = True
+        if p["bu_norm"] is not None:
+            self._renorm_bu()
 
     def _hm_weights(self):
         return self._weights_vector()[: self.HM_D]
@@ -560,12 +572,46 @@ class HMAreaStudent(_StudentBase):
             decay = p["decay"] / p["eta"]
         centres = self.rng_.integers(0, self.n_hidden, T).astype(np.int64)
         Zw = np.ascontiguousarray(Zhm * self._hm_weights()[None, :], dtype=np.float32)
-        out = self._kernels.train_hm(
-            self.w_bu_, self.w_td_, Zw, eta.astype(np.float32), eps.astype(np.float32), centres,
-            tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(p["n"]), float(decay),
-            float(p["sigma_sleep"]))
+        eta, eps = eta.astype(np.float32), eps.astype(np.float32)
+        args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
+                float(decay), float(p["sigma_sleep"]))
+        if p["bu_norm"] is None and p["target_activity"] is None:
+            out = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
+        else:
+            # 'best' option bu_norm: W^bu rows rescaled to length bu_norm every norm_every
+            # steps, so r^l = W^bu z can reach the steep part of the transfer function
+            out = np.empty(T)
+            step = max(1, int(p["norm_every"]))
+            for s in range(0, T, step):
+                e = min(T, s + step)
+                if p["target_activity"] is not None:
+                    # 'best' option: lateral inhibition as an adaptive sparseness n, chosen so
+                    # the mean activity on these inputs is target_activity
+                    self._adapt_n(Zw[s:e])
+                    args = (args[0], args[1], float(self.hm_n_[0])) + args[3:]
+                out[s:e] = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw[s:e], eta[s:e], eps[s:e],
+                                                  centres[s:e], *args)
+                if p["bu_norm"] is not None:
+                    self._renorm_bu()
         self.n_steps_seen_ += T
         return out
+
+    def _adapt_n(self, Zw):
+        """Bisect log n so that mean r_s over the inputs equals target_activity."""
+        bl = float(self.params["beta"]) * (Zw @ self.w_bu_.T)
+        lo, hi = -20.0, 60.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            act = np.mean(1.0 / (1.0 + np.exp(np.clip(mid - bl, -60, 60))))
+            lo, hi = (mid, hi) if act > self.params["target_activity"] else (lo, mid)
+        # smooth the estimate over chunks
+        self.hm_n_[0] = np.float32(np.exp(0.5 * (lo + hi)) if self._n_fresh else
+                                   np.exp(0.9 * np.log(self.hm_n_[0]) + 0.1 * 0.5 * (lo + hi)))
+        self._n_fresh = False
+
+    def _renorm_bu(self):
+        norms = np.linalg.norm(self.w_bu_, axis=1, keepdims=True)
+        np.divide(self.w_bu_ * np.float32(self.params["bu_norm"]), norms, out=self.w_bu_, where=norms > 0)
 
     def _hm_total(self):
         return self.total_steps
@@ -598,7 +644,7 @@ class HMAreaStudent(_StudentBase):
         if motor is not None:
             z[:, M] = _check_vec("motor", motor, MOTOR_SIZE, True)
         z *= self._hm_weights()[None, :]
-        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], self.params["n"])
+        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], float(self.hm_n_[0]))
 
     def perform(self, vision, language=None):
         """Motor activation W^td r^s from vision alone (the behaviour is implicit), (N, 4)."""
@@ -635,9 +681,9 @@ class HierarchicalStudent(HMAreaStudent):
     MODEL = "hierarchical"
     PAPER = dict(HMAreaStudent.PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
-                 som_steps=None, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
-    BEST = dict(som_mask_omitted=True)
-    ARRAYS = ("w_bu_", "w_td_", "w_som_")
+                 som_steps=100_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
+    BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
+    ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
 
     @property
     def n_som(self):

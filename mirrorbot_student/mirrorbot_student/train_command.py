@@ -75,21 +75,16 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0):
     from mirrorbot_teacher.sequencer import demonstrations
     kwargs = {}
     if recovery:
-        import inspect
-        sig = inspect.signature(demonstrations)
-        if "perturb" not in sig.parameters:
-            raise ValueError("recovery demonstrations need sequencer.demonstrations(..., perturb=p), "
-                             "which this teacher does not provide")
+        # recovery demonstrations: the loop injects random actions with this probability per
+        # step and the teacher demonstrates the way back (the injected steps are not shown)
         kwargs["perturb"] = float(recovery)
+    if model_name == "hm-pick":
+        kwargs["words"] = ("pick",)        # the HM area alone self-imitates 'pick' only
     data_seed = DATA_SEED_OFFSET + int(seed)
-    if model_name != "hm-pick":
+    try:
         return demonstrations(int(steps), seed=data_seed, **kwargs)
-    n = int(steps) * 3
-    while True:
-        d = demonstrations(n, seed=data_seed, **kwargs)
-        if int((np.asarray(d["word"]).astype(str) == "pick").sum()) >= steps:
-            return d
-        n *= 2
+    except TypeError as exc:
+        raise ValueError(f"the teacher's sequencer does not accept {sorted(kwargs)}: {exc}") from None
 
 
 def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
