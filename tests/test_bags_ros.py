@@ -220,3 +220,101 @@ def test_live_system_recording_trains_offline(ros_env, tmp_path):
     model = SingleLayerStudent(config="paper", seed=0, total_steps=n, backend="reference")
     model.fit(d)
     assert model.n_steps_seen_ == n
+
+
+RECOGNITION_LISTENER = textwrap.dedent("""
+    import json, sys, time, rclpy
+    from visualization_msgs.msg import Marker
+    from mirrorbot_student import rosconv, rosutil
+    want, timeout, quiet = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+    rclpy.init()
+    node = rclpy.create_node("recognition_listener")
+    got = {}
+    last = [time.monotonic()]
+    def cb(m):
+        got[rosconv.stamp_to_ns(m.header.stamp)] = m.text
+        last[0] = time.monotonic()
+    node.create_subscription(Marker, "/student/recognition", cb, rosutil.STEP_QOS)
+    print("ready", flush=True)
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end and len(got) < want:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if got and time.monotonic() - last[0] > quiet:
+            break
+    print(json.dumps({str(k): v for k, v in got.items()}), flush=True)
+""")
+
+WEIGHTS = ROOT / "bags" / "weights" / "single.npz"
+SHIPPED = ROOT / "bags" / "teacher_demo"
+
+
+@pytest.mark.skipif(not (WEIGHTS.is_file() and SHIPPED.is_dir()),
+                    reason="needs bags/teacher_demo and bags/weights/single.npz")
+def test_replay_shipped_bag_into_recognising_student(ros_env, tmp_path):
+    """Recognised words of a replayed slice match the bag's at the offline accuracy (+-0.05)."""
+    from mirrorbot_student.codes import motor_code, vision_code_world
+    from mirrorbot_student.models import load_model
+
+    offset_s, duration_s, rate = 3000.0, 80.0, 20.0   # 800 steps, ~4 s of wall time
+    # Offline: the same steps through the model directly.
+    steps = _bag_slice(SHIPPED, offset_s, duration_s)
+    model = load_model(WEIGHTS)
+    offline = {}
+    for stamp, pose, action, _ in steps:
+        offline[stamp] = model.recognise_word(
+            np.asarray(vision_code_world(pose), np.float32).reshape(-1), motor_code(action))[0]
+    truth = {stamp: word for stamp, _, _, word in steps}
+    acc_offline = np.mean([offline[s] == truth[s] for s in truth])
+
+    script = tmp_path / "listen.py"
+    script.write_text(RECOGNITION_LISTENER)
+    student = spawn(MB + ["student", "--ros-args", "-p", f"weights:={WEIGHTS}", "-p",
+                          "mode:=recognise", "-p", "publish_activations:=false"],
+                    ros_env, tmp_path / "student.log")
+    listener = spawn([sys.executable, str(script), str(len(steps)), "90", "5"], ros_env,
+                     tmp_path / "listen.log")
+    try:
+        assert wait_for(tmp_path / "student.log", "student ready", 60), \
+            (tmp_path / "student.log").read_text()
+        assert wait_for(tmp_path / "listen.log", "ready", 30)
+        r = subprocess.run(MB + ["play", str(SHIPPED), "--rate", str(rate), "--start-offset",
+                                 str(offset_s), "--duration", str(duration_s), "--topics",
+                                 "/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour",
+                                 "/teacher/behaviour_done", "/teacher/word", "--delay", "2"],
+                           env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        listener.wait(100)
+    finally:
+        stop(listener, signal.SIGKILL)
+        stop(student)
+    got = {int(k): v for k, v in
+           json.loads((tmp_path / "listen.log").read_text().strip().splitlines()[-1]).items()}
+    assert len(got) >= 0.9 * len(steps), (len(got), len(steps))
+    assert set(got) <= set(truth)
+    acc_online = np.mean([got[s] == truth[s] for s in got])
+    print(f"replay: {len(got)}/{len(steps)} steps recognised online; accuracy online "
+          f"{acc_online:.3f}, offline {acc_offline:.3f}")
+    assert abs(acc_online - acc_offline) <= 0.05, (acc_online, acc_offline)
+    # And the student said the same as the model offline, step for step.
+    assert np.mean([got[s] == offline[s] for s in got]) >= 0.99
+
+
+def _bag_slice(bag, offset_s, duration_s):
+    """(stamp, pose, action, word) of the complete steps logged in the window, stamp order."""
+    from mirrorbot_student import rosconv
+
+    info = bagio.bag_info(bag)
+    start = info.start_ns + int(offset_s * 1e9)
+    parts = {}
+    for topic, msgtype, _, raw in bagio.iter_raw(bag, set(bagio.STEP_TOPICS), start_ns=start,
+                                                 stop_ns=start + int(duration_s * 1e9)):
+        msg = bagio.deserialize(raw, msgtype)
+        parts.setdefault(rosconv.stamp_to_ns(msg.header.stamp), {})[topic] = msg
+    out = []
+    for stamp in sorted(parts):
+        p = parts[stamp]
+        if len(p) == 3:
+            out.append((stamp, rosconv.pose_from_msg(p["/teacher/pose"]),
+                        rosconv.twist_to_action(p["/teacher/cmd_vel"]),
+                        rosconv.marker_word(p["/teacher/behaviour"])))
+    return out

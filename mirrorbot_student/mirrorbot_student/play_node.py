@@ -48,6 +48,8 @@ def build_parser():
     ap.add_argument("--topics", nargs="+", default=None, help="play only these topics")
     ap.add_argument("--start-offset", type=float, default=0.0,
                     help="start this many seconds into the bag (default 0)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="play only this many seconds of bag time from the start offset")
     ap.add_argument("--clock", nargs="?", type=float, const=40.0, default=None, metavar="HZ",
                     help="publish /clock with the bag's time at HZ (default 40 when given)")
     ap.add_argument("--delay", type=float, default=1.0,
@@ -66,6 +68,8 @@ def _check(args):
         raise ValueError(f"--start-offset must be >= 0 s, got {args.start_offset}")
     if args.clock is not None and not args.clock > 0:
         raise ValueError(f"--clock HZ must be > 0, got {args.clock}")
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     if args.delay < 0:
         raise ValueError(f"--delay must be >= 0 s, got {args.delay}")
 
@@ -118,12 +122,15 @@ def main(argv=None):
         while time.monotonic() < t_wait and not stop["flag"]:
             rclpy.spin_once(node, timeout_sec=0.05)
         start_ns = info.start_ns + int(round(args.start_offset * 1e9))
+        stop_ns = (None if args.duration is None
+                   else start_ns + int(round(args.duration * 1e9)))
         clock_period = None if clock_pub is None else 1.0 / args.clock
         while not stop["flag"]:
             wall0 = time.monotonic()
             next_clock = wall0
             bag0 = None
-            for topic, _, t_ns, raw in bagio.iter_raw(info.path, set(topics), start_ns=start_ns):
+            for topic, _, t_ns, raw in bagio.iter_raw(info.path, set(topics), start_ns=start_ns,
+                                                 stop_ns=stop_ns):
                 if bag0 is None:
                     bag0 = t_ns
                 due = wall0 + (t_ns - bag0) / 1e9 / args.rate
