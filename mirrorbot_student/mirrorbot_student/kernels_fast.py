@@ -15,14 +15,16 @@ versions here do the same arithmetic but only where it can change anything:
   over the *non-zero* entries of ``z`` only (exact: a zero contributes exactly
   0).  The next step's wake activation is computed in the same sweep as this
   step's sleep activation and patched for the few rows the sleep update changed.
-* **HM area.**  ``r^s`` is dense, so nothing can be skipped, but every update is
-  separable: row ``i`` of Eq. (1) needs only ``z~_i`` and row ``j`` of Eq. (2)
-  only ``r~_j``.  Each weight row is therefore read once per step while it sits
-  in L1 (dot product, update, clip, and the next dot product in one visit).
-* **SOM.**  The winner search is one pass over the 24x24 x 1,104 weights
-  (2.5 MB, resident in this machine's L2); the neighbourhood update only touches
-  rows under the truncated Gaussian and, in the same visit, computes those
-  rows' distances to the next input so the next search skips them.
+* **HM area.**  ``r^s`` is dense, so nothing can be skipped, but the updates are
+  separable: row ``i`` of Eq. (1) needs only ``z~_i``, so each ``W^td`` row is
+  dotted and updated while it sits in L1; ``W^bu`` is kept transposed so the
+  sleep activation and the Eq. (2) update (fused with the next step's wake
+  activation) are unit-stride sweeps; the transfer function uses a SIMD exp.
+* **SOM.**  A full winner search reads all 24x24 x 1,104 weights (2.5 MB, more
+  than one core's L2).  The neighbourhood update only touches rows under the
+  truncated Gaussian and, in the same visit, computes those rows' distances to
+  the next input; the search then skips every row whose triangle-inequality
+  lower bound already exceeds the best distance found (exact: same winner).
 
 Every kernel is plain float32 arithmetic like the reference; results agree with
 it to rounding (summation order differs), see ``tests/test_kernels_fast.py``.
