@@ -218,7 +218,7 @@ def trunc_study(seeds, steps, truncs=(0.01, 0.0), episodes=30, out=None):
         table.append({"trunc": tr, "mean": mean, "sd": sd, "success": succ,
                       "train_s": [r["train_s"] for r in rr]})
     # how far apart the learned weights are (same seed, truncated vs not)
-    for s in seeds:
+    for s in seeds if len(truncs) > 1 else ():
         a, b = [r for r in res if r["seed"] == s][:2]
         print(f"seed {s}: max |w_td diff| {np.abs(a['w_td'] - b['w_td']).max():.4f}, "
               f"max |w_bu diff| {np.abs(a['w_bu'] - b['w_bu']).max():.4f}")
@@ -243,13 +243,16 @@ def main(argv=None):
     ap.add_argument("--trunc-study", metavar="SEEDS", default=None,
                     help="instead: train single-layer students with trunc=0.01 and trunc=0 for "
                          "SEEDS (e.g. 0-3) and compare their evaluation figures")
+    ap.add_argument("--study-truncs", default="0.01,0",
+                    help="comma-separated trunc values for --trunc-study (default 0.01,0)")
     ap.add_argument("--study-steps", type=int, default=100_000,
                     help="training steps per student in --trunc-study (default 100,000)")
     args = ap.parse_args(argv)
     if args.trunc_study:
         a, _, b = args.trunc_study.partition("-")
         seeds = range(int(a), int(b or a) + 1)
-        trunc_study(seeds, args.study_steps, out=args.json)
+        truncs = tuple(float(v) for v in args.study_truncs.split(","))
+        trunc_study(seeds, args.study_steps, truncs=truncs, out=args.json)
         return 0
     N = args.steps or (5_000 if args.quick else 50_000)
     NR = args.ref_steps or (200 if args.quick else 1_000)
