@@ -548,7 +548,7 @@ class HMAreaStudent(_StudentBase):
         H = self.n_hidden
         self.w_bu_ = (self.rng_.random((H, self.HM_D)) * p["init_bu"]).astype(np.float32)
         self.w_td_ = (self.rng_.random((self.HM_D, H)) * p["init_td"]).astype(np.float32)
-        self.hm_n_ = np.array([p["n"]], np.float32)
+        self.hm_n_ = np.array([p["n"], p["n"]], np.float32)   # [with motor, motor omitted]
         self._n_fresh = True
         if p["bu_norm"] is not None:
             self._renorm_bu()
@@ -593,20 +593,33 @@ class HMAreaStudent(_StudentBase):
                                                   centres[s:e], *args)
                 if p["bu_norm"] is not None:
                     self._renorm_bu()
+        if p["target_activity"] is not None:
+            # the same lateral inhibition when the motor input is omitted (performance):
+            # its own sparseness, so the HM code keeps its activity level (section 7)
+            Zv = Zw[-2000:].copy()
+            Zv[:, M] = 0
+            self.hm_n_[1] = np.float32(np.exp(self._solve_log_n(Zv)))
+        else:
+            self.hm_n_[1] = self.hm_n_[0]
         self.n_steps_seen_ += T
         return out
 
-    def _adapt_n(self, Zw):
-        """Bisect log n so that mean r_s over the inputs equals target_activity."""
+    def _solve_log_n(self, Zw):
+        """log n such that mean r_s over the inputs Zw equals target_activity (bisection)."""
         bl = float(self.params["beta"]) * (Zw @ self.w_bu_.T)
         lo, hi = -20.0, 60.0
-        for _ in range(40):
+        for _ in range(28):            # brackets log n to 3e-7
             mid = 0.5 * (lo + hi)
             act = np.mean(1.0 / (1.0 + np.exp(np.clip(mid - bl, -60, 60))))
             lo, hi = (mid, hi) if act > self.params["target_activity"] else (lo, mid)
-        # smooth the estimate over chunks
-        self.hm_n_[0] = np.float32(np.exp(0.5 * (lo + hi)) if self._n_fresh else
-                                   np.exp(0.9 * np.log(self.hm_n_[0]) + 0.1 * 0.5 * (lo + hi)))
+        return 0.5 * (lo + hi)
+
+    def _adapt_n(self, Zw):
+        """Lateral inhibition as an adaptive sparseness n (smoothed over chunks)."""
+        log_n = self._solve_log_n(Zw)
+        if not self._n_fresh:
+            log_n = 0.9 * np.log(self.hm_n_[0]) + 0.1 * log_n
+        self.hm_n_[0] = np.float32(np.exp(log_n))
         self._n_fresh = False
 
     def _renorm_bu(self):
@@ -644,7 +657,8 @@ class HMAreaStudent(_StudentBase):
         if motor is not None:
             z[:, M] = _check_vec("motor", motor, MOTOR_SIZE, True)
         z *= self._hm_weights()[None, :]
-        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], float(self.hm_n_[0]))
+        n = self.hm_n_[0] if motor is not None else self.hm_n_[1]
+        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], float(n))
 
     def perform(self, vision, language=None):
         """Motor activation W^td r^s from vision alone (the behaviour is implicit), (N, 4)."""

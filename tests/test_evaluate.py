@@ -1,0 +1,99 @@
+"""Evaluation figures and the train / evaluate commands on tiny runs."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mirrorbot_student import evaluate as E
+from mirrorbot_student.models import SingleLayerStudent, WORDS, encode_demos
+
+
+def test_knn_votes_by_hand():
+    tx = np.array([[0, 0], [0, 1], [5, 5], [5, 6], [5, 4]], np.float32)
+    ty = np.array([0, 0, 1, 1, 1])
+    q = np.array([[0, 0.4], [5, 5.2], [2, 2]], np.float32)
+    p = E._knn_votes(tx, ty, q, (1, 3))
+    assert p[1].tolist() == [0, 1, 0]
+    assert p[3].tolist() == [0, 1, 0]   # (2,2): two of three nearest are class 0
+
+
+def test_recognition_figures_on_a_fake_model():
+    """A model that always reads back 'pick' gets exactly pick's share right."""
+    from mirrorbot_student.codes import language_code
+
+    class Always:
+        def recognise(self, v, m):
+            return np.tile(language_code("pick"), (len(v), 1))
+
+    from mirrorbot_teacher.sequencer import demonstrations
+    d = demonstrations(600, seed=3)
+    Z, _ = encode_demos(d)
+    y = np.array([WORDS.index(str(w)) for w in d["word"]])
+    r = E.evaluate_recognition(Always(), Z, y, E._episode_ids(d))
+    assert r["step_accuracy"] == pytest.approx(np.mean(y == 1))
+    conf = np.array(r["confusion"])
+    assert conf[:, 1].sum() == len(y) and conf.sum() == len(y)
+    assert r["episode_accuracy"] == pytest.approx(np.mean(np.array(r["episode_confusion"])[1, 1]
+                                                          / r["n_episodes"]))
+
+
+def test_eval_stream_counts_episodes():
+    d = E.eval_stream(5, seed=4)
+    ep = np.asarray(d["episode"])
+    starts = np.r_[0, np.nonzero(np.diff(ep))[0] + 1]
+    words = np.asarray(d["word"]).astype(str)[starts]
+    for w in WORDS:
+        assert (words == w).sum() >= 5
+
+
+@pytest.fixture(scope="module")
+def tiny_weights(tmp_path_factory):
+    from mirrorbot_teacher.sequencer import demonstrations
+    p = tmp_path_factory.mktemp("w") / "single.npz"
+    SingleLayerStudent(config="best", seed=0, total_steps=8000).fit(
+        demonstrations(8000, seed=11)).save(p)
+    return p
+
+
+def test_evaluate_json_has_every_figure(tiny_weights, tmp_path, monkeypatch):
+    monkeypatch.setenv("MIRRORBOT_CACHE", str(tmp_path))
+    monkeypatch.setattr(E, "CEILING_TRAIN_STEPS", 5000)       # the real run uses >= 100k
+    from mirrorbot_student.models import load_model
+    r = E.evaluate(load_model(tiny_weights), episodes=4, seed=5)
+    rec = r["recognition"]
+    assert 0 <= rec["step_accuracy"] <= 1 and len(rec["confusion"]) == 3
+    assert rec["ceiling_step_accuracy"] >= rec["step_accuracy"] - 0.1
+    for w in WORDS:
+        assert 0 <= r["performance"][w]["success_rate"] <= 1
+        assert r["performance"][w]["teacher_success_rate"] >= 0.75
+    assert 0 <= r["performance"]["action_agreement"] <= 1
+    assert r["mirror"]["overlap"] > r["mirror"]["mismatched_baseline"]
+    # the ceiling is cached: a second call reads the file
+    assert list(tmp_path.glob("ceiling_*.json"))
+    json.dumps(r)
+
+
+def test_cli_train_and_evaluate(tmp_path):
+    out = tmp_path / "w.npz"
+    env_cache = {"MIRRORBOT_CACHE": str(tmp_path)}
+    import os
+    env = dict(os.environ, **env_cache)
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "train", "--model", "single",
+                        "--steps", "3000", "--seed", "1", "--out", str(out), "--set", "grid_shape=[8,12]"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["steps"] == 3000 and out.exists()
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights", str(out),
+                        "--episodes", "2", "--seed", "3", "--json", "--no-ceiling"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert res["model"] == "single" and "confusion" in res["recognition"]
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"garbage")
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights", str(bad)],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 2 and "bad.npz" in r.stderr
