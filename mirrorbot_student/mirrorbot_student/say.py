@@ -59,8 +59,7 @@ def main(argv=None):
         # Discovery is two-sided: give the reader a moment to match us too.
         time.sleep(0.1)
         pub.publish(String(data=args.word))
-        left = max(0.1, deadline - time.monotonic())
-        if not pub.wait_for_all_acked(Duration(seconds=left)):
+        if not pub.wait_for_all_acked(Duration(seconds=args.timeout)):
             print(f"mirrorbot say: {args.word!r} published but not acknowledged within "
                   f"{args.timeout:g} s", file=sys.stderr)
             return 1

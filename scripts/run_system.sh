@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Start the whole MirrorBot system: sim, teacher, language and student, each node its own
+# process, in a ROS domain of its own (ROS_DOMAIN_ID, loopback-only discovery); Ctrl-C stops
+# them all together.  Node logs go to $LOGDIR (default runs/system-<time>/).
+#
+#   scripts/run_system.sh [--lockstep] [--mode train|recognise|perform|auto] [--weights FILE]
+#                         [--out FILE] [--model single|hierarchical] [--config paper|best]
+#                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
+#                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
+set -euo pipefail
+source "$(dirname "$0")/_env.sh"
+cd "$ROOT"
+LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=500000 SEED=0
+START="" TEACHER=1 STUDENT=1 EXTRA=()
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --lockstep) LOCKSTEP=true; shift ;;
+        --mode) MODE="$2"; shift 2 ;;
+        --weights) WEIGHTS="$2"; shift 2 ;;
+        --out) OUT="$2"; shift 2 ;;
+        --model) MODEL="$2"; shift 2 ;;
+        --config) CONFIG="$2"; shift 2 ;;
+        --total-steps) TOTAL="$2"; shift 2 ;;
+        --seed) SEED="$2"; shift 2 ;;
+        --student-start) START="$2"; shift 2 ;;
+        --no-teacher) TEACHER=0; shift ;;
+        --no-student) STUDENT=0; shift ;;
+        --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
+        -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+        *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+    esac
+done
+LOGDIR="${LOGDIR:-runs/system-$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$LOGDIR"
+export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
+PIDS=()
+STOPPING=0
+stop_all() {
+    trap - INT TERM EXIT
+    STOPPING=1
+    for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+    for pid in "${PIDS[@]}"; do
+        for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+        kill -KILL "$pid" 2>/dev/null || true
+    done
+    echo "== all nodes stopped; logs in $LOGDIR" >&2
+}
+trap stop_all INT TERM EXIT
+start() {  # start NAME ARGS...: one node process, its output to $LOGDIR/NAME.log and the terminal
+    local name="$1"; shift
+    mirrorbot "$@" > >(tee "$LOGDIR/$name.log") 2>&1 &
+    PIDS+=($!)
+}
+echo "== MirrorBot nodes in ROS_DOMAIN_ID=$ROS_DOMAIN_ID (loopback only); Ctrl-C stops them all" >&2
+if [ "$STUDENT" = 1 ]; then
+    SARGS=(-p mode:="$MODE" -p model:="$MODEL" -p config:="$CONFIG" -p total_steps:="$TOTAL"
+           -p seed:="$SEED")
+    [ -n "$WEIGHTS" ] && SARGS+=(-p weights:="$WEIGHTS")
+    [ -n "$OUT" ] && SARGS+=(-p out:="$OUT")
+    start student student --ros-args "${SARGS[@]}" ${EXTRA[@]+"${EXTRA[@]}"}
+    # let the student load its model (and kernels) before the loop starts
+    for _ in $(seq 600); do grep -q "student ready" "$LOGDIR/student.log" 2>/dev/null && break; sleep 0.2; done
+fi
+SIM=(-p lockstep:="$LOCKSTEP" -p seed:="$SEED")
+[ -n "$START" ] && SIM+=(-p "student_start:=$START")
+start sim sim --ros-args "${SIM[@]}"
+if [ "$TEACHER" = 1 ]; then
+    start teacher teacher
+    start language language --ros-args -p seed:="$SEED"
+fi
+wait -n "${PIDS[@]}" || true
+[ "$STOPPING" = 1 ] || echo "== a node exited; stopping the others" >&2
