@@ -294,22 +294,26 @@ def main(argv=None):
     row("HM fast", hm_sps, hm_cpu, f"{N} steps")
     row("HM reference", hm_ref_sps, hm_ref_cpu, f"{NR} steps, extrapolated")
 
-    # SOM on [language | HM activation], timed at ten phases of its 500k schedule
-    I = np.ascontiguousarray(np.hstack([Z[:, 100:], hm.activation(Z)]), dtype=np.float32)
+    # SOM on [language | HM activation], timed at ten phases of its 500k schedule; the
+    # inputs are built per segment so the benchmark's own data do not dominate peak RSS
+    def som_input(s, e):
+        return np.ascontiguousarray(np.hstack([Z[s:e, 100:], hm.activation(Z[s:e])]),
+                                    dtype=np.float32)
     rng = np.random.default_rng(0)
     seg = max(N // 10, 10)
     som_s, som_cpu, work = 0.0, 0.0, []
     best_som = None
     for r in range(rep):
-        w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
+        w = (rng.random((576, 80 + 1024)) * 0.01).astype(np.float32)
         tot_w, tot_c, wk = 0.0, 0.0, []
         for k in range(10):
             t_start = int((k / 10) * TOTAL)
             sig = som_sigma(np.arange(t_start, t_start + seg), TOTAL, pm["sigma"], pm["coarse"])
-            s = (k * seg) % max(len(I) - seg, 1)
+            s = (k * seg) % max(len(Z) - seg, 1)
+            Iseg = som_input(s, s + seg)
             alpha = np.full(seg, pm["alpha"], np.float32)
             t0, c0 = time.perf_counter(), time.process_time()
-            _, nw = fast.train_som(w, I[s:s + seg], alpha, sig, (24, 24), pm["trunc"],
+            _, nw = fast.train_som(w, Iseg, alpha, sig, (24, 24), pm["trunc"],
                                    return_work=True)
             tot_w += (time.perf_counter() - t0) / seg * (TOTAL / 10)
             tot_c += (time.process_time() - c0) / seg * (TOTAL / 10)
@@ -318,6 +322,7 @@ def main(argv=None):
             best_som = (tot_w, tot_c, wk)
     som_s, som_cpu, work = best_som
     som_sps, som_cpu_sps = TOTAL / som_s, TOTAL / som_cpu
+    I = som_input(0, max(NR, 200))
     w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
     sig = som_sigma(np.arange(NR), TOTAL, pm["sigma"], pm["coarse"])
     wall, cpu = best_time(lambda: ref.train_som(w, I[:NR], np.full(NR, pm["alpha"], np.float32),
@@ -352,6 +357,7 @@ def main(argv=None):
     two = parallel_throughput(2, NP)
     speedup_2 = two / one
 
+    # peak RSS of this process (all models, their inputs and the reference runs)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     out = {
