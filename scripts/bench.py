@@ -154,9 +154,9 @@ def _seed_worker(seed, steps, barrier, queue):
     m = Single(Z, ch, paper_params()[0], seed=seed)
     m.run(kernels_fast, 0, 10)                   # load the cached machine code
     barrier.wait()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     m.run(kernels_fast, 10, steps)
-    queue.put((t0, time.perf_counter(), steps - 10))
+    queue.put((t0, time.perf_counter(), steps - 10, time.process_time() - c0))
 
 
 def parallel_throughput(n_proc, steps):
@@ -170,7 +170,9 @@ def parallel_throughput(n_proc, steps):
     for p in procs:
         p.join()
     start, end = min(r[0] for r in res), max(r[1] for r in res)
-    return sum(r[2] for r in res) / (end - start)
+    # aggregate wall-clock steps/s, and CPU seconds per step (interference between seeds
+    # shows as a higher CPU cost per step even when other jobs take the cores)
+    return sum(r[2] for r in res) / (end - start), sum(r[3] for r in res) / sum(r[2] for r in res)
 
 
 # --------------------------------------------------------------------------- truncation
@@ -353,8 +355,8 @@ def main(argv=None):
 
     # two seeds in parallel processes vs one
     NP = max(N, 2_000)
-    one = parallel_throughput(1, NP)
-    two = parallel_throughput(2, NP)
+    one, cpu1 = parallel_throughput(1, NP)
+    two, cpu2 = parallel_throughput(2, NP)
     speedup_2 = two / one
 
     # peak RSS of this process (all models, their inputs and the reference runs)
@@ -392,7 +394,9 @@ def main(argv=None):
           f"   SOM rows searched per step over the schedule: "
           f"{' '.join(f'{v:.0f}' for v in work)} (of 576)")
     print(f"MiniSom: {mini_sps:.0f} steps/s, ours {out['minisom']['ratio']:.0f}x faster")
-    print(f"two seeds in parallel: {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x")
+    print(f"two seeds in parallel: {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x;"
+          f" CPU per step {cpu2 * 1e6:.1f} vs {cpu1 * 1e6:.1f} us (2 x {cpu1 / cpu2:.2f} ="
+          f" {2 * cpu1 / cpu2:.2f}x on two free cores)")
     print(f"peak RSS: {peak_mb:.0f} MB (children {peak_child_mb:.0f} MB)")
     if "ros" in out:
         print(f"ros: {out['ros']}")
