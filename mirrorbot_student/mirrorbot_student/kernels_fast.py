@@ -36,9 +36,15 @@ forces it.
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 
 import numpy as np
+
+# Fail at import (so ``models.get_kernels("auto")`` falls back to the reference) when
+# Numba is missing, without importing it: that costs ~0.5 s and is deferred to first use.
+if importlib.util.find_spec("numba") is None:
+    raise ImportError("kernels_fast needs numba (pip install numba)")
 
 __all__ = ["train_single", "train_hm", "train_som", "warmup", "is_compiled",
            "DEFAULT_TRUNC"]
