@@ -201,23 +201,30 @@ class LeanExecutor:
 
         node, ctx = self.node, self.node.context
         timeout_ns = int(self.idle_timeout * 1e9)
-        ws, shape = None, None
+        ws, key, stack = None, None, contextlib.ExitStack()
         last_service = 0.0
         _STOP["lean"] = True
-        while ctx.ok() and not _STOP["requested"]:
-            subs, timers = list(node.subscriptions), list(node.timers)
-            services, clients = list(node.services), list(node.clients)
-            if shape != (len(subs), len(timers), len(services), len(clients)):
-                shape = (len(subs), len(timers), len(services), len(clients))
-                ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services), 0,
-                                    ctx.handle)
-            with contextlib.ExitStack() as stack:
-                for e in subs + timers + services + clients:
-                    stack.enter_context(e.handle)
-                stack.enter_context(ctx.handle)
+        try:
+            while ctx.ok() and not _STOP["requested"]:
+                subs, timers = list(node.subscriptions), list(node.timers)  # (generators)
+                services, clients = list(node.services), list(node.clients)
+                now_key = (tuple(map(id, subs)), tuple(map(id, timers)),
+                           tuple(map(id, services)), tuple(map(id, clients)))
+                if now_key != key:
+                    # Entities changed: hold the new handles (entering a handle keeps it
+                    # valid while it sits in the wait set) for as long as they stay.
+                    key = now_key
+                    stack.close()
+                    stack = contextlib.ExitStack()
+                    for e in subs + timers + services + clients:
+                        stack.enter_context(e.handle)
+                    stack.enter_context(ctx.handle)
+                    ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services),
+                                        0, ctx.handle)
+                    hot = [(sub, sub.handle) for sub in subs]
                 ws.clear_entities()
-                for sub in subs:
-                    ws.add_subscription(sub.handle)
+                for _, h in hot:
+                    ws.add_subscription(h)
                 for t in timers:
                     ws.add_timer(t.handle)
                 for srv in services:
@@ -227,21 +234,25 @@ class LeanExecutor:
                 ws.wait(timeout_ns)
                 if not ctx.ok():
                     break
-                ready = set(ws.get_ready_entities("subscription"))
+                ready = ws.get_ready_entities("subscription")
                 others = (ws.get_ready_entities("timer") or ws.get_ready_entities("service")
                           or ws.get_ready_entities("client"))
-                for sub in subs:
-                    if sub.handle.pointer not in ready:
-                        continue
-                    for _ in range(self.drain):
-                        info = sub.handle.take_message(sub.msg_type, sub.raw)
-                        if info is None:
-                            break
-                        self._call(sub, info[0])
-            now = time.monotonic()
-            if others or now - last_service >= self.service_period:
-                last_service = now
-                self.inner.spin_once(timeout_sec=0)
+                if ready:
+                    ready = set(ready)
+                    for sub, h in hot:
+                        if h.pointer not in ready:
+                            continue
+                        for _ in range(self.drain):
+                            info = h.take_message(sub.msg_type, sub.raw)
+                            if info is None:
+                                break
+                            self._call(sub, info[0])
+                now = time.monotonic()
+                if others or now - last_service >= self.service_period:
+                    last_service = now
+                    self.inner.spin_once(timeout_sec=0)
+        finally:
+            stack.close()
         if _STOP["requested"]:
             raise KeyboardInterrupt
         raise ExternalShutdownException()
@@ -262,6 +273,17 @@ def make_executor(node):
         return LeanExecutor(node)
     ex.add_node(node)
     return ex
+
+
+def use_fast_publication():
+    """Fast DDS publishes synchronously (in the caller's thread) unless told otherwise.
+
+    rmw_fastrtps' default asynchronous mode hands every sample to a sender thread;
+    for the lock-step ping-pong of small messages the synchronous mode measured
+    about 1.8x the round trips per second (2365 vs 1332 on the shared 2-core
+    machine).  ``RMW_FASTRTPS_PUBLICATION_MODE`` set by the user wins.
+    """
+    os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
 
 
 #: Signal state: the lean loop polls "requested"; other executors get a KeyboardInterrupt.
@@ -319,6 +341,7 @@ def run_node(make_node: Callable[[], Any], args=None, *, prog, summary, params) 
         return 2
     from rclpy.signals import SignalHandlerOptions
 
+    use_fast_publication()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     install_signal_handlers()
     node = None

@@ -39,19 +39,28 @@ def step_events(prev_pose, action, pose):
     """The :class:`~mirrorbot_sim.arena.Events` of the step ``prev_pose --action--> pose``.
 
     Collision is re-derived with the arena's motion model (a wall cut the move
-    short); the target test is the arena's own :func:`~mirrorbot_sim.arena.docked`.
+    short) and the target test is the arena's docking test, both in the scalar
+    float forms of :mod:`mirrorbot_teacher.sequencer` (``fast_step``,
+    ``fast_docked``: the same arithmetic as :func:`mirrorbot_sim.arena.step_world`
+    and :func:`~mirrorbot_sim.arena.docked`, ~10x cheaper per call than 1-element
+    NumPy arrays; tests check the events equal ``Arena.step``'s).
     """
-    import numpy as np
-
-    from mirrorbot_sim.arena import Events, docked, step_world
-    from mirrorbot_sim.frame import world_to_perceived
+    from mirrorbot_sim.arena import Events
+    from mirrorbot_teacher.sequencer import fast_docked, fast_step
 
     collided = False
     if prev_pose is not None and action is not None:
-        *_, col = step_world(np.array([prev_pose[0]]), np.array([prev_pose[1]]),
-                             np.array([prev_pose[2]]), np.array([action]))
-        collided = bool(col[0])
-    return Events(collision=collided, target_reached=bool(docked(*world_to_perceived(*pose))))
+        collided = bool(fast_step(prev_pose[0], prev_pose[1], prev_pose[2], action)[3])
+    return Events(collision=collided, target_reached=bool(fast_docked(*pose)))
+
+
+def fast_teacher_action(word, pose):
+    """:func:`~mirrorbot_teacher.behaviours.teacher_action` for a validated pose, without NumPy
+    scalar overhead: the same table look-up at the same coded state (``fast_coded_state``)."""
+    from mirrorbot_teacher.behaviours import action_table
+    from mirrorbot_teacher.sequencer import fast_coded_state
+
+    return int(action_table(word)[fast_coded_state(*pose)])
 
 
 def make_node():
@@ -63,7 +72,7 @@ def make_node():
 
     from mirrorbot_student import rosconv
     from mirrorbot_student.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
-    from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word, teacher_action
+    from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word
 
     class TeacherNode(Node):
         def __init__(self):
@@ -81,6 +90,7 @@ def make_node():
             self.last = None         # (stamp ns, pose, action, word) of the last answer
             self.last_in_episode = False  # the last answer belongs to self.tracker
             self.episodes = 0
+            self.marker = rosconv.behaviour_marker("", 0)
             self.cmd_pub = self.create_publisher(TwistStamped, "/teacher/cmd_vel", STEP_QOS)
             self.marker_pub = self.create_publisher(Marker, "/teacher/behaviour", STEP_QOS)
             self.done_pub = self.create_publisher(String, "/teacher/behaviour_done", EVENT_QOS)
@@ -153,14 +163,19 @@ def make_node():
 
         def answer(self, stamp, pose):
             word = self.tracker.word
-            action = teacher_action(word, pose)
+            action = fast_teacher_action(word, pose)  # == teacher_action(word, pose)
             self.last = (rosconv.stamp_to_ns(stamp), pose, action, word)
             self.last_in_episode = True
             self.publish(stamp, pose, action, word)
 
         def publish(self, stamp, pose, action, word):
             self.cmd_pub.publish(rosconv.action_to_twist(action, stamp, self.rate_hz))
-            self.marker_pub.publish(rosconv.behaviour_marker(word, stamp, pose))
+            # one marker object, updated in place (building a Marker costs ~60 us)
+            m = self.marker
+            m.header.stamp = stamp
+            m.text = word
+            m.pose.position.x, m.pose.position.y = float(pose[0]), float(pose[1])
+            self.marker_pub.publish(m)
 
     return TeacherNode()
 
