@@ -280,7 +280,8 @@ def test_replay_shipped_bag_into_recognising_student(ros_env, tmp_path):
         r = subprocess.run(MB + ["play", str(SHIPPED), "--rate", str(rate), "--start-offset",
                                  str(offset_s), "--duration", str(duration_s), "--topics",
                                  "/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour",
-                                 "/teacher/behaviour_done", "/teacher/word", "--delay", "2"],
+                                 "/teacher/behaviour_done", "/teacher/word",
+                                 "--wait-subscribers", "30", "--delay", "1"],
                            env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
         listener.wait(100)

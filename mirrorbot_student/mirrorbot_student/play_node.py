@@ -55,6 +55,9 @@ def build_parser():
     ap.add_argument("--delay", type=float, default=1.0,
                     help="seconds to wait after creating the publishers, for subscribers to "
                          "discover them (default 1)")
+    ap.add_argument("--wait-subscribers", type=float, default=None, metavar="S",
+                    help="before playing, wait up to S seconds until every played topic has "
+                         "a subscriber (then --delay more for the rest of discovery)")
     ap.add_argument("--ack-timeout", type=float, default=5.0,
                     help="at the end, wait up to this long for reliable messages to be "
                          "acknowledged (default 5 s)")
@@ -118,6 +121,15 @@ def main(argv=None):
 
             from mirrorbot_student.rosutil import CLOCK_QOS
             clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        if args.wait_subscribers is not None:
+            t_wait = time.monotonic() + args.wait_subscribers
+            while (not stop["flag"] and time.monotonic() < t_wait
+                   and any(p.get_subscription_count() == 0 for p in pubs.values())):
+                rclpy.spin_once(node, timeout_sec=0.05)
+            lonely = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
+            if lonely:
+                node.get_logger().warning(f"no subscriber after {args.wait_subscribers} s on "
+                                          f"{lonely}; playing anyway")
         t_wait = time.monotonic() + args.delay
         while time.monotonic() < t_wait and not stop["flag"]:
             rclpy.spin_once(node, timeout_sec=0.05)
