@@ -26,6 +26,12 @@ def test_colcon_build_installs_the_node_executables(tmp_path):
     colcon = shutil.which("colcon", path=str(Path(sys.executable).parent)) or shutil.which("colcon")
     if colcon is None:
         pytest.skip("colcon is not installed (pip install -e '.[test]')")
+    for pkg in EXES:   # a broken setup.py fails colcon's package discovery obscurely
+        src = (ROOT / pkg / "setup.py").read_text()
+        try:
+            compile(src, f"{pkg}/setup.py", "exec")
+        except SyntaxError as exc:
+            pytest.fail(f"{pkg}/setup.py does not parse: {exc}")
     before = _junk()
     res = subprocess.run(
         [colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths", "src",
