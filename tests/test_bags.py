@@ -304,3 +304,28 @@ def test_same_demonstration_same_weights_online_and_offline(tmp_path):
     offline = load_model(out)
     for name in online.ARRAYS:
         np.testing.assert_array_equal(getattr(offline, name), getattr(online, name), err_msg=name)
+
+
+@pytest.mark.skipif(not SHIPPED.is_dir(), reason="bags/teacher_demo not generated")
+def test_shipped_bag_is_the_current_teachers_loop():
+    """The first 2,000 steps of the shipped bag are demonstrations(.., seed=0) of today's teacher
+    (fails when the teacher changes and the bag is stale: regenerate it, docs/bags.md)."""
+    from mirrorbot_student import rosconv
+    from mirrorbot_teacher.sequencer import demonstrations
+
+    n = 2000
+    parts = {}
+    for topic, msgtype, _, raw in bagio.iter_raw(SHIPPED, set(bagio.STEP_TOPICS),
+                                                 stop_ns=n * 100_000_000):
+        msg = bagio.deserialize(raw, msgtype)
+        parts.setdefault(rosconv.stamp_to_ns(msg.header.stamp), {})[topic] = msg
+    stamps = sorted(parts)
+    assert stamps == [k * 100_000_000 for k in range(n)]
+    ref = demonstrations(n, seed=0)
+    got_action = [rosconv.twist_to_action(parts[s]["/teacher/cmd_vel"]) for s in stamps]
+    got_word = [parts[s]["/teacher/behaviour"].text for s in stamps]
+    got_pose = np.array([rosconv.pose_from_msg(parts[s]["/teacher/pose"]) for s in stamps])
+    assert got_action == ref["action"].tolist()
+    assert got_word == ref["word"].tolist()
+    np.testing.assert_allclose(got_pose, ref["pose"], atol=1e-12)
+    assert meta_of(SHIPPED)["topics_with_message_count"][0]["message_count"] > 100_000
