@@ -587,7 +587,7 @@ class HMAreaStudent(_StudentBase):
                 if p["target_activity"] is not None:
                     # 'best' option: lateral inhibition as an adaptive sparseness n, chosen so
                     # the mean activity on these inputs is target_activity
-                    self._adapt_n(Zw[s:e])
+                    self._adapt_n(Zw[s:e:max(1, step // 8)])   # a few inputs suffice (EMA)
                     args = (args[0], args[1], float(self.hm_n_[0])) + args[3:]
                 out[s:e] = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw[s:e], eta[s:e], eps[s:e],
                                                   centres[s:e], *args)
@@ -596,7 +596,7 @@ class HMAreaStudent(_StudentBase):
         if p["target_activity"] is not None:
             # the same lateral inhibition when the motor input is omitted (performance):
             # its own sparseness, so the HM code keeps its activity level (section 7)
-            Zv = Zw[-2000:].copy()
+            Zv = Zw[-500:].copy()
             Zv[:, M] = 0
             self.hm_n_[1] = np.float32(np.exp(self._solve_log_n(Zv)))
         else:
@@ -608,7 +608,7 @@ class HMAreaStudent(_StudentBase):
         """log n such that mean r_s over the inputs Zw equals target_activity (bisection)."""
         bl = float(self.params["beta"]) * (Zw @ self.w_bu_.T)
         lo, hi = -20.0, 60.0
-        for _ in range(28):            # brackets log n to 3e-7
+        for _ in range(24):            # brackets log n to 5e-6
             mid = 0.5 * (lo + hi)
             act = np.mean(1.0 / (1.0 + np.exp(np.clip(mid - bl, -60, 60))))
             lo, hi = (mid, hi) if act > self.params["target_activity"] else (lo, mid)
