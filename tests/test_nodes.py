@@ -380,3 +380,27 @@ def test_say_without_a_student_fails_clearly(system):
     res = system.run("say", "go", "--timeout", "1")
     assert res.returncode == 1
     assert "no student listens" in res.stderr
+
+
+def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(system, probe):
+    """auto: learn online (HM area, then SOM), then recognise; hidden and SOM images stream."""
+    from sensor_msgs.msg import Image
+    from visualization_msgs.msg import Marker
+
+    from mirrorbot_student import rosconv
+
+    hidden = probe.listen(Image, "/student/activations/hidden")
+    som = probe.listen(Image, "/student/activations/som")
+    recog = probe.listen(Marker, "/student/recognition")
+    system.start("student", mode="auto", model="hierarchical", total_steps=400, som_steps=400,
+                 activations_hz=20.0, train_batch=20)
+    system.start("sim", lockstep=True, seed=2, log_every=0.0)
+    system.start("teacher")
+    system.start("language", seed=2)
+    assert probe.spin_until(lambda: len(recog) >= 20 and hidden and som, 120, system), (
+        system.log("student")[-3000:])
+    assert "training complete: 800 steps learned" in system.log("student")   # HM 400 + SOM 400
+    h, s = rosconv.image_to_array(hidden[-1]), rosconv.image_to_array(som[-1])
+    assert h.shape == (32, 32) and s.shape == (24, 24)
+    assert h.max() == 255 and s.max() == 255 and (s > 0).sum() == 1        # one SOM winner
+    assert {m.text for m in recog} <= set(WORDS)

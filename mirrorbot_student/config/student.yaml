@@ -9,6 +9,7 @@ student:
     out: ""                  # where to save ('' = never)
     total_steps: 500000      # training length of a new model
     seed: 0
+    som_steps: 0             # hierarchical: SOM steps after the HM steps (0 = model default)
     train_batch: 50          # steps learned per kernel call
     publish_activations: true
     activations_hz: 5.0

@@ -62,6 +62,8 @@ PARAMS = (
     Param("out", "", "where the weights are saved ('' = never saved)"),
     Param("total_steps", 500000, "training length of a new model (its learning-rate schedule)"),
     Param("seed", 0, "seed of a new model"),
+    Param("som_steps", 0, "SOM training steps of a new hierarchical model, learned after its "
+          "total_steps HM steps (0 = the model's default)"),
     Param("train_batch", 50, "learned steps are buffered and learned in blocks of this many "
           "(1 = strictly one partial_fit per step)"),
     Param("publish_activations", True, "publish /student/activations/* live views"),
@@ -103,7 +105,8 @@ def make_node():
         def __init__(self):
             super().__init__("student")
             p = declare_params(self, PARAMS)
-            for name in ("save_every", "total_steps", "buffer", "train_batch", "step_cap"):
+            for name in ("save_every", "total_steps", "buffer", "train_batch", "step_cap",
+                         "som_steps"):
                 low = 1 if name in ("total_steps", "buffer", "train_batch") else 0
                 if p[name] < low:
                     raise ValueError(f"parameter {name}={p[name]!r} must be >= {low}")
@@ -122,8 +125,10 @@ def make_node():
                     f"loaded {p['weights']}: {type(self.model).__name__}, "
                     f"{self.model.n_steps_seen_} steps learned")
             else:
+                extra = {"som_steps": int(p["som_steps"])} if (
+                    p["som_steps"] > 0 and p["model"] == "hierarchical") else {}
                 self.model = make_model(p["model"], config=p["config"], seed=int(p["seed"]),
-                                        total_steps=int(p["total_steps"]))
+                                        total_steps=int(p["total_steps"]), **extra)
             self.total = training_length(self.model)
             self.learned = int(getattr(self.model, "n_steps_seen_", 0))
             self.warm = False
@@ -205,7 +210,8 @@ def make_node():
                         check_choice(PARAMS[3], prm.value)
                     except ValueError as exc:
                         return SetParametersResult(successful=False, reason=str(exc))
-                elif prm.name in ("model", "config", "weights", "total_steps", "seed", "buffer"):
+                elif prm.name in ("model", "config", "weights", "total_steps", "seed", "buffer",
+                                  "som_steps"):
                     return SetParametersResult(successful=False,
                                                reason=f"{prm.name} is fixed at start-up")
             for prm in params:
