@@ -283,7 +283,11 @@ def main(argv=None):
     m = Single(Z, changed, ps)
     wall, cpu = best_time(lambda: m.run(ref, 0, NR), 1)
     single_ref_sps, single_ref_cpu = NR / wall, NR / cpu
-    row("single fast", single_fast_sps, single_fast_cpu, f"{N} steps")
+    row("single fast", single_fast_sps, single_fast_cpu, f"{N} steps, trunc {ps['trunc']:g}")
+    if ps["trunc"] != fast.DEFAULT_TRUNC:
+        p2 = dict(ps, trunc=fast.DEFAULT_TRUNC)
+        wall, cpu = best_time(lambda: Single(Z, changed, p2).run(fast, 0, N), rep)
+        row("single fast", N / wall, N / cpu, f"{N} steps, trunc {p2['trunc']:g} (recommended)")
     row("single reference", single_ref_sps, single_ref_cpu, f"{NR} steps, extrapolated")
 
     # HM area

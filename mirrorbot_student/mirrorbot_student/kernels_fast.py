@@ -49,9 +49,11 @@ if importlib.util.find_spec("numba") is None:
 __all__ = ["train_single", "train_hm", "train_som", "warmup", "is_compiled",
            "DEFAULT_TRUNC"]
 
-#: Suggested envelope/neighbourhood truncation: 1e-3 keeps everything within
-#: 3.7 sigma of the winner (see docs/performance.md for the study).
-DEFAULT_TRUNC = 1e-3
+#: Recommended envelope truncation for the single layer: 1e-6 (everything within
+#: 5.3 sigma of the winner).  Over 8 seeds x 200k steps, trunc=0.01 lowered episode
+#: recognition, action agreement and 'lift' success measurably against untruncated
+#: training; 1e-6 matched it at ~1.3x the cost of 0.01 (docs/performance.md).
+DEFAULT_TRUNC = 1e-6
 
 # Only the reductions (dot products, squared distances) are allowed to be
 # re-associated so they vectorise; no finite-math or reciprocal tricks.
