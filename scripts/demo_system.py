@@ -223,10 +223,23 @@ def run(args):
         nodes.wait_log("student", "student ready", 120)
         nodes.start("sim", lockstep=True, seed=args.seed, log_every=0.0)
         nodes.start("teacher")
+        # The teacher moves only once told a word: first make sure we hear every episode end
+        # (volatile topics), so teacher and student episodes pair one to one, in order.
+        subs = {t: s for t, s in ((s.topic_name, s) for s in listener.node.subscriptions)}
+        if not listener.spin_until(lambda: all(
+                subs[t].get_publisher_count() > 0 for t in (
+                    "/teacher/behaviour_done", "/student/recognised_behaviour",
+                    "/student/recognition", "/teacher/behaviour")), 60):
+            raise RuntimeError("the nodes' topics did not connect")
+        listener.spin_until(lambda: False, 2.0)   # and give the student's matches a moment
         nodes.start("language", seed=args.seed)
-        if not listener.spin_until(lambda: len(recog_ep) >= args.episodes, 300):
+        if not listener.spin_until(
+                lambda: sum(bool(m.data) for m in recog_ep) >= args.episodes, 300):
             raise RuntimeError("too few episodes recognised:\n" + nodes.log("student")[-2000:])
         listener.spin_until(lambda: False, 0.3)
+        if os.environ.get("DEMO_DEBUG"):
+            print("debug", len(t_poses), len(t_cmds), len(t_words), len(t_done), len(recog),
+                  [m.data for m in recog_ep][:20], [m.data for m in t_done][:20])
         # steps: stamp-exact pairing of the teacher's step with the student's answer
         P = {rosconv.stamp_to_ns(m.header.stamp): m for m in t_poses}
         C = {rosconv.stamp_to_ns(m.header.stamp): m for m in t_cmds}
