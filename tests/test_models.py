@@ -200,3 +200,24 @@ def test_short_real_training_beats_chance(real_demos):
     agree = (act == np.asarray(test["action"])).mean()
     base = max(np.mean(np.asarray(test["action"]) == a) for a in range(4))
     assert agree > base + 0.2
+
+
+def test_no_turn_reversal_continues_the_previous_turn():
+    m = np.array([0.1, 0.0, 0.2, 0.5], np.float32)          # strongest: turn left (3)
+    assert Mo._choose(m, None, True) == 3
+    assert Mo._choose(m, 2, False) == 3
+    assert Mo._choose(m, 2, True) == 2                      # would undo a right turn: keep turning right
+    assert Mo._choose(m, 0, True) == 3                      # after forward any action is free
+    assert Mo._choose(np.array([0.9, 0, 0.2, 0.1]), 2, True) == 0
+
+
+def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):
+    """As printed the HM area stays dense and uniform; the best options make it sparse."""
+    Z, ch = real_demos
+    stats = {}
+    for config in ("paper", "best"):
+        m = HMAreaStudent(config=config, seed=0, total_steps=8000).fit((Z[:8000], ch[:8000]))
+        r = m.hm_activation(Z[-1000:, :96], Z[-1000:, 96:100])
+        stats[config] = (r.max(axis=1).mean(), (r > 0.5).sum(axis=1).mean())
+    assert stats["paper"][0] < 0.1 and stats["paper"][1] == 0          # nothing fires
+    assert stats["best"][0] > 0.5 and 0 < stats["best"][1] < 50        # a few units fire

@@ -213,12 +213,21 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS):
     out = {}
     lcode = {w: np.asarray(language_code(w), np.float32) for w in WORDS}
 
-    def student(word, pose):
-        return model.act(np.asarray(vision_code_world(pose), np.float32), word)
+    def student():
+        last = [None]           # the previous action of this episode (for no_turn_reversal)
+
+        def policy(word, pose):
+            v = np.asarray(vision_code_world(pose), np.float32)
+            try:
+                last[0] = model.act(v, word, last[0])
+            except TypeError:       # a model class without the action-history argument
+                last[0] = model.act(v, word)
+            return last[0]
+        return policy
 
     for i, w in enumerate(words):
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
-        s_res = [run_episode(w, p, student) for p in starts]
+        s_res = [run_episode(w, p, student()) for p in starts]
         t_res = [run_episode(w, p, teacher_action) for p in starts]
         out[w] = {"success_rate": float(np.mean([r.success for r in s_res])),
                   "teacher_success_rate": float(np.mean([r.success for r in t_res])),

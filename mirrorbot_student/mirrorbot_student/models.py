@@ -158,6 +158,14 @@ def decode_word(activation80):
     return _dw(np.asarray(activation80, dtype=float))
 
 
+def _choose(motor, previous_action, no_turn_reversal):
+    a = int(np.argmax(motor))
+    # turn right = 2, turn left = 3: a right-left-right... 2-cycle is absorbing
+    if no_turn_reversal and previous_action in (2, 3) and a in (2, 3) and a != previous_action:
+        a = int(previous_action)
+    return a
+
+
 def _json_default(o):
     if isinstance(o, (np.integer,)):
         return int(o)
@@ -291,12 +299,16 @@ class _StudentBase:
                              _check_vec("motor", motor, MOTOR_SIZE, False)[None])[0]
         return decode_word(act)
 
-    def act(self, vision, word):
-        """Action (0..3) for one state and instruction word: the strongest motor unit."""
+    def act(self, vision, word, previous_action=None):
+        """Action (0..3) for one state and instruction word: the strongest motor unit.
+
+        With the ``no_turn_reversal`` option and the previous action given, a turn that would
+        undo the previous turn is replaced by continuing it (a one-step action history;
+        the paper notes history would disambiguate)."""
         from .codes import language_code
         lang = np.asarray(language_code(word), dtype=np.float32)
         m = self.perform(_check_vec("vision", vision, VISION_SIZE, False)[None], lang[None])[0]
-        return int(np.argmax(m))
+        return _choose(m, previous_action, self.params.get("no_turn_reversal", False))
 
     # -- persistence -----------------------------------------------------------
     def _meta(self):
@@ -315,6 +327,9 @@ class _StudentBase:
         d = os.path.dirname(os.path.abspath(path))
         os.makedirs(d, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".tmp_", suffix=".npz", dir=d)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)       # mkstemp makes 0600; a weight file is shareable
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
@@ -364,9 +379,9 @@ class SingleLayerStudent(_StudentBase):
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=0.01, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
-                 recovery=0.0, init_from_data=False)
+                 recovery=0.0, init_from_data=False, no_turn_reversal=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0), init_from_data=True,
-                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1)
+                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True)
     ARRAYS = ("w_bu_", "w_td_")
 
     def _init_weights(self):
@@ -527,8 +542,9 @@ class HMAreaStudent(_StudentBase):
     PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
-                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None)
-    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0)
+                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
+                 no_turn_reversal=False)
+    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     HM_D = VISION_SIZE + MOTOR_SIZE
 
@@ -665,9 +681,9 @@ class HMAreaStudent(_StudentBase):
         r = self.hm_activation(vision)
         return (r @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
 
-    def act(self, vision, word="pick"):
+    def act(self, vision, word="pick", previous_action=None):
         m = self.perform(_check_vec("vision", vision, VISION_SIZE, False)[None])[0]
-        return int(np.argmax(m))
+        return _choose(m, previous_action, self.params.get("no_turn_reversal", False))
 
     def recognise(self, vision, motor):
         raise ValueError("an HM area alone has no language area: it cannot recognise words "
@@ -808,8 +824,8 @@ class HierarchicalStudent(HMAreaStudent):
         hm_pattern = self.w_som_[k, LANGUAGE_SIZE:]
         return (hm_pattern @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
 
-    def act(self, vision, word):
-        return _StudentBase.act(self, vision, word)
+    def act(self, vision, word, previous_action=None):
+        return _StudentBase.act(self, vision, word, previous_action)
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
         """HM activation (observation: from vision + motor; performance: the SOM winner's HM
