@@ -61,6 +61,13 @@ class System:
     def log(self, name):
         return (self.dir / f"{name}.log").read_text()
 
+    def report(self):
+        """Exit codes and log tails of every process, for failure messages."""
+        out = []
+        for name, p in self.procs.items():
+            out.append(f"--- {name} (exit {p.poll()}):\n{self.log(name)[-1500:]}")
+        return "\n".join(out)
+
     def alive(self, *names):
         return all(self.procs[n].poll() is None for n in names)
 
@@ -88,14 +95,14 @@ class Probe:
 
     def __init__(self, env):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from mirrorbot_student.rosutil import LeanExecutor
 
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node("probe", context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
+        # the nodes' own fast loop, so the probe keeps up with a lock-step system
+        self.ex = LeanExecutor(self.node)
 
     def listen(self, msg_type, topic, qos=None):
         from mirrorbot_student.rosutil import TOPIC_QOS
@@ -135,6 +142,7 @@ class Probe:
         return fut.result().results[0]
 
     def close(self):
+        self.ex.close()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.ctx)
 
@@ -247,7 +255,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
 
     # 1. recognition of the live teacher
     assert probe.spin_until(lambda: len(recog) >= 500, 120, system), (
-        f"only {len(recog)} recognitions\n" + system.log("student")[-3000:])
+        f"only {len(recog)} recognitions\n" + system.report())
     probe.spin_for(0.5)
     steps = pair_steps(t_poses, t_cmds, t_words)
     live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
@@ -316,7 +324,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     # 4. mirrorbot say pick: the student's own robot reaches the target
     out = system.run("say", "pick", "--timeout", "10")
     assert out.returncode == 0, out.stderr
-    assert probe.spin_until(lambda: s_done, 60), system.log("student")[-3000:]
+    assert probe.spin_until(lambda: s_done, 60), system.report()
     result = json.loads(s_done[-1].data)
     assert result["word"] == "pick" and result["success"], result
     assert result["steps"] == offline_pick.steps             # the very episode of the offline run
@@ -351,7 +359,7 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
         except (FileNotFoundError, ValueError, OSError, KeyError):
             return 0
 
-    assert probe.spin_until(lambda: saved_steps() >= 1000, 120, system), system.log("student")[-3000:]
+    assert probe.spin_until(lambda: saved_steps() >= 1000, 120, system), system.report()
     assert system.stop("student", signal.SIGTERM) == 0          # saves at shutdown
     first = saved_steps()
     assert first >= 1000
@@ -359,7 +367,7 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
 
     # restart with weights = the last save: the step counter carries on
     system.start("student2", node="student", weights=str(out), **params)
-    assert probe.spin_until(lambda: saved_steps() >= total, 150, system), system.log("student2")[-3000:]
+    assert probe.spin_until(lambda: saved_steps() >= total, 150, system), system.report()
     assert f"{first} steps learned" in system.log("student2")
     assert system.stop("student2", signal.SIGTERM) == 0
     assert set(w.data for w in words) == set(WORDS)             # the whole loop was taught
@@ -398,7 +406,7 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     system.start("teacher")
     system.start("language", seed=2)
     assert probe.spin_until(lambda: len(recog) >= 20 and hidden and som, 120, system), (
-        system.log("student")[-3000:])
+        system.report())
     assert "training complete: 800 steps learned" in system.log("student")   # HM 400 + SOM 400
     h, s = rosconv.image_to_array(hidden[-1]), rosconv.image_to_array(som[-1])
     assert h.shape == (32, 32) and s.shape == (24, 24)

@@ -192,67 +192,79 @@ class LeanExecutor:
             self.node.get_logger().error(
                 f"callback of {sub.topic_name} failed: {exc!r}\n{traceback.format_exc()}")
 
-    def spin(self):
+    def spin_once(self, timeout_sec=None):
+        """Wait at most ``timeout_sec`` (default ``idle_timeout``) and handle what is ready."""
         import contextlib
         import time
 
-        from rclpy.executors import ExternalShutdownException
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         node, ctx = self.node, self.node.context
-        timeout_ns = int(self.idle_timeout * 1e9)
-        ws, key, stack = None, None, contextlib.ExitStack()
-        last_service = 0.0
+        subs, timers = list(node.subscriptions), list(node.timers)  # (generators)
+        services, clients = list(node.services), list(node.clients)
+        key = (tuple(map(id, subs)), tuple(map(id, timers)), tuple(map(id, services)),
+               tuple(map(id, clients)))
+        if key != getattr(self, "_key", None):
+            # Entities changed: hold the new handles (entering a handle keeps it valid
+            # while it sits in the wait set) for as long as they stay.
+            self.close()
+            self._key = key
+            self._stack = contextlib.ExitStack()
+            for e in subs + timers + services + clients:
+                self._stack.enter_context(e.handle)
+            self._stack.enter_context(ctx.handle)
+            self._ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services),
+                                      0, ctx.handle)
+            self._hot = [(sub, sub.handle) for sub in subs]
+        ws = self._ws
+        ws.clear_entities()
+        for _, h in self._hot:
+            ws.add_subscription(h)
+        for t in timers:
+            ws.add_timer(t.handle)
+        for srv in services:
+            ws.add_service(srv.handle)
+        for cli in clients:
+            ws.add_client(cli.handle)
+        timeout = self.idle_timeout if timeout_sec is None else timeout_sec
+        ws.wait(int(timeout * 1e9))
+        if not ctx.ok():
+            return
+        ready = ws.get_ready_entities("subscription")
+        others = (ws.get_ready_entities("timer") or ws.get_ready_entities("service")
+                  or ws.get_ready_entities("client"))
+        if ready:
+            ready = set(ready)
+            for sub, h in self._hot:
+                if h.pointer not in ready:
+                    continue
+                for _ in range(self.drain):
+                    info = h.take_message(sub.msg_type, sub.raw)
+                    if info is None:
+                        break
+                    self._call(sub, info[0])
+        now = time.monotonic()
+        if others or now - getattr(self, "_last_service", 0.0) >= self.service_period:
+            self._last_service = now
+            self.inner.spin_once(timeout_sec=0)
+
+    def close(self):
+        """Release the entity handles held between iterations."""
+        stack = getattr(self, "_stack", None)
+        if stack is not None:
+            stack.close()
+        self._stack, self._key = None, None
+
+    def spin(self):
+        from rclpy.executors import ExternalShutdownException
+
+        ctx = self.node.context
         _STOP["lean"] = True
         try:
             while ctx.ok() and not _STOP["requested"]:
-                subs, timers = list(node.subscriptions), list(node.timers)  # (generators)
-                services, clients = list(node.services), list(node.clients)
-                now_key = (tuple(map(id, subs)), tuple(map(id, timers)),
-                           tuple(map(id, services)), tuple(map(id, clients)))
-                if now_key != key:
-                    # Entities changed: hold the new handles (entering a handle keeps it
-                    # valid while it sits in the wait set) for as long as they stay.
-                    key = now_key
-                    stack.close()
-                    stack = contextlib.ExitStack()
-                    for e in subs + timers + services + clients:
-                        stack.enter_context(e.handle)
-                    stack.enter_context(ctx.handle)
-                    ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services),
-                                        0, ctx.handle)
-                    hot = [(sub, sub.handle) for sub in subs]
-                ws.clear_entities()
-                for _, h in hot:
-                    ws.add_subscription(h)
-                for t in timers:
-                    ws.add_timer(t.handle)
-                for srv in services:
-                    ws.add_service(srv.handle)
-                for cli in clients:
-                    ws.add_client(cli.handle)
-                ws.wait(timeout_ns)
-                if not ctx.ok():
-                    break
-                ready = ws.get_ready_entities("subscription")
-                others = (ws.get_ready_entities("timer") or ws.get_ready_entities("service")
-                          or ws.get_ready_entities("client"))
-                if ready:
-                    ready = set(ready)
-                    for sub, h in hot:
-                        if h.pointer not in ready:
-                            continue
-                        for _ in range(self.drain):
-                            info = h.take_message(sub.msg_type, sub.raw)
-                            if info is None:
-                                break
-                            self._call(sub, info[0])
-                now = time.monotonic()
-                if others or now - last_service >= self.service_period:
-                    last_service = now
-                    self.inner.spin_once(timeout_sec=0)
+                self.spin_once()
         finally:
-            stack.close()
+            self.close()
         if _STOP["requested"]:
             raise KeyboardInterrupt
         raise ExternalShutdownException()
