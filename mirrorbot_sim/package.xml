@@ -3,7 +3,7 @@
 <package format="3">
   <name>mirrorbot_sim</name>
   <version>0.1.0</version>
-  <description>MirrorBot arena simulator: the square arena with the table, robots' poses, clock and markers.</description>
+  <description>MirrorBot arena simulator: the square arena with the table, robot poses, clock and markers.</description>
   <maintainer email="mirrorbot@example.com">MirrorBot developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -19,7 +19,7 @@ setup(
     zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
-    description='MirrorBot arena simulator: the square arena with the table, robots' poses, clock and markers.',
+    description='MirrorBot arena simulator: the square arena with the table, robot poses, clock and markers.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

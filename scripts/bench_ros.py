@@ -80,7 +80,7 @@ def _clock_reader(env):
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
 
-    from mirrorbot_student.rosutil import CLOCK_QOS
+    from mirrorbot_sim.rosutil import CLOCK_QOS
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))

@@ -114,7 +114,7 @@ class Listener:
         self.ex.add_node(self.node)
 
     def listen(self, msg_type, topic):
-        from mirrorbot_student.rosutil import TOPIC_QOS
+        from mirrorbot_sim.rosutil import TOPIC_QOS
 
         got = []
         self.node.create_subscription(msg_type, topic, got.append, TOPIC_QOS[topic])
@@ -182,7 +182,7 @@ def run(args):
     from visualization_msgs.msg import Marker
 
     from mirrorbot_sim.frame import world_to_perceived
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
     from mirrorbot_student.codes import vision_code_world
     from mirrorbot_student.models import load_model
     from mirrorbot_teacher.behaviours import run_episode, teacher_action

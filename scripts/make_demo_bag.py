@@ -49,7 +49,8 @@ def main(argv=None):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
-    from mirrorbot_student import bagio, rosconv
+    from mirrorbot_sim import rosconv
+    from mirrorbot_student import bagio
     from mirrorbot_teacher.sequencer import Sequencer
 
     t0 = time.time()

@@ -266,7 +266,7 @@ def test_existing_output_is_never_clobbered_half_way(small_bag, tmp_path):
 # ------------------------------------------------------- online == offline
 def _online_student(bag, total_steps):
     """What the online student does: decode messages as they arrive, pair by stamp, learn."""
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
     from mirrorbot_student.codes import language_code, motor_code, vision_code_world
     from mirrorbot_student.models import SingleLayerStudent
 
@@ -310,7 +310,7 @@ def test_same_demonstration_same_weights_online_and_offline(tmp_path):
 def test_shipped_bag_is_the_current_teachers_loop():
     """The first 2,000 steps of the shipped bag are demonstrations(.., seed=0) of today's teacher
     (fails when the teacher changes and the bag is stale: regenerate it, docs/bags.md)."""
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
     from mirrorbot_teacher.sequencer import demonstrations
 
     n = 2000

@@ -95,7 +95,7 @@ class Probe:
 
     def __init__(self, env):
         import rclpy
-        from mirrorbot_student.rosutil import LeanExecutor
+        from mirrorbot_sim.rosutil import LeanExecutor
 
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
@@ -105,14 +105,14 @@ class Probe:
         self.ex = LeanExecutor(self.node)
 
     def listen(self, msg_type, topic, qos=None):
-        from mirrorbot_student.rosutil import TOPIC_QOS
+        from mirrorbot_sim.rosutil import TOPIC_QOS
 
         got = []
         self.node.create_subscription(msg_type, topic, got.append, qos or TOPIC_QOS[topic])
         return got
 
     def publisher(self, msg_type, topic):
-        from mirrorbot_student.rosutil import TOPIC_QOS
+        from mirrorbot_sim.rosutil import TOPIC_QOS
 
         return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
 
@@ -178,7 +178,7 @@ def weights(tmp_path_factory):
 
 def pair_steps(poses, cmds, markers):
     """(stamp -> pose, action, word) for the teacher steps seen completely."""
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
 
     P = {rosconv.stamp_to_ns(m.header.stamp): rosconv.pose_from_msg(m) for m in poses}
     C = {rosconv.stamp_to_ns(m.header.stamp): rosconv.twist_to_action(m) for m in cmds}
@@ -233,7 +233,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
 
     from mirrorbot_sim.arena import docked
     from mirrorbot_sim.frame import world_to_perceived
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
     from mirrorbot_student.evaluate import eval_stream, evaluate_recognition
     from mirrorbot_student.models import encode_demos, load_model
 
@@ -395,7 +395,7 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     from sensor_msgs.msg import Image
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
 
     hidden = probe.listen(Image, "/student/activations/hidden")
     som = probe.listen(Image, "/student/activations/som")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mirrorbot_sim.frame import BACKWARD, FORWARD, LIMIT, STEP_LENGTH, TURN_DEG, TURN_LEFT, TURN_RIGHT
-from mirrorbot_student import rosconv
+from mirrorbot_sim import rosconv
 
 
 @pytest.mark.parametrize("action", [FORWARD, BACKWARD, TURN_RIGHT, TURN_LEFT, None])

@@ -740,7 +740,7 @@ def load_demonstrations(bag_dir):
                            f"{', '.join(STEP_TOPICS)}")
         if types[topic] != want:
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
-    from mirrorbot_student import rosconv
+    from mirrorbot_sim import rosconv
 
     poses, actions, words, cmd_log = {}, {}, {}, {}
     done_log = []

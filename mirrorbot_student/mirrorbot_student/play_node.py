@@ -25,7 +25,7 @@ def playback_qos(topic, offers):
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from mirrorbot_student.rosutil import TOPIC_QOS
+    from mirrorbot_sim.rosutil import TOPIC_QOS
 
     base = TOPIC_QOS.get(topic, QoSProfile(depth=10))
     rel = {o.reliability.name for o in offers}
@@ -119,7 +119,7 @@ def main(argv=None):
         if args.clock is not None:
             from rosgraph_msgs.msg import Clock
 
-            from mirrorbot_student.rosutil import CLOCK_QOS
+            from mirrorbot_sim.rosutil import CLOCK_QOS
             clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
         if args.wait_subscribers is not None:
             t_wait = time.monotonic() + args.wait_subscribers

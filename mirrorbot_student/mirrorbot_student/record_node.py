@@ -97,7 +97,7 @@ class Recorder:
 
     def _discover(self):
         """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
-        from mirrorbot_student.rosutil import TOPIC_QOS
+        from mirrorbot_sim.rosutil import TOPIC_QOS
 
         late = time.monotonic() >= self.deadline
         for topic in list(self.pending):

@@ -24,7 +24,7 @@ out-of-arena pose and an unknown word are logged as warnings and dropped.
 """
 from __future__ import annotations
 
-from mirrorbot_student.rosutil import Param
+from mirrorbot_sim.rosutil import Param
 
 PROG = "mirrorbot teacher"
 SUMMARY = "The teacher: performs go / pick / lift from its pose, told on /teacher/word."
@@ -70,8 +70,8 @@ def make_node():
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_student import rosconv
-    from mirrorbot_student.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
+    from mirrorbot_sim import rosconv
+    from mirrorbot_sim.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
     from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word
 
     class TeacherNode(Node):
@@ -182,7 +182,7 @@ def make_node():
 
 def main(args=None):
     """Entry point (``mirrorbot teacher`` and ``ros2 run mirrorbot_teacher teacher``)."""
-    from mirrorbot_student.rosutil import run_node
+    from mirrorbot_sim.rosutil import run_node
 
     return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 
