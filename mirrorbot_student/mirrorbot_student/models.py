@@ -698,12 +698,12 @@ class HierarchicalStudent(HMAreaStudent):
     """HM area (vision + motor, sparse) + SOM area over [language, HM activation] (Fig. 5b).
 
     Training: the HM area for ``total_steps`` steps first, then the SOM (frozen HM) for
-    ``som_steps`` steps (default = total_steps) on the same stream.  SOM: alpha 0.01,
+    ``min(som_steps, total_steps)`` steps (som_steps default 100k) on the same stream.  SOM: alpha 0.01,
     sigma 12 -> 0.1 exponentially over the first ``som_coarse_fraction`` of its steps,
     then 0.1 -> 0.01 ("finer training").
 
     Extra hyperparameters: som_grid (24, 24), som_alpha 0.01, som_sigma (12, 0.1, 0.01),
-    som_coarse_fraction 0.8, som_trunc 0.01, som_steps None, som_init 0.01,
+    som_coarse_fraction 0.8, som_trunc 0.01, som_steps 100000, som_init 0.01,
     som_language_weight 1.0 (scale of the language part of the SOM input)  [best option],
     som_mask_omitted False (winner ignores the omitted part instead of matching zeros) [best].
     """
@@ -721,7 +721,8 @@ class HierarchicalStudent(HMAreaStudent):
 
     def _som_total(self):
         s = self.params["som_steps"]
-        return self.total_steps if s is None else int(s)
+        # never more SOM steps than the HM area had (short runs keep the whole sigma schedule)
+        return self.total_steps if s is None else min(int(s), int(self.total_steps))
 
     def _init_weights(self):
         super()._init_weights()

@@ -104,7 +104,7 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
     if bag is not None and n_total < int(steps):
         # a bag holds what it holds: the schedule follows the data
         model.total_steps = n_total
-    work = n_total * (2 if model_name == "hierarchical" else 1)
+    work = n_total + (min(n_total, model._som_total()) if model_name == "hierarchical" else 0)
     bar = None
     if progress:
         try:
