@@ -365,7 +365,8 @@ class SingleLayerStudent(_StudentBase):
     anneal_fraction : 0.25     rates fall linearly to 0 over this last fraction
     sigma_wake : 1.0           wake/sleep envelope width (grid units; not printed)
     sigma_sleep : 1.0          sleep blob width (not printed)
-    trunc : 0.01               envelope window
+    trunc : 1e-6               envelope window (the paper prints none; 1e-6 is indistinguishable
+                               from none, 0.01 is not: docs/performance.md)
     eq2_sign : "corrected"     "printed" runs Eq. (2) as printed, eps (w - z^r) r~
     init_td : 0.01             W^td initialised uniform in [0, init_td)
     modality_weights : (1, 1, 1)   scale of (vision, motor, language) in z  [best option]
@@ -377,7 +378,7 @@ class SingleLayerStudent(_StudentBase):
 
     MODEL = "single"
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
-                 sigma_wake=1.0, sigma_sleep=1.0, trunc=0.01, eq2_sign="corrected", init_td=0.01,
+                 sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, init_from_data=False, no_turn_reversal=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0), init_from_data=True,
