@@ -329,3 +329,30 @@ def test_shipped_bag_is_the_current_teachers_loop():
     assert got_word == ref["word"].tolist()
     np.testing.assert_allclose(got_pose, ref["pose"], atol=1e-12)
     assert meta_of(SHIPPED)["topics_with_message_count"][0]["message_count"] > 100_000
+
+
+def test_epochs_pass_over_the_bag_again(tmp_path):
+    """--epochs 2 trains on the recorded steps twice, in order: the same weights as feeding the
+    steps online twice; without --bag it is refused."""
+    from mirrorbot_student.models import load_model
+
+    bag = make_bag(tmp_path / "short", 150, seed=2)
+    out = tmp_path / "single2.npz"
+    cmd = [sys.executable, "-m", "mirrorbot_student.cli", "train", "--model", "single",
+           "--steps", "300", "--seed", "5", "--backend", "reference", "--no-progress"]
+    r = subprocess.run(cmd + ["--bag", str(bag), "--epochs", "2", "--out", str(out)],
+                       capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
+    offline = load_model(out)
+    assert offline.n_steps_seen_ == 300
+    demos = bagio.load_demonstrations(bag)
+    twice = {k: np.concatenate([np.asarray(v)] * 2) for k, v in demos.items()}
+    from mirrorbot_student.models import encode_demos, make_model
+    ref = make_model("single", config="paper", seed=5, total_steps=300, backend="reference")
+    ref.fit(encode_demos(twice, 300))
+    for name in ref.ARRAYS:
+        np.testing.assert_array_equal(getattr(offline, name), getattr(ref, name), err_msg=name)
+    r = subprocess.run(cmd + ["--epochs", "2", "--out", str(tmp_path / "x.npz")],
+                       capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 2 and "--epochs goes with --bag" in r.stderr
+    assert not (tmp_path / "x.npz").exists()

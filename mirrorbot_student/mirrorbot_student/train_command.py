@@ -60,18 +60,22 @@ def parse_overrides(items):
     return out
 
 
-def training_data(model_name, steps, seed, bag=None, recovery=0.0):
+def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1):
     """Demonstration dict for one student.
 
     For 'hm-pick' only the 'pick' steps are wanted, so the loop is run until ``steps``
-    of them exist.
+    of them exist. A bag is passed over ``epochs`` times (the recorded steps repeated in
+    order), so a short recording can still give the paper's ~500k training steps.
     """
     if bag is not None:
         try:
             from .bagio import load_demonstrations
         except ImportError as exc:
             raise ValueError(f"--bag needs mirrorbot_student.bagio ({exc})") from None
-        return load_demonstrations(bag)
+        demos = load_demonstrations(bag)
+        if epochs > 1:
+            demos = {k: np.concatenate([np.asarray(v)] * int(epochs)) for k, v in demos.items()}
+        return demos
     from mirrorbot_teacher.sequencer import demonstrations
     kwargs = {}
     if recovery:
@@ -88,14 +92,14 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0):
 
 
 def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
-              progress=True, evaluate_episodes=0, eval_seed=None):
+              progress=True, evaluate_episodes=0, eval_seed=None, epochs=1):
     """Train one student and save it; returns a summary dict."""
     from .models import encode_demos, make_model
     overrides = dict(overrides or {})
     model = make_model(model_name, config=config, seed=seed, total_steps=int(steps),
                        backend=backend, **overrides)
     t0 = time.time()
-    demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0))
+    demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs)
     if model_name == "hm-pick":
         w = np.asarray(demos["word"]).astype(str)
         n_total = min(int(steps), int((w == "pick").sum()))
@@ -150,6 +154,8 @@ def main(argv=None):
     ap.add_argument("--seeds", help="several seeds, e.g. 0-7 or 0,1,2 (parallel processes); "
                                     "--out is then a pattern containing {seed}")
     ap.add_argument("--bag", help="train from a recorded rosbag2 directory instead of the loop")
+    ap.add_argument("--epochs", type=int, default=1,
+                    help="with --bag: passes over the recorded steps (default 1)")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override a hyperparameter (JSON value), e.g. --set sigma_wake=1.5")
     ap.add_argument("--backend", default="auto", choices=("auto", "reference", "fast"))
@@ -166,8 +172,13 @@ def main(argv=None):
         seeds = parse_seeds(args.seeds) if args.seeds else None
     except ValueError as exc:
         ap.error(str(exc))
+    if args.epochs < 1:
+        ap.error(f"--epochs must be >= 1, got {args.epochs}")
+    if args.epochs > 1 and args.bag is None:
+        ap.error("--epochs goes with --bag (the teacher loop makes as many steps as asked)")
     common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
-                  overrides=overrides, backend=args.backend, eval_seed=args.eval_seed)
+                  overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
+                  epochs=args.epochs)
     try:
         if seeds is None:
             s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,
