@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""Mean (min) of the headline figures over several evaluation JSON files.
+
+    python scripts/summarise_runs.py 'runs/final/single_best_*.json' ['runs/final/single_paper_*.json' ...]
+
+Each pattern is one column (e.g. one model/config over its training seeds), as the README's
+results tables print them. The files are what ``mirrorbot evaluate --json`` or
+``mirrorbot train --seeds ...`` write.
+"""
+import glob
+import json
+import sys
+
+ROWS = [
+    ("step recognition", lambda r: r["recognition"]["step_accuracy"]),
+    ("k-NN ceiling", lambda r: r["recognition"]["ceiling_step_accuracy"]),
+    ("episode recognition", lambda r: r["recognition"]["episode_accuracy"]),
+    ("success go", lambda r: r["performance"]["go"]["success_rate"]),
+    ("success pick", lambda r: r["performance"]["pick"]["success_rate"]),
+    ("success lift", lambda r: r["performance"]["lift"]["success_rate"]),
+    ("action agreement", lambda r: r["performance"]["action_agreement"]),
+    ("mirror overlap", lambda r: r["mirror"]["overlap"]),
+    ("  (mismatched baseline)", lambda r: r["mirror"]["mismatched_baseline"]),
+]
+
+
+def main(patterns):
+    if not patterns:
+        print(__doc__.strip(), file=sys.stderr)
+        return 2
+    columns = []
+    for pat in patterns:
+        files = sorted(glob.glob(pat))
+        if not files:
+            print(f"summarise_runs: no file matches {pat!r}", file=sys.stderr)
+            return 2
+        runs = []
+        for f in files:
+            try:
+                with open(f) as fh:
+                    runs.append(json.load(fh))
+            except (OSError, ValueError) as exc:
+                print(f"summarise_runs: {f} is not an evaluation JSON file ({exc})", file=sys.stderr)
+                return 2
+        columns.append((pat, runs))
+    print("| figure | " + " | ".join(f"`{p}` (n={len(r)})" for p, r in columns) + " |")
+    print("|---|" + "---|" * len(columns))
+    for name, get in ROWS:
+        cells = []
+        for _, runs in columns:
+            try:
+                vals = [float(get(r)) for r in runs]
+            except (KeyError, TypeError):
+                cells.append("-")
+                continue
+            cells.append(f"{sum(vals) / len(vals):.3f} ({min(vals):.2f})")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
