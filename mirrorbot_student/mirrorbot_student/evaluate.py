@@ -204,9 +204,10 @@ def evaluate_recognition(model, Z, y, episode):
             "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
 
 
-def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS):
+def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None):
     """Closed-loop success per word (student and teacher on the same start states) and the
-    per-state action agreement on the teacher's own trajectory."""
+    per-state action agreement on the teacher's own trajectory. ``bar`` (a tqdm bar or None)
+    advances by one per student episode."""
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses
     from .codes import language_code, vision_code_world
@@ -227,7 +228,11 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS):
 
     for i, w in enumerate(words):
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
-        s_res = [run_episode(w, p, student()) for p in starts]
+        s_res = []
+        for p in starts:
+            s_res.append(run_episode(w, p, student()))
+            if bar is not None:
+                bar.update(1)
         t_res = [run_episode(w, p, teacher_action) for p in starts]
         out[w] = {"success_rate": float(np.mean([r.success for r in s_res])),
                   "teacher_success_rate": float(np.mean([r.success for r in t_res])),
@@ -265,8 +270,18 @@ def evaluate_mirror(model, Z, word, seed):
                           "same teacher states; baseline: states shuffled"}
 
 
-def evaluate(model, episodes=100, seed=1, with_ceiling=True):
-    """All figures as one dict (see module docstring)."""
+def _progress_bar(total, enabled):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, unit="episode", file=sys.stderr, desc="evaluate", dynamic_ncols=True)
+
+
+def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
+    """All figures as one dict (see module docstring); ``progress`` shows a bar on stderr."""
     t0 = time.time()
     demos = eval_stream(episodes, seed)
     Z, _ = encode_demos(demos)
@@ -276,7 +291,9 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True):
            "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes}
     if model.MODEL == "hm-pick":
         keep = np.asarray(demos["word"]).astype(str) == "pick"
-        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, words=("pick",))
+        bar = _progress_bar(episodes, progress)
+        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, words=("pick",),
+                                                  bar=bar)
         hm_obs = model.hidden_activation(Z[keep][:, V], Z[keep][:, M])
         hm_perf = model.hidden_activation(Z[keep][:, V])
         cs = (hm_obs * hm_perf).sum(1) / np.maximum(
@@ -291,8 +308,11 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True):
             rec["ceiling"] = c
             rec["gap_to_ceiling"] = c["step_accuracy"] - rec["step_accuracy"]
         res["recognition"] = rec
-        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed)
+        bar = _progress_bar(episodes * len(WORDS), progress)
+        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, bar=bar)
         res["mirror"] = evaluate_mirror(model, Z, np.asarray(demos["word"]).astype(str), seed)
+    if bar is not None:
+        bar.close()
     res["seconds"] = round(time.time() - t0, 2)
     return res
 
@@ -319,6 +339,7 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
     ap.add_argument("--out", help="also write the JSON to this file")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     args = ap.parse_args(argv)
     if args.episodes <= 0:
         ap.error(f"--episodes must be positive, got {args.episodes}")
@@ -327,12 +348,14 @@ def main(argv=None):
     except (ValueError, FileNotFoundError) as exc:
         print(f"mirrorbot evaluate: {exc}", file=sys.stderr)
         return 2
-    r = evaluate(model, episodes=args.episodes, seed=args.seed, with_ceiling=not args.no_ceiling)
+    r = evaluate(model, episodes=args.episodes, seed=args.seed, with_ceiling=not args.no_ceiling,
+                 progress=not args.no_progress)
     if args.out:
         with open(args.out, "w") as f:
             json.dump(r, f, indent=1)
     if args.json:
         print(json.dumps(r, indent=1))
+        print(_summary(r).splitlines()[0], file=sys.stderr)
     else:
         print(_summary(r))
     return 0
