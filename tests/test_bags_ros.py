@@ -215,7 +215,13 @@ def test_live_system_recording_trains_offline(ros_env, tmp_path):
     d = bagio.load_demonstrations(out)
     n = len(d["action"])
     assert n >= 30, ((tmp_path / "rec.log").read_text(), (tmp_path / "sim.log").read_text())
-    assert set(d["word"]) <= {"go", "pick", "lift"} and d["word"][0] == "go"
+    # The recorder may join after the first word (it starts last); what it recorded must be the
+    # loop's behaviours in the loop's order go -> pick -> lift -> go ...
+    words = [str(w) for w in d["word"]]
+    runs = [w for i, w in enumerate(words) if i == 0 or w != words[i - 1]]
+    cycle = ["go", "pick", "lift"]
+    assert set(runs) <= set(cycle) and len(runs) >= 2, runs
+    assert all(cycle[(cycle.index(a) + 1) % 3] == b for a, b in zip(runs, runs[1:])), runs
     assert np.all(np.diff(d["stamp_ns"]) > 0)
     model = SingleLayerStudent(config="paper", seed=0, total_steps=n, backend="reference")
     model.fit(d)

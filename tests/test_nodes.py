@@ -261,7 +261,10 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
     keys = [k for k in steps if k in live]
     assert len(keys) >= 400
-    assert len(recog_words) >= len(recog) - 5            # the String twin of every answer
+    # the String twin of every answer (it may still be in flight when the markers are counted)
+    n_recog = len(recog)
+    assert probe.spin_until(lambda: len(recog_words) >= n_recog - 5, 20, system), (
+        len(recog_words), n_recog)
     live_acc = float(np.mean([live[k] == steps[k][2] for k in keys]))
     same_acc, offline_pred = offline_step_accuracy(model, [steps[k] for k in keys])
     assert abs(live_acc - same_acc) <= 0.05, (live_acc, same_acc)
