@@ -142,6 +142,12 @@ def make_node():
             # pairing buffers: stamp ns -> value, oldest first
             self.poses, self.cmds, self.words = OrderedDict(), OrderedDict(), OrderedDict()
             self.episode_act, self.episode_n = None, 0   # summed language activation
+            # The teacher numbers its episodes in the marker's id (0 = unnumbered, e.g. a
+            # generated bag): episode answers then follow the stamped steps exactly, however
+            # far the student lags behind /teacher/behaviour_done.
+            self.episode_of = OrderedDict()   # stamp ns -> teacher episode id (kept, not
+            #                                     popped, so it also says "markers are numbered")
+            self.cur_episode = None           # id of the episode being accumulated
             self.act_at = -float("inf")
             # perform state
             self.task = None                  # (word, EpisodeTracker) while performing
@@ -248,8 +254,10 @@ def make_node():
             if key not in self.poses or key not in self.cmds:
                 return
             learn, recog = self.learning(), self.recognising()
-            if learn and key not in self.words:
-                return  # the word of this step is still on its way
+            if key not in self.words and (learn or (recog and self.episode_of)):
+                # The word of this step is still on its way: learning needs it; recognition
+                # omits it but waits for a numbered marker to count the step in its episode.
+                return
             pose, action = self.poses.pop(key), self.cmds.pop(key)
             word = self.words.pop(key, None)
             # Stamps grow within a run: older unmatched entries can never pair.
@@ -287,7 +295,12 @@ def make_node():
                 self.get_logger().warn(f"/teacher/behaviour word {word!r} is not one of "
                                        f"{list(WORDS)}; step dropped", throttle_duration_sec=1.0)
                 return
-            self.put(self.words, rosconv.stamp_to_ns(msg.header.stamp), word)
+            key = rosconv.stamp_to_ns(msg.header.stamp)
+            if msg.id:  # before put(): completing the triple may recognise the step at once
+                self.episode_of[key] = int(msg.id)
+                while len(self.episode_of) > 2 * self.buffer:
+                    self.episode_of.popitem(last=False)
+            self.put(self.words, key, word)
 
         # ---------------------------------------------------------- train
         def learn(self, pose, action, word):
@@ -347,24 +360,37 @@ def make_node():
             m = rosconv.behaviour_marker(word, key, pose)
             m.ns = "student_recognition"
             self.recog_pub.publish(m)
+            episode = self.episode_of.get(key, 0)
+            if episode:
+                if self.cur_episode is not None and episode != self.cur_episode:
+                    self.answer_episode()
+                    # episodes the stream skipped (0-step episodes) get an empty answer
+                    for _ in range(self.cur_episode + 1, episode):
+                        self.behaviour_pub.publish(String(data=""))
+                self.cur_episode = episode
             self.episode_act = act if self.episode_act is None else self.episode_act + act
             self.episode_n += 1
             if self.publish_activations:
                 self.publish_views(vision[None], motor=motor[None])
 
-        def on_teacher_done(self, msg):
-            # Episode answer: the language activation averaged over the episode's steps
-            # (as `mirrorbot evaluate` scores episodes).
-            # One answer per teacher episode ('' when none of its steps was recognised,
-            # e.g. not in recognise mode), so listeners can pair them in order.
+        def answer_episode(self):
+            """Publish the episode answer: the language activation averaged over the episode's
+            steps (as `mirrorbot evaluate` scores episodes), '' if none was recognised."""
             if not self.episode_n:
-                if self.recognising():
-                    self.behaviour_pub.publish(String(data=""))
+                self.behaviour_pub.publish(String(data=""))
                 return
             word, _conf = decode_word(self.episode_act / self.episode_n)
-            self.get_logger().debug(f"teacher finished {msg.data!r}; recognised {word!r}")
+            self.get_logger().debug(f"teacher episode {self.cur_episode}: recognised {word!r}")
             self.behaviour_pub.publish(String(data=word))
             self.episode_act, self.episode_n = None, 0
+
+        def on_teacher_done(self, msg):
+            # One answer per teacher episode, in order, so listeners can pair them. With
+            # numbered episodes the answer is published when the stamped stream moves on to
+            # the next episode (exact); unnumbered, when the teacher reports the end.
+            if self.cur_episode is not None or not self.recognising():
+                return
+            self.answer_episode()
 
         # ---------------------------------------------------------- live views
         def publish_views(self, vision, motor=None, language=None):

@@ -103,6 +103,7 @@ def make_node():
             self.tracker = EpisodeTracker(word, pose, cap=self.cap)
             self.last_in_episode = False
             self.episodes += 1
+            self.marker.id = self.episodes  # listeners pair episodes by stamp (docs/DESIGN.md)
             self.get_logger().debug(f"episode {self.episodes}: {word}")
             if self.tracker.done:  # goal already met at the start (a 0-step episode)
                 self.finish()
