@@ -247,10 +247,20 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     recog_words = probe.listen(String, "/student/recognised_word")
     s_poses = probe.listen(PoseStamped, "/student/pose")
     s_done = probe.listen(String, "/student/behaviour_done")
+    t_done = probe.listen(String, "/teacher/behaviour_done")
+    recog_ep = probe.listen(String, "/student/recognised_behaviour")
 
     system.start("student", mode="recognise", weights=str(weights), publish_activations=True)
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
     system.start("teacher")
+    # The teacher moves once told a word: first make sure the probe hears every step and every
+    # episode end (volatile topics), so that teacher and student episodes pair one to one.
+    subs = {sub.topic_name: sub for sub in probe.node.subscriptions}
+    watched = ("/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour", "/teacher/behaviour_done",
+               "/student/recognition", "/student/recognised_behaviour")
+    assert probe.spin_until(lambda: all(subs[t].get_publisher_count() > 0 for t in watched), 60,
+                            system), system.report()
+    probe.spin_for(1.0)
     system.start("language", seed=3)
 
     # 1. recognition of the live teacher
@@ -260,11 +270,17 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     steps = pair_steps(t_poses, t_cmds, t_words)
     live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
     keys = [k for k in steps if k in live]
-    assert len(keys) >= 400
+    assert len(keys) >= 400, (len(t_poses), len(t_cmds), len(t_words), len(live))
     # the String twin of every answer (it may still be in flight when the markers are counted)
     n_recog = len(recog)
     assert probe.spin_until(lambda: len(recog_words) >= n_recog - 5, 20, system), (
         len(recog_words), n_recog)
+    # one episode answer per teacher episode, in order (the answers follow the stamped steps)
+    n_ep = len(recog_ep)
+    pairs = [(t.data, r.data) for t, r in zip(t_done, recog_ep[:n_ep]) if r.data]
+    assert len(pairs) >= 10, (len(t_done), [r.data for r in recog_ep])
+    ep_acc = float(np.mean([t == r for t, r in pairs]))
+    assert ep_acc >= 0.9, ([t.data for t in t_done], [r.data for r in recog_ep])
     live_acc = float(np.mean([live[k] == steps[k][2] for k in keys]))
     same_acc, offline_pred = offline_step_accuracy(model, [steps[k] for k in keys])
     assert abs(live_acc - same_acc) <= 0.05, (live_acc, same_acc)

@@ -145,9 +145,9 @@ def make_node():
             # The teacher numbers its episodes in the marker's id (0 = unnumbered, e.g. a
             # generated bag): episode answers then follow the stamped steps exactly, however
             # far the student lags behind /teacher/behaviour_done.
-            self.episode_of = OrderedDict()   # stamp ns -> teacher episode id (kept, not
-            #                                     popped, so it also says "markers are numbered")
+            self.episode_of = OrderedDict()   # stamp ns -> teacher episode id
             self.cur_episode = None           # id of the episode being accumulated
+            self.numbered = None              # markers carry episode ids? (None = no marker yet)
             self.act_at = -float("inf")
             # perform state
             self.task = None                  # (word, EpisodeTracker) while performing
@@ -254,7 +254,7 @@ def make_node():
             if key not in self.poses or key not in self.cmds:
                 return
             learn, recog = self.learning(), self.recognising()
-            if key not in self.words and (learn or (recog and self.episode_of)):
+            if key not in self.words and (learn or (recog and self.numbered)):
                 # The word of this step is still on its way: learning needs it; recognition
                 # omits it but waits for a numbered marker to count the step in its episode.
                 return
@@ -296,6 +296,8 @@ def make_node():
                                        f"{list(WORDS)}; step dropped", throttle_duration_sec=1.0)
                 return
             key = rosconv.stamp_to_ns(msg.header.stamp)
+            if self.numbered is None:
+                self.numbered = bool(msg.id)
             if msg.id:  # before put(): completing the triple may recognise the step at once
                 self.episode_of[key] = int(msg.id)
                 while len(self.episode_of) > 2 * self.buffer:
@@ -360,13 +362,16 @@ def make_node():
             m = rosconv.behaviour_marker(word, key, pose)
             m.ns = "student_recognition"
             self.recog_pub.publish(m)
-            episode = self.episode_of.get(key, 0)
-            if episode:
-                if self.cur_episode is not None and episode != self.cur_episode:
+            episode = self.episode_of.pop(key, 0)
+            if episode and episode != self.cur_episode:
+                if self.cur_episode is not None:
                     self.answer_episode()
-                    # episodes the stream skipped (0-step episodes) get an empty answer
-                    for _ in range(self.cur_episode + 1, episode):
-                        self.behaviour_pub.publish(String(data=""))
+                else:  # steps seen before the first numbered marker: of unknown episodes
+                    self.episode_act, self.episode_n = None, 0
+                # Episodes without a recognised step (0-step episodes, or those before this
+                # student started) get an empty answer: one answer per teacher episode.
+                for _ in range((self.cur_episode or 0) + 1, episode):
+                    self.behaviour_pub.publish(String(data=""))
                 self.cur_episode = episode
             self.episode_act = act if self.episode_act is None else self.episode_act + act
             self.episode_n += 1
@@ -388,7 +393,7 @@ def make_node():
             # One answer per teacher episode, in order, so listeners can pair them. With
             # numbered episodes the answer is published when the stamped stream moves on to
             # the next episode (exact); unnumbered, when the teacher reports the end.
-            if self.cur_episode is not None or not self.recognising():
+            if self.numbered is not False or not self.recognising():
                 return
             self.answer_episode()
 
