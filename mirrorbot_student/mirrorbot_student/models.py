@@ -699,12 +699,12 @@ class HierarchicalStudent(HMAreaStudent):
     """HM area (vision + motor, sparse) + SOM area over [language, HM activation] (Fig. 5b).
 
     Training: the HM area for ``total_steps`` steps first, then the SOM (frozen HM) for
-    ``min(som_steps, total_steps)`` steps (som_steps default 100k) on the same stream.  SOM: alpha 0.01,
+    ``min(som_steps, total_steps)`` steps (som_steps default 500k, the paper's training length) on the same stream.  SOM: alpha 0.01,
     sigma 12 -> 0.1 exponentially over the first ``som_coarse_fraction`` of its steps,
     then 0.1 -> 0.01 ("finer training").
 
     Extra hyperparameters: som_grid (24, 24), som_alpha 0.01, som_sigma (12, 0.1, 0.01),
-    som_coarse_fraction 0.8, som_trunc 0.01, som_steps 100000, som_init 0.01,
+    som_coarse_fraction 0.8, som_trunc 0.01, som_steps 500000, som_init 0.01,
     som_language_weight 1.0 (scale of the language part of the SOM input)  [best option],
     som_mask_omitted False (winner ignores the omitted part instead of matching zeros) [best].
     """
@@ -712,7 +712,7 @@ class HierarchicalStudent(HMAreaStudent):
     MODEL = "hierarchical"
     PAPER = dict(HMAreaStudent.PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
-                 som_steps=100_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
+                 som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
     BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
 
