@@ -7,6 +7,7 @@ the module of the command being run is imported, so node start-up stays lean
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 #: sub-command -> (module, one-line help)
@@ -49,10 +50,15 @@ def main(argv=None):
         print(f"mirrorbot: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[name][0])
-    # Modules serving several commands take the command name as well.
-    if getattr(module, "MULTI_COMMAND", False):
-        return module.main(rest, command=name) or 0
-    return module.main(rest) or 0
+    try:
+        # Modules serving several commands take the command name as well.
+        if getattr(module, "MULTI_COMMAND", False):
+            return module.main(rest, command=name) or 0
+        return module.main(rest) or 0
+    except BrokenPipeError:
+        # The reader went away (e.g. `mirrorbot code ... | head`): stop quietly, as Unix tools do.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":
