@@ -322,6 +322,29 @@ def install_signal_handlers():
     signal.signal(signal.SIGTERM, _on_signal)
 
 
+def init_with_stop_flag():
+    """``rclpy.init`` for a tool that polls its own stop flag (the bag recorder and player).
+
+    rclpy's signal handlers are left out, so the ROS context stays valid after SIGINT or
+    SIGTERM (the tool can still flush, close and publish); both signals only set
+    ``flag["flag"] = True`` in the returned dict.
+    """
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    flag = {"flag": False}
+
+    def on_signal(signum, _frame):
+        flag["flag"] = True
+
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return flag
+
+
 def run_node(make_node: Callable[[], Any], args=None, *, prog, summary, params) -> int:
     """Start ROS, build the node, spin until SIGINT/SIGTERM, clean up; return the exit code.
 

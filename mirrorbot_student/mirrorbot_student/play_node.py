@@ -9,7 +9,6 @@ carrying the bag's time (and then the recorded ``/clock`` is not replayed).
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 
@@ -97,18 +96,12 @@ def main(argv=None):
         topics.pop("/clock", None)  # the generated clock replaces the recorded one
 
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
+
+    from mirrorbot_sim.rosutil import init_with_stop_flag
 
     from mirrorbot_student.record_node import message_class
 
-    stop = {"flag": False}
-
-    def on_signal(signum, _frame):
-        stop["flag"] = True
-
-    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_with_stop_flag()
     node = rclpy.create_node("mirrorbot_player")
     count = 0
     try:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 
@@ -177,16 +176,10 @@ def main(argv=None):
         return 1
 
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
-    stop = {"flag": False}
+    from mirrorbot_sim.rosutil import init_with_stop_flag
 
-    def on_signal(signum, _frame):
-        stop["flag"] = True
-
-    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_with_stop_flag()
     node = rclpy.create_node("mirrorbot_recorder")
     print(f"mirrorbot record: writing {writer.partial} (becomes {args.out} when stopped)",
           flush=True)
