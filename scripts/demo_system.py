@@ -183,7 +183,7 @@ def run(args):
 
     from mirrorbot_sim.frame import world_to_perceived
     from mirrorbot_sim import rosconv
-    from mirrorbot_student.codes import vision_code_world
+    from mirrorbot_student.evaluate import student_policy
     from mirrorbot_student.models import load_model
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses_all
@@ -262,7 +262,6 @@ def run(args):
               f"`mirrorbot say`", flush=True)
         listener.set_param("student", "mode", "perform")
         starts = loop_start_poses_all(args.trials, seed=args.seed + 100)
-        policy = lambda word, pose: model.act(vision_code_world(pose), word)  # noqa: E731
         perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0}
                 for w in WORDS}
         for word in WORDS:
@@ -277,7 +276,7 @@ def run(args):
                 if not listener.spin_until(lambda: len(s_done) > n_done, 60):
                     raise RuntimeError(f"no result for {word!r}:\n" + nodes.log("student")[-2000:])
                 live = json.loads(s_done[-1].data)
-                off = run_episode(word, tuple(pose), policy)
+                off = run_episode(word, tuple(pose), student_policy(model))
                 teacher = run_episode(word, tuple(pose), teacher_action)
                 p = perf[word]
                 p["n"] += 1

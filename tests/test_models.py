@@ -209,6 +209,41 @@ def test_no_turn_reversal_continues_the_previous_turn():
     assert Mo._choose(m, 2, True) == 2                      # would undo a right turn: keep turning right
     assert Mo._choose(m, 0, True) == 3                      # after forward any action is free
     assert Mo._choose(np.array([0.9, 0, 0.2, 0.1]), 2, True) == 0
+    mem = Mo.ActionMemory(no_turn_reversal=True)
+    v = np.zeros(96, np.float32)
+    assert mem.choose([0.1, 0.0, 0.5, 0.2], v) == 2
+    assert mem.choose(m, v) == 2                            # the memory carries the previous turn
+
+
+def test_cycle_escape_tries_a_new_action_at_a_revisited_state():
+    a, b = np.zeros(96, np.float32), np.full(96, 0.5, np.float32)
+    motor = np.array([0.2, 0.1, 0.9, 0.4])                  # ranking: 2, 3, 0, 1
+    mem = Mo.ActionMemory(cycle_escape=True)
+    assert [mem.choose(motor, a) for _ in range(4)] == [2, 3, 0, 1]   # each revisit: next untried
+    assert mem.choose(motor, a) == 2                        # all tried: cycle in order of strength
+    assert mem.choose(motor, b) == 2                        # another state starts fresh
+    assert mem.choose(motor, a + 1e-7) == 3                 # rounding noise is the same state
+    plain = Mo.ActionMemory()
+    assert [plain.choose(motor, a) for _ in range(3)] == [2, 2, 2]
+
+
+def test_cycle_escape_leaves_a_turn_in_place_loop():
+    """A policy that always turns comes back to its start state after 360 degrees; with the
+    memory it then drives forward instead of turning until the step cap."""
+    from mirrorbot_student.codes import vision_code_world
+    from mirrorbot_teacher.behaviours import run_episode
+
+    class Turner(SingleLayerStudent):
+        def perform(self, vision, language):
+            return np.tile([0.5, 0.0, 1.0, 0.2], (len(vision), 1))   # 'turn right' everywhere
+
+    t = Turner(config="best")
+    for memory, expect_forward in ((None, False), (t.new_memory(), True)):
+        res = run_episode("go", (0.0, 0.0, 0.0),
+                          lambda w, pose, mem=memory: t.act(vision_code_world(pose), w, mem))
+        assert (0 in res.actions) == expect_forward
+    assert Mo.ActionMemory(cycle_escape=True).cycle_escape and t.new_memory().cycle_escape
+    assert not SingleLayerStudent(config="paper").new_memory().cycle_escape
 
 
 def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):

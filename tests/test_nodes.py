@@ -201,15 +201,14 @@ def offline_step_accuracy(model, steps):
 def pick_start(model):
     """A start pose (perceptual [x, y, phi]) from which this model docks, found offline."""
     from mirrorbot_sim.frame import perceived_to_world
-    from mirrorbot_student.codes import vision_code_world
+    from mirrorbot_student.evaluate import student_policy
     from mirrorbot_teacher.behaviours import run_episode
 
-    policy = lambda word, pose: model.act(vision_code_world(pose), word)  # noqa: E731
     for x in (0.45, 0.6, 0.75, 0.9, 1.1):
         for y in (0.0, 0.1, -0.1, 0.2, -0.2):
             for phi in (0.0, 15.0, -15.0, 30.0, -30.0):
                 X, Y, th = perceived_to_world(x, y, phi)
-                res = run_episode("pick", (float(X), float(Y), float(th)), policy)
+                res = run_episode("pick", (float(X), float(Y), float(th)), student_policy(model))
                 if res.success and res.steps >= 3:
                     return [x, y, phi], res
     pytest.fail("the test model docks from none of the candidate start poses")

@@ -204,6 +204,19 @@ def evaluate_recognition(model, Z, y, episode):
             "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
 
 
+def student_policy(model):
+    """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
+
+    The policy perceives the world pose through the vision code and carries the model's
+    :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode)."""
+    from .codes import vision_code_world
+    memory = model.new_memory()
+
+    def policy(word, pose):
+        return model.act(np.asarray(vision_code_world(pose), np.float32), word, memory)
+    return policy
+
+
 def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None):
     """Closed-loop success per word (student and teacher on the same start states) and the
     per-state action agreement on the teacher's own trajectory. ``bar`` (a tqdm bar or None)
@@ -214,23 +227,11 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None)
     out = {}
     lcode = {w: np.asarray(language_code(w), np.float32) for w in WORDS}
 
-    def student():
-        last = [None]           # the previous action of this episode (for no_turn_reversal)
-
-        def policy(word, pose):
-            v = np.asarray(vision_code_world(pose), np.float32)
-            try:
-                last[0] = model.act(v, word, last[0])
-            except TypeError:       # a model class without the action-history argument
-                last[0] = model.act(v, word)
-            return last[0]
-        return policy
-
     for i, w in enumerate(words):
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
         s_res = []
         for p in starts:
-            s_res.append(run_episode(w, p, student()))
+            s_res.append(run_episode(w, p, student_policy(model)))
             if bar is not None:
                 bar.update(1)
         t_res = [run_episode(w, p, teacher_action) for p in starts]

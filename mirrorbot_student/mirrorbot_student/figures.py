@@ -199,11 +199,9 @@ def _area_axes(ax, shape, label):
 
 
 def _student_policy(model):
-    from .codes import vision_code_world
-
-    def policy(word, pose):
-        return model.act(np.asarray(vision_code_world(pose), np.float32), word)
-    return policy
+    """A closed-loop policy for one episode (its own action memory, as in evaluate)."""
+    from .evaluate import student_policy
+    return student_policy(model)
 
 
 def _draw_arena(ax, title=None):
@@ -358,13 +356,12 @@ def draw_fig07(ctx, entry, fig):
     from mirrorbot_teacher.behaviours import WORDS, run_episode, teacher_action
     words = ("pick",) if entry.kind == "hm-pick" else WORDS
     axes = fig.subplots(1, 3, squeeze=False)[0]
-    pol = _student_policy(entry.model)
     parts = []
     for ax, w in zip(axes, WORDS):
         if w not in words:
             _draw_arena(ax, f"'{w}': not learned by {entry.label}")
             continue
-        res = run_episode(w, ctx.start, pol)
+        res = run_episode(w, ctx.start, _student_policy(entry.model))
         t = run_episode(w, ctx.start, teacher_action)
         outcome = f"success in {res.steps} steps" if res.success else f"failed ({res.end_reason}, {res.steps} steps)"
         n_act = np.bincount(res.actions, minlength=4)
@@ -629,7 +626,6 @@ def draw_fig13(ctx, entry, fig):
     d, Z, y, ep = ctx.test_stream()
     words = np.asarray(d["word"]).astype(str)
     axes = fig.subplots(2, 3, squeeze=False)
-    pol = _student_policy(m)
     notes = []
     for i, w in enumerate(WORDS):
         # a short phase: the first three episodes of the word in the test stream
@@ -644,7 +640,7 @@ def draw_fig13(ctx, entry, fig):
         steps = 0
         for e in eps_w:
             start = tuple(np.asarray(d["pose"])[np.nonzero(ep == e)[0][0]])
-            res = run_episode(w, start, pol)
+            res = run_episode(w, start, _student_policy(m))
             v = np.asarray(vision_code_world(res.poses[:max(res.steps, 1)]), np.float32).reshape(-1, 96)
             lang = np.repeat(np.asarray(language_code(w), np.float32)[None], len(v), axis=0)
             perf += np.asarray(m.hidden_activation(vision=v, language=lang), float).sum(0)

@@ -166,6 +166,48 @@ def _choose(motor, previous_action, no_turn_reversal):
     return a
 
 
+class ActionMemory:
+    """Episodic memory of the closed-loop controller: what the student did, where.
+
+    One object per performed behaviour (start a new one with each word).  The network maps
+    a perceived state to motor activations; this memory only decides which motor unit is
+    executed, and only when the state has been seen before in this episode:
+
+    * ``no_turn_reversal``: a turn that would undo the previous action's turn is replaced by
+      continuing it (breaks the absorbing right/left 2-cycle).
+    * ``cycle_escape``: the arena is deterministic, so returning to a perceived state and
+      repeating the action taken there repeats the whole loop until the step cap.  At a
+      revisited state the strongest motor unit *not yet tried there* is executed instead
+      (all tried: they are cycled through in order of strength).
+
+    Parameters
+    ----------
+    no_turn_reversal, cycle_escape : bool
+    """
+
+    def __init__(self, no_turn_reversal=False, cycle_escape=False):
+        self.no_turn_reversal = bool(no_turn_reversal)
+        self.cycle_escape = bool(cycle_escape)
+        self.previous_action = None
+        self.tried_ = {}             # perceived state (vision code bytes) -> actions taken there
+
+    def choose(self, motor, vision):
+        """Action to execute for motor activations ``motor`` (4,) in state ``vision`` (96,)."""
+        motor = np.asarray(motor, dtype=np.float64)
+        a = _choose(motor, self.previous_action, self.no_turn_reversal)
+        if self.cycle_escape:
+            # rounded: a full turn in place comes back to theta + 2 pi, equal only to rounding
+            key = np.round(np.asarray(vision, dtype=np.float64), 4).tobytes()
+            tried = self.tried_.setdefault(key, [])
+            if tried:
+                order = [int(i) for i in np.argsort(-motor, kind="stable")]
+                fresh = [i for i in order if i not in tried]
+                a = fresh[0] if fresh else order[len(tried) % len(order)]
+            tried.append(a)
+        self.previous_action = a
+        return a
+
+
 def _json_default(o):
     if isinstance(o, (np.integer,)):
         return int(o)
@@ -299,16 +341,22 @@ class _StudentBase:
                              _check_vec("motor", motor, MOTOR_SIZE, False)[None])[0]
         return decode_word(act)
 
-    def act(self, vision, word, previous_action=None):
+    def new_memory(self):
+        """A fresh :class:`ActionMemory` for one performed behaviour, per this model's options."""
+        return ActionMemory(self.params.get("no_turn_reversal", False),
+                            self.params.get("cycle_escape", False))
+
+    def act(self, vision, word, memory=None):
         """Action (0..3) for one state and instruction word: the strongest motor unit.
 
-        With the ``no_turn_reversal`` option and the previous action given, a turn that would
-        undo the previous turn is replaced by continuing it (a one-step action history;
-        the paper notes history would disambiguate)."""
+        ``memory`` (from :meth:`new_memory`, one per episode) applies the controller options
+        ``no_turn_reversal`` and ``cycle_escape`` (an action history; the paper notes history
+        would disambiguate, section 7); without it the choice is memoryless."""
         from .codes import language_code
         lang = np.asarray(language_code(word), dtype=np.float32)
-        m = self.perform(_check_vec("vision", vision, VISION_SIZE, False)[None], lang[None])[0]
-        return _choose(m, previous_action, self.params.get("no_turn_reversal", False))
+        v = _check_vec("vision", vision, VISION_SIZE, False)
+        m = self.perform(v[None], lang[None])[0]
+        return int(np.argmax(m)) if memory is None else memory.choose(m, v)
 
     # -- persistence -----------------------------------------------------------
     def _meta(self):
@@ -380,9 +428,10 @@ class SingleLayerStudent(_StudentBase):
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
-                 recovery=0.0, init_from_data=False, no_turn_reversal=False)
+                 recovery=0.0, init_from_data=False, no_turn_reversal=False, cycle_escape=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0), init_from_data=True,
-                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True)
+                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
+                cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_")
 
     def _init_weights(self):
@@ -544,8 +593,9 @@ class HMAreaStudent(_StudentBase):
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
                  recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
-                 no_turn_reversal=False)
-    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True)
+                 no_turn_reversal=False, cycle_escape=False)
+    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
+                cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     HM_D = VISION_SIZE + MOTOR_SIZE
 
@@ -682,9 +732,10 @@ class HMAreaStudent(_StudentBase):
         r = self.hm_activation(vision)
         return (r @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
 
-    def act(self, vision, word="pick", previous_action=None):
-        m = self.perform(_check_vec("vision", vision, VISION_SIZE, False)[None])[0]
-        return _choose(m, previous_action, self.params.get("no_turn_reversal", False))
+    def act(self, vision, word="pick", memory=None):
+        v = _check_vec("vision", vision, VISION_SIZE, False)
+        m = self.perform(v[None])[0]
+        return int(np.argmax(m)) if memory is None else memory.choose(m, v)
 
     def recognise(self, vision, motor):
         raise ValueError("an HM area alone has no language area: it cannot recognise words "
@@ -826,8 +877,8 @@ class HierarchicalStudent(HMAreaStudent):
         hm_pattern = self.w_som_[k, LANGUAGE_SIZE:]
         return (hm_pattern @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
 
-    def act(self, vision, word, previous_action=None):
-        return _StudentBase.act(self, vision, word, previous_action)
+    def act(self, vision, word, memory=None):
+        return _StudentBase.act(self, vision, word, memory)
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
         """HM activation (observation: from vision + motor; performance: the SOM winner's HM

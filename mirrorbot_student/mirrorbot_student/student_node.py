@@ -150,7 +150,7 @@ def make_node():
             self.numbered = None              # markers carry episode ids? (None = no marker yet)
             self.act_at = -float("inf")
             # perform state
-            self.task = None                  # (word, EpisodeTracker) while performing
+            self.task = None                  # (word, EpisodeTracker, ActionMemory) while performing
             self.task_word = None             # instruction waiting for the first pose
             self.my_pose = None               # newest /student/pose (stamp ns, pose)
             self.my_last = None               # (stamp ns, pose, action) of our last answer
@@ -445,13 +445,13 @@ def make_node():
 
         def start_task(self, word, pose):
             self.task_word = None
-            self.task = (word, EpisodeTracker(word, pose, cap=self.cap))
+            self.task = (word, EpisodeTracker(word, pose, cap=self.cap), self.model.new_memory())
             self.task_last = False
             if self.task[1].done:
                 self.end_task("goal met at the start")
 
         def end_task(self, why):
-            word, tracker = self.task
+            word, tracker, _ = self.task
             self.task = None
             result = {"word": word, "success": bool(tracker.success), "steps": tracker.steps,
                       "collisions": tracker.collisions,
@@ -481,7 +481,7 @@ def make_node():
             action = None
             if self.task is not None:
                 vision = vision_code_world(pose)
-                action = int(self.model.act(vision, self.task[0]))
+                action = int(self.model.act(vision, self.task[0], self.task[2]))
                 self.task_last = True
                 if self.publish_activations:
                     self.publish_views(vision[None], language=language_code(self.task[0])[None])
