@@ -92,6 +92,20 @@ def test_cli_train_and_evaluate(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     assert res["model"] == "single" and "confusion" in res["recognition"]
+    assert res["inference_options"]["cycle_escape"] is False           # paper config
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights", str(out),
+                        "--episodes", "1", "--seed", "3", "--json", "--no-ceiling",
+                        "--set", "cycle_escape=true", "--set", "winner_rule=reconstruction"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["inference_options"] == {
+        "no_turn_reversal": False, "cycle_escape": True, "winner_rule": "reconstruction"}
+    for bad_set, says in (("eta=0.5", "only inference-time"), ("cycle_escape=3", "true or false"),
+                          ("som_mask_omitted=true", "has no option")):
+        r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights",
+                            str(out), "--set", bad_set], capture_output=True, text=True, env=env,
+                           timeout=120)
+        assert r.returncode == 2 and says in r.stderr, (bad_set, r.stderr)
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"garbage")
     r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights", str(bad)],

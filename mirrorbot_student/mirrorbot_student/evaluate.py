@@ -289,6 +289,7 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
     y = np.array([WORDS.index(str(w)) for w in demos["word"]])
     episode = _episode_ids(demos)
     res = {"model": model.MODEL, "config": model.config, "train_seed": model.seed,
+           "inference_options": {k: model.params[k] for k in INFERENCE_OPTIONS if k in model.params},
            "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes}
     if model.MODEL == "hm-pick":
         keep = np.asarray(demos["word"]).astype(str) == "pick"
@@ -332,6 +333,27 @@ def _summary(r):
     return "; ".join(parts)
 
 
+#: Options a trained model reads only when it answers (not while learning): they may be
+#: changed on a loaded model (``mirrorbot evaluate --set``) for an ablation.
+INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted")
+
+
+def apply_inference_options(model, overrides):
+    """Set inference-time options on a loaded model; anything else is rejected."""
+    for k, v in (overrides or {}).items():
+        if k not in INFERENCE_OPTIONS:
+            raise ValueError(f"--set {k}: only inference-time options can change after training "
+                             f"({', '.join(INFERENCE_OPTIONS)}); retrain to change {k!r}")
+        if k not in model.params:
+            raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
+        if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(v, bool):
+            raise ValueError(f"--set {k}: expected true or false, got {v!r}")
+        if k == "winner_rule" and v not in ("dot", "reconstruction"):
+            raise ValueError(f"--set winner_rule: expected \"dot\" or \"reconstruction\", got {v!r}")
+        model.params[k] = v
+    return model
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--weights", required=True, help="a .npz written by 'mirrorbot train'")
@@ -341,11 +363,20 @@ def main(argv=None):
     ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
     ap.add_argument("--out", help="also write the JSON to this file")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override an inference-time option of the loaded model (JSON value), "
+                         f"one of {', '.join(INFERENCE_OPTIONS)}; e.g. --set cycle_escape=false")
     args = ap.parse_args(argv)
     if args.episodes <= 0:
         ap.error(f"--episodes must be positive, got {args.episodes}")
+    from .train_command import parse_overrides
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as exc:
+        ap.error(str(exc))
     try:
         model = load_model(args.weights)
+        apply_inference_options(model, overrides)
     except (ValueError, FileNotFoundError) as exc:
         print(f"mirrorbot evaluate: {exc}", file=sys.stderr)
         return 2

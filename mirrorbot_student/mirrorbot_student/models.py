@@ -595,7 +595,7 @@ class HMAreaStudent(_StudentBase):
                  recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
                  no_turn_reversal=False, cycle_escape=False)
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
-                cycle_escape=True)
+                cycle_escape=True, recovery=0.2)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     HM_D = VISION_SIZE + MOTOR_SIZE
 
