@@ -356,3 +356,10 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
                        capture_output=True, text=True, env={**os.environ})
     assert r.returncode == 2 and "--epochs goes with --bag" in r.stderr
     assert not (tmp_path / "x.npz").exists()
+    # best asks for recovery demonstrations, which a recorded bag cannot hold: said, and the
+    # weight file records what was done
+    r = subprocess.run(cmd + ["--bag", str(bag), "--config", "best", "--out", str(tmp_path / "b.npz")],
+                       capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
+    assert "recovery=0.1 of the best config does not apply" in r.stderr
+    assert load_model(tmp_path / "b.npz").params["recovery"] == 0.0

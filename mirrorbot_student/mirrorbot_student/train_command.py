@@ -99,6 +99,13 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
     model = make_model(model_name, config=config, seed=seed, total_steps=int(steps),
                        backend=backend, **overrides)
     t0 = time.time()
+    if bag is not None and model.params.get("recovery", 0.0):
+        # a bag holds the demonstrations it recorded: no perturbed states can be added, and
+        # the weight file must not claim they were
+        print(f"mirrorbot train: --bag: recovery={model.params['recovery']} of the {config} config "
+              f"does not apply (the bag's demonstrations are used as recorded); saved as recovery=0",
+              file=sys.stderr)
+        model.params["recovery"] = 0.0
     demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs)
     if model_name == "hm-pick":
         w = np.asarray(demos["word"]).astype(str)
