@@ -24,11 +24,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import random
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -37,114 +34,22 @@ ROOT = Path(__file__).resolve().parents[1]
 WORDS = ("go", "pick", "lift")
 
 
-def _fmt(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return str(v)
+def node_env(logdir):
+    """The nodes' environment: loopback discovery, one domain for this run, logs in ``logdir``."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(1, 101)))
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
+    env["PYTHONUNBUFFERED"] = "1"
+    env["ROS_LOG_DIR"] = str(Path(logdir) / "ros_log")
+    return env
 
 
-class Nodes:
-    """Node processes of one ROS domain; all stopped together."""
-
-    def __init__(self, logdir):
-        self.env = dict(os.environ)
-        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        self.env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-        self.env.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(1, 101)))
-        self.env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
-        self.env["PYTHONUNBUFFERED"] = "1"
-        self.env["ROS_LOG_DIR"] = str(Path(logdir) / "ros_log")
-        self.logdir = Path(logdir)
-        self.logdir.mkdir(parents=True, exist_ok=True)
-        self.procs = {}
-
-    def start(self, name, node=None, **params):
-        cmd = [sys.executable, "-m", "mirrorbot_student.cli", node or name, "--ros-args"]
-        for k, v in params.items():
-            cmd += ["-p", f"{k}:={_fmt(v)}"]
-        log = open(self.logdir / f"{name}.log", "w")
-        self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=log,
-                                            stderr=subprocess.STDOUT, start_new_session=True)
-
-    def log(self, name):
-        return (self.logdir / f"{name}.log").read_text(errors="replace")
-
-    def wait_log(self, name, text, timeout):
-        end = time.monotonic() + timeout
-        while text not in self.log(name):
-            if self.procs[name].poll() is not None or time.monotonic() > end:
-                raise RuntimeError(f"{name} did not get ready:\n{self.log(name)[-2000:]}")
-            time.sleep(0.2)
-
-    def say(self, word):
-        return subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "say", word,
-                               "--timeout", "10"], env=self.env, capture_output=True, text=True,
-                              timeout=60)
-
-    def stop(self, name):
-        p = self.procs.pop(name)
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
-        return p.returncode
-
-    def stop_all(self):
-        for name in list(self.procs):
-            self.stop(name)
-
-
-class Listener:
-    """The demo's own ROS node, in the nodes' domain."""
-
-    def __init__(self, env):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.rclpy = rclpy
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
-        self.node = rclpy.create_node("demo", context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-
-    def listen(self, msg_type, topic):
-        from mirrorbot_sim.rosutil import TOPIC_QOS
-
-        got = []
-        self.node.create_subscription(msg_type, topic, got.append, TOPIC_QOS[topic])
-        return got
-
-    def spin_until(self, pred, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
-            if pred():
-                return True
-        return False
-
-    def set_param(self, node_name, name, value, timeout=15.0):
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
-        cli = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
-        if not self.spin_until(cli.service_is_ready, timeout):
-            raise RuntimeError(f"/{node_name}/set_parameters is not available")
-        fut = cli.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
-        self.spin_until(fut.done, timeout)
-        res = fut.result().results[0]
-        if not res.successful:
-            raise RuntimeError(f"setting {node_name}.{name} failed: {res.reason}")
-
-    def close(self):
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.ctx)
+def set_param(probe, node, name, value):
+    res = probe.set_param(node, name, value, timeout=15.0)
+    if not res.successful:
+        raise RuntimeError(f"setting {node}.{name} failed: {res.reason}")
 
 
 def offline_weights(out):
@@ -190,7 +95,10 @@ def run(args):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    nodes = Nodes(out / "system_logs")
+    from mirrorbot_sim.processes import NodeProcesses, Probe
+
+    logdir = out / "system_logs"
+    nodes = NodeProcesses(node_env(logdir), logdir)
     print(f"== nodes run as processes in ROS domain {nodes.env['ROS_DOMAIN_ID']} (loopback only); "
           f"logs in {nodes.logdir}", flush=True)
     listener = None
@@ -208,7 +116,7 @@ def run(args):
             source = "trained offline (no shipped weights found)"
         model = load_model(weights)
 
-        listener = Listener(nodes.env)
+        listener = Probe(nodes.env["ROS_DOMAIN_ID"], name="demo")
         t_poses = listener.listen(PoseStamped, "/teacher/pose")
         t_cmds = listener.listen(TwistStamped, "/teacher/cmd_vel")
         t_words = listener.listen(Marker, "/teacher/behaviour")
@@ -260,14 +168,14 @@ def run(args):
         print(f"-- performance: switched to perform mode by a parameter set; {args.trials} "
               f"start poses per word (from the teacher's loop), each word said with "
               f"`mirrorbot say`", flush=True)
-        listener.set_param("student", "mode", "perform")
+        set_param(listener, "student", "mode", "perform")
         starts = loop_start_poses_all(args.trials, seed=args.seed + 100)
         perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0}
                 for w in WORDS}
         for word in WORDS:
             for pose in starts[word]:
                 x, y, phi = (float(v) for v in world_to_perceived(*pose))
-                listener.set_param("sim", "student_start", [x, y, phi])
+                set_param(listener, "sim", "student_start", [x, y, phi])
                 listener.spin_until(lambda: False, 0.3)
                 n_done = len(s_done)
                 res = nodes.say(word)
@@ -284,7 +192,7 @@ def run(args):
                 p["offline"] += bool(off.success)
                 p["teacher"] += bool(teacher.success)
                 p["same_steps"] += live["steps"] == off.steps
-        alive = all(pr.poll() is None for pr in nodes.procs.values())
+        alive = nodes.alive(*nodes.running)
     finally:
         if listener is not None:
             listener.close()

@@ -6,11 +6,7 @@ through the topics with a node of its own and always kills the process groups.
 """
 import json
 import math
-import os
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,140 +19,22 @@ WORDS = ("go", "pick", "lift")
 
 
 # ---------------------------------------------------------------- helpers
-def _fmt(v):
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return str(v)
-
-
-class System:
-    """Starts node processes, stops them all (SIGINT, then SIGKILL) and keeps their logs."""
-
-    def __init__(self, env, tmp_path):
-        self.env = dict(env)
-        self.env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
-        self.dir = tmp_path
-        self.procs = {}
-        self.running = set()   # started and not deliberately stopped
-
-    def start(self, name, node=None, **params):
-        node = node or name
-        cmd = [sys.executable, "-m", "mirrorbot_student.cli", node]
-        if params:
-            cmd.append("--ros-args")
-            for k, v in params.items():
-                cmd += ["-p", f"{k}:={_fmt(v)}"]
-        log = open(self.dir / f"{name}.log", "w")
-        self.running.add(name)
-        self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True, cwd=self.dir)
-        return self.procs[name]
-
-    def run(self, *args, timeout=30):
-        return subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", *args],
-                              env=self.env, capture_output=True, text=True, timeout=timeout)
-
-    def log(self, name):
-        return (self.dir / f"{name}.log").read_text()
-
-    def report(self):
-        """Exit codes and log tails of every process, for failure messages."""
-        out = []
-        for name, p in self.procs.items():
-            out.append(f"--- {name} (exit {p.poll()}):\n{self.log(name)[-1500:]}")
-        return "\n".join(out)
-
-    def alive(self, *names):
-        return all(self.procs[n].poll() is None for n in names)
-
-    def stop(self, name, sig=signal.SIGINT, timeout=15):
-        p = self.procs[name]
-        self.running.discard(name)
-        if p.poll() is None:
-            try:
-                os.killpg(p.pid, sig)
-                p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5)
-            except ProcessLookupError:
-                pass
-        return p.returncode
-
-    def stop_all(self):
-        for name in list(self.procs):
-            self.stop(name, timeout=10)
-
-
-class Probe:
-    """The test's own ROS node (own context, the test's domain)."""
-
-    def __init__(self, env):
-        import rclpy
-        from mirrorbot_sim.rosutil import LeanExecutor
-
-        self.rclpy = rclpy
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
-        self.node = rclpy.create_node("probe", context=self.ctx)
-        # the nodes' own fast loop, so the probe keeps up with a lock-step system
-        self.ex = LeanExecutor(self.node)
-
-    def listen(self, msg_type, topic, qos=None):
-        from mirrorbot_sim.rosutil import TOPIC_QOS
-
-        got = []
-        self.node.create_subscription(msg_type, topic, got.append, qos or TOPIC_QOS[topic])
-        return got
-
-    def publisher(self, msg_type, topic):
-        from mirrorbot_sim.rosutil import TOPIC_QOS
-
-        return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
-
-    def spin_until(self, pred, timeout, system=None):
-        """Spin until ``pred()``; False on timeout, or at once if a process of ``system`` died."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
-            if pred():
-                return True
-            if system is not None and not system.alive(*system.running):
-                return False
-        return False
-
-    def spin_for(self, seconds):
-        self.spin_until(lambda: False, seconds)
-
-    def set_param(self, node_name, name, value, timeout=10.0):
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.parameter import Parameter
-
-        cli = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
-        assert self.spin_until(cli.service_is_ready, timeout), f"/{node_name}/set_parameters absent"
-        fut = cli.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
-        assert self.spin_until(fut.done, timeout)
-        return fut.result().results[0]
-
-    def close(self):
-        self.ex.close()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.ctx)
-
-
 @pytest.fixture
 def system(ros_env, tmp_path):
-    s = System(ros_env, tmp_path)
+    from mirrorbot_sim.processes import NodeProcesses
+
+    env = dict(ros_env)
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
+    s = NodeProcesses(env, tmp_path, cwd=tmp_path)
     yield s
     s.stop_all()
 
 
 @pytest.fixture
 def probe(ros_env):
-    p = Probe(ros_env)
+    from mirrorbot_sim.processes import Probe
+
+    p = Probe(ros_env["ROS_DOMAIN_ID"])
     yield p
     p.close()
 

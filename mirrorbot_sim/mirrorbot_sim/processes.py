@@ -1,0 +1,183 @@
+"""Node processes and a probe node: what ``ros2 launch`` and ``ros2 topic`` do for us here.
+
+The PyPI Jazzy wheels have neither ``launch`` nor the ``ros2`` CLI, so the demo
+(``scripts/demo_system.py``) and the DDS tests (``tests/test_nodes.py``) start every node
+as its own OS process (``python -m mirrorbot_student.cli NODE --ros-args -p k:=v ...``) in
+its own process group, and talk to the running system through a :class:`Probe` node of
+their own.  ``rclpy`` is imported only when a probe is made.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["param_arg", "NodeProcesses", "Probe"]
+
+CLI = (sys.executable, "-m", "mirrorbot_student.cli")
+
+
+def param_arg(value):
+    """A parameter value as ``--ros-args -p name:=VALUE`` wants it (YAML)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(param_arg(x) for x in value) + "]"
+    return str(value)
+
+
+class NodeProcesses:
+    """Node processes of one ROS domain: started, logged, stopped together.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of every process (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``...).
+    logdir : path
+        ``<name>.log`` of every process (stdout and stderr) goes here.
+    cwd : path, optional
+        Working directory of the processes.
+    """
+
+    def __init__(self, env, logdir, cwd=None):
+        self.env = dict(env)
+        self.logdir = Path(logdir)
+        self.logdir.mkdir(parents=True, exist_ok=True)
+        self.cwd = cwd
+        self.procs = {}
+        self.running = set()        # started and not deliberately stopped
+
+    def start(self, name, node=None, **params):
+        """Start node ``node`` (default ``name``) with ROS parameters ``params``."""
+        cmd = [*CLI, node or name]
+        if params:
+            cmd.append("--ros-args")
+            for k, v in params.items():
+                cmd += ["-p", f"{k}:={param_arg(v)}"]
+        log = open(self.logdir / f"{name}.log", "w")
+        self.running.add(name)
+        # own process group: a SIGINT reaches the node and anything it starts
+        self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True, cwd=self.cwd)
+        log.close()
+        return self.procs[name]
+
+    def run(self, *args, timeout=30):
+        """Run one ``mirrorbot`` command to its end; the CompletedProcess (text output)."""
+        return subprocess.run([*CLI, *args], env=self.env, capture_output=True, text=True,
+                              timeout=timeout, cwd=self.cwd)
+
+    def say(self, word, timeout=10):
+        """``mirrorbot say WORD``: command the student."""
+        return self.run("say", word, "--timeout", str(timeout), timeout=6 * timeout)
+
+    def log(self, name):
+        return (self.logdir / f"{name}.log").read_text(errors="replace")
+
+    def wait_log(self, name, text, timeout):
+        """Wait until ``text`` is in the log of ``name``; RuntimeError if it dies or times out."""
+        end = time.monotonic() + timeout
+        while text not in self.log(name):
+            if self.procs[name].poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f"{name} did not log {text!r}:\n{self.log(name)[-2000:]}")
+            time.sleep(0.2)
+
+    def report(self):
+        """Exit codes and log tails of every process, for failure messages."""
+        return "\n".join(f"--- {name} (exit {p.poll()}):\n{self.log(name)[-1500:]}"
+                         for name, p in self.procs.items())
+
+    def alive(self, *names):
+        return all(self.procs[n].poll() is None for n in names)
+
+    def stop(self, name, sig=signal.SIGINT, timeout=15):
+        """Stop ``name`` with ``sig`` (then SIGKILL after ``timeout`` s); its exit code."""
+        p = self.procs[name]
+        self.running.discard(name)
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, sig)
+                p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(5)
+            except ProcessLookupError:
+                pass
+        return p.returncode
+
+    def stop_all(self, timeout=10):
+        for name in list(self.procs):
+            self.stop(name, timeout=timeout)
+
+
+class Probe:
+    """A ROS node of the caller's own (own context, the nodes' domain) to listen and talk.
+
+    Parameters
+    ----------
+    domain_id : int
+    name : str
+    """
+
+    def __init__(self, domain_id, name="probe"):
+        import rclpy
+        from .rosutil import LeanExecutor
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(domain_id))
+        self.node = rclpy.create_node(name, context=self.ctx)
+        # the nodes' own fast loop, so the probe keeps up with a lock-step system
+        self.ex = LeanExecutor(self.node)
+
+    def listen(self, msg_type, topic, qos=None):
+        """Subscribe; the returned list fills with the messages as they are spun in."""
+        from .rosutil import TOPIC_QOS
+
+        got = []
+        self.node.create_subscription(msg_type, topic, got.append, qos or TOPIC_QOS[topic])
+        return got
+
+    def publisher(self, msg_type, topic):
+        from .rosutil import TOPIC_QOS
+
+        return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
+
+    def spin_until(self, pred, timeout, system=None):
+        """Spin until ``pred()``; False on timeout, or at once if a process of ``system``
+        (a :class:`NodeProcesses`) died."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.02)
+            if pred():
+                return True
+            if system is not None and not system.alive(*system.running):
+                return False
+        return False
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, seconds)
+
+    def set_param(self, node_name, name, value, timeout=10.0):
+        """Set one parameter of a running node; the ``SetParametersResult``.
+
+        Raises RuntimeError when the node's parameter service does not answer."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        cli = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
+        if not self.spin_until(cli.service_is_ready, timeout):
+            raise RuntimeError(f"/{node_name}/set_parameters is not available")
+        fut = cli.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        if not self.spin_until(fut.done, timeout):
+            raise RuntimeError(f"/{node_name}/set_parameters did not answer in {timeout} s")
+        return fut.result().results[0]
+
+    def close(self):
+        self.ex.close()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
