@@ -47,7 +47,7 @@ def _single_case(rng, Z, grid=(16, 48), init_td=0.01):
     return w_bu, w_td, eta, eps, centres
 
 
-@pytest.mark.parametrize("sigma_wake,trunc", [(1.0, 0.01), (2.0, 1e-3), (1.0, 0.0)])
+@pytest.mark.parametrize("sigma_wake,trunc", [(1.0, 0.01), (2.0, 1e-3), (1.0, 1e-6), (1.0, 0.0)])
 def test_single_matches_reference(stream, sigma_wake, trunc):
     rng = np.random.default_rng(1)
     w_bu, w_td, eta, eps, c = _single_case(rng, stream)

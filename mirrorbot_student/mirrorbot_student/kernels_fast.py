@@ -181,6 +181,137 @@ def _table_window(k, rows, cols, G, idx, val):
     return m
 
 
+def _argmax_vec(x):
+    """First index of the maximum of ``x`` (as ``np.argmax`` for finite ``x``).
+
+    The maximum is found in 8 independent lanes (no loop-carried compare chain),
+    then its first occurrence; any miss (NaN) falls back to the plain scan."""
+    n = x.shape[0]
+    n8 = n - n % 8
+    m0 = x[0]
+    m1 = m0
+    m2 = m0
+    m3 = m0
+    m4 = m0
+    m5 = m0
+    m6 = m0
+    m7 = m0
+    for j in range(0, n8, 8):
+        v = x[j]
+        m0 = v if v > m0 else m0
+        v = x[j + 1]
+        m1 = v if v > m1 else m1
+        v = x[j + 2]
+        m2 = v if v > m2 else m2
+        v = x[j + 3]
+        m3 = v if v > m3 else m3
+        v = x[j + 4]
+        m4 = v if v > m4 else m4
+        v = x[j + 5]
+        m5 = v if v > m5 else m5
+        v = x[j + 6]
+        m6 = v if v > m6 else m6
+        v = x[j + 7]
+        m7 = v if v > m7 else m7
+    m0 = m1 if m1 > m0 else m0
+    m2 = m3 if m3 > m2 else m2
+    m4 = m5 if m5 > m4 else m4
+    m6 = m7 if m7 > m6 else m6
+    m0 = m2 if m2 > m0 else m0
+    m4 = m6 if m6 > m4 else m4
+    m = m4 if m4 > m0 else m0
+    for j in range(n8, n):
+        m = x[j] if x[j] > m else m
+    for j in range(n):
+        if x[j] == m:
+            return j
+    return _argmax_first(x)
+
+
+def _table_radii(G):
+    """Largest row and column offsets with a non-zero envelope in table ``G``."""
+    rr = 0
+    while rr + 1 < G.shape[0] and G[rr + 1, 0] > 0:
+        rr += 1
+    rc = 0
+    while rc + 1 < G.shape[1] and G[0, rc + 1] > 0:
+        rc += 1
+    return rr, rc
+
+
+def _table_window_box(k, rows, cols, G, rr, rc, idx, val):
+    """``_table_window`` over the box of offsets (+-rr, +-rc) only (same units, same order)."""
+    kr = k // cols
+    kc = k % cols
+    c0 = max(kc - rc, 0)
+    c1 = min(kc + rc, cols - 1)
+    m = 0
+    for r in range(max(kr - rr, 0), min(kr + rr, rows - 1) + 1):
+        dr = abs(r - kr)
+        for c in range(c0, c1 + 1):
+            g = G[dr, abs(c - kc)]
+            if g > 0:
+                idx[m] = r * cols + c
+                val[m] = g
+                m += 1
+    return m
+
+
+def _div_exact(u, d, r):
+    """``u / d`` correctly rounded, from ``r = 1 / d`` (rounded): one FMA correction step.
+
+    Compiled without ``reassoc`` (which would cancel the correction)."""
+    q = u * r
+    e = u - q * d
+    return q + e * r
+
+
+def _sweep2(wb, rc, za, zb, xa, xb, H, Dp):
+    """xa = wb @ za and xb = wb @ zb, four rows at a time (za, zb loads shared)."""
+    H4 = H - H % 4
+    for j in range(0, H4, 4):
+        a0 = np.float32(0.0)
+        a1 = np.float32(0.0)
+        a2 = np.float32(0.0)
+        a3 = np.float32(0.0)
+        b0 = np.float32(0.0)
+        b1 = np.float32(0.0)
+        b2 = np.float32(0.0)
+        b3 = np.float32(0.0)
+        for i in range(Dp):
+            u = za[i]
+            v = zb[i]
+            w0 = wb[j, i]
+            w1 = wb[j + 1, i]
+            w2 = wb[j + 2, i]
+            w3 = wb[j + 3, i]
+            a0 += w0 * u
+            b0 += w0 * v
+            a1 += w1 * u
+            b1 += w1 * v
+            a2 += w2 * u
+            b2 += w2 * v
+            a3 += w3 * u
+            b3 += w3 * v
+        xa[j] = a0 * rc[j]
+        xa[j + 1] = a1 * rc[j + 1]
+        xa[j + 2] = a2 * rc[j + 2]
+        xa[j + 3] = a3 * rc[j + 3]
+        xb[j] = b0 * rc[j]
+        xb[j + 1] = b1 * rc[j + 1]
+        xb[j + 2] = b2 * rc[j + 2]
+        xb[j + 3] = b3 * rc[j + 3]
+    for j in range(H4, H):
+        a0 = np.float32(0.0)
+        b0 = np.float32(0.0)
+        for i in range(Dp):
+            w0 = wb[j, i]
+            a0 += w0 * za[i]
+            b0 += w0 * zb[i]
+        xa[j] = a0 * rc[j]
+        xb[j] = b0 * rc[j]
+
+
 def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                    sigma_wake, sigma_sleep, trunc, wake_w, sleep_w):
     H, D = w_bu.shape
@@ -188,50 +319,67 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     if T == 0:
         return
     tiny = np.float32(TINY)
+    Dp = (D + 15) // 16 * 16                   # rows padded with zeros to whole vectors
     G = _envelope_table(rows, cols, sigma_wake, trunc)
-    wt = np.ascontiguousarray(w_td.T)          # (H, D): column j of W^td is row j here
-    x = np.zeros(H, np.float32)                # wake activation r^l = W^bu z of this step
-    xs = np.zeros(H, np.float32)               # sleep activation W^bu z_r
-    xn = np.zeros(H, np.float32)               # next step's wake activation
-    zr = np.zeros(D, np.float32)
-    e = np.zeros(D, np.float32)
+    grr, grc = _table_radii(G)
+    wb = np.zeros((H, Dp), np.float32)         # W^bu, padded
+    wt = np.zeros((H, Dp), np.float32)         # W^td transposed (column j is row j), padded
+    for j in range(H):
+        for i in range(D):
+            wb[j, i] = w_bu[j, i]
+            wt[j, i] = w_td[i, j]
+    x = np.zeros(H, np.float32)
+    xs = np.zeros(H, np.float32)
+    xn = np.zeros(H, np.float32)
+    zr = np.zeros(Dp, np.float32)
+    e = np.zeros(Dp, np.float32)
+    zc = np.zeros(Dp, np.float32)
+    zn = np.zeros(Dp, np.float32)
     win = np.empty(H, np.int64)
     gv = np.empty(H, np.float32)
     bidx = np.empty(H, np.int64)
-    # 1-D copies of this and the next input: indexing the 2-D Z inside the inner loops
-    # defeats LLVM's vectoriser (measured 20x slower)
-    zc = Z[0].copy()
-    zn = Z[0].copy()
-    for j in range(H):
-        s = np.float32(0.0)
-        for i in range(D):
-            s += w_bu[j, i] * Z[0, i]
-        x[j] = s
+    cs = np.ones(H, np.float32)                # row j of W^bu is wb[j] / cs[j]
+    rc = np.ones(H, np.float32)                # 1 / cs (activations only)
+    for i in range(D):
+        zc[i] = Z[0, i]
+    _sweep2(wb, rc, zc, zc, x, xn, H, Dp)
 
     for t in range(T):
         # ---- wake: winner, envelope r^c, z~ = W^td r^c, Eq. (1) on the window ----
-        k = _argmax_first(x)
-        nw = _table_window(k, rows, cols, G, win, gv)
+        k = _argmax_vec(x)
+        nw = _table_window_box(k, rows, cols, G, grr, grc, win, gv)
         et = np.float32(eta[t])
         for i in range(D):
             zc[i] = Z[t, i]
         e[:] = 0
-        for q in range(nw):
+        nw4 = nw - nw % 4
+        for q in range(0, nw4, 4):
+            g0 = gv[q]
+            g1 = gv[q + 1]
+            g2 = gv[q + 2]
+            g3 = gv[q + 3]
+            j0 = win[q]
+            j1 = win[q + 1]
+            j2 = win[q + 2]
+            j3 = win[q + 3]
+            for i in range(Dp):
+                e[i] += (g0 * wt[j0, i] + g1 * wt[j1, i]) + (g2 * wt[j2, i] + g3 * wt[j3, i])
+        for q in range(nw4, nw):
             g = gv[q]
             j = win[q]
-            for i in range(D):
+            for i in range(Dp):
                 e[i] += g * wt[j, i]
-        for i in range(D):
+        for i in range(Dp):
             e[i] = et * (zc[i] - e[i])
         for q in range(nw):
             g = gv[q]
             j = win[q]
-            for i in range(D):
+            for i in range(Dp):
                 v = wt[j, i] + e[i] * g                              # Eq. (1)
                 wt[j, i] = v if v >= tiny else np.float32(0.0)
         if t == 0:                          # the reference clips all of W^td every step
             for j in range(H):
-                for i in range(D):
+                for i in range(Dp):
                     if not wt[j, i] >= tiny:
                         wt[j, i] = 0
         # ---- sleep: z_r = W^td r^r from the binary blob (W^td just updated) ----
@@ -239,64 +387,60 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         zr[:] = 0
         for q in range(nb):
             j = bidx[q]
-            for i in range(D):
+            for i in range(Dp):
                 zr[i] += wt[j, i]
-        # W^bu z_r for this step and W^bu z for the next one in one sweep over W^bu
         tn = t + 1 if t + 1 < T else t
         for i in range(D):
             zn[i] = Z[tn, i]
-        for j in range(H):
-            s1 = np.float32(0.0)
-            s2 = np.float32(0.0)
-            for i in range(D):
-                wv = w_bu[j, i]
-                s1 += wv * zr[i]
-                s2 += wv * zn[i]
-            xs[j] = s1
-            xn[j] = s2
-        k2 = _argmax_first(xs)
-        ns = _table_window(k2, rows, cols, G, win, gv)
+        _sweep2(wb, rc, zr, zn, xs, xn, H, Dp)
+        k2 = _argmax_vec(xs)
+        ns = _table_window_box(k2, rows, cols, G, grr, grc, win, gv)
         ep = np.float32(eps[t])
-        # Eq. (2) on the window rows of W^bu, clip, unit length; patch the next wake
+        # a row's stored values are flushed at TINY after its division (as the reference's
+        # values after /= norm); at step 0 no row has been divided yet and weights may be
+        # negative (the reference updates them, then clips)
+        lo = tiny if t > 0 else np.float32(-np.inf)
         for q in range(ns):
+            # Eq. (2) + clip, unit length kept as the row's scale cs[j] (the stored row
+            # is the clipped v, so one pass), and the next wake activation of the row
             j = win[q]
             a = ep * gv[q]
-            nrm = np.float32(0.0)
-            for i in range(D):
-                v = w_bu[j, i]
-                v = v + a * (zr[i] - v)                              # Eq. (2)
+            c = cs[j]
+            r = rc[j]
+            nn = np.float32(0.0)
+            s2 = np.float32(0.0)
+            for i in range(Dp):
+                w = _div_exact(wb[j, i], c, r)
+                w = w if w >= lo else np.float32(0.0)
+                v = w + a * (zr[i] - w)                              # Eq. (2)
                 v = v if v >= tiny else np.float32(0.0)
-                w_bu[j, i] = v
-                nrm += v * v
-            nrm = np.float32(math.sqrt(nrm))
+                wb[j, i] = v
+                nn += v * v
+                s2 += v * zn[i]
+            nrm = np.float32(math.sqrt(nn))
             if nrm < np.float32(1e-12):
                 nrm = np.float32(1e-12)
-            s2 = np.float32(0.0)
-            for i in range(D):
-                v = w_bu[j, i] / nrm
-                v = v if v >= tiny else np.float32(0.0)
-                w_bu[j, i] = v
-                s2 += v * zn[i]
-            xn[j] = s2
+            cs[j] = nrm
+            rc[j] = np.float32(1.0) / nrm
+            xn[j] = s2 * rc[j]
         if t == 0:
-            # The reference clips all of W^bu every step; only the first step can find a
-            # negative weight outside the window.  If it does, redo the next wake fully.
             clipped = False
             for j in range(H):
                 for i in range(D):
-                    if not w_bu[j, i] >= tiny and w_bu[j, i] != 0:
-                        w_bu[j, i] = 0
+                    if not wb[j, i] >= tiny and wb[j, i] != 0:
+                        wb[j, i] = 0
                         clipped = True
             if clipped:
-                for j in range(H):
-                    s2 = np.float32(0.0)
-                    for i in range(D):
-                        s2 += w_bu[j, i] * zn[i]
-                    xn[j] = s2
+                _sweep2(wb, rc, zn, zn, xs, xn, H, Dp)
         wake_w[t] = k
         sleep_w[t] = k2
         x, xn = xn, x
-    w_td[:, :] = wt.T
+    for j in range(H):
+        c = cs[j]
+        for i in range(D):
+            v = wb[j, i] / c
+            w_bu[j, i] = v if v >= tiny else np.float32(0.0)
+            w_td[i, j] = wt[j, i]
 
 
 # ---------------------------------------------------------------------------
@@ -514,7 +658,8 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
 # ---------------------------------------------------------------------------
 
 _HELPERS = ("_window", "_envelope_window", "_blob_units", "_argmax_first",
-            "_envelope_table", "_table_window", "_transfer_vec")
+            "_envelope_table", "_table_window", "_transfer_vec", "_argmax_vec", "_sweep2", "_div_exact",
+            "_table_radii", "_table_window_box")
 _KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
 _JIT = {}
 
@@ -527,7 +672,8 @@ def _compiled(name):
         # Rebind helper names to their dispatchers so the kernels call compiled code.
         for h in _HELPERS:
             if not hasattr(g[h], "py_func"):
-                g[h] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)(g[h])
+                fm = {"contract"} if h == "_div_exact" else _FASTMATH
+                g[h] = numba.njit(cache=True, nogil=True, fastmath=fm)(g[h])
         for kname in _KERNELS:
             _JIT[kname] = numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)(g[kname])
     return _JIT[name]
