@@ -267,8 +267,17 @@ def _div_exact(u, d, r):
 
 
 def _sweep2(wb, rc, za, zb, xa, xb, H, Dp):
-    """xa = wb @ za and xb = wb @ zb, four rows at a time (za, zb loads shared)."""
+    """``xa = (wb @ za) * rc`` and ``xb = (wb @ zb) * rc``; returns their first argmax.
+
+    Four rows at a time, so that the loads of ``za`` and ``zb`` are shared by four
+    rows and the eight dot products stay in registers; the maxima are tracked on
+    the way (strict ``>`` in increasing row order: the first index, as ``np.argmax``).
+    """
     H4 = H - H % 4
+    ba = np.float32(-np.inf)
+    bb = np.float32(-np.inf)
+    ka = 0
+    kb = 0
     for j in range(0, H4, 4):
         a0 = np.float32(0.0)
         a1 = np.float32(0.0)
@@ -293,14 +302,46 @@ def _sweep2(wb, rc, za, zb, xa, xb, H, Dp):
             b2 += w2 * v
             a3 += w3 * u
             b3 += w3 * v
-        xa[j] = a0 * rc[j]
-        xa[j + 1] = a1 * rc[j + 1]
-        xa[j + 2] = a2 * rc[j + 2]
-        xa[j + 3] = a3 * rc[j + 3]
-        xb[j] = b0 * rc[j]
-        xb[j + 1] = b1 * rc[j + 1]
-        xb[j + 2] = b2 * rc[j + 2]
-        xb[j + 3] = b3 * rc[j + 3]
+        a0 *= rc[j]
+        a1 *= rc[j + 1]
+        a2 *= rc[j + 2]
+        a3 *= rc[j + 3]
+        b0 *= rc[j]
+        b1 *= rc[j + 1]
+        b2 *= rc[j + 2]
+        b3 *= rc[j + 3]
+        xa[j] = a0
+        xa[j + 1] = a1
+        xa[j + 2] = a2
+        xa[j + 3] = a3
+        xb[j] = b0
+        xb[j + 1] = b1
+        xb[j + 2] = b2
+        xb[j + 3] = b3
+        if a0 > ba:
+            ba = a0
+            ka = j
+        if a1 > ba:
+            ba = a1
+            ka = j + 1
+        if a2 > ba:
+            ba = a2
+            ka = j + 2
+        if a3 > ba:
+            ba = a3
+            ka = j + 3
+        if b0 > bb:
+            bb = b0
+            kb = j
+        if b1 > bb:
+            bb = b1
+            kb = j + 1
+        if b2 > bb:
+            bb = b2
+            kb = j + 2
+        if b3 > bb:
+            bb = b3
+            kb = j + 3
     for j in range(H4, H):
         a0 = np.float32(0.0)
         b0 = np.float32(0.0)
@@ -308,8 +349,17 @@ def _sweep2(wb, rc, za, zb, xa, xb, H, Dp):
             w0 = wb[j, i]
             a0 += w0 * za[i]
             b0 += w0 * zb[i]
-        xa[j] = a0 * rc[j]
-        xb[j] = b0 * rc[j]
+        a0 *= rc[j]
+        b0 *= rc[j]
+        xa[j] = a0
+        xb[j] = b0
+        if a0 > ba:
+            ba = a0
+            ka = j
+        if b0 > bb:
+            bb = b0
+            kb = j
+    return ka, kb
 
 
 def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
@@ -342,11 +392,11 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     rc = np.ones(H, np.float32)                # 1 / cs (activations only)
     for i in range(D):
         zc[i] = Z[0, i]
-    _sweep2(wb, rc, zc, zc, x, xn, H, Dp)
+    kx = _sweep2(wb, rc, zc, zc, x, xn, H, Dp)[1]     # winner of this step's x
 
     for t in range(T):
         # ---- wake: winner, envelope r^c, z~ = W^td r^c, Eq. (1) on the window ----
-        k = _argmax_vec(x)
+        k = kx
         nw = _table_window_box(k, rows, cols, G, grr, grc, win, gv)
         et = np.float32(eta[t])
         for i in range(D):
@@ -392,14 +442,11 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         tn = t + 1 if t + 1 < T else t
         for i in range(D):
             zn[i] = Z[tn, i]
-        _sweep2(wb, rc, zr, zn, xs, xn, H, Dp)
-        k2 = _argmax_vec(xs)
+        k2, kx = _sweep2(wb, rc, zr, zn, xs, xn, H, Dp)
         ns = _table_window_box(k2, rows, cols, G, grr, grc, win, gv)
         ep = np.float32(eps[t])
-        # a row's stored values are flushed at TINY after its division (as the reference's
-        # values after /= norm); at step 0 no row has been divided yet and weights may be
-        # negative (the reference updates them, then clips)
-        lo = tiny if t > 0 else np.float32(-np.inf)
+        bx = xn[kx]
+        rescan = False
         for q in range(ns):
             # Eq. (2) + clip, unit length kept as the row's scale cs[j] (the stored row
             # is the clipped v, so one pass), and the next wake activation of the row
@@ -411,7 +458,6 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
             s2 = np.float32(0.0)
             for i in range(Dp):
                 w = _div_exact(wb[j, i], c, r)
-                w = w if w >= lo else np.float32(0.0)
                 v = w + a * (zr[i] - w)                              # Eq. (2)
                 v = v if v >= tiny else np.float32(0.0)
                 wb[j, i] = v
@@ -422,7 +468,16 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 nrm = np.float32(1e-12)
             cs[j] = nrm
             rc[j] = np.float32(1.0) / nrm
-            xn[j] = s2 * rc[j]
+            v = s2 * rc[j]
+            xn[j] = v
+            # next step's winner: the sweep's, unless a changed row beats it or it changed
+            if j == kx:
+                rescan = True
+            elif v > bx or (v == bx and j < kx):
+                bx = v
+                kx = j
+        if rescan:
+            kx = _argmax_vec(xn)
         if t == 0:
             clipped = False
             for j in range(H):
@@ -431,7 +486,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                         wb[j, i] = 0
                         clipped = True
             if clipped:
-                _sweep2(wb, rc, zn, zn, xs, xn, H, Dp)
+                kx = _sweep2(wb, rc, zn, zn, xs, xn, H, Dp)[1]
         wake_w[t] = k
         sleep_w[t] = k2
         x, xn = xn, x
