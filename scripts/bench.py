@@ -11,12 +11,16 @@ student sees them):
   neighbourhood width) and the projection sums them;
 * MiniSom (the library a user would reach for) on the same 24x24 map and 1,104-dim input,
   per online step (``winner`` + ``update``), and our SOM's ratio to it;
-* two seeds trained in parallel processes vs one: aggregate throughput ratio ``speedup_2``;
+* two seeds trained in parallel processes vs one: aggregate throughput ratio ``speedup_2``
+  (two worker processes started, data and machine code loaded and caches warm before any
+  timing; 1- and 2-process trials of 2 x ``--steps`` steps per worker alternate, best of
+  ``--repeat`` each, so that other jobs on the machine affect both alike);
 * peak RSS.
 
 The reference kernels are timed on fewer steps and extrapolated (their cost per step is
 constant: they touch every weight at every step).  Timings are best-of-``--repeat`` wall
-clock; the machine is shared, so CPU seconds are shown too.
+clock, for the fast and the reference kernels alike (except the SOM reference and MiniSom,
+timed once); the machine is shared, so CPU seconds are shown too (``ratio_cpu``).
 
 Usage::
 
@@ -148,31 +152,67 @@ def best_time(fn, repeat):
 
 
 # --------------------------------------------------------------------------- parallel seeds
-def _seed_worker(seed, steps, barrier, queue):
+def _seed_worker(seed, steps, ctrl, results):
+    """One single-layer student in its own process, started (data, model, machine code
+    loaded) before any timing; each command from ``ctrl`` is ``(start_time, passes)``:
+    wait until ``start_time`` (``time.perf_counter`` is CLOCK_MONOTONIC, shared by the
+    processes), train ``passes`` x ``steps`` steps, report (t0, t1, steps, cpu seconds)."""
     from mirrorbot_student import kernels_fast
     Z, ch = demo_stream(steps, seed=seed)
     m = Single(Z, ch, paper_params()[0], seed=seed)
     m.run(kernels_fast, 0, 10)                   # load the cached machine code
-    barrier.wait()
-    t0, c0 = time.perf_counter(), time.process_time()
-    m.run(kernels_fast, 10, steps)
-    queue.put((t0, time.perf_counter(), steps - 10, time.process_time() - c0))
+    m.run(kernels_fast, 0, min(steps, 20_000))   # and warm the caches and page tables
+    results.put(("ready", seed))
+    while True:
+        cmd = ctrl.get()
+        if cmd is None:
+            return
+        start, passes = cmd
+        while time.perf_counter() < start:
+            time.sleep(min(0.01, max(start - time.perf_counter(), 0.0)))
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(passes):
+            m.run(kernels_fast, 0, steps)
+        results.put((t0, time.perf_counter(), passes * steps, time.process_time() - c0))
 
 
-def parallel_throughput(n_proc, steps):
-    """Aggregate steps/s of ``n_proc`` single-layer students trained in parallel processes."""
+def parallel_speedup(steps, passes=2, repeat=3):
+    """Aggregate single-layer steps/s of two students in parallel processes vs one.
+
+    Both worker processes are started, have their data and the compiled kernel loaded
+    before any timing; then 1-process and 2-process trials alternate ``repeat`` times
+    (so that other jobs on the machine affect both alike), each worker training
+    ``passes`` x ``steps`` steps from a common start time.  Returns best-of-``repeat``
+    aggregate steps/s for one and for two processes (steps of all workers / (last end -
+    first start)) and the CPU seconds per step in each case."""
     ctx = mp.get_context("fork")
-    barrier, queue = ctx.Barrier(n_proc), ctx.Queue()
-    procs = [ctx.Process(target=_seed_worker, args=(s, steps, barrier, queue)) for s in range(n_proc)]
+    results = ctx.Queue()
+    ctrls = [ctx.Queue() for _ in range(2)]
+    procs = [ctx.Process(target=_seed_worker, args=(s, steps, ctrls[s], results), daemon=True)
+             for s in range(2)]
     for p in procs:
         p.start()
-    res = [queue.get(timeout=600) for _ in procs]
-    for p in procs:
-        p.join()
-    start, end = min(r[0] for r in res), max(r[1] for r in res)
-    # aggregate wall-clock steps/s, and CPU seconds per step (interference between seeds
-    # shows as a higher CPU cost per step even when other jobs take the cores)
-    return sum(r[2] for r in res) / (end - start), sum(r[3] for r in res) / sum(r[2] for r in res)
+    try:
+        for _ in procs:
+            msg = results.get(timeout=600)
+            assert msg[0] == "ready", msg
+        best = {1: (0.0, np.nan), 2: (0.0, np.nan)}
+        for _ in range(repeat):
+            for n in (1, 2):
+                start = time.perf_counter() + 0.2
+                for q in ctrls[:n]:
+                    q.put((start, passes))
+                res = [results.get(timeout=600) for _ in range(n)]
+                agg = sum(r[2] for r in res) / (max(r[1] for r in res) - min(r[0] for r in res))
+                cpu = sum(r[3] for r in res) / sum(r[2] for r in res)
+                if agg > best[n][0]:
+                    best[n] = (agg, cpu)
+    finally:
+        for q in ctrls:
+            q.put(None)
+        for p in procs:
+            p.join(timeout=60)
+    return best[1][0], best[1][1], best[2][0], best[2][1]
 
 
 # --------------------------------------------------------------------------- truncation
@@ -280,8 +320,8 @@ def main(argv=None):
         m.run(fast, 0, N)
     wall, cpu = best_time(single_fast, rep)
     single_fast_sps, single_fast_cpu = N / wall, N / cpu
-    m = Single(Z, changed, ps)
-    wall, cpu = best_time(lambda: m.run(ref, 0, NR), 1)
+    # the reference gets the same best-of-rep treatment (a fresh model each time)
+    wall, cpu = best_time(lambda: Single(Z, changed, ps).run(ref, 0, NR), rep)
     single_ref_sps, single_ref_cpu = NR / wall, NR / cpu
     row("single fast", single_fast_sps, single_fast_cpu, f"{N} steps, trunc {ps['trunc']:g}")
     if ps["trunc"] != fast.DEFAULT_TRUNC:
@@ -295,7 +335,7 @@ def main(argv=None):
     wall, cpu = best_time(lambda: HM(Z, changed, ph).run(fast, 0, N), rep)
     hm_sps, hm_cpu = N / wall, N / cpu
     hm.run(fast, 0, N)                          # a trained-ish HM area for the SOM inputs
-    wall, cpu = best_time(lambda: HM(Z, changed, ph).run(ref, 0, NR), 1)
+    wall, cpu = best_time(lambda: HM(Z, changed, ph).run(ref, 0, NR), rep)
     hm_ref_sps, hm_ref_cpu = NR / wall, NR / cpu
     row("HM fast", hm_sps, hm_cpu, f"{N} steps")
     row("HM reference", hm_ref_sps, hm_ref_cpu, f"{NR} steps, extrapolated")
@@ -357,10 +397,11 @@ def main(argv=None):
             print("bench: MiniSom not installed (pip install -e '.[bench]'); skipped",
                   file=sys.stderr)
 
-    # two seeds in parallel processes vs one
+    # two seeds in parallel processes vs one (workers started and warm before timing;
+    # 1- and 2-process trials alternate, best of rep each)
     NP = max(N, 2_000)
-    one, cpu1 = parallel_throughput(1, NP)
-    two, cpu2 = parallel_throughput(2, NP)
+    load_before = os.getloadavg()[0]
+    one, cpu1, two, cpu2 = parallel_speedup(NP, passes=2, repeat=rep)
     speedup_2 = two / one
 
     # peak RSS of this process (all models, their inputs and the reference runs)
@@ -368,12 +409,18 @@ def main(argv=None):
     peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     out = {
         "single": {"fast_steps_per_s": single_fast_sps, "reference_steps_per_s": single_ref_sps,
-                   "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps},
+                   "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps,
+                   "trunc": ps["trunc"], "fast_cpu_steps_per_s": single_fast_cpu,
+                   "reference_cpu_steps_per_s": single_ref_cpu,
+                   "ratio_cpu": single_fast_cpu / single_ref_cpu},
         "hierarchical": {"hm_steps_per_s": hm_sps, "som_steps_per_s": som_sps,
                          "seconds_500k_total": TOTAL / hm_sps + TOTAL / som_sps},
         "minisom": {"steps_per_s": mini_sps, "ratio": som_sps / mini_sps},
-        "multi_seed": {"speedup_2": speedup_2},
+        "multi_seed": {"speedup_2": speedup_2, "one_steps_per_s": one, "two_steps_per_s": two,
+                       "cpu_us_per_step_one": cpu1 * 1e6, "cpu_us_per_step_two": cpu2 * 1e6,
+                       "steps_per_trial": 2 * NP, "load_average": load_before},
         "peak_rss_mb": peak_mb,
+        "load_average_end": os.getloadavg()[0],
     }
     if args.ros:
         path = HERE / "bench_ros.py"
@@ -398,7 +445,8 @@ def main(argv=None):
           f"   SOM rows searched per step over the schedule: "
           f"{' '.join(f'{v:.0f}' for v in work)} (of 576)")
     print(f"MiniSom: {mini_sps:.0f} steps/s, ours {out['minisom']['ratio']:.0f}x faster")
-    print(f"two seeds in parallel: {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x;"
+    print(f"two seeds in parallel ({2 * NP} steps each, best of {rep}, load average "
+          f"{load_before:.1f} before): {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x;"
           f" CPU per step {cpu2 * 1e6:.1f} vs {cpu1 * 1e6:.1f} us (2 x {cpu1 / cpu2:.2f} ="
           f" {2 * cpu1 / cpu2:.2f}x on two free cores)")
     print(f"peak RSS: {peak_mb:.0f} MB (children {peak_child_mb:.0f} MB)")
