@@ -163,24 +163,6 @@ def _envelope_table(rows, cols, sigma, trunc):
     return G
 
 
-def _table_window(k, rows, cols, G, idx, val):
-    """Units with a non-zero envelope around ``k`` (from table ``G``); returns the count."""
-    kr = k // cols
-    kc = k % cols
-    m = 0
-    for r in range(rows):
-        dr = abs(r - kr)
-        if G[dr, 0] == 0:
-            continue                      # the envelope decreases with |dr|: row empty
-        for c in range(cols):
-            g = G[dr, abs(c - kc)]
-            if g > 0:
-                idx[m] = r * cols + c
-                val[m] = g
-                m += 1
-    return m
-
-
 def _argmax_vec(x):
     """First index of the maximum of ``x`` (as ``np.argmax`` for finite ``x``).
 
@@ -228,6 +210,33 @@ def _argmax_vec(x):
     return _argmax_first(x)
 
 
+def _blob_table(rows, cols, sigma):
+    """``B[dr, dc]``: True where the sleep blob (Gaussian >= 0.5) covers offset (dr, dc).
+
+    Same arithmetic as :func:`_blob_units`; returns the table and its radius."""
+    inv = 1.0 / (2.0 * sigma * sigma)
+    rad = int(math.floor(math.sqrt(2.0 * sigma * sigma * math.log(2.0)) + 1e-9)) + 1
+    B = np.zeros((rows, cols), np.bool_)
+    for dr in range(min(rad + 1, rows)):
+        for dc in range(min(rad + 1, cols)):
+            B[dr, dc] = math.exp(-(float(dr) * float(dr) + float(dc) * float(dc)) * inv) >= 0.5
+    return B, rad
+
+
+def _blob_units_table(c, rows, cols, B, rad, idx):
+    """``_blob_units`` from the table of :func:`_blob_table` (same units, same order)."""
+    cr = c // cols
+    cc = c % cols
+    m = 0
+    for r in range(max(cr - rad, 0), min(cr + rad, rows - 1) + 1):
+        dr = abs(r - cr)
+        for q in range(max(cc - rad, 0), min(cc + rad, cols - 1) + 1):
+            if B[dr, abs(q - cc)]:
+                idx[m] = r * cols + q
+                m += 1
+    return m
+
+
 def _table_radii(G):
     """Largest row and column offsets with a non-zero envelope in table ``G``."""
     rr = 0
@@ -240,7 +249,10 @@ def _table_radii(G):
 
 
 def _table_window_box(k, rows, cols, G, rr, rc, idx, val):
-    """``_table_window`` over the box of offsets (+-rr, +-rc) only (same units, same order)."""
+    """Units with a non-zero envelope around ``k`` (from table ``G``) and their values.
+
+    Visits only the box of offsets (+-rr, +-rc) of :func:`_table_radii` (the envelope
+    decreases with each offset), in increasing unit order; returns the count."""
     kr = k // cols
     kc = k % cols
     c0 = max(kc - rc, 0)
@@ -372,6 +384,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     Dp = (D + 15) // 16 * 16                   # rows padded with zeros to whole vectors
     G = _envelope_table(rows, cols, sigma_wake, trunc)
     grr, grc = _table_radii(G)
+    Bt, brad = _blob_table(rows, cols, sigma_sleep)
     wb = np.zeros((H, Dp), np.float32)         # W^bu, padded
     wt = np.zeros((H, Dp), np.float32)         # W^td transposed (column j is row j), padded
     for j in range(H):
@@ -433,7 +446,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                     if not wt[j, i] >= tiny:
                         wt[j, i] = 0
         # ---- sleep: z_r = W^td r^r from the binary blob (W^td just updated) ----
-        nb = _blob_units(sleep_centre[t], rows, cols, sigma_sleep, bidx)
+        nb = _blob_units_table(sleep_centre[t], rows, cols, Bt, brad, bidx)
         zr[:] = 0
         for q in range(nb):
             j = bidx[q]
@@ -713,8 +726,8 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
 # ---------------------------------------------------------------------------
 
 _HELPERS = ("_window", "_envelope_window", "_blob_units", "_argmax_first",
-            "_envelope_table", "_table_window", "_transfer_vec", "_argmax_vec", "_sweep2", "_div_exact",
-            "_table_radii", "_table_window_box")
+            "_envelope_table", "_table_radii", "_table_window_box", "_blob_table",
+            "_blob_units_table", "_argmax_vec", "_div_exact", "_sweep2", "_transfer_vec")
 _KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
 _JIT = {}
 
