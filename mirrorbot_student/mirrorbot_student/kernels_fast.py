@@ -387,6 +387,18 @@ def _sweep2(wb, rc, za, zb, xa, xb, H, Dp):
     return ka, kb
 
 
+def _transpose_into(src, dst):
+    """``dst[j, i] = src[i, j]`` over ``src``'s shape, in 16 x 16 tiles (cache friendly)."""
+    n0, n1 = src.shape
+    for a0 in range(0, n0, 16):
+        b0 = min(a0 + 16, n0)
+        for a1 in range(0, n1, 16):
+            b1 = min(a1 + 16, n1)
+            for i in range(a0, b0):
+                for j in range(a1, b1):
+                    dst[j, i] = src[i, j]
+
+
 def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                    sigma_wake, sigma_sleep, trunc, wake_w, sleep_w):
     H, D = w_bu.shape
@@ -403,7 +415,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     for j in range(H):
         for i in range(D):
             wb[j, i] = w_bu[j, i]
-            wt[j, i] = w_td[i, j]
+    _transpose_into(w_td, wt)
     x = np.zeros(H, np.float32)
     xs = np.zeros(H, np.float32)
     xn = np.zeros(H, np.float32)
@@ -456,8 +468,8 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         if t == 0:                          # the reference clips all of W^td every step
             for j in range(H):
                 for i in range(Dp):
-                    if not wt[j, i] >= tiny:
-                        wt[j, i] = 0
+                    v = wt[j, i]
+                    wt[j, i] = v if v >= tiny else np.float32(0.0)
         # ---- sleep: z_r = W^td r^r from the binary blob (W^td just updated) ----
         nb = _blob_units_table(sleep_centre[t], rows, cols, Bt, brad, bidx)
         zr[:] = 0
@@ -505,13 +517,14 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         if rescan:
             kx = _argmax_vec(xn)
         if t == 0:
-            clipped = False
+            nclip = 0
             for j in range(H):
-                for i in range(D):
-                    if not wb[j, i] >= tiny and wb[j, i] != 0:
-                        wb[j, i] = 0
-                        clipped = True
-            if clipped:
+                for i in range(Dp):
+                    v = wb[j, i]
+                    nv = v if v >= tiny else np.float32(0.0)
+                    nclip += nv != v
+                    wb[j, i] = nv
+            if nclip > 0:
                 kx = _sweep2(wb, rc, zn, zn, xs, xn, H, Dp)[1]
         wake_w[t] = k
         sleep_w[t] = k2
@@ -521,7 +534,7 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         for i in range(D):
             v = wb[j, i] / c
             w_bu[j, i] = v if v >= tiny else np.float32(0.0)
-            w_td[i, j] = wt[j, i]
+    _transpose_into(wt[:, :D], w_td)
 
 
 # ---------------------------------------------------------------------------
@@ -740,7 +753,8 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
 
 _HELPERS = ("_window", "_envelope_window", "_blob_units", "_argmax_first",
             "_envelope_table", "_table_radii", "_table_window_box", "_blob_table",
-            "_blob_units_table", "_argmax_vec", "_div_exact", "_sweep2", "_transfer_vec")
+            "_blob_units_table", "_argmax_vec", "_div_exact", "_sweep2", "_transpose_into",
+            "_transfer_vec")
 _KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
 _JIT = {}
 
