@@ -400,18 +400,19 @@ def _transpose_into(src, dst):
 
 
 def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
-                   sigma_wake, sigma_sleep, trunc, wake_w, sleep_w):
+                   sigma_wake, sigma_sleep, trunc, wake_w, sleep_w, wb, wt, vec):
+    # wb: W^bu, wt: W^td transposed (column j is row j); both (H, Dp) zeros, rows padded
+    # to whole 64-byte vectors and 64-byte aligned (see _aligned_zeros); vec: (4, Dp) zeros
+    # likewise, for z_r, the Eq. (1) error, this and the next input
     H, D = w_bu.shape
     T = Z.shape[0]
     if T == 0:
         return
     tiny = np.float32(TINY)
-    Dp = (D + 15) // 16 * 16                   # rows padded with zeros to whole vectors
+    Dp = wb.shape[1]
     G = _envelope_table(rows, cols, sigma_wake, trunc)
     grr, grc = _table_radii(G)
     Bt, brad = _blob_table(rows, cols, sigma_sleep)
-    wb = np.zeros((H, Dp), np.float32)         # W^bu, padded
-    wt = np.zeros((H, Dp), np.float32)         # W^td transposed (column j is row j), padded
     for j in range(H):
         for i in range(D):
             wb[j, i] = w_bu[j, i]
@@ -419,10 +420,10 @@ def _single_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     x = np.zeros(H, np.float32)
     xs = np.zeros(H, np.float32)
     xn = np.zeros(H, np.float32)
-    zr = np.zeros(Dp, np.float32)
-    e = np.zeros(Dp, np.float32)
-    zc = np.zeros(Dp, np.float32)
-    zn = np.zeros(Dp, np.float32)
+    zr = vec[0]
+    e = vec[1]
+    zc = vec[2]
+    zn = vec[3]
     win = np.empty(H, np.int64)
     gv = np.empty(H, np.float32)
     bidx = np.empty(H, np.int64)
@@ -759,9 +760,37 @@ _KERNELS = ("_single_kernel", "_hm_kernel", "_som_kernel")
 _JIT = {}
 
 
+def _prefer_wide_vectors():
+    """Let LLVM use 512-bit vectors where the CPU has AVX-512 (set before Numba's import).
+
+    LLVM prefers 256-bit vectors on AVX-512 CPUs by default; the single-layer step runs
+    ~14 % faster with 512 (15.5 -> 13.4 us, docs/performance.md).  Numba reads its CPU
+    features once, at import, for the whole process, so this is done only when Numba is not
+    imported yet and ``NUMBA_CPU_FEATURES`` is not set (set it, or
+    ``MIRRORBOT_VECTOR_BITS=256``, to choose yourself).  Returns the features string or None.
+    """
+    import os
+    import sys
+    if ("numba" in sys.modules or "NUMBA_CPU_FEATURES" in os.environ
+            or os.environ.get("MIRRORBOT_VECTOR_BITS", "512") != "512"):
+        return None
+    try:
+        import llvmlite.binding as llvm
+        llvm.initialize_native_target()
+        feats = llvm.get_host_cpu_features()
+        if not feats.get("avx512f", False):
+            return None
+        flat = feats.flatten() + ",-prefer-256-bit"
+    except Exception:          # an llvmlite without these calls: keep Numba's default
+        return None
+    os.environ["NUMBA_CPU_FEATURES"] = flat
+    return flat
+
+
 def _compiled(name):
     """The Numba dispatcher of kernel ``name``, created on first use (disk-cached)."""
     if not _JIT:
+        _prefer_wide_vectors()
         import numba
         g = globals()
         # Rebind helper names to their dispatchers so the kernels call compiled code.
@@ -906,9 +935,26 @@ def train_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape,
     tr = _trunc(trunc)
     wake_w = np.empty(T, np.int64)
     sleep_w = np.empty(T, np.int64)
+    H, D = w_bu.shape
+    Dp = (D + 15) // 16 * 16
     _compiled("_single_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, sw, ss, tr,
-                                wake_w, sleep_w)
+                                wake_w, sleep_w, _aligned_zeros((H, Dp)), _aligned_zeros((H, Dp)),
+                                _aligned_zeros((4, Dp)))
     return wake_w, sleep_w
+
+
+def _aligned_zeros(shape, align=64):
+    """float32 zeros whose first element sits on an ``align``-byte boundary.
+
+    malloc gives 16-byte alignment, and whether a large buffer comes from mmap or the heap
+    changes from call to call; with rows of whole 64-byte vectors, a misaligned start makes
+    every vector load straddle two cache lines (measured: the single-layer step varied
+    between ~14 and ~18 us from one call to the next).
+    """
+    n = int(np.prod(shape))
+    buf = np.zeros(n + align // 4, np.float32)
+    off = (-buf.ctypes.data % align) // 4
+    return buf[off:off + n].reshape(shape)
 
 
 def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep):
