@@ -217,3 +217,37 @@ def test_import_does_not_compile_or_import_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_aligned_buffers_start_on_64_bytes():
+    for shape in ((768, 192), (4, 192), (3,)):
+        a = fast._aligned_zeros(shape)
+        assert a.shape == shape and a.dtype == np.float32 and a.flags.c_contiguous
+        assert a.ctypes.data % 64 == 0 and not a.any()
+
+
+def test_wide_vectors_only_when_the_user_left_numba_alone():
+    """512-bit vectors are chosen before Numba's import, on AVX-512 CPUs, unless the user set
+    NUMBA_CPU_FEATURES or MIRRORBOT_VECTOR_BITS=256; the kernels agree with the reference in
+    every case (the comparison tests run in this process with whatever was chosen)."""
+    import os
+    code = ("import os, mirrorbot_student.kernels_fast as k; k._prefer_wide_vectors(); "
+            "import llvmlite.binding as l; l.initialize_native_target(); "
+            "avx512 = bool(l.get_host_cpu_features().get('avx512f', False)); "
+            "f = os.environ.get('NUMBA_CPU_FEATURES'); "
+            "print(avx512, f is not None and f.endswith('-prefer-256-bit'))")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CPU_FEATURES", "MIRRORBOT_VECTOR_BITS")}
+    runs = {}
+    for name, extra in (("default", {}), ("256", {"MIRRORBOT_VECTOR_BITS": "256"})):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=120, env={**env, **extra})
+        assert out.returncode == 0, out.stderr
+        runs[name] = out.stdout.split()
+    avx512 = runs["default"][0] == "True"
+    assert runs["default"][1] == str(avx512)         # wide vectors exactly where the CPU has them
+    assert runs["256"][1] == "False"
+    code_keep = "import os, mirrorbot_student.kernels_fast as k; print(k._prefer_wide_vectors())"
+    out = subprocess.run([sys.executable, "-c", code_keep], capture_output=True, text=True,
+                         timeout=60, env={**env, "NUMBA_CPU_FEATURES": "keep"})
+    assert out.returncode == 0 and out.stdout.strip() == "None", out.stderr
