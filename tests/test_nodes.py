@@ -152,12 +152,19 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     n_recog = len(recog)
     assert probe.spin_until(lambda: len(recog_words) >= n_recog - 5, 20, system), (
         len(recog_words), n_recog)
-    # one episode answer per teacher episode, in order (the answers follow the stamped steps)
-    n_ep = len(recog_ep)
-    pairs = [(t.data, r.data) for t, r in zip(t_done, recog_ep[:n_ep]) if r.data]
-    assert len(pairs) >= 10, (len(t_done), [r.data for r in recog_ep])
+    # one episode answer per teacher episode, in order: answer i is for the teacher's episode
+    # number i + 1 (the stamped markers' id), so the truth comes from the markers themselves
+    # (pairing with /teacher/behaviour_done by order would break on one event lost in transit)
+    truth = {m.id: m.text for m in t_words}
+    answers = [r.data for r in recog_ep]
+    pairs = [(truth[i + 1], a) for i, a in enumerate(answers) if a and i + 1 in truth]
+    assert len(pairs) >= 10, (len(truth), answers)
     ep_acc = float(np.mean([t == r for t, r in pairs]))
-    assert ep_acc >= 0.9, ([t.data for t in t_done], [r.data for r in recog_ep])
+    assert ep_acc >= 0.9, ([truth[k] for k in sorted(truth)], answers)
+    # the teacher reports the end of its episodes (the last one or two may still be running
+    # when the markers are counted)
+    ends = [t.data for t in t_done]
+    assert set(ends) <= set(WORDS) and len(ends) >= len(truth) - 3, (ends, len(truth))
     live_acc = float(np.mean([live[k] == steps[k][2] for k in keys]))
     same_acc, offline_pred = offline_step_accuracy(model, [steps[k] for k in keys])
     assert abs(live_acc - same_acc) <= 0.05, (live_acc, same_acc)
