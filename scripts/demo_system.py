@@ -159,11 +159,15 @@ def run(args):
             step[W[k]][0] += R[k] == W[k]
             step[W[k]][1] += 1
         episode = {w: [0, 0] for w in WORDS}
-        for true, said in zip(t_done, recog_ep):   # one answer per teacher episode, in order
-            if not said.data:
+        # one answer per teacher episode, in order: answer i is for episode number i + 1, the
+        # id the teacher stamps on its /teacher/behaviour markers
+        truth = {m.id: m.text for m in t_words}
+        for i, said in enumerate(recog_ep):
+            true = truth.get(i + 1)
+            if not said.data or true is None:
                 continue                            # an episode the student saw no step of
-            episode[true.data][0] += said.data == true.data
-            episode[true.data][1] += 1
+            episode[true][0] += said.data == true
+            episode[true][1] += 1
 
         print(f"-- performance: switched to perform mode by a parameter set; {args.trials} "
               f"start poses per word (from the teacher's loop), each word said with "
