@@ -95,7 +95,7 @@ def run(args):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from mirrorbot_sim.processes import NodeProcesses, Probe
+    from mirrorbot_sim.processes import NodeProcesses, Probe, episode_answers, teacher_steps
 
     logdir = out / "system_logs"
     nodes = NodeProcesses(node_env(logdir), logdir)
@@ -149,24 +149,17 @@ def run(args):
             print("debug", len(t_poses), len(t_cmds), len(t_words), len(t_done), len(recog),
                   [m.data for m in recog_ep][:20], [m.data for m in t_done][:20])
         # steps: stamp-exact pairing of the teacher's step with the student's answer
-        P = {rosconv.stamp_to_ns(m.header.stamp): m for m in t_poses}
-        C = {rosconv.stamp_to_ns(m.header.stamp): m for m in t_cmds}
-        W = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in t_words}
+        steps = teacher_steps(t_poses, t_cmds, t_words)
         R = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
-        keys = [k for k in sorted(R) if k in W and k in P and k in C]
         step = {w: [0, 0] for w in WORDS}
-        for k in keys:
-            step[W[k]][0] += R[k] == W[k]
-            step[W[k]][1] += 1
+        for k in sorted(R):
+            if k in steps:
+                word = steps[k][2]
+                step[word][0] += R[k] == word
+                step[word][1] += 1
         episode = {w: [0, 0] for w in WORDS}
-        # one answer per teacher episode, in order: answer i is for episode number i + 1, the
-        # id the teacher stamps on its /teacher/behaviour markers
-        truth = {m.id: m.text for m in t_words}
-        for i, said in enumerate(recog_ep):
-            true = truth.get(i + 1)
-            if not said.data or true is None:
-                continue                            # an episode the student saw no step of
-            episode[true][0] += said.data == true
+        for true, said in episode_answers(t_words, recog_ep):
+            episode[true][0] += said == true
             episode[true][1] += 1
 
         print(f"-- performance: switched to perform mode by a parameter set; {args.trials} "

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mirrorbot_sim.processes import episode_answers, teacher_steps
+
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,16 +54,6 @@ def weights(tmp_path_factory):
     make_model("single", config="best", total_steps=30_000, seed=0).fit(
         demonstrations(30_000, seed=0)).save(path)
     return path
-
-
-def pair_steps(poses, cmds, markers):
-    """(stamp -> pose, action, word) for the teacher steps seen completely."""
-    from mirrorbot_sim import rosconv
-
-    P = {rosconv.stamp_to_ns(m.header.stamp): rosconv.pose_from_msg(m) for m in poses}
-    C = {rosconv.stamp_to_ns(m.header.stamp): rosconv.twist_to_action(m) for m in cmds}
-    W = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in markers}
-    return {k: (P[k], C[k], W[k]) for k in sorted(set(P) & set(C) & set(W)) if C[k] is not None}
 
 
 def offline_step_accuracy(model, steps):
@@ -144,7 +136,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     assert probe.spin_until(lambda: len(recog) >= 500, 120, system), (
         f"only {len(recog)} recognitions\n" + system.report())
     probe.spin_for(0.5)
-    steps = pair_steps(t_poses, t_cmds, t_words)
+    steps = teacher_steps(t_poses, t_cmds, t_words)
     live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
     keys = [k for k in steps if k in live]
     assert len(keys) >= 400, (len(t_poses), len(t_cmds), len(t_words), len(live))
@@ -152,12 +144,10 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     n_recog = len(recog)
     assert probe.spin_until(lambda: len(recog_words) >= n_recog - 5, 20, system), (
         len(recog_words), n_recog)
-    # one episode answer per teacher episode, in order: answer i is for the teacher's episode
-    # number i + 1 (the stamped markers' id), so the truth comes from the markers themselves
-    # (pairing with /teacher/behaviour_done by order would break on one event lost in transit)
+    # one episode answer per teacher episode, paired by the markers' episode number
     truth = {m.id: m.text for m in t_words}
     answers = [r.data for r in recog_ep]
-    pairs = [(truth[i + 1], a) for i, a in enumerate(answers) if a and i + 1 in truth]
+    pairs = episode_answers(t_words, recog_ep)
     assert len(pairs) >= 10, (len(truth), answers)
     ep_acc = float(np.mean([t == r for t, r in pairs]))
     assert ep_acc >= 0.9, ([truth[k] for k in sorted(truth)], answers)

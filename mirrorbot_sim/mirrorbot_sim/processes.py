@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["param_arg", "NodeProcesses", "Probe"]
+__all__ = ["param_arg", "NodeProcesses", "Probe", "teacher_steps", "episode_answers"]
 
 CLI = (sys.executable, "-m", "mirrorbot_student.cli")
 
@@ -27,6 +27,41 @@ def param_arg(value):
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(param_arg(x) for x in value) + "]"
     return str(value)
+
+
+def teacher_steps(poses, cmds, markers):
+    """Stamp-exact pairing of the teacher's messages into steps (the topic contract).
+
+    Parameters
+    ----------
+    poses, cmds, markers : lists of ``/teacher/pose`` (PoseStamped), ``/teacher/cmd_vel``
+        (TwistStamped) and ``/teacher/behaviour`` (Marker) messages as heard.
+
+    Returns
+    -------
+    dict
+        stamp ns -> ``(pose, action, word)`` for every step seen completely, in stamp order
+        (stop commands, action None, are no steps).
+    """
+    from . import rosconv
+
+    P = {rosconv.stamp_to_ns(m.header.stamp): rosconv.pose_from_msg(m) for m in poses}
+    C = {rosconv.stamp_to_ns(m.header.stamp): rosconv.twist_to_action(m) for m in cmds}
+    W = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in markers}
+    return {k: (P[k], C[k], W[k]) for k in sorted(set(P) & set(C) & set(W)) if C[k] is not None}
+
+
+def episode_answers(markers, answers):
+    """``(teacher's word, student's answer)`` for every teacher episode the student answered.
+
+    The student publishes one ``/student/recognised_behaviour`` answer per teacher episode, in
+    order ('' for an episode it saw no step of): answer ``i`` is for episode number ``i + 1``,
+    the id the teacher stamps on its ``/teacher/behaviour`` markers.  Pairing by that number
+    (not by the order of ``/teacher/behaviour_done``) cannot be thrown out of step by one event
+    lost in transit.
+    """
+    truth = {m.id: m.text for m in markers}
+    return [(truth[i + 1], a.data) for i, a in enumerate(answers) if a.data and i + 1 in truth]
 
 
 class NodeProcesses:
