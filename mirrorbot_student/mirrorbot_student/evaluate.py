@@ -26,7 +26,8 @@ import time
 
 import numpy as np
 
-from .models import LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS, encode_demos, load_model, V, M, L
+from .models import (CHOICES, LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS, check_choice,
+                     encode_demos, load_model, V, M, L)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
 CEILING_TRAIN_STEPS = 120_000
@@ -348,8 +349,11 @@ def apply_inference_options(model, overrides):
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
         if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(v, bool):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
-        if k == "winner_rule" and v not in ("dot", "reconstruction"):
-            raise ValueError(f"--set winner_rule: expected \"dot\" or \"reconstruction\", got {v!r}")
+        if k in CHOICES:
+            try:
+                check_choice(k, v)
+            except ValueError as exc:
+                raise ValueError(f"--set {exc}") from None
         model.params[k] = v
     return model
 

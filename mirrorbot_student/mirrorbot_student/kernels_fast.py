@@ -46,6 +46,8 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
+import sys
 
 import numpy as np
 
@@ -769,8 +771,6 @@ def _prefer_wide_vectors():
     imported yet and ``NUMBA_CPU_FEATURES`` is not set (set it, or
     ``MIRRORBOT_VECTOR_BITS=256``, to choose yourself).  Returns the features string or None.
     """
-    import os
-    import sys
     if ("numba" in sys.modules or "NUMBA_CPU_FEATURES" in os.environ
             or os.environ.get("MIRRORBOT_VECTOR_BITS", "512") != "512"):
         return None

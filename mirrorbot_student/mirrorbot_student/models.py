@@ -158,6 +158,28 @@ def decode_word(activation80):
     return _dw(np.asarray(activation80, dtype=float))
 
 
+#: The string-valued hyperparameters and the values each may take.
+CHOICES = {"eq2_sign": ("corrected", "printed"), "winner_rule": ("dot", "reconstruction"),
+           "decay_mode": ("inside", "outside")}
+
+
+def check_choice(name, value):
+    """ValueError unless ``value`` is one of :data:`CHOICES` ``[name]``."""
+    allowed = CHOICES[name]
+    if value not in allowed:
+        raise ValueError(f"{name} must be {' or '.join(repr(a) for a in allowed)}, got {value!r}")
+
+
+def _check_params(p, positive):
+    """The string choices present in ``p`` and the ``positive`` numbers, with clear errors."""
+    for name in CHOICES:
+        if name in p:
+            check_choice(name, p[name])
+    for k in positive:
+        if not p[k] > 0:
+            raise ValueError(f"{k} must be > 0, got {p[k]!r}")
+
+
 def _choose(motor, previous_action, no_turn_reversal):
     a = int(np.argmax(motor))
     # turn right = 2, turn left = 3: a right-left-right... 2-cycle is absorbing
@@ -206,6 +228,12 @@ class ActionMemory:
             tried.append(a)
         self.previous_action = a
         return a
+
+
+def _execute(motor, vision, memory):
+    """The action executed for motor activations (4,): the strongest unit, or the
+    :class:`ActionMemory`'s choice when there is one."""
+    return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
 
 
 def _json_default(o):
@@ -355,8 +383,7 @@ class _StudentBase:
         from .codes import language_code
         lang = np.asarray(language_code(word), dtype=np.float32)
         v = _check_vec("vision", vision, VISION_SIZE, False)
-        m = self.perform(v[None], lang[None])[0]
-        return int(np.argmax(m)) if memory is None else memory.choose(m, v)
+        return _execute(self.perform(v[None], lang[None])[0], v, memory)
 
     # -- persistence -----------------------------------------------------------
     def _meta(self):
@@ -439,13 +466,7 @@ class SingleLayerStudent(_StudentBase):
         rows, cols = (int(v) for v in p["grid_shape"])
         if rows <= 0 or cols <= 0:
             raise ValueError(f"grid_shape must be two positive ints, got {p['grid_shape']!r}")
-        if p["eq2_sign"] not in ("corrected", "printed"):
-            raise ValueError(f"eq2_sign must be 'corrected' or 'printed', got {p['eq2_sign']!r}")
-        if p["winner_rule"] not in ("dot", "reconstruction"):
-            raise ValueError(f"winner_rule must be 'dot' or 'reconstruction', got {p['winner_rule']!r}")
-        for k in ("eta", "eps", "sigma_wake", "sigma_sleep"):
-            if not p[k] > 0:
-                raise ValueError(f"{k} must be > 0, got {p[k]!r}")
+        _check_params(p, positive=("eta", "eps", "sigma_wake", "sigma_sleep"))
         H = rows * cols
         w = self.rng_.random((H, INPUT_SIZE)).astype(np.float32)
         self.w_bu_ = w / np.linalg.norm(w, axis=1, keepdims=True)
@@ -605,13 +626,7 @@ class HMAreaStudent(_StudentBase):
 
     def _init_weights(self):
         p = self.params
-        if p["decay_mode"] not in ("inside", "outside"):
-            raise ValueError(f"decay_mode must be 'inside' or 'outside', got {p['decay_mode']!r}")
-        if p["eq2_sign"] not in ("corrected", "printed"):
-            raise ValueError(f"eq2_sign must be 'corrected' or 'printed', got {p['eq2_sign']!r}")
-        for k in ("beta", "n", "eta", "eps"):
-            if not p[k] > 0:
-                raise ValueError(f"{k} must be > 0, got {p[k]!r}")
+        _check_params(p, positive=("beta", "n", "eta", "eps"))
         H = self.n_hidden
         self.w_bu_ = (self.rng_.random((H, self.HM_D)) * p["init_bu"]).astype(np.float32)
         self.w_td_ = (self.rng_.random((self.HM_D, H)) * p["init_td"]).astype(np.float32)
@@ -734,8 +749,7 @@ class HMAreaStudent(_StudentBase):
 
     def act(self, vision, word="pick", memory=None):
         v = _check_vec("vision", vision, VISION_SIZE, False)
-        m = self.perform(v[None])[0]
-        return int(np.argmax(m)) if memory is None else memory.choose(m, v)
+        return _execute(self.perform(v[None])[0], v, memory)
 
     def recognise(self, vision, motor):
         raise ValueError("an HM area alone has no language area: it cannot recognise words "
