@@ -342,19 +342,24 @@ class _StudentBase:
         progress : callable, optional
             Called with the number of steps done after every chunk.
         """
-        if isinstance(demos, tuple):
-            Z, changed = demos
-            Z = np.asarray(Z, dtype=np.float32)
-            if Z.ndim != 2 or Z.shape[1] != INPUT_SIZE:
-                raise ValueError(f"Z must have shape (n, {INPUT_SIZE}), got {Z.shape}")
-            changed = np.asarray(changed, dtype=bool)
-            if n_steps is not None:
-                Z, changed = Z[:n_steps], changed[:n_steps]
-        else:
-            Z, changed = encode_demos(demos, n_steps)
+        Z, changed = self._encoded(demos, n_steps)
         self._ensure_init()
         self._fit_encoded(Z, changed, progress, chunk)
         return self
+
+    @staticmethod
+    def _encoded(demos, n_steps):
+        """``(Z (n, 180) float32, motor_changed (n,) bool)`` of ``fit``'s ``demos``."""
+        if not isinstance(demos, tuple):
+            return encode_demos(demos, n_steps)
+        Z, changed = demos
+        Z = np.asarray(Z, dtype=np.float32)
+        if Z.ndim != 2 or Z.shape[1] != INPUT_SIZE:
+            raise ValueError(f"Z must have shape (n, {INPUT_SIZE}), got {Z.shape}")
+        changed = np.asarray(changed, dtype=bool)
+        if n_steps is not None:
+            Z, changed = Z[:n_steps], changed[:n_steps]
+        return Z, changed
 
     def _fit_encoded(self, Z, changed, progress, chunk):
         for s in range(0, len(Z), chunk):
@@ -832,14 +837,7 @@ class HierarchicalStudent(HMAreaStudent):
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """HM area on the stream, then the SOM on the same stream (HM frozen)."""
-        if isinstance(demos, tuple):
-            Z, changed = demos
-            Z = np.asarray(Z, dtype=np.float32)
-            changed = np.asarray(changed, dtype=bool)
-            if n_steps is not None:
-                Z, changed = Z[:n_steps], changed[:n_steps]
-        else:
-            Z, changed = encode_demos(demos, n_steps)
+        Z, changed = self._encoded(demos, n_steps)
         self._ensure_init()
         n_hm = min(len(Z), max(0, self.total_steps - self.n_steps_seen_))
         for s in range(0, n_hm, chunk):
