@@ -1,6 +1,4 @@
 """ament_python build of mirrorbot_sim (colcon build in ros2_ws/; pip users install the root pyproject)."""
-from glob import glob
-
 from setuptools import setup
 
 package_name = 'mirrorbot_sim'
@@ -13,7 +11,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -21,9 +18,4 @@ setup(
     maintainer_email='mirrorbot@example.com',
     description='MirrorBot arena simulator: the square arena with the table, robot poses, clock and markers.',
     license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'sim = mirrorbot_sim.sim_node:main',
-        ],
-    },
 )

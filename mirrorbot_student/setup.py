@@ -1,6 +1,4 @@
 """ament_python build of mirrorbot_student (colcon build in ros2_ws/; pip users install the root pyproject)."""
-from glob import glob
-
 from setuptools import setup
 
 package_name = 'mirrorbot_student'
@@ -13,7 +11,6 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,
@@ -21,12 +18,4 @@ setup(
     maintainer_email='mirrorbot@example.com',
     description='MirrorBot student: multimodal codes, the Helmholtz-machine associator and HM+SOM models, bags, figures.',
     license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'student = mirrorbot_student.student_node:main',
-            'record = mirrorbot_student.record_node:main',
-            'play = mirrorbot_student.play_node:main',
-            'mirrorbot = mirrorbot_student.cli:main',
-        ],
-    },
 )

@@ -54,7 +54,7 @@ def _cpu_seconds(pid):
 
 
 def _start(name, params, env, logdir):
-    cmd = [sys.executable, "-m", "mirrorbot_student.cli", name, "--ros-args"]
+    cmd = [sys.executable, "-m", "mirrorbot_ros.cli", name, "--ros-args"]
     for k, v in params.items():
         cmd += ["-p", f"{k}:={v}"]
     log = open(Path(logdir) / f"{name}.log", "w")
@@ -80,7 +80,7 @@ def _clock_reader(env):
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
 
-    from mirrorbot_sim.rosutil import CLOCK_QOS
+    from mirrorbot_ros.rosutil import CLOCK_QOS
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))

@@ -87,7 +87,7 @@ def run(args):
     from visualization_msgs.msg import Marker
 
     from mirrorbot_sim.frame import world_to_perceived
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.evaluate import student_policy
     from mirrorbot_student.models import load_model
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
@@ -95,7 +95,7 @@ def run(args):
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from mirrorbot_sim.processes import NodeProcesses, Probe, episode_answers, teacher_steps
+    from mirrorbot_ros.processes import NodeProcesses, Probe, episode_answers, teacher_steps
 
     logdir = out / "system_logs"
     nodes = NodeProcesses(node_env(logdir), logdir)

@@ -49,8 +49,8 @@ def main(argv=None):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
-    from mirrorbot_sim import rosconv
-    from mirrorbot_student import bagio
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros import bagio
     from mirrorbot_teacher.sequencer import Sequencer
 
     t0 = time.time()
@@ -58,7 +58,7 @@ def main(argv=None):
     rate = args.rate_hz
     with bagio.BagWriter(args.out, force=args.force, level=args.level,
                          chunk_bytes=args.chunk_kib << 10) as w:
-        for topic, (msgtype, *_) in bagio.TEACHER_TOPICS.items():
+        for topic, msgtype in bagio.TEACHER_TOPICS.items():
             w.add_topic(topic, msgtype)
         w.write("/arena/target", 0, serialize_message(rosconv.pose_to_msg(rosconv.target_pose(), 0)))
         n_done = 0

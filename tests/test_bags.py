@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mirrorbot_student import bagio
+from mirrorbot_ros import bagio, contract
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "bags" / "teacher_demo"
@@ -47,7 +47,9 @@ def test_metadata_is_rosbag2_jazzy_v9_mcap(small_bag):
     topics = {t["topic_metadata"]["name"]: t for t in m["topics_with_message_count"]}
     assert set(topics) == set(bagio.TEACHER_TOPICS)
     assert m["message_count"] == sum(t["message_count"] for t in topics.values())
-    for name, (msgtype, rel, dur, depth) in bagio.TEACHER_TOPICS.items():
+    for name, msgtype in bagio.TEACHER_TOPICS.items():
+        spec = contract.qos_of(name)
+        rel, dur, depth = spec.reliability, spec.durability, spec.depth
         tm = topics[name]["topic_metadata"]
         assert tm["type"] == msgtype and tm["serialization_format"] == "cdr"
         assert tm["type_description_hash"].startswith("RIHS01_")
@@ -63,10 +65,10 @@ def test_metadata_is_rosbag2_jazzy_v9_mcap(small_bag):
 
 
 def test_bag_info_command_lists_topics(small_bag):
-    out = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "bag-info", str(small_bag)],
+    out = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "bag-info", str(small_bag)],
                          capture_output=True, text=True, check=True).stdout
     assert "Storage id:        mcap" in out and "Compression:       zstd" in out
-    for name, (msgtype, *_) in bagio.TEACHER_TOPICS.items():
+    for name, msgtype in bagio.TEACHER_TOPICS.items():
         line = next(x for x in out.splitlines() if f"Topic: {name} " in x)
         assert msgtype in line
     assert "| Count:     1500 |" in next(x for x in out.splitlines() if "/teacher/pose " in x)
@@ -163,7 +165,7 @@ def test_cut_short_bag_is_readable_and_repaired(small_bag, tmp_path):
     full = bagio.read_messages(small_bag)
     # What is salvaged is exactly a prefix (complete chunks) of the recording.
     assert [(channels[c][0], t) for c, t, _ in msgs] == [(tp, t) for tp, t, _ in full[:len(msgs)]]
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "bag-repair", str(part)],
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "bag-repair", str(part)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert f"saved {len(msgs)} messages" in r.stdout
@@ -218,7 +220,7 @@ def test_errors_name_the_file_and_problem(small_bag, tmp_path):
     mc.write_bytes(b"SQLite format 3\x00" + b"\x00" * 100)
     with pytest.raises(bagio.BagError, match=r"demo_0.mcap: not an MCAP file"):
         bagio.bag_info(trunc)
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "bag-info", str(trunc)],
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "bag-info", str(trunc)],
                        capture_output=True, text=True)
     assert r.returncode == 1 and "not an MCAP file" in r.stderr and "Traceback" not in r.stderr
 
@@ -266,7 +268,7 @@ def test_existing_output_is_never_clobbered_half_way(small_bag, tmp_path):
 # ------------------------------------------------------- online == offline
 def _online_student(bag, total_steps):
     """What the online student does: decode messages as they arrive, pair by stamp, learn."""
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.codes import language_code, motor_code, vision_code_world
     from mirrorbot_student.models import SingleLayerStudent
 
@@ -296,7 +298,7 @@ def test_same_demonstration_same_weights_online_and_offline(tmp_path):
     online = _online_student(bag, 300)
     assert online.n_steps_seen_ == 300
     out = tmp_path / "single.npz"
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "train", "--model", "single",
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "train", "--model", "single",
                         "--steps", "300", "--seed", "5", "--bag", str(bag), "--backend",
                         "reference", "--no-progress", "--out", str(out)],
                        capture_output=True, text=True, env={**os.environ})
@@ -310,7 +312,7 @@ def test_same_demonstration_same_weights_online_and_offline(tmp_path):
 def test_shipped_bag_is_the_current_teachers_loop():
     """The first 2,000 steps of the shipped bag are demonstrations(.., seed=0) of today's teacher
     (fails when the teacher changes and the bag is stale: regenerate it, docs/bags.md)."""
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     from mirrorbot_teacher.sequencer import demonstrations
 
     n = 2000
@@ -338,7 +340,7 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
 
     bag = make_bag(tmp_path / "short", 150, seed=2)
     out = tmp_path / "single2.npz"
-    cmd = [sys.executable, "-m", "mirrorbot_student.cli", "train", "--model", "single",
+    cmd = [sys.executable, "-m", "mirrorbot_ros.cli", "train", "--model", "single",
            "--steps", "300", "--seed", "5", "--backend", "reference", "--no-progress"]
     r = subprocess.run(cmd + ["--bag", str(bag), "--epochs", "2", "--out", str(out)],
                        capture_output=True, text=True, env={**os.environ})

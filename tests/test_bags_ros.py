@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mirrorbot_student import bagio
+from mirrorbot_ros import bagio
 
 pytestmark = pytest.mark.ros
 
@@ -22,7 +22,7 @@ PUBLISHER = textwrap.dedent("""
     import sys, time, rclpy
     from std_msgs.msg import String
     from geometry_msgs.msg import PoseStamped
-    from mirrorbot_sim import rosconv, rosutil
+    from mirrorbot_ros import conv as rosconv, rosutil
     n_poses, period = int(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node("tiny_publisher")
@@ -50,7 +50,7 @@ SUBSCRIBER = textwrap.dedent("""
     from std_msgs.msg import String
     from geometry_msgs.msg import PoseStamped
     from rosgraph_msgs.msg import Clock
-    from mirrorbot_sim import rosconv, rosutil
+    from mirrorbot_ros import conv as rosconv, rosutil
     want, timeout = int(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node("tiny_subscriber")
@@ -103,7 +103,7 @@ def wait_for(path, text, timeout):
     return False
 
 
-MB = [sys.executable, "-m", "mirrorbot_student.cli"]
+MB = [sys.executable, "-m", "mirrorbot_ros.cli"]
 
 
 def test_record_round_trip_over_dds(ros_env, tmp_path):
@@ -129,7 +129,7 @@ def test_record_round_trip_over_dds(ros_env, tmp_path):
     assert topics["/teacher/word"].qos[0].durability.name == "TRANSIENT_LOCAL"
     assert topics["/teacher/pose"].qos[0].reliability.name == "RELIABLE"
     msgs = bagio.read_messages(out, {"/teacher/pose"})
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     assert [rosconv.stamp_to_ns(m.header.stamp) for _, _, m in msgs] == \
         [rosconv.step_to_ns(k) for k in range(120)]
 
@@ -231,7 +231,7 @@ def test_live_system_recording_trains_offline(ros_env, tmp_path):
 RECOGNITION_LISTENER = textwrap.dedent("""
     import json, sys, time, rclpy
     from visualization_msgs.msg import Marker
-    from mirrorbot_sim import rosconv, rosutil
+    from mirrorbot_ros import conv as rosconv, rosutil
     want, timeout, quiet = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
     node = rclpy.create_node("recognition_listener")
@@ -308,7 +308,7 @@ def test_replay_shipped_bag_into_recognising_student(ros_env, tmp_path):
 
 def _bag_slice(bag, offset_s, duration_s):
     """(stamp, pose, action, word) of the complete steps logged in the window, stamp order."""
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
 
     info = bagio.bag_info(bag)
     start = info.start_ns + int(offset_s * 1e9)

@@ -1,6 +1,6 @@
 """The ROS 2 system as separate processes over real DDS (loopback only, a domain per test).
 
-Every node is started as its own OS process (``python -m mirrorbot_student.cli NODE
+Every node is started as its own OS process (``python -m mirrorbot_ros.cli NODE
 --ros-args ...``, env from the ``ros_env`` fixture); the test listens and talks
 through the topics with a node of its own and always kills the process groups.
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mirrorbot_sim.processes import episode_answers, teacher_steps
+from mirrorbot_ros.processes import episode_answers, teacher_steps
 
 pytestmark = pytest.mark.ros
 
@@ -23,7 +23,7 @@ WORDS = ("go", "pick", "lift")
 # ---------------------------------------------------------------- helpers
 @pytest.fixture
 def system(ros_env, tmp_path):
-    from mirrorbot_sim.processes import NodeProcesses
+    from mirrorbot_ros.processes import NodeProcesses
 
     env = dict(ros_env)
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
@@ -34,7 +34,7 @@ def system(ros_env, tmp_path):
 
 @pytest.fixture
 def probe(ros_env):
-    from mirrorbot_sim.processes import Probe
+    from mirrorbot_ros.processes import Probe
 
     p = Probe(ros_env["ROS_DOMAIN_ID"])
     yield p
@@ -102,7 +102,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
 
     from mirrorbot_sim.arena import docked
     from mirrorbot_sim.frame import world_to_perceived
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.evaluate import eval_stream, evaluate_recognition
     from mirrorbot_student.models import encode_demos, load_model
 
@@ -288,7 +288,7 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     from sensor_msgs.msg import Image
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
 
     hidden = probe.listen(Image, "/student/activations/hidden")
     som = probe.listen(Image, "/student/activations/som")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mirrorbot_sim.frame import BACKWARD, FORWARD, LIMIT, STEP_LENGTH, TURN_DEG, TURN_LEFT, TURN_RIGHT
-from mirrorbot_sim import rosconv
+from mirrorbot_ros import conv as rosconv
 
 
 @pytest.mark.parametrize("action", [FORWARD, BACKWARD, TURN_RIGHT, TURN_LEFT, None])
@@ -111,7 +111,7 @@ def test_markers_hold_walls_table_and_both_robots():
 
 def test_step_events_match_the_arena():
     from mirrorbot_sim.arena import Arena
-    from mirrorbot_teacher.teacher_node import step_events
+    from mirrorbot_sim.arena import step_events
 
     arena = Arena()
     rng = np.random.default_rng(3)
@@ -124,7 +124,7 @@ def test_step_events_match_the_arena():
 
 
 def test_sim_start_pose_parsing():
-    from mirrorbot_sim.sim_node import parse_start
+    from mirrorbot_ros.sim_node import parse_start
 
     assert parse_start(None, "student_start") is None
     assert parse_start([], "student_start") is None
@@ -136,9 +136,9 @@ def test_sim_start_pose_parsing():
         parse_start([1.0, 2.0], "student_start")
 
 
-@pytest.mark.parametrize("module", ["mirrorbot_sim.sim_node", "mirrorbot_teacher.teacher_node",
-                                    "mirrorbot_teacher.language_node",
-                                    "mirrorbot_student.student_node"])
+@pytest.mark.parametrize("module", ["mirrorbot_ros.sim_node", "mirrorbot_ros.teacher_node",
+                                    "mirrorbot_ros.language_node",
+                                    "mirrorbot_ros.student_node"])
 def test_help_lists_every_parameter_without_starting_ros(module, capsys):
     import importlib
 

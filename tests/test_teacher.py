@@ -265,7 +265,8 @@ def test_arena_used_by_run_episode_matches_a_manual_rollout():
 
 def test_sequencer_fast_scalar_model_matches_the_arena():
     from mirrorbot_sim.arena import step_world
-    from mirrorbot_teacher.sequencer import fast_coded_state, fast_docked, fast_step
+    from mirrorbot_sim.arena import fast_docked, fast_step
+    from mirrorbot_sim.frame import fast_coded_state
 
     rng = np.random.default_rng(12)
     P = np.array([random_pose(rng) for _ in range(3000)])

@@ -23,7 +23,7 @@ import numpy as np
 
 from .frame import (
     ACTION_NAMES, BACKWARD, FORWARD, LIMIT, N_ACTIONS, STEP_LENGTH, TABLE_HALF_WIDTH,
-    TURN_DEG, TURN_LEFT, TURN_RIGHT, world_to_perceived,
+    TURN_DEG, TURN_LEFT, TURN_RIGHT, fast_perceived, world_to_perceived,
 )
 
 #: Docking ('target reached'): robot centre at most this far from the front wall (m) ...
@@ -174,3 +174,40 @@ class Arena:
     def target_reached(self):
         """True when the robot is docked at the table (see :func:`docked`)."""
         return bool(docked(*self.perceived()))
+
+
+# Scalar twins of step_world / docked for the per-step loops (see frame.fast_perceived).
+_TURN = math.radians(TURN_DEG)
+_TWO_PI = 2 * math.pi
+
+
+def fast_step(X, Y, theta, action):
+    """Scalar :func:`step_world`: ``(X, Y, theta, collided)``."""
+    sign = 1.0 if action == FORWARD else (-1.0 if action == BACKWARD else 0.0)
+    nX = X + sign * STEP_LENGTH * math.cos(theta)
+    nY = Y + sign * STEP_LENGTH * math.sin(theta)
+    collided = abs(nX) > LIMIT or abs(nY) > LIMIT
+    nX = min(max(nX, -LIMIT), LIMIT)
+    nY = min(max(nY, -LIMIT), LIMIT)
+    turn = 1.0 if action == TURN_LEFT else (-1.0 if action == TURN_RIGHT else 0.0)
+    nth = (theta + turn * _TURN + math.pi) % _TWO_PI - math.pi
+    return nX, nY, nth, collided
+
+
+def fast_docked(X, Y, theta):
+    """Scalar :func:`docked` of a world pose."""
+    x, y, phi = fast_perceived(X, Y, theta)
+    return x <= DOCK_MAX_X and abs(y) <= DOCK_MAX_Y and abs(phi) <= DOCK_MAX_PHI
+
+
+def step_events(prev_pose, action, pose):
+    """The :class:`Events` of the observed step ``prev_pose --action--> pose``.
+
+    For a robot driven elsewhere (the sim's, seen through its pose topic): collision
+    is re-derived with the motion model (a wall cut the move short), the target test
+    is the docking test; tests check the events equal ``Arena.step``'s.
+    """
+    collided = False
+    if prev_pose is not None and action is not None:
+        collided = bool(fast_step(prev_pose[0], prev_pose[1], prev_pose[2], action)[3])
+    return Events(collision=collided, target_reached=bool(fast_docked(*pose)))

@@ -119,3 +119,28 @@ def perceived_bins(x, y, phi):
 def bin_centres(ix, iy, iphi):
     """Perceptual coordinates of the unit centres ``(x, y, phi)`` for bin indices."""
     return X_CENTRES[ix], Y_CENTRES[iy], PHI_CENTRES[iphi]
+
+
+# Scalar twins of the vectorised functions above, for the per-step loops (the teacher loop,
+# the teacher node): plain-float Python, the same arithmetic in the same order (tests check
+# they agree), ~10x cheaper per call than one-element NumPy arrays.
+_X0, _DX = float(X_CENTRES[0]), float(X_CENTRES[1] - X_CENTRES[0])
+_Y0, _DY = float(Y_CENTRES[0]), float(Y_CENTRES[1] - Y_CENTRES[0])
+
+
+def _wrap(a):
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def fast_perceived(X, Y, theta):
+    """Scalar :func:`world_to_perceived`."""
+    return HALF - Y, X, _wrap(math.degrees(theta) - 90.0)
+
+
+def fast_coded_state(X, Y, theta):
+    """Scalar ``perceived_bins(*world_to_perceived(X, Y, theta))`` (no validation)."""
+    x, y, phi = fast_perceived(X, Y, theta)
+    ix = min(max(round((x - _X0) / _DX), 0), N_X - 1)
+    iy = min(max(round((y - _Y0) / _DY), 0), N_Y - 1)
+    iphi = round((_wrap(phi) + 180.0) / TURN_DEG) % N_PHI
+    return ix, iy, iphi

@@ -60,19 +60,20 @@ def parse_overrides(items):
     return out
 
 
-def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1):
+def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, load_bag=None):
     """Demonstration dict for one student.
 
     For 'hm-pick' only the 'pick' steps are wanted, so the loop is run until ``steps``
     of them exist. A bag is passed over ``epochs`` times (the recorded steps repeated in
     order), so a short recording can still give the paper's ~500k training steps.
+    ``load_bag(dir) -> demos`` reads a bag: bag I/O is on the ROS side of the boundary
+    (``mirrorbot_ros.bagio.load_demonstrations``), which passes it in.
     """
     if bag is not None:
-        try:
-            from .bagio import load_demonstrations
-        except ImportError as exc:
-            raise ValueError(f"--bag needs mirrorbot_student.bagio ({exc})") from None
-        demos = load_demonstrations(bag)
+        if load_bag is None:
+            raise ValueError("--bag needs the bag reader of mirrorbot_ros: run it as "
+                             "'mirrorbot train --bag DIR ...'")
+        demos = load_bag(bag)
         if epochs > 1:
             demos = {k: np.concatenate([np.asarray(v)] * int(epochs)) for k, v in demos.items()}
         return demos
@@ -92,7 +93,7 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1):
 
 
 def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
-              progress=True, evaluate_episodes=0, eval_seed=None, epochs=1):
+              progress=True, evaluate_episodes=0, eval_seed=None, epochs=1, load_bag=None):
     """Train one student and save it; returns a summary dict."""
     from .models import encode_demos, make_model
     overrides = dict(overrides or {})
@@ -106,7 +107,8 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
               f"does not apply (the bag's demonstrations are used as recorded); saved as recovery=0",
               file=sys.stderr)
         model.params["recovery"] = 0.0
-    demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs)
+    demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs,
+                          load_bag)
     if model_name == "hm-pick":
         w = np.asarray(demos["word"]).astype(str)
         n_total = min(int(steps), int((w == "pick").sum()))
@@ -152,7 +154,8 @@ def _worker(kw):
     return train_one(**kw)
 
 
-def main(argv=None):
+def main(argv=None, load_bag=None):
+    """``mirrorbot train``; ``load_bag`` reads ``--bag`` directories (see training_data)."""
     ap = argparse.ArgumentParser(prog="mirrorbot train", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", required=True, choices=("single", "hierarchical", "hm-pick"))
     ap.add_argument("--config", default="paper", choices=("paper", "best"))
@@ -185,7 +188,7 @@ def main(argv=None):
         ap.error("--epochs goes with --bag (the teacher loop makes as many steps as asked)")
     common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
                   overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
-                  epochs=args.epochs)
+                  epochs=args.epochs, load_bag=load_bag)
     try:
         if seeds is None:
             s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,

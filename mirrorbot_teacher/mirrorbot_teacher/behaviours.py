@@ -52,6 +52,7 @@ from mirrorbot_sim.arena import Arena, docked, validate_action, validate_pose
 from mirrorbot_sim.frame import (
     BACKWARD, FORWARD, LIMIT, N_PHI, N_X, N_Y, PHI_CENTRES, TURN_LEFT, TURN_RIGHT, X_CENTRES,
     Y_CENTRES, perceived_bins, perceived_to_world, world_to_perceived, wrap_deg,
+    fast_coded_state,
 )
 
 #: The three behaviours, in loop order.
@@ -393,3 +394,9 @@ __all__ = [
     "action_table", "coded_state", "load_pick_policy", "set_pick_policy", "EpisodeTracker",
     "EpisodeResult", "run_episode", "TABLES",
 ]
+
+
+def fast_teacher_action(word, pose):
+    """:func:`teacher_action` for a validated world pose, without NumPy scalar overhead: the
+    same table look-up at the same coded state (``frame.fast_coded_state``)."""
+    return int(action_table(word)[fast_coded_state(*pose)])

@@ -24,10 +24,10 @@ One ``np.random.Generator`` (from ``seed``) makes every draw, so a seed fixes
 the whole stream.
 
 Speed: the loop produces the student's ~500k training steps, so one step is
-done in plain-float Python (:func:`fast_step`, :func:`fast_coded_state`), the
-same arithmetic in the same order as :func:`mirrorbot_sim.arena.step_world` and
-:func:`mirrorbot_sim.frame.perceived_bins` (tests check they agree); about 4x
-faster than going through ``Arena.step`` with one-element arrays.
+done in plain-float Python (:func:`mirrorbot_sim.arena.fast_step`,
+:func:`mirrorbot_sim.frame.fast_coded_state`, the scalar twins of ``step_world`` and
+``perceived_bins``); about 4x faster than going through ``Arena.step`` with
+one-element arrays.
 """
 from __future__ import annotations
 
@@ -37,57 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from mirrorbot_sim.arena import (
-    DOCK_MAX_PHI, DOCK_MAX_X, DOCK_MAX_Y, Events, random_pose, validate_action, validate_pose,
+    Events, fast_docked, fast_step, random_pose, validate_action, validate_pose,
 )
-from mirrorbot_sim.frame import (
-    BACKWARD, FORWARD, HALF, LIMIT, N_PHI, N_X, N_Y, STEP_LENGTH, TURN_DEG, TURN_LEFT,
-    TURN_RIGHT, X_CENTRES, Y_CENTRES,
-)
+from mirrorbot_sim.frame import fast_coded_state
 
 from .behaviours import WORDS, EpisodeTracker, action_table
-
-_X0, _DX = float(X_CENTRES[0]), float(X_CENTRES[1] - X_CENTRES[0])
-_Y0, _DY = float(Y_CENTRES[0]), float(Y_CENTRES[1] - Y_CENTRES[0])
-_TURN = math.radians(TURN_DEG)
-_TWO_PI = 2 * math.pi
-
-
-def _wrap(a):
-    return (a + 180.0) % 360.0 - 180.0
-
-
-def fast_step(X, Y, theta, action):
-    """Scalar :func:`mirrorbot_sim.arena.step_world`: ``(X, Y, theta, collided)``."""
-    sign = 1.0 if action == FORWARD else (-1.0 if action == BACKWARD else 0.0)
-    nX = X + sign * STEP_LENGTH * math.cos(theta)
-    nY = Y + sign * STEP_LENGTH * math.sin(theta)
-    collided = abs(nX) > LIMIT or abs(nY) > LIMIT
-    nX = min(max(nX, -LIMIT), LIMIT)
-    nY = min(max(nY, -LIMIT), LIMIT)
-    turn = 1.0 if action == TURN_LEFT else (-1.0 if action == TURN_RIGHT else 0.0)
-    nth = (theta + turn * _TURN + math.pi) % _TWO_PI - math.pi
-    return nX, nY, nth, collided
-
-
-def fast_perceived(X, Y, theta):
-    """Scalar :func:`mirrorbot_sim.frame.world_to_perceived`."""
-    return HALF - Y, X, _wrap(math.degrees(theta) - 90.0)
-
-
-def fast_coded_state(X, Y, theta):
-    """Scalar :func:`mirrorbot_teacher.behaviours.coded_state` (no validation)."""
-    x, y, phi = fast_perceived(X, Y, theta)
-    ix = min(max(round((x - _X0) / _DX), 0), N_X - 1)
-    iy = min(max(round((y - _Y0) / _DY), 0), N_Y - 1)
-    iphi = round((_wrap(phi) + 180.0) / TURN_DEG) % N_PHI
-    return ix, iy, iphi
-
-
-def fast_docked(X, Y, theta):
-    """Scalar :func:`mirrorbot_sim.arena.docked` of a world pose."""
-    x, y, phi = fast_perceived(X, Y, theta)
-    return x <= DOCK_MAX_X and abs(y) <= DOCK_MAX_Y and abs(phi) <= DOCK_MAX_PHI
-
 
 @dataclass(frozen=True)
 class DemoStep:

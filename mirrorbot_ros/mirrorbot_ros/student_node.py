@@ -44,7 +44,7 @@ import json
 import time
 from collections import OrderedDict
 
-from mirrorbot_sim.rosutil import Param
+from mirrorbot_ros.rosutil import Param
 
 PROG = "mirrorbot student"
 SUMMARY = "The student: learns from the live teacher, recognises its behaviours, performs words."
@@ -84,17 +84,17 @@ def make_node():
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.codes import (
         INPUT_SIZE, UncodableWordError, decode_word, language_code, motor_code,
         vision_code_world,
     )
     from mirrorbot_student.models import WORDS, load_model, make_model
-    from mirrorbot_sim.rosutil import (
+    from mirrorbot_ros.rosutil import (
         EVENT_QOS, STEP_QOS, VIEW_QOS, check_choice, declare_params,
     )
     from mirrorbot_teacher.behaviours import EpisodeTracker
-    from mirrorbot_teacher.teacher_node import step_events
+    from mirrorbot_sim.arena import step_events
 
     def training_length(model):
         """Steps after which the model has learned all it will (HM + SOM for hierarchical)."""
@@ -499,7 +499,7 @@ def make_node():
 
 def main(args=None):
     """Entry point (``mirrorbot student`` and ``ros2 run mirrorbot_student student``)."""
-    from mirrorbot_sim.rosutil import run_node
+    from mirrorbot_ros.rosutil import run_node
 
     return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 

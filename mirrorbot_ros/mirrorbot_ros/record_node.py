@@ -18,7 +18,7 @@ import importlib
 import sys
 import time
 
-from mirrorbot_student import bagio
+from mirrorbot_ros import bagio
 
 
 def message_class(msgtype):
@@ -96,7 +96,7 @@ class Recorder:
 
     def _discover(self):
         """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
-        from mirrorbot_sim.rosutil import TOPIC_QOS
+        from mirrorbot_ros.rosutil import TOPIC_QOS
 
         late = time.monotonic() >= self.deadline
         for topic in list(self.pending):
@@ -107,7 +107,7 @@ class Recorder:
                     self.node.get_logger().warning(f"{topic} has several types {types}; "
                                                    f"recording {msgtype}")
             elif late and topic in bagio.CONTRACT_TOPICS:
-                msgtype = bagio.CONTRACT_TOPICS[topic][0]
+                msgtype = bagio.CONTRACT_TOPICS[topic]
             else:
                 continue
             fallback = TOPIC_QOS.get(topic)
@@ -177,7 +177,7 @@ def main(argv=None):
 
     import rclpy
 
-    from mirrorbot_sim.rosutil import init_with_stop_flag
+    from mirrorbot_ros.rosutil import init_with_stop_flag
 
     stop = init_with_stop_flag()
     node = rclpy.create_node("mirrorbot_recorder")

@@ -32,41 +32,19 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-#: Message type of every topic of the contract (docs/DESIGN.md, "Topic contract").
-POSE_TYPE = "geometry_msgs/msg/PoseStamped"
-TWIST_TYPE = "geometry_msgs/msg/TwistStamped"
-MARKER_TYPE = "visualization_msgs/msg/Marker"
-MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
-STRING_TYPE = "std_msgs/msg/String"
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+from mirrorbot_ros import contract
 
-#: topic -> (type, reliability, durability, depth): what the teacher side offers.
-TEACHER_TOPICS = {
-    "/teacher/pose": (POSE_TYPE, "reliable", "volatile", 100),
-    "/teacher/cmd_vel": (TWIST_TYPE, "reliable", "volatile", 100),
-    "/teacher/word": (STRING_TYPE, "reliable", "transient_local", 1),
-    "/teacher/behaviour": (MARKER_TYPE, "reliable", "volatile", 100),
-    "/teacher/behaviour_done": (STRING_TYPE, "reliable", "volatile", 10),
-    "/arena/target": (POSE_TYPE, "reliable", "transient_local", 1),
-    "/arena/markers": (MARKER_ARRAY_TYPE, "reliable", "transient_local", 1),
-    "/clock": (CLOCK_TYPE, "best_effort", "volatile", 10),
-}
-#: The rest of the contract (student side), so a recording of it gets the right types too.
-STUDENT_TOPICS = {
-    "/student/pose": (POSE_TYPE, "reliable", "volatile", 100),
-    "/student/cmd_vel": (TWIST_TYPE, "reliable", "volatile", 100),
-    "/student/instruction": (STRING_TYPE, "reliable", "volatile", 10),
-    "/student/recognised_word": (STRING_TYPE, "reliable", "volatile", 100),
-    "/student/activations/hidden": ("sensor_msgs/msg/Image", "best_effort", "volatile", 1),
-    "/student/activations/som": ("sensor_msgs/msg/Image", "best_effort", "volatile", 1),
-}
-CONTRACT_TOPICS = {**TEACHER_TOPICS, **STUDENT_TOPICS}
-
+# The contract's facts, under the names the bag code and its callers use.
+POSE_TYPE, TWIST_TYPE, MARKER_TYPE, MARKER_ARRAY_TYPE, STRING_TYPE, CLOCK_TYPE = (
+    contract.POSE, contract.TWIST, contract.MARKER, contract.MARKER_ARRAY, contract.STRING,
+    contract.CLOCK)
+#: topic -> message type: what `record` records by default (the teacher side) and the whole
+#: contract (so a late-discovered recording of it gets the right types too).
+TEACHER_TOPICS = {name: contract.TOPIC[name].type for name in contract.TEACHER_TOPICS}
+CONTRACT_TOPICS = {t.name: t.type for t in contract.TOPICS}
 #: The three topics paired into one training step by equal header.stamp.
-STEP_TOPICS = {"/teacher/pose": POSE_TYPE, "/teacher/cmd_vel": TWIST_TYPE,
-               "/teacher/behaviour": MARKER_TYPE}
-#: Announces the end of a behaviour run (numbers the episodes of a bag).
-DONE_TOPIC = "/teacher/behaviour_done"
+STEP_TOPICS = {name: contract.TOPIC[name].type for name in contract.STEP_TOPICS}
+DONE_TOPIC = contract.DONE_TOPIC
 
 #: RMW_DURATION_INFINITE as rosbag2 writes it for unset deadline/lifespan/lease.
 INFINITE = (9223372036, 854775807)
@@ -121,8 +99,8 @@ def make_qos(reliability="reliable", durability="volatile", depth=10, history="k
 
 def contract_qos(topic):
     """The offered QoS of a contract topic, as a one-element list of rosbags ``Qos``."""
-    _, rel, dur, depth = CONTRACT_TOPICS[topic]
-    return [make_qos(rel, dur, depth)]
+    spec = contract.qos_of(topic)
+    return [make_qos(spec.reliability, spec.durability, spec.depth)]
 
 
 def qos_summary(qos):
@@ -740,7 +718,7 @@ def load_demonstrations(bag_dir):
                            f"{', '.join(STEP_TOPICS)}")
         if types[topic] != want:
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
-    from mirrorbot_sim import rosconv
+    from mirrorbot_ros import conv as rosconv
 
     poses, actions, words, cmd_log = {}, {}, {}, {}
     done_log = []

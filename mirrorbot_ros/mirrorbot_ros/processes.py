@@ -2,7 +2,7 @@
 
 The PyPI Jazzy wheels have neither ``launch`` nor the ``ros2`` CLI, so the demo
 (``scripts/demo_system.py``) and the DDS tests (``tests/test_nodes.py``) start every node
-as its own OS process (``python -m mirrorbot_student.cli NODE --ros-args -p k:=v ...``) in
+as its own OS process (``python -m mirrorbot_ros.cli NODE --ros-args -p k:=v ...``) in
 its own process group, and talk to the running system through a :class:`Probe` node of
 their own.  ``rclpy`` is imported only when a probe is made.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 
 __all__ = ["param_arg", "NodeProcesses", "Probe", "teacher_steps", "episode_answers"]
 
-CLI = (sys.executable, "-m", "mirrorbot_student.cli")
+CLI = (sys.executable, "-m", "mirrorbot_ros.cli")
 
 
 def param_arg(value):
@@ -43,7 +43,7 @@ def teacher_steps(poses, cmds, markers):
         stamp ns -> ``(pose, action, word)`` for every step seen completely, in stamp order
         (stop commands, action None, are no steps).
     """
-    from . import rosconv
+    from . import conv as rosconv
 
     P = {rosconv.stamp_to_ns(m.header.stamp): rosconv.pose_from_msg(m) for m in poses}
     C = {rosconv.stamp_to_ns(m.header.stamp): rosconv.twist_to_action(m) for m in cmds}

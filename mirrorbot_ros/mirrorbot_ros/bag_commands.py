@@ -1,4 +1,8 @@
-"""``mirrorbot bag-info DIR`` and ``mirrorbot bag-repair DIR`` (no ROS needed)."""
+"""``mirrorbot bag-info DIR``, ``bag-repair DIR`` and ``train`` (which may read ``--bag DIR``).
+
+No rclpy: bags are read with rosbags/mcap.  ``train`` is the core trainer
+(:mod:`mirrorbot_student.train_command`) given this side's bag reader.
+"""
 from __future__ import annotations
 
 import argparse
@@ -8,7 +12,7 @@ MULTI_COMMAND = True
 
 
 def _info(argv):
-    from mirrorbot_student import bagio
+    from mirrorbot_ros import bagio
 
     ap = argparse.ArgumentParser(prog="mirrorbot bag-info",
                                  description="Show a bag's topics, types, counts, duration, "
@@ -25,7 +29,7 @@ def _info(argv):
 
 
 def _repair(argv):
-    from mirrorbot_student import bagio
+    from mirrorbot_ros import bagio
 
     ap = argparse.ArgumentParser(
         prog="mirrorbot bag-repair",
@@ -47,12 +51,21 @@ def _repair(argv):
     return 0
 
 
+def _train(argv):
+    from mirrorbot_ros import bagio
+    from mirrorbot_student import train_command
+
+    return train_command.main(argv, load_bag=bagio.load_demonstrations)
+
+
 def main(argv, command="bag-info"):
+    if command == "train":
+        return _train(argv)
     if command == "bag-info":
         return _info(argv)
     if command == "bag-repair":
         return _repair(argv)
-    raise ValueError(f"bag_commands serves 'bag-info' and 'bag-repair', not {command!r}")
+    raise ValueError(f"bag_commands serves 'train', 'bag-info' and 'bag-repair', not {command!r}")
 
 
 if __name__ == "__main__":

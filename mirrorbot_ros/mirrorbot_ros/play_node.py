@@ -12,7 +12,7 @@ import argparse
 import sys
 import time
 
-from mirrorbot_student import bagio
+from mirrorbot_ros import bagio
 
 
 def playback_qos(topic, offers):
@@ -24,7 +24,7 @@ def playback_qos(topic, offers):
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from mirrorbot_sim.rosutil import TOPIC_QOS
+    from mirrorbot_ros.rosutil import TOPIC_QOS
 
     base = TOPIC_QOS.get(topic, QoSProfile(depth=10))
     rel = {o.reliability.name for o in offers}
@@ -97,9 +97,9 @@ def main(argv=None):
 
     import rclpy
 
-    from mirrorbot_sim.rosutil import init_with_stop_flag
+    from mirrorbot_ros.rosutil import init_with_stop_flag
 
-    from mirrorbot_student.record_node import message_class
+    from mirrorbot_ros.record_node import message_class
 
     stop = init_with_stop_flag()
     node = rclpy.create_node("mirrorbot_player")
@@ -112,7 +112,7 @@ def main(argv=None):
         if args.clock is not None:
             from rosgraph_msgs.msg import Clock
 
-            from mirrorbot_sim.rosutil import CLOCK_QOS
+            from mirrorbot_ros.rosutil import CLOCK_QOS
             clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
         if args.wait_subscribers is not None:
             t_wait = time.monotonic() + args.wait_subscribers

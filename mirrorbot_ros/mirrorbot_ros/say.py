@@ -42,7 +42,7 @@ def main(argv=None):
     from rclpy.duration import Duration
     from std_msgs.msg import String
 
-    from mirrorbot_sim.rosutil import EVENT_QOS
+    from mirrorbot_ros.rosutil import EVENT_QOS
 
     rclpy.init(args=["say"] + argv)
     node = rclpy.create_node("say")

@@ -1,8 +1,8 @@
 """What every MirrorBot node shares: the named QoS profiles, parameter declaration, main().
 
-The QoS profiles are the ones of the topic contract (docs/DESIGN.md); nodes,
-the bag recorder/player and the tests import them from here so a subscriber
-always matches its publisher.
+The QoS profiles are the rclpy form of the topic contract
+(:mod:`mirrorbot_ros.contract`); nodes, the bag recorder/player and the tests
+import them from here so a subscriber always matches its publisher.
 
 ``run_node`` is the one ``main()`` of every node: it accepts the argument list
 with or without the program name (the ``mirrorbot`` CLI passes it without,
@@ -23,70 +23,28 @@ from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
 )
 
-# ---------------------------------------------------------------- QoS profiles
-#: Poses and motor commands: every step matters for training, so
-#: reliable (no silent loss), volatile (a late joiner needs no old steps),
-#: keep-last 100 (a burst of lock-step steps is buffered, not dropped).
-STEP_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-)
-#: State that a late joiner must see at once (the instructed word, the target,
-#: the arena markers): reliable, transient-local (the last sample is kept for
-#: subscribers that connect later, "latched"), keep-last 1 (only the newest counts).
-LATCHED_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-)
-#: Occasional events (behaviour ended, an instruction to the student): reliable,
-#: volatile (only meaningful now), keep-last 10 (a few can queue up).
-EVENT_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-)
-#: /clock: best-effort (a lost tick is superseded by the next), volatile,
-#: keep-last 10, as ROS 2 publishes /clock.
-CLOCK_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.BEST_EFFORT,
-    durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-)
-#: Live views (activation images): best-effort (a viewer wants the newest
-#: frame, never a backlog), volatile, keep-last 1.
-VIEW_QOS = QoSProfile(
-    reliability=ReliabilityPolicy.BEST_EFFORT,
-    durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-)
+from mirrorbot_ros.contract import QOS, TOPICS
 
-#: topic -> QoS of the topic contract (used by nodes, bags and tests alike).
-TOPIC_QOS = {
-    "/teacher/pose": STEP_QOS,
-    "/student/pose": STEP_QOS,
-    "/teacher/cmd_vel": STEP_QOS,
-    "/student/cmd_vel": STEP_QOS,
-    "/teacher/word": LATCHED_QOS,
-    "/teacher/behaviour": STEP_QOS,
-    "/teacher/behaviour_done": EVENT_QOS,
-    "/arena/target": LATCHED_QOS,
-    "/arena/markers": LATCHED_QOS,
-    "/clock": CLOCK_QOS,
-    "/student/instruction": EVENT_QOS,
-    "/student/recognised_word": STEP_QOS,
-    "/student/recognition": STEP_QOS,
-    "/student/recognised_behaviour": EVENT_QOS,
-    "/student/behaviour_done": EVENT_QOS,
-    "/student/activations/hidden": VIEW_QOS,
-    "/student/activations/som": VIEW_QOS,
-}
+# ---------------------------------------------------------------- QoS profiles
+def qos_profile(spec):
+    """The rclpy ``QoSProfile`` of a :class:`mirrorbot_ros.contract.QosSpec`."""
+    return QoSProfile(
+        reliability=ReliabilityPolicy[spec.reliability.upper()],
+        durability=DurabilityPolicy[spec.durability.upper()],
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+    )
+
+
+#: The contract's named profiles (why each is what it is: ``contract.QOS``).
+STEP_QOS = qos_profile(QOS["step"])
+LATCHED_QOS = qos_profile(QOS["latched"])
+EVENT_QOS = qos_profile(QOS["event"])
+CLOCK_QOS = qos_profile(QOS["clock"])
+VIEW_QOS = qos_profile(QOS["view"])
+
+#: topic -> QoSProfile of the topic contract (used by nodes, bags and tests alike).
+TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}
 
 
 # ---------------------------------------------------------------- parameters

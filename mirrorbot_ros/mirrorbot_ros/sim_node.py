@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 
-from mirrorbot_sim.rosutil import Param
+from mirrorbot_ros.rosutil import Param
 
 PROG = "mirrorbot sim"
 SUMMARY = ("The arena simulator: teacher and student robots, their poses, /clock, the target "
@@ -92,8 +92,8 @@ def make_node():
     from visualization_msgs.msg import MarkerArray
 
     from mirrorbot_sim.arena import Arena, random_pose
-    from mirrorbot_sim import rosconv
-    from mirrorbot_sim.rosutil import (
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros.rosutil import (
         CLOCK_QOS, LATCHED_QOS, STEP_QOS, check_choice, declare_params,
     )
 
@@ -308,7 +308,7 @@ def make_node():
 
 def main(args=None):
     """Entry point (``mirrorbot sim`` and ``ros2 run mirrorbot_sim sim``)."""
-    from mirrorbot_sim.rosutil import run_node
+    from mirrorbot_ros.rosutil import run_node
 
     return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 

@@ -24,7 +24,7 @@ out-of-arena pose and an unknown word are logged as warnings and dropped.
 """
 from __future__ import annotations
 
-from mirrorbot_sim.rosutil import Param
+from mirrorbot_ros.rosutil import Param
 
 PROG = "mirrorbot teacher"
 SUMMARY = "The teacher: performs go / pick / lift from its pose, told on /teacher/word."
@@ -35,34 +35,6 @@ PARAMS = (
 )
 
 
-def step_events(prev_pose, action, pose):
-    """The :class:`~mirrorbot_sim.arena.Events` of the step ``prev_pose --action--> pose``.
-
-    Collision is re-derived with the arena's motion model (a wall cut the move
-    short) and the target test is the arena's docking test, both in the scalar
-    float forms of :mod:`mirrorbot_teacher.sequencer` (``fast_step``,
-    ``fast_docked``: the same arithmetic as :func:`mirrorbot_sim.arena.step_world`
-    and :func:`~mirrorbot_sim.arena.docked`, ~10x cheaper per call than 1-element
-    NumPy arrays; tests check the events equal ``Arena.step``'s).
-    """
-    from mirrorbot_sim.arena import Events
-    from mirrorbot_teacher.sequencer import fast_docked, fast_step
-
-    collided = False
-    if prev_pose is not None and action is not None:
-        collided = bool(fast_step(prev_pose[0], prev_pose[1], prev_pose[2], action)[3])
-    return Events(collision=collided, target_reached=bool(fast_docked(*pose)))
-
-
-def fast_teacher_action(word, pose):
-    """:func:`~mirrorbot_teacher.behaviours.teacher_action` for a validated pose, without NumPy
-    scalar overhead: the same table look-up at the same coded state (``fast_coded_state``)."""
-    from mirrorbot_teacher.behaviours import action_table
-    from mirrorbot_teacher.sequencer import fast_coded_state
-
-    return int(action_table(word)[fast_coded_state(*pose)])
-
-
 def make_node():
     """Build the teacher node (imports rclpy, the messages and the behaviours only now)."""
     from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -70,9 +42,10 @@ def make_node():
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_sim import rosconv
-    from mirrorbot_sim.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
-    from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros.rosutil import EVENT_QOS, LATCHED_QOS, STEP_QOS, declare_params
+    from mirrorbot_sim.arena import step_events
+    from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, check_word, fast_teacher_action
 
     class TeacherNode(Node):
         def __init__(self):
@@ -183,7 +156,7 @@ def make_node():
 
 def main(args=None):
     """Entry point (``mirrorbot teacher`` and ``ros2 run mirrorbot_teacher teacher``)."""
-    from mirrorbot_sim.rosutil import run_node
+    from mirrorbot_ros.rosutil import run_node
 
     return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 

@@ -14,7 +14,7 @@ answered (or after ``reset_timeout`` s without an answer).
 """
 from __future__ import annotations
 
-from mirrorbot_sim.rosutil import Param
+from mirrorbot_ros.rosutil import Param
 
 PROG = "mirrorbot language"
 SUMMARY = "The instructor: publishes /teacher/word and cycles the words as behaviours end."
@@ -35,7 +35,7 @@ def make_node():
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
-    from mirrorbot_sim.rosutil import EVENT_QOS, LATCHED_QOS, declare_params
+    from mirrorbot_ros.rosutil import EVENT_QOS, LATCHED_QOS, declare_params
     from mirrorbot_teacher.behaviours import check_word
 
     class LanguageNode(Node):
@@ -105,7 +105,7 @@ def make_node():
 
 def main(args=None):
     """Entry point (``mirrorbot language`` and ``ros2 run mirrorbot_teacher language``)."""
-    from mirrorbot_sim.rosutil import run_node
+    from mirrorbot_ros.rosutil import run_node
 
     return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 

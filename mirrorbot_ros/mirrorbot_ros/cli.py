@@ -13,21 +13,21 @@ import sys
 #: sub-command -> (module, one-line help)
 COMMANDS = {
     # ROS 2 nodes (each its own process)
-    "sim": ("mirrorbot_sim.sim_node", "start the arena simulator node"),
-    "teacher": ("mirrorbot_teacher.teacher_node", "start the teacher node"),
-    "language": ("mirrorbot_teacher.language_node", "start the language (instructor) node"),
-    "student": ("mirrorbot_student.student_node", "start the student node"),
-    "say": ("mirrorbot_student.say", "publish an instruction word to the student"),
+    "sim": ("mirrorbot_ros.sim_node", "start the arena simulator node"),
+    "teacher": ("mirrorbot_ros.teacher_node", "start the teacher node"),
+    "language": ("mirrorbot_ros.language_node", "start the language (instructor) node"),
+    "student": ("mirrorbot_ros.student_node", "start the student node"),
+    "say": ("mirrorbot_ros.say", "publish an instruction word to the student"),
     # bags
-    "record": ("mirrorbot_student.record_node", "record topics to an MCAP rosbag2 directory"),
-    "play": ("mirrorbot_student.play_node", "play an MCAP rosbag2 directory"),
-    "bag-info": ("mirrorbot_student.bag_commands", "show a bag's topics, types, counts and duration"),
-    "bag-repair": ("mirrorbot_student.bag_commands", "rewrite a bag cut short by a crash"),
+    "record": ("mirrorbot_ros.record_node", "record topics to an MCAP rosbag2 directory"),
+    "play": ("mirrorbot_ros.play_node", "play an MCAP rosbag2 directory"),
+    "bag-info": ("mirrorbot_ros.bag_commands", "show a bag's topics, types, counts and duration"),
+    "bag-repair": ("mirrorbot_ros.bag_commands", "rewrite a bag cut short by a crash"),
     # core
     "teacher-eval": ("mirrorbot_teacher.teacher_eval", "evaluate the teacher's behaviours"),
     "train-pick": ("mirrorbot_teacher.rl", "train the reinforcement-learned 'pick' docking policy"),
     "code": ("mirrorbot_student.code_command", "print the vision or language code"),
-    "train": ("mirrorbot_student.train_command", "train a student model"),
+    "train": ("mirrorbot_ros.bag_commands", "train a student model (from the loop or a bag)"),
     "evaluate": ("mirrorbot_student.evaluate", "evaluate a trained student"),
     "figures": ("mirrorbot_student.figures", "regenerate the paper's figures from trained weights"),
 }
