@@ -237,7 +237,7 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
     from mirrorbot_student.models import encode_demos, load_model
 
     out = tmp_path / "online.npz"
-    total = 4000
+    total = 8000   # best: the first block is 5000 steps (its units are drawn from them)
     params = dict(mode="train", model="single", config="best", total_steps=total,
                   out=str(out), save_every=1000, publish_activations=False)
     words = probe.listen(String, "/teacher/word")
@@ -294,7 +294,7 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     som = probe.listen(Image, "/student/activations/som")
     recog = probe.listen(Marker, "/student/recognition")
     system.start("student", mode="auto", model="hierarchical", total_steps=400, som_steps=400,
-                 activations_hz=20.0, train_batch=20)
+                 activations_hz=20.0, block=20)
     system.start("sim", lockstep=True, seed=2, log_every=0.0)
     system.start("teacher")
     system.start("language", seed=2)

@@ -1,7 +1,7 @@
 # Parameters of the student node (`mirrorbot student --ros-args --params-file ...`).
 student:
   ros__parameters:
-    model: single            # single | hierarchical | hm-pick (a new model; weights override)
+    model: single            # single | hierarchical (a new model; weights override)
     config: paper            # paper | best
     weights: ""              # .npz to load ('' = a new model)
     mode: recognise          # train | recognise | perform | auto (settable at run time)
@@ -10,7 +10,8 @@ student:
     total_steps: 500000      # training length of a new model
     seed: 0
     som_steps: 0             # hierarchical: SOM steps after the HM steps (0 = model default)
-    train_batch: 50          # steps learned per kernel call
+    block: 1000              # steps per learned block (= mirrorbot train --block)
+    exit_when_trained: false # train mode: save and exit when every step is learned
     publish_activations: true
     activations_hz: 5.0
     rate_hz: 10.0            # must match the sim

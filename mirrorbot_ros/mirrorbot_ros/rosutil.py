@@ -50,7 +50,8 @@ TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}
 # ---------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class Param:
-    """One ROS parameter of a node: name, default, description (shown by ``--help``)."""
+    """One ROS parameter of a node: name, default, description (shown by ``--help``), and
+    its constraints (``choices``, a lower bound), checked at start-up and on every change."""
 
     name: str
     default: Any
@@ -59,34 +60,58 @@ class Param:
     choices: Sequence[str] | None = None
     #: any type allowed (e.g. an optional list whose default is None = unset)
     dynamic: bool = False
+    #: lower bound of a number (``low_open``: the bound itself is excluded)
+    low: float | None = None
+    low_open: bool = False
 
 
 def declare_params(node, params):
     """Declare ``params`` on ``node`` with descriptors; return ``{name: value}``.
 
-    Values may come from ``--ros-args -p`` or ``--params-file``; a value outside
-    ``choices`` raises ``ValueError`` naming the parameter.
+    Values may come from ``--ros-args -p`` or ``--params-file``; a value outside its
+    constraints raises ``ValueError`` naming the parameter.
     """
     from rcl_interfaces.msg import ParameterDescriptor
 
     values = {}
     for p in params:
-        desc = p.description
-        if p.choices:
-            desc += f" (one of: {', '.join(p.choices)})"
         value = node.declare_parameter(
             p.name, p.default, ParameterDescriptor(
-                description=desc, read_only=p.read_only, dynamic_typing=p.dynamic)).value
+                description=p.description + _constraint_text(p), read_only=p.read_only,
+                dynamic_typing=p.dynamic)).value
         check_choice(p, value)
         values[p.name] = value
     return values
 
 
+def _constraint_text(p):
+    if p.choices:
+        return f" (one of: {', '.join(p.choices)})"
+    if p.low is not None:
+        return f" ({'>' if p.low_open else '>='} {p.low})"
+    return ""
+
+
 def check_choice(param, value):
-    """Raise ``ValueError`` if ``value`` is not one of ``param.choices``."""
+    """Raise ``ValueError`` if ``value`` breaks ``param``'s constraints (one line, naming it)."""
     if param.choices and value not in param.choices:
         raise ValueError(
             f"parameter {param.name}={value!r} is not valid: expected one of {list(param.choices)}")
+    if param.low is not None:
+        bad = value is None or isinstance(value, (str, bool)) or (
+            value <= param.low if param.low_open else value < param.low)
+        if bad:
+            op = ">" if param.low_open else ">="
+            raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a number "
+                             f"{op} {param.low}")
+
+
+def request_stop():
+    """Ask the node's spin loop to end cleanly (as SIGINT would), e.g. when its work is done."""
+    if _STOP["lean"]:
+        _STOP["requested"] = True
+    else:
+        raise KeyboardInterrupt
 
 
 def help_text(prog, summary, params):
@@ -94,7 +119,7 @@ def help_text(prog, summary, params):
     lines = [f"usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]", "", summary,
              "", "parameters:"]
     for p in params:
-        extra = f" (one of: {', '.join(p.choices)})" if p.choices else ""
+        extra = _constraint_text(p)
         lines.append(f"  {p.name} (default {p.default!r}){extra}")
         lines.append(f"      {p.description}")
     return "\n".join(lines)

@@ -373,7 +373,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.episodes <= 0:
         ap.error(f"--episodes must be positive, got {args.episodes}")
-    from .train_command import parse_overrides
+    from .cliargs import parse_overrides
     try:
         overrides = parse_overrides(args.set)
     except ValueError as exc:

@@ -688,7 +688,7 @@ def training_curve(entry, ctx):
     from mirrorbot_teacher.sequencer import demonstrations
     from .evaluate import evaluate_performance, evaluate_recognition
     from .models import WORDS, _StudentBase, encode_demos, make_model
-    from .train_command import DATA_SEED_OFFSET
+    from .training import DATA_SEED_OFFSET
     m0 = entry.model
     params = {k: v for k, v in m0.params.items()}
     n = int(ctx.curve_steps) if ctx.curve_steps else min(int(m0.total_steps), CURVE_MAX_STEPS)

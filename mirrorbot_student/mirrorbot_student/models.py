@@ -330,6 +330,19 @@ class _StudentBase:
         self._train_block(z[None, :], np.array([bool(motor_changed)]))
         return self
 
+    def learn_block(self, Z, motor_changed):
+        """Learn the encoded steps ``Z (T, 180)`` in order, ``motor_changed (T,)`` bool.
+
+        Eqs. (1)-(2) per step, as ``T`` ``partial_fit`` calls; the model is initialised on
+        first use, and a first block of at least as many steps as hidden units initialises
+        the units from its steps where ``init_from_data`` is on.  This is the learning of
+        :class:`mirrorbot_student.online.StreamLearner`, online and offline.
+        """
+        Z, changed = self._encoded((Z, motor_changed), None)
+        self._ensure_init()
+        self._fit_encoded(Z, changed, None, max(1, len(Z)))
+        return self
+
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """Learn from a whole demonstration dataset (one pass, in order).
 
@@ -395,7 +408,10 @@ class _StudentBase:
         return {"model": self.MODEL, "code_version": CODE_VERSION, "params": self.get_params(),
                 "input_layout": INPUT_LAYOUT, "n_steps_seen": int(self.n_steps_seen_),
                 "rng_state": self.rng_.bit_generator.state,
-                "shapes": {k: list(getattr(self, k).shape) for k in self.ARRAYS}}
+                "shapes": {k: list(getattr(self, k).shape) for k in self.ARRAYS},
+                # how it was trained (stream, blocks, what a config option became): a dict
+                # the trainers fill in, saved as is
+                "training": dict(getattr(self, "training_", {}))}
 
     def save(self, path):
         """Write weights + hyperparameters to ``path`` (.npz) atomically."""
@@ -974,6 +990,7 @@ def load_model(path):
                              f"hyperparameters need {expected}")
         setattr(obj, k, np.ascontiguousarray(data[k], dtype=np.float32))
     obj.n_steps_seen_ = int(meta["n_steps_seen"])
+    obj.training_ = dict(meta.get("training", {}))
     try:
         obj.rng_.bit_generator.state = meta["rng_state"]
     except Exception:

@@ -1,0 +1,343 @@
+"""The student node's logic, without ROS: pairing, online learning, episode answers, performing.
+
+The student node (:mod:`mirrorbot_ros.student_node`) only turns messages into calls
+of these classes and their answers back into messages; everything that decides
+something lives here and is tested without DDS.
+
+:class:`StreamLearner` is also the offline trainer's learner (``mirrorbot train``,
+from the loop or from a bag), so a student that learned online from the live loop
+and one trained offline on a recording of the same steps with the same seed end
+with bit-identical weights: the same steps reach ``model.learn_block`` in the same
+blocks.
+"""
+from __future__ import annotations
+
+from collections import Counter, OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from mirrorbot_sim.arena import step_events
+from mirrorbot_teacher.behaviours import EpisodeTracker
+
+from .codes import INPUT_SIZE, decode_word, encode, language_code, vision_code_world
+
+#: Steps per learned block.  Block boundaries are multiples of this count of steps learned,
+#: online and offline alike (a boundary decides when the rates, the sleep centres and the HM
+#: area's sparseness are refreshed, so both paths must cut the stream in the same places).
+BLOCK = 1000
+#: For a model that initialises its units from data (``init_from_data``) the first block is
+#: this long, so there are more steps than units to draw them from.
+INIT_BLOCK = 5000
+
+
+def training_length(model):
+    """Steps after which ``model`` has learned all it will (HM + SOM steps for hierarchical)."""
+    som = getattr(model, "_som_total", None)
+    return int(model.total_steps) + (int(som()) if callable(som) else 0)
+
+
+class StreamLearner:
+    """Feeds a model a stream of demonstration steps in fixed blocks (online and offline).
+
+    Parameters
+    ----------
+    model : a student model (``mirrorbot_student.models``)
+        New or loaded; its ``n_steps_seen_`` (if any) is where the stream resumes.
+    block : int
+        Steps per learned block after the first (see :data:`BLOCK`).
+    init_block : int or None
+        Length of the very first block; default :data:`INIT_BLOCK` for a model with
+        ``init_from_data``, else ``block``.
+
+    Attributes
+    ----------
+    learned : int
+        Steps the model has learned (buffered steps not counted).
+    total : int
+        Steps after which learning ends (:func:`training_length`).
+    """
+
+    def __init__(self, model, block=BLOCK, init_block=None):
+        if init_block is None:
+            data_init = getattr(model, "params", {}).get("init_from_data")
+            init_block = max(int(block), INIT_BLOCK) if data_init else block
+        if int(block) < 1 or int(init_block) < 1:
+            raise ValueError(f"block and init_block must be >= 1, got {block}, {init_block}")
+        self.model = model
+        self.block, self.init_block = int(block), int(init_block)
+        self.total = training_length(model)
+        self.learned = int(getattr(model, "n_steps_seen_", 0))
+        self._Z = np.empty((max(self.block, self.init_block), INPUT_SIZE), np.float32)
+        self._changed = np.zeros(len(self._Z), bool)
+        self._n = 0
+        self._prev_action = None
+        info = dict(getattr(model, "training_", {}), block=self.block, init_block=self.init_block)
+        if getattr(model, "params", {}).get("init_from_data"):
+            info["init_from_data"] = f"units drawn from the stream's first {self.init_block} steps"
+        model.training_ = info
+
+    @property
+    def complete(self):
+        """All :attr:`total` steps are learned."""
+        return self.learned >= self.total
+
+    @property
+    def pending(self):
+        """Steps buffered but not learned yet."""
+        return self._n
+
+    def _boundary(self):
+        """The step count at which the current block ends."""
+        if self.learned < self.init_block:
+            end = self.init_block
+        else:
+            end = (self.learned - self.init_block) // self.block * self.block \
+                + self.init_block + self.block
+        return min(end, self.total)
+
+    def add(self, pose, action, word):
+        """Take one demonstration step (world pose, action 0..3, word); True if a block was learned.
+
+        Steps past :attr:`total` are ignored.  The motor-change flag (5x wake rate) compares
+        with the previous step of the stream, as ``sequencer.demonstrations`` does.
+        """
+        if self.learned + self._n >= self.total:
+            return False
+        self._Z[self._n] = encode(pose, int(action), word)
+        self._changed[self._n] = self._prev_action is not None and action != self._prev_action
+        self._prev_action = action
+        self._n += 1
+        if self.learned + self._n >= self._boundary():
+            self.flush()
+            return True
+        return False
+
+    def add_encoded(self, Z, motor_changed, progress=None):
+        """Learn an already encoded stream ``Z (n, 180)``, ``motor_changed (n,)`` (offline path)."""
+        Z = np.asarray(Z, np.float32)
+        changed = np.asarray(motor_changed, bool)
+        i = 0
+        while i < len(Z) and not self.complete:
+            k = min(len(Z) - i, self._boundary() - self.learned - self._n)
+            self._Z[self._n:self._n + k] = Z[i:i + k]
+            self._changed[self._n:self._n + k] = changed[i:i + k]
+            self._n += k
+            i += k
+            if self.learned + self._n >= self._boundary():
+                self.flush()
+                if progress is not None:
+                    progress(self.learned)
+        return self
+
+    def flush(self):
+        """Learn the buffered steps now (a block boundary, or shutdown / a mode change)."""
+        if not self._n:
+            return
+        n, self._n = self._n, 0
+        self.model.learn_block(self._Z[:n].copy(), self._changed[:n].copy())
+        self.learned = int(self.model.n_steps_seen_)
+
+
+@dataclass(frozen=True)
+class PairedStep:
+    """One teacher step: the pose, the command that answered it and (if known) the word."""
+
+    stamp: int
+    pose: tuple
+    action: int | None
+    word: str | None
+
+
+class StampPairer:
+    """Pairs ``/teacher/pose``, ``/teacher/cmd_vel`` and ``/teacher/behaviour`` by equal stamp.
+
+    Parameters
+    ----------
+    buffer : int
+        Unmatched entries kept per part; the oldest are dropped beyond it.
+
+    Attributes
+    ----------
+    dropped : collections.Counter
+        Entries dropped, by cause: ``overflow`` (buffer full), ``stale`` (older than a
+        completed step: stamps grow within a run, so they can never pair).
+    """
+
+    PARTS = ("pose", "cmd", "word")
+
+    def __init__(self, buffer=1000):
+        if int(buffer) < 1:
+            raise ValueError(f"buffer must be >= 1, got {buffer}")
+        self.buffer = int(buffer)
+        self.tables = {part: OrderedDict() for part in self.PARTS}
+        self.dropped = Counter()
+
+    def put(self, part, stamp, value, need_word):
+        """Add one part of the step at ``stamp``; return the completed :class:`PairedStep` or None.
+
+        ``need_word``: wait for the word before completing (learning needs it).
+        """
+        table = self.tables[part]
+        table[stamp] = value
+        while len(table) > self.buffer:
+            table.popitem(last=False)
+            self.dropped["overflow"] += 1
+        return self._complete(stamp, need_word)
+
+    def _complete(self, stamp, need_word):
+        t = self.tables
+        if stamp not in t["pose"] or stamp not in t["cmd"]:
+            return None
+        if need_word and stamp not in t["word"]:
+            return None
+        step = PairedStep(stamp, t["pose"].pop(stamp), t["cmd"].pop(stamp),
+                          t["word"].pop(stamp, None))
+        for table in t.values():
+            while table and next(iter(table)) < stamp:
+                table.popitem(last=False)
+                self.dropped["stale"] += 1
+        return step
+
+
+class EpisodeAnswers:
+    """One recognised word per teacher episode, from the steps' language activations.
+
+    The teacher numbers its episodes in the marker's id (0 = unnumbered, as in a
+    generated bag).  Numbered: an episode's answer is given when the stamped stream
+    moves on to the next episode (exact, however far the student lags behind);
+    episodes without a recognised step get an empty answer, so there is one answer per
+    teacher episode, in order.  Unnumbered: the answer is given at ``behaviour_done``.
+    The answer is the word nearest the language activation averaged over the episode's
+    steps (as ``mirrorbot evaluate`` scores episodes).
+    """
+
+    def __init__(self, buffer=1000):
+        self.buffer = int(buffer)
+        self.numbered = None          # markers carry ids? (None = no marker seen yet)
+        self.episode_of = OrderedDict()
+        self.current = None
+        self._sum, self._n = None, 0
+
+    def marker(self, stamp, episode):
+        """A teacher marker: the step at ``stamp`` belongs to ``episode`` (0 = unnumbered)."""
+        if self.numbered is None:
+            self.numbered = bool(episode)
+        if episode:
+            self.episode_of[stamp] = int(episode)
+            while len(self.episode_of) > 2 * self.buffer:
+                self.episode_of.popitem(last=False)
+
+    def step(self, stamp, activation):
+        """A recognised step's language activation (80,); returns the answers now due."""
+        answers = []
+        episode = self.episode_of.pop(stamp, 0)
+        if episode and episode != self.current:
+            if self.current is not None:
+                answers.append(self._answer())
+            else:  # steps before the first numbered marker: of unknown episodes
+                self._sum, self._n = None, 0
+            answers += [""] * max(0, episode - (self.current or 0) - 1)
+            self.current = episode
+        self._sum = activation.copy() if self._sum is None else self._sum + activation
+        self._n += 1
+        return answers
+
+    def done(self):
+        """The teacher reported an episode's end: the answers now due (unnumbered only)."""
+        return [self._answer()] if self.numbered is False else []
+
+    def _answer(self):
+        if not self._n:
+            return ""
+        word, _conf = decode_word(self._sum / self._n)
+        self._sum, self._n = None, 0
+        return str(word)
+
+
+class PerformLoop:
+    """Drives the student's own robot through one instructed behaviour at a time.
+
+    Every pose of the student's robot gets an answer (an action, or None = stop), so a
+    lock-step sim is never left waiting.  A behaviour ends by the teacher's own criteria
+    (:class:`~mirrorbot_teacher.behaviours.EpisodeTracker`), by a new instruction, or
+    by :meth:`stop`; each end gives a result dict (word, success, steps, collisions,
+    end_reason).
+
+    Parameters
+    ----------
+    model : a fitted student model
+    cap : int or None
+        Step cap of a behaviour (None = the behaviour's ``STEP_CAP``).
+    """
+
+    def __init__(self, model, cap=None):
+        self.model, self.cap = model, cap
+        self.task = None          # (word, EpisodeTracker, ActionMemory)
+        self.waiting = None       # instructed word waiting for the first pose
+        self.pose = None          # newest pose of the robot
+        self.last = None          # (stamp, pose, action) of the last answer
+        self._acted = False       # self.last is an action of the running task
+
+    def instruct(self, word, words):
+        """Perform ``word`` next; returns the results of what it interrupted.
+
+        Raises ``ValueError`` (the robot is stopped first) for a word outside ``words`` or
+        without a phoneme code, or if the model is untrained.
+        """
+        results = []
+        try:
+            if word not in words:
+                raise ValueError(f"unknown word {word!r}: this student knows {list(words)}")
+            language_code(word)
+            if not hasattr(self.model, "n_steps_seen_"):
+                raise ValueError("the model is untrained (set weights or train first)")
+        except ValueError:
+            results += self.stop("bad instruction")
+            self.waiting = None
+            raise
+        results += self.stop(f"new instruction {word!r}")
+        if self.pose is not None:
+            results += self._start(word, self.pose)
+        else:
+            self.waiting = word
+        return results
+
+    def stop(self, why):
+        """End the running behaviour (if any); returns its result as a one-element list."""
+        if self.task is None:
+            return []
+        word, tracker, _ = self.task
+        self.task = None
+        return [{"word": word, "success": bool(tracker.success), "steps": tracker.steps,
+                 "collisions": tracker.collisions, "end_reason": tracker.end_reason or why}]
+
+    def _start(self, word, pose):
+        self.waiting = None
+        self.task = (word, EpisodeTracker(word, pose, cap=self.cap), self.model.new_memory())
+        self._acted = False
+        return self.stop("goal met at the start") if self.task[1].done else []
+
+    def on_pose(self, stamp, pose):
+        """The robot's pose at ``stamp``; returns ``(action or None, results)``.
+
+        A pose re-published with the stamp already answered (the answer was lost) gets the
+        same answer again.
+        """
+        if self.last is not None and stamp == self.last[0]:
+            return self.last[2], []
+        results = []
+        self.pose = pose
+        if self.task is not None and self._acted:
+            prev_pose, prev_action = self.last[1], self.last[2]
+            if self.task[1].update(pose, step_events(prev_pose, prev_action, pose)):
+                results += self.stop("done")
+        if self.task is None and self.waiting is not None:
+            results += self._start(self.waiting, pose)
+        action = None
+        if self.task is not None:
+            vision = np.asarray(vision_code_world(pose), np.float32)
+            action = int(self.model.act(vision, self.task[0], self.task[2]))
+            self._acted = True
+        self.last = (stamp, pose, action)
+        return action, results
