@@ -147,3 +147,15 @@ def test_sigterm_and_stale_cleanup(tmp_path):
     assert netns.list_namespaces(lab_id)                    # nobody tidied up ...
     removed = netns.cleanup_stale()
     assert f"{lab_id}-h0" in removed and _gone(lab_id)      # ... until the stale cleanup
+
+
+@pytest.mark.ros
+def test_discovery_server_does_not_separate_domains(tmp_path):
+    """Observed with Fast DDS 2.14: clients of one discovery server match across ROS_DOMAIN_IDs
+    (simple discovery keeps domains apart by port). One server per group, or a distinct port."""
+    with netns.Lab(2, "server", log_dir=tmp_path / "ros_log") as lab:
+        other = str(lab.domain_id % 100 + 1)
+        lab.popen(0, [sys.executable, NODES, "talker"], stdout=subprocess.DEVNULL)
+        r = lab.run(1, [sys.executable, NODES, "listener", "--count", "3", "--timeout", "20"],
+                    env={"ROS_DOMAIN_ID": other}, timeout=28)
+        assert r.returncode == 0 and "GOT hello" in r.stdout, (r.stdout, r.stderr[-2000:])
