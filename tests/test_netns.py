@@ -159,3 +159,19 @@ def test_discovery_server_does_not_separate_domains(tmp_path):
         r = lab.run(1, [sys.executable, NODES, "listener", "--count", "3", "--timeout", "20"],
                     env={"ROS_DOMAIN_ID": other}, timeout=28)
         assert r.returncode == 0 and "GOT hello" in r.stdout, (r.stdout, r.stderr[-2000:])
+
+
+@pytest.mark.ros
+def test_localhost_range_stays_home_unless_static_peers(tmp_path):
+    """ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (what the rest of the suite uses) does not reach
+    another host; with ROS_STATIC_PEERS=<the other host's ip> on both sides it does."""
+    with netns.Lab(2, "simple", log_dir=tmp_path / "ros_log") as lab:
+        a, b = lab.hosts
+        listen = [sys.executable, NODES, "listener", "--count", "3"]
+        for peers, expect in ((False, 1), (True, 0)):
+            ea = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **({"ROS_STATIC_PEERS": b.ip} if peers else {})}
+            eb = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **({"ROS_STATIC_PEERS": a.ip} if peers else {})}
+            talker = lab.popen(a, [sys.executable, NODES, "talker"], env=ea, stdout=subprocess.DEVNULL)
+            r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=25)
+            netns._stop(talker)
+            assert r.returncode == expect, (peers, r.stdout[-1000:], r.stderr[-2000:])
