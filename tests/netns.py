@@ -525,8 +525,8 @@ def main(argv=None) -> int:
     with Lab(a.n_hosts, "server" if a.server else "simple", domain_id=a.domain) as lab:
         print(lab.describe(), flush=True)
         env = lab.env()
-        print("env: " + " ".join(f"{k}={env[k]}" for k in sorted(env) if k.startswith(("ROS_", "FASTDDS_", "RMW_"))),
-              flush=True)
+        ros = sorted(k for k in env if k.startswith(("ROS_", "FASTDDS_", "RMW_")))
+        print("env: " + " ".join(f"{k}={env[k]}" for k in ros), flush=True)
         print("Ctrl-C to tear down", flush=True)
         try:
             while True:

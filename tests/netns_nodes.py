@@ -40,7 +40,12 @@ def talker(a):
 def listener(a):
     node = Node("mb_listener")
     got = []
-    node.create_subscription(String, a.topic, lambda m: (got.append(m.data), print("GOT", m.data, flush=True)), 10)
+
+    def heard(msg):
+        got.append(msg.data)
+        print("GOT", msg.data, flush=True)
+
+    node.create_subscription(String, a.topic, heard, 10)
     deadline = time.monotonic() + a.timeout
     while len(got) < a.count and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)

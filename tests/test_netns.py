@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -169,8 +168,9 @@ def test_localhost_range_stays_home_unless_static_peers(tmp_path):
         a, b = lab.hosts
         listen = [sys.executable, NODES, "listener", "--count", "3"]
         for peers, expect in ((False, 1), (True, 0)):
-            ea = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **({"ROS_STATIC_PEERS": b.ip} if peers else {})}
-            eb = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **({"ROS_STATIC_PEERS": a.ip} if peers else {})}
+            ea, eb = ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"} for _ in range(2))
+            if peers:
+                ea["ROS_STATIC_PEERS"], eb["ROS_STATIC_PEERS"] = b.ip, a.ip
             talker = lab.popen(a, [sys.executable, NODES, "talker"], env=ea, stdout=subprocess.DEVNULL)
             r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=25)
             netns._stop(talker)
