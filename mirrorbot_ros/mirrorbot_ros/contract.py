@@ -24,9 +24,11 @@ class QosSpec:
 
 #: The named profiles.  Why each is what it is:
 QOS = {q.name: q for q in (
-    QosSpec("step", "reliable", "volatile", 100,
-            "every step matters for training: no silent loss, no old steps for a late "
-            "joiner, a lock-step burst is buffered"),
+    QosSpec("step", "reliable", "volatile", 1000,
+            "every step matters for training: no silent loss (a reliable writer overwrites "
+            "what a slow reader has not acknowledged once its history is full, so the history "
+            "holds a second of lock-step steps for a recorder that falls behind), no old "
+            "steps for a late joiner"),
     QosSpec("latched", "reliable", "transient_local", 1,
             "state a late joiner must see at once; only the newest counts"),
     QosSpec("event", "reliable", "volatile", 10,

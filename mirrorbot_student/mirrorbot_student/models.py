@@ -104,7 +104,7 @@ def encode_demos(demos, n_steps=None):
     Z : ndarray float32, shape (n, 180)
     motor_changed : ndarray bool, shape (n,)
     """
-    from .codes import motor_code
+    from .codes import encode
     for key in ("pose", "action", "word"):
         if key not in demos:
             raise ValueError(f"demonstrations lack the {key!r} array (got keys {sorted(demos)})")
@@ -119,13 +119,7 @@ def encode_demos(demos, n_steps=None):
         changed = np.asarray(demos["motor_changed"], dtype=bool)[:n]
     else:
         changed = np.r_[False, action[1:] != action[:-1]]
-    Z = np.zeros((n, INPUT_SIZE), dtype=np.float32)
-    Z[:, V] = vision_batch(pose)
-    mcodes = np.stack([motor_code(a) for a in range(MOTOR_SIZE)]).astype(np.float32)
-    Z[:, M] = mcodes[action.astype(int)]
-    lcodes = word_codes()
-    idx = np.array([WORDS.index(str(w)) for w in word]) if n else np.zeros(0, int)
-    Z[:, L] = lcodes[idx]
+    Z = encode(pose, action.astype(int), word) if n else np.zeros((0, INPUT_SIZE), np.float32)
     return Z, changed
 
 

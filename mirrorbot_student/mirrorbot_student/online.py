@@ -68,8 +68,12 @@ class StreamLearner:
         self.block, self.init_block = int(block), int(init_block)
         self.total = training_length(model)
         self.learned = int(getattr(model, "n_steps_seen_", 0))
-        self._Z = np.empty((max(self.block, self.init_block), INPUT_SIZE), np.float32)
-        self._changed = np.zeros(len(self._Z), bool)
+        size = max(self.block, self.init_block)
+        self._Z = np.empty((size, INPUT_SIZE), np.float32)
+        self._changed = np.zeros(size, bool)
+        # steps taken one by one are kept raw and encoded a block at a time, by the batch
+        # encoder the offline path uses (its float rounding differs from the one-pose path)
+        self._raw = []
         self._n = 0
         self._prev_action = None
         info = dict(getattr(model, "training_", {}), block=self.block, init_block=self.init_block)
@@ -104,7 +108,7 @@ class StreamLearner:
         """
         if self.learned + self._n >= self.total:
             return False
-        self._Z[self._n] = encode(pose, int(action), word)
+        self._raw.append((self._n, pose, int(action), word))
         self._changed[self._n] = self._prev_action is not None and action != self._prev_action
         self._prev_action = action
         self._n += 1
@@ -134,6 +138,12 @@ class StreamLearner:
         """Learn the buffered steps now (a block boundary, or shutdown / a mode change)."""
         if not self._n:
             return
+        if self._raw:
+            rows = [r[0] for r in self._raw]
+            self._Z[rows] = encode(np.array([r[1] for r in self._raw], np.float64),
+                                   np.array([r[2] for r in self._raw]),
+                                   np.array([r[3] for r in self._raw]))
+            self._raw = []
         n, self._n = self._n, 0
         self.model.learn_block(self._Z[:n].copy(), self._changed[:n].copy())
         self.learned = int(self.model.n_steps_seen_)
@@ -161,7 +171,10 @@ class StampPairer:
     ----------
     dropped : collections.Counter
         Entries dropped, by cause: ``overflow`` (buffer full), ``stale`` (older than a
-        completed step: stamps grow within a run, so they can never pair).
+        completed step: stamps grow within a run, so they can never pair), ``repeated``
+        (a part of a step already completed: a pose the sim re-published because an answer
+        was late, and the teacher's second answer to it; learning it twice would count
+        the step twice, which a recording, keyed by stamp, does not).
     """
 
     PARTS = ("pose", "cmd", "word")
@@ -172,12 +185,16 @@ class StampPairer:
         self.buffer = int(buffer)
         self.tables = {part: OrderedDict() for part in self.PARTS}
         self.dropped = Counter()
+        self.last = None          # stamp of the newest completed step
 
     def put(self, part, stamp, value, need_word):
         """Add one part of the step at ``stamp``; return the completed :class:`PairedStep` or None.
 
         ``need_word``: wait for the word before completing (learning needs it).
         """
+        if self.last is not None and stamp <= self.last:
+            self.dropped["repeated" if stamp == self.last else "stale"] += 1
+            return None
         table = self.tables[part]
         table[stamp] = value
         while len(table) > self.buffer:
@@ -193,6 +210,7 @@ class StampPairer:
             return None
         step = PairedStep(stamp, t["pose"].pop(stamp), t["cmd"].pop(stamp),
                           t["word"].pop(stamp, None))
+        self.last = stamp
         for table in t.values():
             while table and next(iter(table)) < stamp:
                 table.popitem(last=False)

@@ -106,7 +106,9 @@ def fit_model(model, demos, steps, bag, progress=True, block=None):
         # the HM area alone learns 'pick' steps only (offline only; see docs/ros.md)
         model.fit(demos, n_steps=n_total, progress=bar.update if bar else None)
     else:
-        Z, changed = encode_demos(demos, n_total)
+        # the stream as far as the model learns (a recording of a live run holds the SOM
+        # phase's steps after the HM phase's); read again from its start if it is shorter
+        Z, changed = encode_demos(demos, min(len(demos["pose"]), training_length(model)))
         done = {"n": 0}
 
         def tick(learned):

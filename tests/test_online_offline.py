@@ -1,0 +1,99 @@
+"""Online learning through the live topics equals offline learning on a recording of it.
+
+Over real DDS, separate processes: the lock-step loop runs while `mirrorbot record` records
+the teacher's topics and a student learns online; a second student is trained offline
+(`mirrorbot train --bag`) on that recording with the same seed and block, and both weight
+files must hold identical arrays, bit for bit.
+"""
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def system(ros_env, tmp_path):
+    from mirrorbot_ros.processes import NodeProcesses
+
+    env = dict(ros_env)
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
+    s = NodeProcesses(env, tmp_path, cwd=tmp_path)
+    yield s
+    s.stop_all()
+
+
+def _spawn(cmd, env, log):
+    with open(log, "w") as f:
+        return subprocess.Popen(cmd, env=env, cwd=log.parent, start_new_session=True, stdout=f,
+                                stderr=subprocess.STDOUT)
+
+
+def _wait_text(log, text, proc, timeout):
+    end = time.monotonic() + timeout
+    while text not in log.read_text(errors="replace"):
+        assert proc.poll() is None and time.monotonic() < end, log.read_text()
+        time.sleep(0.2)
+
+
+def _wait_exit(system, name, timeout):
+    end = time.monotonic() + timeout
+    while system.procs[name].poll() is None:
+        assert time.monotonic() < end, system.report()
+        time.sleep(0.2)
+    return system.procs[name].returncode
+
+
+@pytest.mark.parametrize("model,config,total,extra", [
+    ("single", "best", 6000, {}),                       # data init from the first 5000 steps
+    ("hierarchical", "best", 1500, {"som_steps": 1500}),  # HM phase, then the SOM phase live
+])
+def test_online_student_equals_offline_student_on_the_recording(system, tmp_path, model, config,
+                                                                total, extra):
+    from mirrorbot_ros.processes import CLI
+    from mirrorbot_student.models import load_model
+
+    online, offline, bag = tmp_path / "online.npz", tmp_path / "offline.npz", tmp_path / "bag"
+    block = 500
+    recorder = _spawn([*CLI, "record", "--out", str(bag), "--wait", "0"], system.env,
+                      tmp_path / "record.log")
+    try:
+        system.start("student", mode="train", model=model, config=config, total_steps=total,
+                     seed=3, block=block, out=str(online), save_every=0,
+                     exit_when_trained=True, publish_activations=False, **extra)
+        system.wait_log("student", "student ready", 120)
+        _wait_text(tmp_path / "record.log", "recording /teacher/behaviour ", recorder, 60)
+        system.start("sim", lockstep=True, seed=4, log_every=0.0)
+        system.start("teacher")
+        # The teacher demonstrates once it is told a word: by then the sim's and the
+        # teacher's writers have discovered the recorder and the student, so both get every
+        # step from the first (a volatile reader matched late misses what came before).
+        system.wait_log("teacher", "teacher ready", 60)
+        time.sleep(2.0)
+        system.start("language", seed=4)
+        assert _wait_exit(system, "student", 240) == 0
+        assert "training complete" in system.log("student")
+    finally:
+        if recorder.poll() is None:
+            os.killpg(recorder.pid, signal.SIGINT)
+        recorder.wait(60)
+        system.stop_all()
+    assert recorder.returncode == 0, (tmp_path / "record.log").read_text()
+    res = system.run("train", "--model", model, "--config", config, "--bag", str(bag),
+                     "--steps", str(total), "--seed", "3", "--block", str(block), "--no-progress",
+                     "--out", str(offline), *sum((["--set", f"{k}={v}"] for k, v in extra.items()),
+                                                 []), timeout=300)
+    assert res.returncode == 0, res.stderr
+    a, b = load_model(online), load_model(offline)
+    assert a.n_steps_seen_ == b.n_steps_seen_ == total + extra.get("som_steps", 0)
+    for name in a.ARRAYS:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.params["recovery"] == b.params["recovery"] == 0.0   # neither had recovery demos
+    assert a.training_["block"] == b.training_["block"] == block
