@@ -1,0 +1,162 @@
+"""Bit-identity of the student models across refactors.
+
+Each scenario trains a model for a few thousand steps with a fixed seed (reference kernels,
+plain NumPy) and hashes the learned arrays, ``n_steps_seen_`` and the generator state.  The
+expected hashes were recorded from the code *before* the estimator refactor of issue 11
+(commit ec0bf54); any change to the learning arithmetic, to the order of the random draws
+or to the schedules changes them.  They are specific to this machine's NumPy/BLAS build:
+on another platform re-record them from a known-good commit with
+
+    MIRRORBOT_RECORD_CHECKSUMS=1 python -m pytest tests/test_models_identity.py -s
+
+The shipped weight files (bags/weights/*.npz, written by the old code) must load and
+give the same answers as they did: their outputs on fixed inputs are hashed too.
+"""
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mirrorbot_student import models as Mo
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORD = os.environ.get("MIRRORBOT_RECORD_CHECKSUMS") == "1"
+
+
+@pytest.fixture(scope="module")
+def demos():
+    from mirrorbot_teacher.sequencer import demonstrations
+    d = demonstrations(4000, seed=11)
+    Z, ch = Mo.encode_demos(d)
+    return d, Z, ch
+
+
+def _learn_blocks(m, Z, ch, block):
+    for s in range(0, len(Z), block):
+        if hasattr(m, "learn_block"):
+            m.learn_block(Z[s:s + block], ch[s:s + block])
+        else:                                      # the code before issue 11
+            m._ensure_init()
+            m._train_block(Z[s:s + block], ch[s:s + block])
+    return m
+
+
+def _partial(m, Z, ch):
+    for z, c in zip(Z, ch):
+        m.partial_fit(z[:96], z[96:100], z[100:], bool(c))
+    return m
+
+
+SMALL = dict(grid_shape=(6, 8))
+SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5))
+
+#: name -> (class, constructor kwargs, how to train)
+SCENARIOS = {
+    "single-paper-fit": (Mo.SingleLayerStudent, dict(config="paper", total_steps=3000), "fit"),
+    "single-best-fit": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "fit"),
+    "hier-paper-fit": (Mo.HierarchicalStudent, dict(config="paper", total_steps=1500), "fit"),
+    "hier-best-fit": (Mo.HierarchicalStudent, dict(config="best", total_steps=1500), "fit"),
+    "hmpick-paper-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=1200), "fit-dict"),
+    "hmpick-best-fit": (Mo.HMAreaStudent, dict(config="best", total_steps=1200), "fit-dict"),
+    "single-best-blocks": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "blocks"),
+    "hier-best-blocks": (Mo.HierarchicalStudent, dict(config="best", total_steps=1500), "blocks"),
+    "hmpick-best-blocks": (Mo.HMAreaStudent, dict(config="best", total_steps=3000), "blocks"),
+    "single-small-partial": (Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL),
+                             "partial"),
+    "hier-small-partial": (Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H),
+                           "partial"),
+    "single-variants-fit": (Mo.SingleLayerStudent,
+                            dict(config="best", total_steps=2000, sigma_wake_start=2.0,
+                                 eq2_sign="printed", **SMALL), "fit"),
+    "hm-outside-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=2000, decay_mode="outside",
+                                              bu_norm=1.0, grid_shape=(8, 8)), "fit"),
+    "hier-short-fit": (Mo.HierarchicalStudent, dict(config="best", total_steps=3500, som_steps=None,
+                                                    **SMALL_H), "fit"),
+}
+
+EXPECTED = {
+    'hier-best-blocks': '0a02a00aaa7df4c5481a75b6',
+    'hier-best-fit': 'c15988fa0001274bdf2bdaec',
+    'hier-paper-fit': '4d026acbff5c55fa3bf25e1a',
+    'hier-short-fit': '49e7b8d7712be4afac3d5800',
+    'hier-small-partial': 'c926aae5a29ae251dc73a6d6',
+    'hm-outside-fit': 'eb7248c2e2d9f73cfce1fd0b',
+    'hmpick-best-blocks': '8fb02df39da1788eafb5034b',
+    'hmpick-best-fit': '9dc6afd647978c993a98f551',
+    'hmpick-paper-fit': 'd667f402a58d3050882d81db',
+    'single-best-blocks': '2b22b5eb0f314c393dcbdbc0',
+    'single-best-fit': '26de3e3b36e1e76b70101a67',
+    'single-paper-fit': '747bd8bac8fed43e9bb721e2',
+    'single-small-partial': '70fe9d63cb6bbb81beb5b1c1',
+    'single-variants-fit': '6565abf51312db43f4290d4e',
+}
+
+
+def _train(name, demos):
+    d, Z, ch = demos
+    cls, kw, how = SCENARIOS[name]
+    m = cls(seed=5, backend="reference", **kw)
+    if how == "fit":
+        m.fit((Z[:3000], ch[:3000]), chunk=1000)
+    elif how == "fit-dict":
+        m.fit(d, chunk=500)
+    elif how == "blocks":
+        _learn_blocks(m, Z[:3000], ch[:3000], 700)
+    else:
+        _partial(m, Z[:300], ch[:300])
+    return m
+
+
+def _digest(m):
+    h = hashlib.sha256()
+    for k in sorted(type(m).ARRAYS):
+        a = np.ascontiguousarray(getattr(m, k))
+        h.update(k.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+    h.update(str(int(m.n_steps_seen_)).encode())
+    h.update(json.dumps(m.rng_.bit_generator.state, sort_keys=True).encode())
+    return h.hexdigest()[:24]
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_training_is_bit_identical(name, demos):
+    got = _digest(_train(name, demos))
+    if RECORD:
+        print(f"    {name!r}: {got!r},")
+        return
+    assert got == EXPECTED[name], f"{name}: weights after training differ from the recorded ones"
+
+
+def _answers(m, Z):
+    """Hash of everything a loaded model answers on the inputs Z."""
+    h = hashlib.sha256()
+    v, mo, la = Z[:, :96], Z[:, 96:100], Z[:, 100:]
+    outs = [m.perform(v, la), m.hidden_activation(v, mo), m.hidden_activation(v, None, la)]
+    if m.MODEL != "hm-pick":
+        outs.append(m.recognise(v, mo))
+    if m.MODEL == "hierarchical":
+        outs.append(m.hidden_activation(v, mo, area="som"))
+    for o in outs:
+        h.update(np.ascontiguousarray(o, dtype=np.float32).tobytes())
+    h.update(str([m.act(v[i], "go", m.new_memory()) for i in range(20)]).encode())
+    h.update(str([m.recognise_word(v[i], mo[i]) for i in range(20)]).encode())
+    return h.hexdigest()[:24]
+
+
+EXPECTED_FILES = {
+    'single.npz': 'c2884f6f3164e765ebbb33cd',
+    'hierarchical.npz': '013452f37d984bf302e4dc20',
+}
+
+
+@pytest.mark.parametrize("fname", ["single.npz", "hierarchical.npz"])
+def test_shipped_weight_files_load_with_the_same_answers(fname, demos):
+    _, Z, _ = demos
+    m = Mo.load_model(ROOT / "bags" / "weights" / fname)
+    got = _answers(m, Z[:400])
+    if RECORD:
+        print(f"    {fname!r}: {got!r},")
+        return
+    assert got == EXPECTED_FILES[fname]
