@@ -65,10 +65,9 @@ def test_motor_change_boosts_wake_rate_only(monkeypatch):
         return np.zeros(len(Z), np.int64), np.zeros(len(Z), np.int64)
 
     m = SingleLayerStudent(backend="reference", total_steps=1000, **SMALL)
-    m._ensure_init()
-    monkeypatch.setattr(m._kernels, "train_single", fake)
+    monkeypatch.setattr(Mo._ref_kernels, "train_single", fake)
     Z, _ = synthetic(4)
-    m._train_block(Z, np.array([False, True, False, True]))
+    m.learn_block(Z, np.array([False, True, False, True]))
     np.testing.assert_allclose(seen["eta"], [0.001, 0.005, 0.001, 0.005], rtol=1e-6)
     np.testing.assert_allclose(seen["eps"], 0.01, rtol=1e-6)
 
@@ -256,3 +255,171 @@ def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):
         stats[config] = (r.max(axis=1).mean(), (r > 0.5).sum(axis=1).mean())
     assert stats["paper"][0] < 0.1 and stats["paper"][1] == 0          # nothing fires
     assert stats["best"][0] > 0.5 and 0 < stats["best"][1] < 50        # a few units fire
+
+
+# --------------------------------------------------------------------------- estimator API (issue 11)
+ALL = [(SingleLayerStudent, SMALL), (HierarchicalStudent, SMALL_H), (HMAreaStudent, dict(grid_shape=(6, 6)))]
+
+
+@pytest.mark.parametrize("cls", [SingleLayerStudent, HierarchicalStudent, HMAreaStudent])
+def test_init_lists_exactly_the_config_hyperparameters(cls):
+    import inspect
+    sig = inspect.signature(cls)
+    kw = [n for n, q in sig.parameters.items() if q.kind is q.KEYWORD_ONLY]
+    assert kw == list(cls.PAPER)                     # every PAPER name, in order, nothing else
+    assert all(sig.parameters[n].default is Mo.CONFIG_DEFAULT for n in kw)
+    assert [r.name for r in cls.CONSTRAINTS] == [*Mo.COMMON, *cls.PAPER]
+    assert set(cls.BEST) <= set(cls.PAPER)
+    for name in cls.PAPER:                           # the docstring documents every one
+        assert f"\n    {name} : " in cls.__doc__, name
+    best = cls(config="best")
+    assert best.get_params() == {**Mo.COMMON, "config": "best", **cls.PAPER, **cls.BEST}
+    assert cls(config="best", recovery=0.0).recovery == 0.0    # a keyword beats the config
+    copy = cls(**best.get_params())
+    assert copy.get_params() == best.get_params() and dict(copy.params) == dict(best.params)
+
+
+def test_values_checked_when_training_starts_with_one_line_errors():
+    m = SingleLayerStudent(eta=-1.0, **SMALL)       # sklearn style: __init__ only stores
+    Z, ch = synthetic(20)
+    with pytest.raises(ValueError) as e:
+        m.fit((Z, ch))
+    assert str(e.value) == ("SingleLayerStudent: eta=-1.0: expected a float > 0 "
+                            "(Wake (top-down) rate eta of Eq. (1).)")
+    with pytest.raises(ValueError, match=r"HierarchicalStudent: som_grid=\(4, 0\): expected 2 ints >= 1"):
+        HierarchicalStudent(som_grid=(4, 0)).learn_block(Z, ch)
+    with pytest.raises(ValueError, match="decay_mode='sideways'"):
+        HMAreaStudent(decay_mode="sideways").partial_fit(Z[0, :96], Z[0, 96:100], Z[0, 100:])
+    with pytest.raises(ValueError, match="total_steps=0"):
+        SingleLayerStudent(total_steps=0).learn_block(Z, ch)
+    m = SingleLayerStudent(**SMALL).fit((Z, ch))
+    with pytest.raises(ValueError, match="winner_rule='max'"):
+        m.set_params(winner_rule="max")
+    with pytest.raises(ValueError, match="cycle_escape=1: expected a bool"):
+        m.params["cycle_escape"] = 1                 # the live view validates too
+    with pytest.raises(ValueError, match="config only chooses"):
+        m.set_params(config="best")
+    with pytest.raises(ValueError, match="unknown hyperparameter 'sigma'"):
+        m.set_params(sigma=1.0)
+    assert m.set_params(winner_rule="reconstruction").params["winner_rule"] == "reconstruction"
+
+
+def test_learn_block_is_the_public_online_path():
+    Z, ch = synthetic(60)
+    a = SingleLayerStudent(seed=1, total_steps=60, backend="reference", **SMALL)
+    assert a.learn_block(Z[:25], ch[:25]) is a and a.n_steps_seen_ == 25      # initialises
+    a.learn_block(Z[25:], ch[25:])
+    b = SingleLayerStudent(seed=1, total_steps=60, backend="reference", **SMALL)
+    for z, c in zip(Z, ch):
+        b.partial_fit(z[:96], z[96:100], z[100:], c)
+    np.testing.assert_allclose(a.w_td_, b.w_td_, atol=1e-6)
+    np.testing.assert_allclose(a.w_bu_, b.w_bu_, atol=1e-6)
+    with pytest.raises(ValueError, match=r"Z must have shape \(T, 180\)"):
+        a.learn_block(Z[:, :100], ch)
+    with pytest.raises(ValueError, match=r"motor_changed must have shape \(60,\)"):
+        a.learn_block(Z, ch[:5])
+    bad = Z.copy()
+    bad[3, 7] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        a.learn_block(bad, ch)
+    h = HierarchicalStudent(seed=1, total_steps=40, backend="reference", **SMALL_H)
+    h.learn_block(Z, ch)                              # crosses from the HM into the SOM phase
+    assert h.n_steps_seen_ == 60 and h.n_training_steps == 80 and h.som_total_steps == 40
+
+
+def test_hierarchical_is_composed_of_an_hm_and_a_som_area():
+    Z, ch = synthetic(120)
+    h = HierarchicalStudent(seed=0, total_steps=60, backend="reference", **SMALL_H).fit((Z, ch))
+    assert not isinstance(h, HMAreaStudent)
+    assert isinstance(h.hm_area_, Mo.HMArea) and isinstance(h.som_area_, Mo.SOMArea)
+    assert h.w_bu_ is h.hm_area_.w_bu_ and h.w_som_ is h.som_area_.w_som_
+    assert h.w_bu_.shape == (36, 100) and h.w_td_.shape == (100, 36) and h.hm_n_.shape == (2,)
+    assert h.w_som_.shape == (16, 80 + 36)
+    p = HMAreaStudent(seed=0, total_steps=60, backend="reference", grid_shape=(6, 6)).fit((Z, ch))
+    assert type(p.hm_area_) is Mo.HMArea
+    h.set_params(som_mask_omitted=True)               # the areas read the owner's hyperparameters
+    assert h.som_area_.params["som_mask_omitted"] is True
+
+
+@pytest.mark.parametrize("cls,kw,cut", [
+    (SingleLayerStudent, dict(config="best", **SMALL), 3),
+    (HierarchicalStudent, dict(config="best", **SMALL_H), 2),      # saved in the HM phase
+    (HierarchicalStudent, dict(config="best", **SMALL_H), 5),      # saved in the SOM phase
+    (HierarchicalStudent, dict(config="paper", **SMALL_H), 2),
+    (HMAreaStudent, dict(config="best", grid_shape=(6, 6)), 1),    # adaptive n: not 'fresh' again
+])
+def test_saved_and_loaded_model_resumes_bit_identically(cls, kw, cut, tmp_path):
+    Z, ch = synthetic(500, seed=4)
+    blocks = [(Z[s:s + 70], ch[s:s + 70]) for s in range(0, len(Z), 70)]
+    straight = cls(seed=7, total_steps=300, backend="reference", **kw)
+    for b in blocks:
+        straight.learn_block(*b)
+    first = cls(seed=7, total_steps=300, backend="reference", **kw)
+    for b in blocks[:cut]:
+        first.learn_block(*b)
+    resumed = load_model(first.save(tmp_path / "w.npz"))
+    assert resumed.n_steps_seen_ == 70 * cut
+    for b in blocks[cut:]:
+        resumed.learn_block(*b)
+    for k in cls.ARRAYS:
+        np.testing.assert_array_equal(getattr(resumed, k), getattr(straight, k), err_msg=k)
+    assert resumed.n_steps_seen_ == straight.n_steps_seen_
+    assert resumed.rng_.bit_generator.state == straight.rng_.bit_generator.state
+    with np.load(tmp_path / "w.npz") as f:
+        assert json.loads(str(f["meta"]))["rng_state"]["bit_generator"] == "PCG64"
+
+
+def test_a_save_that_fails_midway_leaves_the_previous_file(tmp_path, monkeypatch):
+    import io
+    Z, ch = synthetic(120)
+    m = SingleLayerStudent(total_steps=200, **SMALL).fit((Z[:100], ch[:100]))
+    p = m.save(tmp_path / "w.npz")
+    before = open(p, "rb").read()
+    m.learn_block(Z[100:], ch[100:])
+    real = np.savez
+
+    def dies_halfway(f, **arrays):
+        buf = io.BytesIO()
+        real(buf, **arrays)
+        f.write(buf.getvalue()[: len(buf.getvalue()) // 2])
+        raise OSError("No space left on device")
+    monkeypatch.setattr(np, "savez", dies_halfway)
+    with pytest.raises(OSError, match="No space"):
+        m.save(p)
+    monkeypatch.setattr(np, "savez", real)
+    assert open(p, "rb").read() == before
+    assert os.listdir(tmp_path) == ["w.npz"]           # no temporary file left behind
+    assert load_model(p).n_steps_seen_ == 100
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(fd) or real_fsync(fd))
+    m.save(p)
+    assert len(synced) >= 2                            # the file, then its directory
+    assert load_model(p).n_steps_seen_ == 120
+
+
+def test_load_errors_are_one_plain_line(tmp_path):
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(np.random.default_rng(0).bytes(3000))
+    with pytest.raises(ValueError) as e:
+        load_model(junk)
+    assert str(e.value) == f"{junk}: not a MirrorBot weight file (not an .npz archive)"
+    Z, ch = synthetic(50)
+    p = SingleLayerStudent(total_steps=50, **SMALL).fit((Z, ch)).save(tmp_path / "w.npz")
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(open(p, "rb").read()[:5000])
+    with pytest.raises(ValueError, match=r"cut.npz: not a readable MirrorBot weight file \(truncated") as e:
+        load_model(cut)
+    obj = tmp_path / "obj.npz"
+    np.savez(obj, meta=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(ValueError) as e2:
+        load_model(obj)
+    assert "pickle" not in str(e2.value) and "\n" not in str(e2.value) and "\n" not in str(e.value)
+    with pytest.raises(FileNotFoundError):
+        load_model(tmp_path / "missing.npz")
+
+
+def test_docstring_examples():
+    import doctest
+    res = doctest.testmod(Mo, optionflags=doctest.ELLIPSIS)
+    assert res.failed == 0 and res.attempted >= 12

@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from .models import (CHOICES, LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS, check_choice,
+from .models import (LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M, L)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
@@ -349,12 +349,10 @@ def apply_inference_options(model, overrides):
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
         if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(v, bool):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
-        if k in CHOICES:
-            try:
-                check_choice(k, v)
-            except ValueError as exc:
-                raise ValueError(f"--set {exc}") from None
-        model.params[k] = v
+        try:
+            model.set_params(**{k: v})          # checked against models.RULES
+        except ValueError as exc:
+            raise ValueError(f"--set {exc}") from None
     return model
 
 

@@ -15,6 +15,21 @@ keyword.  Estimators follow scikit-learn conventions: ``__init__`` only stores
 hyperparameters, learned state ends in ``_``, one ``np.random.default_rng(seed)``
 per object.
 
+Estimator conventions (scikit-learn / MiniSom style):
+
+* ``__init__`` lists every hyperparameter as a keyword; each defaults to
+  :data:`CONFIG_DEFAULT`, i.e. the class's ``PAPER`` value, or its ``BEST`` value with
+  ``config="best"`` (the dicts are the only source of the values).  ``get_params()``
+  returns them all, ``set_params(**kw)`` changes them, ``model.params`` is a live view.
+* The values are checked against the declarative table :data:`RULES`
+  (``mirrorbot_sim.constraints``) when the model is initialised: on the first ``fit`` /
+  ``partial_fit`` / ``learn_block``, and by ``load_model`` and ``set_params``.
+* Learning: ``learn_block(Z, motor_changed)`` (online, any block length),
+  ``partial_fit`` (one step), ``fit`` (a dataset).  The hierarchical model is composed of
+  an :class:`HMArea` and a :class:`SOMArea` (Fig. 5b); 'hm-pick' uses the HMArea alone.
+* ``save`` writes everything training depends on (weights, step count, generator
+  state), atomically, so a saved and re-loaded model resumes bit-identically.
+
 The module imports no ROS.
 """
 from __future__ import annotations
@@ -24,8 +39,11 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import MutableMapping
 
 import numpy as np
+
+from mirrorbot_sim.constraints import Rule, check, rule_table
 
 from . import kernels as _ref_kernels
 
@@ -157,27 +175,168 @@ def decode_word(activation80):
     from .codes import decode_word as _dw
     return _dw(np.asarray(activation80, dtype=float))
 
+# --------------------------------------------------------------------------- hyperparameter rules
+#: Every hyperparameter of every model, declared once (see ``mirrorbot_sim.constraints``).
+#: A class's ``CONSTRAINTS`` are the rules of its own names.  They are checked when the
+#: model is initialised -- on the first ``fit`` / ``partial_fit`` / ``learn_block`` (the
+#: scikit-learn convention) -- and by ``load_model`` and ``set_params``; ``__init__`` checks
+#: only ``config`` and that every keyword is known.  The descriptions make the
+#: ``Parameters`` section of each model's docstring.
+RULES = rule_table((
+    Rule("config", str, choices=("paper", "best"),
+         description="Which default set the other hyperparameters take: PAPER (every printed "
+                     "rule and value) or PAPER updated by BEST (docs/models.md)."),
+    Rule("seed", int, low=0, allow_none=True, description="Seed of the model's own generator rng_."),
+    Rule("total_steps", int, low=1,
+         description="Training length the rate schedule refers to (the HM area's, hierarchical)."),
+    Rule("backend", str, choices=("auto", "reference", "fast"),
+         description="Kernels: NumPy reference or Numba fast ('auto': fast when available)."),
+    Rule("grid_shape", int, low=1, shape=2, description="Hidden (HM) area rows, cols (section 5.2)."),
+    Rule("eta", float, low=0, low_open=True, description="Wake (top-down) rate eta of Eq. (1)."),
+    Rule("eps", float, low=0, low_open=True, description="Sleep (bottom-up) rate epsilon of Eq. (2)."),
+    Rule("motor_boost", float, low=0, description="Factor of eta at a step where the teacher's "
+                                                  "motor unit changed (section 5.3)."),
+    Rule("anneal_fraction", float, low=0, high=1,
+         description="Both rates fall linearly to 0 over this last fraction of total_steps."),
+    Rule("sigma_wake", float, low=0, low_open=True,
+         description="Width (grid units) of the wake / sleep winner envelope r^c (not printed)."),
+    Rule("sigma_sleep", float, low=0, low_open=True,
+         description="Width of the Gaussian under which the sleep blob r^r is binary (not printed)."),
+    Rule("trunc", float, low=0, high=1, high_open=True,
+         description="Envelope window: r^c is set to 0 below it (docs/performance.md)."),
+    Rule("eq2_sign", str, choices=("corrected", "printed"),
+         description="'corrected': eps r~ (z^r - w); 'printed': Eq. (2) as printed, eps (w - z^r) r~."),
+    Rule("init_td", float, low=0, description="W^td starts uniform in [0, init_td)."),
+    Rule("init_bu", float, low=0, description="HM W^bu starts uniform in [0, init_bu)."),
+    Rule("modality_weights", float, low=0, low_open=True, shape=3,
+         description="Scale of (vision, motor, language) in z; read-outs are divided back."),
+    Rule("winner_rule", str, choices=("dot", "reconstruction"),
+         description="Test-time winner: largest W^bu z, or smallest reconstruction error on the "
+                     "present modalities."),
+    Rule("sigma_wake_start", float, low=0, low_open=True, allow_none=True,
+         description="Anneal the wake envelope from this width to sigma_wake (None: fixed)."),
+    Rule("recovery", float, low=0, high=1, high_open=True,
+         description="Probability of an injected random action per step in the training loop "
+                     "(recovery demonstrations; used by the trainer)."),
+    Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
+                                             "(fit only)."),
+    Rule("no_turn_reversal", bool, description="Controller: continue a turn rather than undo it."),
+    Rule("cycle_escape", bool, description="Controller: at a revisited state try an untried action."),
+    Rule("beta", float, low=0, low_open=True,
+         description="Slope beta of the HM transfer r^s = e^(beta r^l) / (e^(beta r^l) + n) (5.3)."),
+    Rule("n", float, low=0, low_open=True, description="Sparseness n of the HM transfer (5.3)."),
+    Rule("decay", float, low=0, description="HM weight decay added to Eqs. (1) and (2) (5.3)."),
+    Rule("decay_mode", str, choices=("inside", "outside"),
+         description="Decay inside the rate product, eta (... - decay w), or outside it."),
+    Rule("bu_norm", float, low=0, low_open=True, allow_none=True,
+         description="Rescale HM W^bu rows to this length every norm_every steps (None: off)."),
+    Rule("norm_every", int, low=1, description="Chunk length (steps) of bu_norm and target_activity."),
+    Rule("target_activity", float, low=0, high=1, low_open=True, high_open=True, allow_none=True,
+         description="Adapt the HM n per chunk so the mean activity is this (None: fixed n)."),
+    Rule("som_grid", int, low=1, shape=2, description="SOM area rows, cols (section 5.2)."),
+    Rule("som_alpha", float, low=0, high=1, low_open=True, description="SOM rate alpha (5.3)."),
+    Rule("som_sigma", float, low=0, low_open=True, shape=3,
+         description="SOM neighbourhood widths: start, end of the coarse phase, end of the fine "
+                     "phase (12 -> 0.1 -> 0.01, section 5.3)."),
+    Rule("som_coarse_fraction", float, low=0, high=1,
+         description="Fraction of the SOM steps spent on the coarse phase."),
+    Rule("som_trunc", float, low=0, high=1, high_open=True,
+         description="SOM neighbourhood window: T_kk' set to 0 below it."),
+    Rule("som_steps", int, low=1, allow_none=True,
+         description="SOM training steps, at most total_steps (None: total_steps)."),
+    Rule("som_init", float, low=0, description="W^som starts uniform in [0, som_init)."),
+    Rule("som_language_weight", float, low=0, low_open=True,
+         description="Scale of the language part of the SOM input."),
+    Rule("som_mask_omitted", bool,
+         description="The SOM winner ignores the omitted part instead of matching zeros."),
+))
 
-#: The string-valued hyperparameters and the values each may take.
-CHOICES = {"eq2_sign": ("corrected", "printed"), "winner_rule": ("dot", "reconstruction"),
-           "decay_mode": ("inside", "outside")}
+#: The hyperparameters every model has besides its PAPER ones, and their defaults.
+COMMON = {"config": "paper", "seed": 0, "total_steps": 500_000, "backend": "auto"}
 
 
-def check_choice(name, value):
-    """ValueError unless ``value`` is one of :data:`CHOICES` ``[name]``."""
-    allowed = CHOICES[name]
-    if value not in allowed:
-        raise ValueError(f"{name} must be {' or '.join(repr(a) for a in allowed)}, got {value!r}")
+def _constraints(names):
+    """The rules of ``names``, in that order (a new hyperparameter needs a rule in RULES)."""
+    missing = [k for k in names if k not in RULES]
+    if missing:
+        raise RuntimeError(f"hyperparameter(s) {missing} have no rule in models.RULES")
+    return tuple(RULES[k] for k in names)
 
 
-def _check_params(p, positive):
-    """The string choices present in ``p`` and the ``positive`` numbers, with clear errors."""
-    for name in CHOICES:
-        if name in p:
-            check_choice(name, p[name])
-    for k in positive:
-        if not p[k] > 0:
-            raise ValueError(f"{k} must be > 0, got {p[k]!r}")
+class _ConfigDefault:
+    """Default of every hyperparameter keyword: the value of the chosen ``config``."""
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self):
+        return "CONFIG_DEFAULT"
+
+    def __reduce__(self):
+        return (_ConfigDefault, ())
+
+
+#: Sentinel default of the hyperparameter keywords: take the value from PAPER, or from BEST
+#: with ``config="best"``.
+CONFIG_DEFAULT = _ConfigDefault()
+
+
+def _parameters_doc(cls):
+    """numpydoc ``Parameters`` of ``cls``: each name, its rule, its defaults, its description."""
+    import textwrap
+    lines = ["Parameters", "----------"]
+    for name in (*COMMON, *cls.PAPER):
+        r = RULES[name]
+        if name in COMMON:
+            default = repr(COMMON[name])
+        else:
+            default = repr(cls.PAPER[name])
+            if name in cls.BEST and cls.BEST[name] != cls.PAPER[name]:
+                default += f" ('best': {cls.BEST[name]!r})"
+        lines.append(f"{name} : {r.expected()}, default {default}")
+        lines += textwrap.wrap(r.description, 84, initial_indent="    ", subsequent_indent="    ")
+    return "\n    ".join(lines)
+
+
+def _document(cls):
+    """Class decorator: fill the ``<<parameters>>`` line of the docstring from RULES/PAPER/BEST."""
+    if cls.__doc__:
+        cls.__doc__ = cls.__doc__.replace("<<parameters>>", _parameters_doc(cls))
+    return cls
+
+
+class _ParamsView(MutableMapping):
+    """``model.params``: the hyperparameters (all but config, seed, total_steps, backend) as a
+    live mapping over the model's attributes; assignment goes through ``set_params``."""
+
+    __slots__ = ("_owner",)
+
+    def __init__(self, owner):
+        self._owner = owner
+
+    def __getitem__(self, k):
+        if k not in self._owner.PAPER:
+            raise KeyError(k)
+        return getattr(self._owner, k)
+
+    def __setitem__(self, k, v):
+        self._owner.set_params(**{k: v})
+
+    def __delitem__(self, k):
+        raise TypeError("a hyperparameter cannot be deleted")
+
+    def __iter__(self):
+        return iter(self._owner.PAPER)
+
+    def __len__(self):
+        return len(self._owner.PAPER)
+
+    def __repr__(self):
+        return repr(dict(self))
 
 
 def _choose(motor, previous_action, no_turn_reversal):
@@ -246,57 +405,111 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {o!r}")
 
 
+def _check_block(Z, motor_changed):
+    """``learn_block``'s inputs as ``(Z (T, 180) float32, motor_changed (T,) bool)``."""
+    Z = np.asarray(Z, dtype=np.float32)
+    if Z.ndim != 2 or Z.shape[1] != INPUT_SIZE:
+        raise ValueError(f"Z must have shape (T, {INPUT_SIZE}), got {Z.shape}")
+    if not np.all(np.isfinite(Z)):
+        raise ValueError("Z contains non-finite values")
+    changed = np.asarray(motor_changed, dtype=bool)
+    if changed.shape != (len(Z),):
+        raise ValueError(f"motor_changed must have shape ({len(Z)},), got {changed.shape}")
+    return Z, changed
+
+
 # --------------------------------------------------------------------------- base
 class _StudentBase:
-    """Shared machinery: configs, schedules, save/load, convenience read-outs."""
+    """Shared machinery: hyperparameters, initialisation, block learning, save, read-outs."""
 
     MODEL = None          # name in the weight file
     PAPER = {}            # hyperparameters as printed
     BEST = {}             # overrides of the 'best' configuration
     ARRAYS = ()           # learned arrays saved to .npz
+    CONSTRAINTS = ()      # rules of COMMON + PAPER (RULES)
 
-    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", **overrides):
-        if config not in ("paper", "best"):
-            raise ValueError(f"config must be 'paper' or 'best', got {config!r}")
-        params = dict(self.PAPER)
-        if config == "best":
-            params.update(self.BEST)
-        unknown = set(overrides) - set(params)
+    def _set_hyperparameters(self, given):
+        """``__init__``'s work: ``given`` is its ``locals()``.  Resolves CONFIG_DEFAULT from
+        PAPER / BEST, checks ``config`` and the names (the values are checked on initialisation)."""
+        given = {k: v for k, v in given.items() if k not in ("self", "__class__")}
+        unknown = given.pop("unknown", {})
+        owner = type(self).__name__
+        RULES["config"].check(given["config"], owner)
         if unknown:
-            raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
-                             f"known: {sorted(params)}")
-        params.update(overrides)
-        self.config = config
-        self.seed = seed
-        self.total_steps = total_steps
-        self.backend = backend
-        self.params = params
+            raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {owner}; "
+                             f"known: {sorted(self.PAPER)}")
+        if set(given) != set(COMMON) | set(self.PAPER):
+            raise TypeError(f"{owner}.__init__ keywords differ from COMMON + PAPER: "
+                            f"{sorted(set(given) ^ (set(COMMON) | set(self.PAPER)))}")
+        defaults = dict(self.PAPER)
+        if given["config"] == "best":
+            defaults.update(self.BEST)
+        for k in COMMON:
+            setattr(self, k, given[k])
+        for k in self.PAPER:
+            v = defaults[k] if given[k] is CONFIG_DEFAULT else given[k]
+            setattr(self, k, RULES[k].normalise(v))
 
     # -- hyperparameters -------------------------------------------------------
-    def get_params(self):
-        """All hyperparameters as a JSON-serialisable dict."""
-        return {"config": self.config, "seed": self.seed, "total_steps": self.total_steps,
-                "backend": self.backend, **self.params}
+    def get_params(self, deep=True):
+        """All hyperparameters (``config``, ``seed``, ``total_steps``, ``backend`` and the
+        PAPER names) as a JSON-serialisable dict; ``type(self)(**get_params())`` is a copy."""
+        return {**{k: getattr(self, k) for k in COMMON}, **{k: getattr(self, k) for k in self.PAPER}}
 
-    def __getattr__(self, name):
-        params = self.__dict__.get("params")
-        if params is not None and name in params:
-            return params[name]
-        raise AttributeError(name)
+    @property
+    def params(self):
+        """The PAPER-named hyperparameters as a live mapping (assignment validates)."""
+        return _ParamsView(self)
 
-    def _validate_common(self):
-        if not isinstance(self.total_steps, (int, np.integer)) or self.total_steps <= 0:
-            raise ValueError(f"total_steps must be a positive int, got {self.total_steps!r}")
+    def set_params(self, **params):
+        """Change hyperparameters (validated now); ``config`` only chooses defaults at
+        construction and cannot be changed.  Returns self.
+
+        Changing one that shapes the learned arrays (``grid_shape``, ``som_grid``) after
+        initialisation leaves arrays of the old shape: make a new model instead."""
+        owner = type(self).__name__
+        for k, v in params.items():
+            if k == "config":
+                raise ValueError(f"{owner}: config only chooses the defaults at construction; "
+                                 f"make a new model (make_model(name, config=..., **overrides))")
+            if k not in COMMON and k not in self.PAPER:
+                raise ValueError(f"unknown hyperparameter {k!r} for {owner}; known: {sorted(self.PAPER)}")
+            v = RULES[k].normalise(v)
+            RULES[k].check(v, owner)
+            setattr(self, k, v)
+        self.__dict__.pop("_proto", None)           # read-out cache of the single layer
+        if "backend" in params and "_kernels" in self.__dict__:
+            self._kernels = get_kernels(self.backend)
+        return self
+
+    def _validate(self):
+        check(self.CONSTRAINTS, self.get_params(), type(self).__name__)
         self._kernels = get_kernels(self.backend)
 
+    @property
+    def n_training_steps(self):
+        """Steps after which the model has learned all it will (HM + SOM, hierarchical)."""
+        return int(self.total_steps)
+
+    # -- initialisation --------------------------------------------------------
+    def _initialise(self):
+        """Once: validate the hyperparameters, create ``rng_`` and the initial weights."""
+        if hasattr(self, "n_steps_seen_"):
+            if not hasattr(self, "_kernels"):
+                self._kernels = get_kernels(self.backend)
+            return
+        self._validate()
+        self.rng_ = np.random.default_rng(self.seed)
+        self._init_weights()
+        self.n_steps_seen_ = 0
+
     def _ensure_init(self):
-        if not hasattr(self, "n_steps_seen_"):
-            self._validate_common()
-            self.rng_ = np.random.default_rng(self.seed)
-            self._init_weights()
-            self.n_steps_seen_ = 0
-        elif not hasattr(self, "_kernels"):
-            self._kernels = get_kernels(self.backend)
+        # Deprecated: for callers not yet switched to learn_block (student_node.flush).
+        self._initialise()
+
+    def _train_block(self, Z, changed):
+        # Deprecated: for callers not yet switched to learn_block (student_node.flush).
+        self.learn_block(Z, changed)
 
     def _check_fitted(self):
         if not hasattr(self, "n_steps_seen_"):
@@ -312,8 +525,34 @@ class _StudentBase:
         return w
 
     # -- training --------------------------------------------------------------
+    def learn_block(self, Z, motor_changed):
+        """Learn from ``T`` consecutive demonstration steps, in order (online learning).
+
+        Initialises the model on first use (validation, ``rng_``, initial weights).  Each
+        step is learned as by :meth:`partial_fit`; the 'best' options that act between
+        ``norm_every``-step chunks of the HM area (``bu_norm``, ``target_activity``) count
+        the chunks from the start of each block, so those results depend on the blocking
+        (as on ``fit``'s ``chunk``).  The hierarchical model learns its HM area for the
+        first ``total_steps`` steps and its SOM area (HM frozen) for the later ones.
+
+        Parameters
+        ----------
+        Z : array (T, 180) float32
+            Steps ``[vision 96 | motor 4 | language 80]``.
+        motor_changed : array (T,) bool
+            The teacher's active motor unit changed at the step (wake rate boost).
+
+        Returns
+        -------
+        self
+        """
+        Z, changed = _check_block(Z, motor_changed)
+        self._initialise()
+        self._learn(Z, changed)
+        return self
+
     def partial_fit(self, vision, motor, language, motor_changed=False):
-        """Learn from one demonstration step.
+        """Learn from one demonstration step (``learn_block`` of one step).
 
         Parameters
         ----------
@@ -326,12 +565,11 @@ class _StudentBase:
         z = np.concatenate([_check_vec("vision", vision, VISION_SIZE, False),
                             _check_vec("motor", motor, MOTOR_SIZE, False),
                             _check_vec("language", language, LANGUAGE_SIZE, False)])
-        self._ensure_init()
-        self._train_block(z[None, :], np.array([bool(motor_changed)]))
-        return self
+        return self.learn_block(z[None, :], np.array([bool(motor_changed)]))
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
-        """Learn from a whole demonstration dataset (one pass, in order).
+        """Learn from a whole demonstration dataset (one pass, in order, ``learn_block``
+        per ``chunk`` steps).
 
         Parameters
         ----------
@@ -343,9 +581,17 @@ class _StudentBase:
             Called with the number of steps done after every chunk.
         """
         Z, changed = self._encoded(demos, n_steps)
-        self._ensure_init()
-        self._fit_encoded(Z, changed, progress, chunk)
+        self._initialise()
+        chunk = self._fit_start(Z, chunk)
+        for s in range(0, len(Z), chunk):
+            self.learn_block(Z[s:s + chunk], changed[s:s + chunk])
+            if progress is not None:
+                progress(min(chunk, len(Z) - s))
         return self
+
+    def _fit_start(self, Z, chunk):
+        """Hook before ``fit``'s first block; returns the chunk length to use."""
+        return chunk
 
     @staticmethod
     def _encoded(demos, n_steps):
@@ -360,12 +606,6 @@ class _StudentBase:
         if n_steps is not None:
             Z, changed = Z[:n_steps], changed[:n_steps]
         return Z, changed
-
-    def _fit_encoded(self, Z, changed, progress, chunk):
-        for s in range(0, len(Z), chunk):
-            self._train_block(Z[s:s + chunk], changed[s:s + chunk])
-            if progress is not None:
-                progress(min(chunk, len(Z) - s))
 
     # -- convenience read-outs -------------------------------------------------
     def recognise_word(self, vision, motor):
@@ -398,7 +638,13 @@ class _StudentBase:
                 "shapes": {k: list(getattr(self, k).shape) for k in self.ARRAYS}}
 
     def save(self, path):
-        """Write weights + hyperparameters to ``path`` (.npz) atomically."""
+        """Write weights, hyperparameters, step count and generator state to ``path`` (.npz).
+
+        Everything training depends on is saved, so a loaded model fed the following steps
+        in the same blocks ends bit-identical to one trained straight through.  Atomic: the
+        file is written to a temporary file in the same directory, flushed and fsynced,
+        renamed over ``path`` and the directory fsynced; if anything fails the previous
+        ``path`` is left as it was.  Returns ``path``."""
         self._check_fitted()
         arrays = {k: np.ascontiguousarray(getattr(self, k)) for k in self.ARRAYS}
         meta = self._meta()
@@ -409,16 +655,33 @@ class _StudentBase:
         fd, tmp = tempfile.mkstemp(prefix=".tmp_", suffix=".npz", dir=d)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)       # mkstemp makes 0600; a weight file is shareable
         try:
             with os.fdopen(fd, "wb") as f:
+                os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; a weight file is shareable
                 np.savez(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
+                f.flush()
+                os.fsync(f.fileno())
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
                 os.unlink(tmp)
             raise
+        _fsync_dir(d)
         return path
+
+
+def _fsync_dir(d):
+    """Make a rename in directory ``d`` durable (where the file system supports it)."""
+    try:
+        fd = os.open(d, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def _checksum(arrays):
@@ -433,27 +696,44 @@ def _checksum(arrays):
 
 
 # --------------------------------------------------------------------------- single layer
+@_document
 class SingleLayerStudent(_StudentBase):
     """Single-layer associator (Fig. 5a): one hidden area over vision + motor + language.
 
-    Hyperparameters (``paper`` values; ``best`` deviations in :attr:`BEST`)
-    ----------------------------------------------------------------------
-    grid_shape : (16, 48)      hidden area
-    eta : 0.001                wake rate, Eq. (1)
-    eps : 0.01                 sleep rate, Eq. (2)
-    motor_boost : 5.0          eta factor when the teacher's motor unit changes
-    anneal_fraction : 0.25     rates fall linearly to 0 over this last fraction
-    sigma_wake : 1.0           wake/sleep envelope width (grid units; not printed)
-    sigma_sleep : 1.0          sleep blob width (not printed)
-    trunc : 1e-6               envelope window (the paper prints none; 1e-6 is indistinguishable
-                               from none, 0.01 is not: docs/performance.md)
-    eq2_sign : "corrected"     "printed" runs Eq. (2) as printed, eps (w - z^r) r~
-    init_td : 0.01             W^td initialised uniform in [0, init_td)
-    modality_weights : (1, 1, 1)   scale of (vision, motor, language) in z  [best option]
-    winner_rule : "dot"        "reconstruction": test-time winner by the smallest
-                               reconstruction error on the present modalities   [best option]
-    sigma_wake_start : None    anneal the envelope from this width to sigma_wake   [best option]
-    recovery : 0.0             fraction of recovery demonstrations (used by the trainer)  [best]
+    Wake-sleep learning (section 5.3): wake, the winner k = argmax W^bu z with a Gaussian
+    envelope r^c around it, reconstruction z~ = W^td r^c and Eq. (1) on W^td; sleep, a
+    binary blob r^r at a random centre, z^r = W^td r^r, its envelope r~ and Eq. (2) on W^bu
+    (sign corrected, ``eq2_sign``).  Rates constant, then linearly to 0 over the last
+    ``anneal_fraction``; eta 5x at a motor change; weights non-negative, W^bu rows unit length.
+    Recognition / performance read the omitted language / motor part of W^td r^c back.
+
+    <<parameters>>
+
+    Attributes
+    ----------
+    w_bu_ : ndarray float32, shape (H, 180)
+        Bottom-up weights W^bu (H = rows * cols of ``grid_shape``), rows unit length.
+    w_td_ : ndarray float32, shape (180, H)
+        Top-down weights W^td; column k is hidden unit k's generated input.
+    n_steps_seen_ : int
+        Demonstration steps learned so far (the rate schedule's clock).
+    rng_ : numpy.random.Generator
+        The model's only source of randomness (initial weights, sleep centres, data
+        initialisation), seeded with ``seed``; its state is saved with the weights.
+
+    Examples
+    --------
+    >>> from mirrorbot_teacher.sequencer import demonstrations
+    >>> demos = demonstrations(2000, seed=0)
+    >>> model = SingleLayerStudent(config="best", total_steps=2000, grid_shape=(8, 12)).fit(demos)
+    >>> model.w_bu_.shape, model.w_td_.shape, model.n_steps_seen_
+    ((96, 180), (180, 96), 2000)
+    >>> Z, motor_changed = encode_demos(demos)
+    >>> word, confidence = model.recognise_word(Z[0, :96], Z[0, 96:100])
+    >>> word in WORDS
+    True
+    >>> model.act(Z[0, :96], "go") in (0, 1, 2, 3)
+    True
     """
 
     MODEL = "single"
@@ -465,14 +745,21 @@ class SingleLayerStudent(_StudentBase):
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
                 cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_")
+    CONSTRAINTS = _constraints((*COMMON, *PAPER))
+
+    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+                 grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
+                 motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT,
+                 sigma_wake=CONFIG_DEFAULT, sigma_sleep=CONFIG_DEFAULT, trunc=CONFIG_DEFAULT,
+                 eq2_sign=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT,
+                 winner_rule=CONFIG_DEFAULT, sigma_wake_start=CONFIG_DEFAULT,
+                 recovery=CONFIG_DEFAULT, init_from_data=CONFIG_DEFAULT,
+                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
+        self._set_hyperparameters(locals())
 
     def _init_weights(self):
         p = self.params
-        rows, cols = (int(v) for v in p["grid_shape"])
-        if rows <= 0 or cols <= 0:
-            raise ValueError(f"grid_shape must be two positive ints, got {p['grid_shape']!r}")
-        _check_params(p, positive=("eta", "eps", "sigma_wake", "sigma_sleep"))
-        H = rows * cols
+        H = self.n_hidden
         w = self.rng_.random((H, INPUT_SIZE)).astype(np.float32)
         self.w_bu_ = w / np.linalg.norm(w, axis=1, keepdims=True)
         self.w_td_ = (self.rng_.random((INPUT_SIZE, H)) * p["init_td"]).astype(np.float32)
@@ -490,7 +777,8 @@ class SingleLayerStudent(_StudentBase):
         f = min(1.0, t / max(1.0, (1 - p["anneal_fraction"]) * self.total_steps))
         return float(s0 * (p["sigma_wake"] / s0) ** f)
 
-    def _train_block(self, Z, changed):
+    def _learn(self, Z, changed):
+        """Eqs. (1)-(2) for the steps of one block (the kernel's per-step loop)."""
         p = self.params
         T = len(Z)
         t0 = self.n_steps_seen_
@@ -501,15 +789,14 @@ class SingleLayerStudent(_StudentBase):
             eps = -eps              # Eq. (2) as printed: eps * (w - z^r) * r~
         centres = self.rng_.integers(0, self.n_hidden, T).astype(np.int64)
         Zw = np.ascontiguousarray(Z * self._weights_vector()[None, :], dtype=np.float32)
-        wk, sk = self._kernels.train_single(
+        self._kernels.train_single(
             self.w_bu_, self.w_td_, Zw, eta.astype(np.float32), eps.astype(np.float32), centres,
             tuple(int(v) for v in p["grid_shape"]), self._sigma_at(t0), float(p["sigma_sleep"]),
             float(p["trunc"]))
         self.n_steps_seen_ += T
         self._proto = None
-        return wk, sk
 
-    def _fit_encoded(self, Z, changed, progress, chunk):
+    def _fit_start(self, Z, chunk):
         if self.params["init_from_data"] and self.n_steps_seen_ == 0 and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a random training input (no dead units
             # from a random start): W^td columns = inputs, W^bu rows = the same, unit length
@@ -519,7 +806,7 @@ class SingleLayerStudent(_StudentBase):
             self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
         if self.params["sigma_wake_start"] is not None:
             chunk = min(chunk, max(100, self.total_steps // 200))  # envelope annealed per chunk
-        super()._fit_encoded(Z, changed, progress, chunk)
+        return chunk
 
     # -- inference -------------------------------------------------------------
     def _prototypes(self):
@@ -603,51 +890,73 @@ class SingleLayerStudent(_StudentBase):
             hits += (k // cols - c // cols) ** 2 + (k % cols - c % cols) ** 2 <= 2
         return hits / n
 
+# --------------------------------------------------------------------------- areas
+class HMArea:
+    """The HM area of Fig. 5b (sections 5.1, 5.3): a Helmholtz machine over [vision | motor].
 
-# --------------------------------------------------------------------------- HM area
-class HMAreaStudent(_StudentBase):
-    """The HM area alone (Fig. 5b lower half) over vision + motor: the 'hm-pick' experiment.
+    Wake: r^l = W^bu z, sparse transfer r^s = e^(beta r^l) / (e^(beta r^l) + n) (section
+    5.3, read with x_j = r^l_j), z~ = W^td r^s and Eq. (1) with the decay term on W^td;
+    sleep: a binary blob r^r, z^r = W^td r^r, r~ = transfer(W^bu z^r) and Eq. (2) with the
+    decay term on W^bu.  Used by :class:`HMAreaStudent` ('hm-pick') and
+    :class:`HierarchicalStudent`.  The area keeps no clock: its owner passes the step
+    number ``t0`` and the schedule length with every block.
 
-    Hyperparameters: grid_shape (32, 32), eta 0.001, eps 0.01, motor_boost 5, anneal_fraction 0.25,
-    beta 2, n 64 (sparse transfer), decay 0.015 with decay_mode "inside" (Δw = η(… − 0.015 w))
-    or "outside" (Δw = η(…) − 0.015 w), sigma_sleep 1.0, init_bu / init_td 0.01,
-    eq2_sign "corrected", modality_weights (vision, motor) scale.
+    Parameters
+    ----------
+    params : mapping
+        The hyperparameters named in :attr:`PARAMS` (read when used, so an owner's
+        ``set_params`` applies).
+
+    Attributes
+    ----------
+    w_bu_ : ndarray float32, shape (H, 100)
+        Bottom-up weights over [vision 96 | motor 4] (H = rows * cols of ``grid_shape``).
+    w_td_ : ndarray float32, shape (100, H)
+        Top-down weights.
+    hm_n_ : ndarray float32, shape (2,)
+        Transfer sparseness n with the motor input present / omitted (both the printed
+        ``n`` unless ``target_activity`` adapts them).
     """
 
-    MODEL = "hm-pick"
-    PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
-                 beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
-                 init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
-                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
-                 no_turn_reversal=False, cycle_escape=False)
-    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
-                cycle_escape=True, recovery=0.2)
-    ARRAYS = ("w_bu_", "w_td_", "hm_n_")
-    HM_D = VISION_SIZE + MOTOR_SIZE
+    D = VISION_SIZE + MOTOR_SIZE
+    PARAMS = ("grid_shape", "eta", "eps", "motor_boost", "anneal_fraction", "beta", "n", "decay",
+              "decay_mode", "sigma_sleep", "init_bu", "init_td", "eq2_sign", "modality_weights",
+              "bu_norm", "norm_every", "target_activity")
+
+    def __init__(self, params):
+        self.params = params
 
     @property
     def n_hidden(self):
         return int(self.params["grid_shape"][0]) * int(self.params["grid_shape"][1])
 
-    def _init_weights(self):
+    def input_weights(self):
+        """Scale of the 100 inputs (modality_weights' vision and motor parts), float32 (100,)."""
+        w = np.ones(self.D, dtype=np.float32)
+        vw, mw = self.params["modality_weights"][:2]
+        w[V], w[M] = vw, mw
+        return w
+
+    def init_weights(self, rng):
+        """Initial W^bu, W^td uniform in [0, init_bu) / [0, init_td) (drawn in that order)."""
         p = self.params
-        _check_params(p, positive=("beta", "n", "eta", "eps"))
         H = self.n_hidden
-        self.w_bu_ = (self.rng_.random((H, self.HM_D)) * p["init_bu"]).astype(np.float32)
-        self.w_td_ = (self.rng_.random((self.HM_D, H)) * p["init_td"]).astype(np.float32)
+        self.w_bu_ = (rng.random((H, self.D)) * p["init_bu"]).astype(np.float32)
+        self.w_td_ = (rng.random((self.D, H)) * p["init_td"]).astype(np.float32)
         self.hm_n_ = np.array([p["n"], p["n"]], np.float32)   # [with motor, motor omitted]
-        self._n_fresh = True
         if p["bu_norm"] is not None:
             self._renorm_bu()
 
-    def _hm_weights(self):
-        return self._weights_vector()[: self.HM_D]
+    def learn(self, Zhm, changed, t0, total, rng, kernels):
+        """Eqs. (1)-(2) with decay for the steps ``t0 .. t0+T-1`` of a ``total``-step schedule.
 
-    def _train_hm_block(self, Zhm, changed):
+        Parameters
+        ----------
+        Zhm : array (T, 100) float32 ; changed : array (T,) bool ; t0, total : int
+        rng : numpy.random.Generator (draws the T sleep centres) ; kernels : kernel module
+        """
         p = self.params
         T = len(Zhm)
-        t0 = self.n_steps_seen_
-        total = self._hm_total()
         eta = rate_schedule(t0, T, total, p["eta"], p["anneal_fraction"])
         eta = np.where(changed, eta * p["motor_boost"], eta)
         eps = rate_schedule(t0, T, total, p["eps"], p["anneal_fraction"])
@@ -657,29 +966,15 @@ class HMAreaStudent(_StudentBase):
         if p["decay_mode"] == "outside":
             # the kernel multiplies decay by the step's rate; undo it for the base rate
             decay = p["decay"] / p["eta"]
-        centres = self.rng_.integers(0, self.n_hidden, T).astype(np.int64)
-        Zw = np.ascontiguousarray(Zhm * self._hm_weights()[None, :], dtype=np.float32)
+        centres = rng.integers(0, self.n_hidden, T).astype(np.int64)
+        Zw = np.ascontiguousarray(Zhm * self.input_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
                 float(decay), float(p["sigma_sleep"]))
         if p["bu_norm"] is None and p["target_activity"] is None:
-            out = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
+            out = kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:
-            # 'best' option bu_norm: W^bu rows rescaled to length bu_norm every norm_every
-            # steps, so r^l = W^bu z can reach the steep part of the transfer function
-            out = np.empty(T)
-            step = max(1, int(p["norm_every"]))
-            for s in range(0, T, step):
-                e = min(T, s + step)
-                if p["target_activity"] is not None:
-                    # 'best' option: lateral inhibition as an adaptive sparseness n, chosen so
-                    # the mean activity on these inputs is target_activity
-                    self._adapt_n(Zw[s:e:max(1, step // 8)])   # a few inputs suffice (EMA)
-                    args = (args[0], args[1], float(self.hm_n_[0])) + args[3:]
-                out[s:e] = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw[s:e], eta[s:e], eps[s:e],
-                                                  centres[s:e], *args)
-                if p["bu_norm"] is not None:
-                    self._renorm_bu()
+            out = self._learn_chunked(Zw, eta, eps, centres, args, t0, kernels)
         if p["target_activity"] is not None:
             # the same lateral inhibition when the motor input is omitted (performance):
             # its own sparseness, so the HM code keeps its activity level (section 7)
@@ -688,7 +983,27 @@ class HMAreaStudent(_StudentBase):
             self.hm_n_[1] = np.float32(np.exp(self._solve_log_n(Zv)))
         else:
             self.hm_n_[1] = self.hm_n_[0]
-        self.n_steps_seen_ += T
+        return out
+
+    def _learn_chunked(self, Zw, eta, eps, centres, args, t0, kernels):
+        """The 'best' options acting between ``norm_every``-step kernel calls."""
+        p = self.params
+        T = len(Zw)
+        # 'best' option bu_norm: W^bu rows rescaled to length bu_norm every norm_every
+        # steps, so r^l = W^bu z can reach the steep part of the transfer function
+        out = np.empty(T)
+        step = max(1, int(p["norm_every"]))
+        for s in range(0, T, step):
+            e = min(T, s + step)
+            if p["target_activity"] is not None:
+                # 'best' option: lateral inhibition as an adaptive sparseness n, chosen so
+                # the mean activity on these inputs is target_activity
+                self._adapt_n(Zw[s:e:max(1, step // 8)], fresh=(t0 + s == 0))  # a few inputs (EMA)
+                args = (args[0], args[1], float(self.hm_n_[0])) + args[3:]
+            out[s:e] = kernels.train_hm(self.w_bu_, self.w_td_, Zw[s:e], eta[s:e], eps[s:e],
+                                        centres[s:e], *args)
+            if p["bu_norm"] is not None:
+                self._renorm_bu()
         return out
 
     def _solve_log_n(self, Zw):
@@ -701,23 +1016,217 @@ class HMAreaStudent(_StudentBase):
             lo, hi = (mid, hi) if act > self.params["target_activity"] else (lo, mid)
         return 0.5 * (lo + hi)
 
-    def _adapt_n(self, Zw):
-        """Lateral inhibition as an adaptive sparseness n (smoothed over chunks)."""
+    def _adapt_n(self, Zw, fresh):
+        """Lateral inhibition as an adaptive sparseness n (smoothed over chunks; the very
+        first chunk of training, ``fresh``, sets it outright)."""
         log_n = self._solve_log_n(Zw)
-        if not self._n_fresh:
+        if not fresh:
             log_n = 0.9 * np.log(self.hm_n_[0]) + 0.1 * log_n
         self.hm_n_[0] = np.float32(np.exp(log_n))
-        self._n_fresh = False
 
     def _renorm_bu(self):
         norms = np.linalg.norm(self.w_bu_, axis=1, keepdims=True)
         np.divide(self.w_bu_ * np.float32(self.params["bu_norm"]), norms, out=self.w_bu_, where=norms > 0)
 
-    def _hm_total(self):
-        return self.total_steps
+    def activation(self, vision, motor=None):
+        """Sparse activation r^s (N, H) of checked float32 vision (N, 96) (+ motor (N, 4);
+        zeros and the motor-omitted sparseness when None)."""
+        z = np.zeros((len(vision), self.D), dtype=np.float32)
+        z[:, V] = vision
+        if motor is not None:
+            z[:, M] = motor
+        z *= self.input_weights()[None, :]
+        n = self.hm_n_[0] if motor is not None else self.hm_n_[1]
+        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], float(n))
 
-    def _train_block(self, Z, changed):
-        return self._train_hm_block(Z[:, : self.HM_D], changed)
+    def motor(self, r):
+        """Motor part of the top-down reconstruction W^td r (N, 4) of activations r (N, H)."""
+        return (r @ self.w_td_[M].T) / self.input_weights()[M][None, :]
+
+
+class SOMArea:
+    """The SOM area of Fig. 5b (section 5.3): a Kohonen map over i = [language 80 | HM r^s].
+
+    Winner k' = argmin_k ||w_k - i||; Delta w_k = alpha T_kk' (i - w_k) with the Gaussian
+    neighbourhood T_kk' = exp(-d^2 / 2 sigma^2) (the unnumbered SOM rule of section 5.3);
+    sigma falls exponentially 12 -> 0.1 over the first ``som_coarse_fraction`` of the SOM
+    steps, then 0.1 -> 0.01 ("finer training").  The top-down direction is the transpose: a
+    winner's weight vector gives its language and HM patterns.
+
+    Parameters
+    ----------
+    params : mapping
+        The hyperparameters named in :attr:`PARAMS`.
+
+    Attributes
+    ----------
+    w_som_ : ndarray float32, shape (K, 80 + H)
+        Unit weights (K = rows * cols of ``som_grid``, H the HM area's units).
+    """
+
+    PARAMS = ("som_grid", "som_alpha", "som_sigma", "som_coarse_fraction", "som_trunc", "som_init",
+              "som_language_weight", "som_mask_omitted")
+
+    def __init__(self, params):
+        self.params = params
+
+    @property
+    def n_units(self):
+        return int(self.params["som_grid"][0]) * int(self.params["som_grid"][1])
+
+    def init_weights(self, rng, n_hm):
+        D = LANGUAGE_SIZE + n_hm
+        self.w_som_ = (rng.random((self.n_units, D)) * self.params["som_init"]).astype(np.float32)
+
+    def schedule(self, t0, T, total):
+        """``(alpha (T,), sigma (T,))`` float32 for SOM steps ``t0 ..`` of ``total``."""
+        p = self.params
+        s0, s1, s2 = (float(v) for v in p["som_sigma"])
+        t = np.arange(t0, t0 + T, dtype=np.float64)
+        nc = p["som_coarse_fraction"] * total
+        f1 = np.clip(t / max(nc, 1.0), 0, 1)
+        f2 = np.clip((t - nc) / max(total - nc, 1.0), 0, 1)
+        sigma = np.where(t < nc, s0 * (s1 / s0) ** f1, s1 * (s2 / s1) ** f2)
+        alpha = np.full(T, float(p["som_alpha"]))
+        return alpha.astype(np.float32), sigma.astype(np.float32)
+
+    def input(self, language, r_hm):
+        lw = float(self.params["som_language_weight"])
+        return np.concatenate([np.asarray(language, np.float32) * lw, r_hm], axis=1).astype(np.float32)
+
+    def learn(self, language, r_hm, t0, total, kernels):
+        """The SOM rule for the steps ``t0 ..`` of a ``total``-step SOM schedule."""
+        I = self.input(language, r_hm)
+        alpha, sigma = self.schedule(t0, len(I), total)
+        kernels.train_som(self.w_som_, I, alpha, sigma, tuple(int(v) for v in self.params["som_grid"]),
+                          float(self.params["som_trunc"]))
+
+    def winner(self, language, r_hm, present):
+        """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}."""
+        I = self.input(language, r_hm)
+        W = self.w_som_
+        if self.params["som_mask_omitted"] and present != "both":
+            mask = np.zeros(W.shape[1], np.float32)
+            if present == "hm":
+                mask[LANGUAGE_SIZE:] = 1
+            else:
+                mask[:LANGUAGE_SIZE] = 1
+            W = W * mask[None, :]
+            I = I * mask[None, :]
+        d = -2.0 * I @ W.T + (W ** 2).sum(axis=1)[None, :]
+        return np.argmin(d, axis=1)
+
+    def language(self, k):
+        """Language pattern (N, 80) of winners k (the transpose read-out)."""
+        return self.w_som_[k, :LANGUAGE_SIZE] / float(self.params["som_language_weight"])
+
+    def hm_pattern(self, k):
+        """HM pattern (N, H) of winners k."""
+        return self.w_som_[k, LANGUAGE_SIZE:]
+
+
+def _area_array(area, name):
+    """A model attribute ``name`` that is the array of the same name of its ``area``."""
+    def get(self):
+        a = self.__dict__.get(area)
+        if a is None:
+            raise AttributeError(name)
+        return getattr(a, name)
+
+    def put(self, value):
+        setattr(self.__dict__[area], name, value)
+    return property(get, put, doc=f"``{area}.{name}``")
+
+
+class _HMOwner:
+    """What a model with an HM area (``hm_area_``) exposes of it."""
+
+    w_bu_ = _area_array("hm_area_", "w_bu_")
+    w_td_ = _area_array("hm_area_", "w_td_")
+    hm_n_ = _area_array("hm_area_", "hm_n_")
+
+    @property
+    def n_hidden(self):
+        return int(self.params["grid_shape"][0]) * int(self.params["grid_shape"][1])
+
+    def _hm_weights(self):
+        return self._weights_vector()[: HMArea.D]
+
+    def hm_activation(self, vision, motor=None):
+        """Sparse HM activation r^s from vision (+ motor, zeros when omitted), shape (N, H)."""
+        self._check_fitted()
+        vision = _check_vec("vision", vision, VISION_SIZE, True)
+        if motor is not None:
+            motor = _check_vec("motor", motor, MOTOR_SIZE, True)
+        return self.hm_area_.activation(vision, motor)
+
+    def _learn_hm(self, Z, changed):
+        """The HM area on steps ``n_steps_seen_ ..`` of ``total_steps``."""
+        self.hm_area_.learn(Z[:, : HMArea.D], changed, self.n_steps_seen_, self.total_steps,
+                            self.rng_, self._kernels)
+        self.n_steps_seen_ += len(Z)
+
+
+# --------------------------------------------------------------------------- HM area
+@_document
+class HMAreaStudent(_HMOwner, _StudentBase):
+    """The HM area alone (Fig. 5b lower half) over vision + motor: the 'hm-pick' experiment.
+
+    Trained on 'pick' only (section 7, self-imitation): :class:`HMArea` learning for
+    ``total_steps`` steps; performance reads the motor part of W^td r^s from the
+    vision-only activation (the behaviour is implicit, there is no language area).
+
+    <<parameters>>
+
+    Attributes
+    ----------
+    hm_area_ : HMArea
+        The area; its arrays are also the model's ``w_bu_`` (H, 100), ``w_td_`` (100, H)
+        and ``hm_n_`` (2,) (H = rows * cols of ``grid_shape``).
+    n_steps_seen_ : int
+        Steps learned so far.
+    rng_ : numpy.random.Generator
+        Seeded with ``seed``; initial weights and sleep centres; saved with the weights.
+
+    Examples
+    --------
+    >>> from mirrorbot_teacher.sequencer import demonstrations
+    >>> model = HMAreaStudent(config="best", total_steps=600, grid_shape=(8, 8))
+    >>> model = model.fit(demonstrations(2000, seed=0))          # its 'pick' steps only
+    >>> model.w_bu_.shape, model.w_td_.shape, model.hm_n_.shape
+    ((64, 100), (100, 64), (2,))
+    >>> Z, _ = encode_demos(demonstrations(10, seed=1))
+    >>> model.perform(Z[:, :96]).shape
+    (10, 4)
+    """
+
+    MODEL = "hm-pick"
+    PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
+                 beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
+                 init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
+                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
+                 no_turn_reversal=False, cycle_escape=False)
+    BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
+                cycle_escape=True, recovery=0.2)
+    ARRAYS = ("w_bu_", "w_td_", "hm_n_")
+    CONSTRAINTS = _constraints((*COMMON, *PAPER))
+
+    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+                 grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
+                 motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT, beta=CONFIG_DEFAULT,
+                 n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,
+                 sigma_sleep=CONFIG_DEFAULT, init_bu=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT,
+                 eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
+                 bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
+                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
+        self._set_hyperparameters(locals())
+
+    def _init_weights(self):
+        self.hm_area_ = HMArea(self.params)
+        self.hm_area_.init_weights(self.rng_)
+
+    def _learn(self, Z, changed):
+        self._learn_hm(Z, changed)
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000, word="pick"):
         """Learn from demonstrations; by default only the steps of 'pick' are used."""
@@ -735,22 +1244,9 @@ class HMAreaStudent(_StudentBase):
         return super().fit(demos, n_steps=n_steps, progress=progress, chunk=chunk)
 
     # -- inference -------------------------------------------------------------
-    def hm_activation(self, vision, motor=None):
-        """Sparse HM activation r^s from vision (+ motor, zeros when omitted), shape (N, 1024)."""
-        self._check_fitted()
-        vision = _check_vec("vision", vision, VISION_SIZE, True)
-        z = np.zeros((len(vision), self.HM_D), dtype=np.float32)
-        z[:, V] = vision
-        if motor is not None:
-            z[:, M] = _check_vec("motor", motor, MOTOR_SIZE, True)
-        z *= self._hm_weights()[None, :]
-        n = self.hm_n_[0] if motor is not None else self.hm_n_[1]
-        return _ref_kernels.transfer(z @ self.w_bu_.T, self.params["beta"], float(n))
-
     def perform(self, vision, language=None):
         """Motor activation W^td r^s from vision alone (the behaviour is implicit), (N, 4)."""
-        r = self.hm_activation(vision)
-        return (r @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
+        return self.hm_area_.motor(self.hm_activation(vision))
 
     def act(self, vision, word="pick", memory=None):
         v = _check_vec("vision", vision, VISION_SIZE, False)
@@ -765,18 +1261,45 @@ class HMAreaStudent(_StudentBase):
 
 
 # --------------------------------------------------------------------------- hierarchical
-class HierarchicalStudent(HMAreaStudent):
+@_document
+class HierarchicalStudent(_HMOwner, _StudentBase):
     """HM area (vision + motor, sparse) + SOM area over [language, HM activation] (Fig. 5b).
 
-    Training: the HM area for ``total_steps`` steps first, then the SOM (frozen HM) for
-    ``min(som_steps, total_steps)`` steps (som_steps default 500k, the paper's training length) on the same stream.  SOM: alpha 0.01,
-    sigma 12 -> 0.1 exponentially over the first ``som_coarse_fraction`` of its steps,
-    then 0.1 -> 0.01 ("finer training").
+    Composed of an :class:`HMArea` (``hm_area_``) and a :class:`SOMArea` (``som_area_``).
+    Training: the HM area for ``total_steps`` steps first, then the SOM (HM frozen) for
+    ``min(som_steps, total_steps)`` steps (som_steps default 500k, the paper's training
+    length) on the same stream (section 5.3: "after the HM area weight learning was
+    completed").  Online (``learn_block``) the steps after the first ``total_steps`` train
+    the SOM; ``fit`` passes over its data twice, HM then SOM.  Section 7 read-outs:
+    recognition = SOM winner from the HM code of vision + motor, language via the
+    transpose; performance = HM from vision alone -> SOM winner from [language, HM] -> the
+    winner's HM pattern -> motor through W^td.
 
-    Extra hyperparameters: som_grid (24, 24), som_alpha 0.01, som_sigma (12, 0.1, 0.01),
-    som_coarse_fraction 0.8, som_trunc 0.01, som_steps 500000, som_init 0.01,
-    som_language_weight 1.0 (scale of the language part of the SOM input)  [best option],
-    som_mask_omitted False (winner ignores the omitted part instead of matching zeros) [best].
+    <<parameters>>
+
+    Attributes
+    ----------
+    hm_area_ : HMArea
+        Its arrays are also the model's ``w_bu_`` (H, 100), ``w_td_`` (100, H) and
+        ``hm_n_`` (2,) (H = rows * cols of ``grid_shape``).
+    som_area_ : SOMArea
+        Its ``w_som_`` (K, 80 + H) is also the model's (K = rows * cols of ``som_grid``).
+    n_steps_seen_ : int
+        Steps learned: HM steps, then SOM steps (SOM step = ``n_steps_seen_ - total_steps``).
+    rng_ : numpy.random.Generator
+        Seeded with ``seed``; initial weights (HM, then SOM) and sleep centres.
+
+    Examples
+    --------
+    >>> from mirrorbot_teacher.sequencer import demonstrations
+    >>> demos = demonstrations(2000, seed=0)
+    >>> model = HierarchicalStudent(config="best", total_steps=2000, grid_shape=(8, 8),
+    ...                             som_grid=(6, 6)).fit(demos)
+    >>> model.w_bu_.shape, model.w_som_.shape, model.n_steps_seen_
+    ((64, 100), (36, 144), 4000)
+    >>> Z, _ = encode_demos(demos)
+    >>> model.recognise_word(Z[0, :96], Z[0, 96:100])[0] in WORDS
+    True
     """
 
     MODEL = "hierarchical"
@@ -785,90 +1308,88 @@ class HierarchicalStudent(HMAreaStudent):
                  som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
     BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
+    CONSTRAINTS = _constraints((*COMMON, *PAPER))
+
+    w_som_ = _area_array("som_area_", "w_som_")
+
+    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+                 grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
+                 motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT, beta=CONFIG_DEFAULT,
+                 n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,
+                 sigma_sleep=CONFIG_DEFAULT, init_bu=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT,
+                 eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
+                 bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
+                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
+                 som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT, som_sigma=CONFIG_DEFAULT,
+                 som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
+                 som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
+                 som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT, **unknown):
+        self._set_hyperparameters(locals())
 
     @property
     def n_som(self):
         return int(self.params["som_grid"][0]) * int(self.params["som_grid"][1])
 
-    def _som_total(self):
+    @property
+    def som_total_steps(self):
+        """SOM training steps: ``min(som_steps, total_steps)`` (short runs keep the whole
+        sigma schedule)."""
         s = self.params["som_steps"]
-        # never more SOM steps than the HM area had (short runs keep the whole sigma schedule)
         return self.total_steps if s is None else min(int(s), int(self.total_steps))
 
+    def _som_total(self):
+        # Deprecated: for callers not yet switched to som_total_steps / n_training_steps
+        # (train_command.train_one, student_node.training_length).
+        return self.som_total_steps
+
+    @property
+    def n_training_steps(self):
+        return int(self.total_steps) + int(self.som_total_steps)
+
     def _init_weights(self):
-        super()._init_weights()
-        D = LANGUAGE_SIZE + self.n_hidden
-        self.w_som_ = (self.rng_.random((self.n_som, D)) * self.params["som_init"]).astype(np.float32)
+        self.hm_area_ = HMArea(self.params)
+        self.hm_area_.init_weights(self.rng_)
+        self.som_area_ = SOMArea(self.params)
+        self.som_area_.init_weights(self.rng_, self.n_hidden)
 
-    def _som_schedule(self, t0, T):
-        p = self.params
-        s0, s1, s2 = (float(v) for v in p["som_sigma"])
-        total = self._som_total()
-        t = np.arange(t0, t0 + T, dtype=np.float64)
-        nc = p["som_coarse_fraction"] * total
-        f1 = np.clip(t / max(nc, 1.0), 0, 1)
-        f2 = np.clip((t - nc) / max(total - nc, 1.0), 0, 1)
-        sigma = np.where(t < nc, s0 * (s1 / s0) ** f1, s1 * (s2 / s1) ** f2)
-        alpha = np.full(T, float(p["som_alpha"]))
-        return alpha.astype(np.float32), sigma.astype(np.float32)
-
-    def _som_input(self, language, r_hm):
-        lw = float(self.params["som_language_weight"])
-        return np.concatenate([np.asarray(language, np.float32) * lw, r_hm], axis=1).astype(np.float32)
-
-    def _train_block(self, Z, changed):
+    def _learn(self, Z, changed):
         """Online: the first total_steps steps train the HM area, the next som_steps the SOM."""
         hm_left = max(0, self.total_steps - self.n_steps_seen_)
         if hm_left > 0:
             k = min(hm_left, len(Z))
-            self._train_hm_block(Z[:k, : self.HM_D], changed[:k])
+            self._learn_hm(Z[:k], changed[:k])
             Z, changed = Z[k:], changed[k:]
         if len(Z):
-            self._train_som_block(Z)
+            self._learn_som(Z)
 
-    def _train_som_block(self, Z):
+    def _learn_som(self, Z):
         t0 = self.n_steps_seen_ - self.total_steps
         r = self.hm_activation(Z[:, V], Z[:, M])
-        I = self._som_input(Z[:, L], r)
-        alpha, sigma = self._som_schedule(t0, len(Z))
-        self._kernels.train_som(self.w_som_, I, alpha, sigma, tuple(int(v) for v in self.params["som_grid"]),
-                                float(self.params["som_trunc"]))
+        self.som_area_.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels)
         self.n_steps_seen_ += len(Z)
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """HM area on the stream, then the SOM on the same stream (HM frozen)."""
         Z, changed = self._encoded(demos, n_steps)
-        self._ensure_init()
+        self._initialise()
         n_hm = min(len(Z), max(0, self.total_steps - self.n_steps_seen_))
         for s in range(0, n_hm, chunk):
             e = min(s + chunk, n_hm)
-            self._train_hm_block(Z[s:e, : self.HM_D], changed[s:e])
+            self.learn_block(Z[s:e], changed[s:e])          # all HM steps (e <= total_steps)
             if progress is not None:
                 progress(e - s)
         # the SOM sees the stream again with the trained HM area
-        n_som = min(len(Z), self._som_total())
+        n_som = min(len(Z), self.som_total_steps)
         for s in range(0, n_som, chunk):
             e = min(s + chunk, n_som)
-            self._train_som_block(Z[s:e])
+            self._learn_som(_check_block(Z[s:e], changed[s:e])[0])
             if progress is not None:
                 progress(e - s)
         return self
 
     # -- inference (section 7) -------------------------------------------------
     def _som_winner(self, language, r_hm, present):
-        """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}."""
-        I = self._som_input(language, r_hm)
-        W = self.w_som_
-        if self.params["som_mask_omitted"] and present != "both":
-            mask = np.zeros(W.shape[1], np.float32)
-            if present == "hm":
-                mask[LANGUAGE_SIZE:] = 1
-            else:
-                mask[:LANGUAGE_SIZE] = 1
-            W = W * mask[None, :]
-            I = I * mask[None, :]
-        d = -2.0 * I @ W.T + (W ** 2).sum(axis=1)[None, :]
-        return np.argmin(d, axis=1)
+        return self.som_area_.winner(language, r_hm, present)
 
     def recognise(self, vision, motor):
         """HM from vision + motor, SOM winner with language omitted, language via the transpose."""
@@ -876,7 +1397,7 @@ class HierarchicalStudent(HMAreaStudent):
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         r = self.hm_activation(vision, motor)
         k = self._som_winner(np.zeros((len(r), LANGUAGE_SIZE), np.float32), r, "hm")
-        return self.w_som_[k, :LANGUAGE_SIZE] / float(self.params["som_language_weight"])
+        return self.som_area_.language(k)
 
     def perform(self, vision, language):
         """Section 7: HM from vision alone -> SOM winner from language + HM -> HM pattern from
@@ -886,11 +1407,7 @@ class HierarchicalStudent(HMAreaStudent):
         language = _check_vec("language", language, LANGUAGE_SIZE, True)
         r = self.hm_activation(vision)
         k = self._som_winner(language, r, "both")
-        hm_pattern = self.w_som_[k, LANGUAGE_SIZE:]
-        return (hm_pattern @ self.w_td_[M].T) / self._hm_weights()[M][None, :]
-
-    def act(self, vision, word, memory=None):
-        return _StudentBase.act(self, vision, word, memory)
+        return self.hm_area_.motor(self.som_area_.hm_pattern(k))
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
         """HM activation (observation: from vision + motor; performance: the SOM winner's HM
@@ -900,7 +1417,7 @@ class HierarchicalStudent(HMAreaStudent):
         if language is not None and motor is None:
             r = self.hm_activation(vision)
             k = self._som_winner(_check_vec("language", language, LANGUAGE_SIZE, True), r, "both")
-            hm = self.w_som_[k, LANGUAGE_SIZE:]
+            hm = self.som_area_.hm_pattern(k)
         else:
             hm = self.hm_activation(vision, motor)
             k = self._som_winner(np.zeros((len(hm), LANGUAGE_SIZE), np.float32), hm, "hm")
@@ -921,29 +1438,49 @@ def make_model(name, **kwargs):
     return MODELS[name](**kwargs)
 
 
-def load_model(path):
-    """Load a model saved with ``save``; picks the class from the file.
+def _one_line(exc):
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
 
-    Raises
-    ------
-    ValueError
-        If the file is unreadable, of an unknown model or code version, has arrays of the
-        wrong shape, or its checksum does not match.
-    """
-    path = os.fspath(path)
+
+def _read_weight_file(path):
+    """``(arrays, meta)`` of a weight file, or a one-line ``ValueError`` saying what is wrong."""
+    with open(path, "rb") as fh:                    # FileNotFoundError etc. pass through
+        head = fh.read(4)
+    if head[:2] != b"PK":                           # every .npz is a zip archive
+        raise ValueError(f"{path}: not a MirrorBot weight file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as f:
             data = {k: f[k] for k in f.files}
-    except FileNotFoundError:
-        raise
-    except Exception as exc:  # zip/npy errors: corrupted file
-        raise ValueError(f"{path}: not a readable MirrorBot weight file ({exc})") from None
+    except Exception as exc:  # zip/npy errors: a cut-short or damaged file
+        why = "it holds Python objects, not arrays" if "pickle" in str(exc) else _one_line(exc)
+        raise ValueError(f"{path}: not a readable MirrorBot weight file (truncated or "
+                         f"corrupted: {why})") from None
     if "meta" not in data:
         raise ValueError(f"{path}: no 'meta' entry -- not a MirrorBot weight file")
     try:
         meta = json.loads(str(data.pop("meta")))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: corrupted metadata ({exc})") from None
+    return data, meta
+
+
+def load_model(path):
+    """Load a model saved with ``save``; picks the class from the file.
+
+    The loaded model answers exactly as the saved one and, fed the steps that follow in
+    the same blocks, keeps learning exactly as the saved one would have (weights, step
+    count and generator state are restored).
+
+    Raises
+    ------
+    ValueError
+        One line naming the file: not an .npz archive, truncated or corrupted, of an
+        unknown model or code version, hyperparameters out of range, arrays of the wrong
+        shape, or a checksum that does not match.
+    """
+    path = os.fspath(path)
+    data, meta = _read_weight_file(path)
     model = meta.get("model")
     if model not in MODELS:
         raise ValueError(f"{path}: unknown model {model!r}, expected one of {sorted(MODELS)}")
@@ -953,20 +1490,16 @@ def load_model(path):
     if meta.get("input_layout") != INPUT_LAYOUT:
         raise ValueError(f"{path}: input layout {meta.get('input_layout')} differs from {INPUT_LAYOUT}")
     cls = MODELS[model]
-    params = dict(meta["params"])
-    kw = {k: params.pop(k) for k in ("config", "seed", "total_steps", "backend")}
-    for k in ("grid_shape", "som_grid", "modality_weights", "som_sigma"):
-        if k in params and params[k] is not None:
-            params[k] = tuple(params[k])
-    obj = cls(**kw, **params)
     missing = [k for k in cls.ARRAYS if k not in data]
     if missing:
         raise ValueError(f"{path}: model {model!r} needs arrays {missing}, the file lacks them")
     if _checksum({k: data[k] for k in cls.ARRAYS}) != meta.get("checksum"):
         raise ValueError(f"{path}: checksum mismatch -- the weights are corrupted or were edited")
-    obj.rng_ = np.random.default_rng(obj.seed)
-    obj._validate_common()
-    obj._init_weights()          # expected shapes from the hyperparameters
+    try:
+        obj = cls(**meta["params"])
+        obj._initialise()        # validates; the expected shapes from the hyperparameters
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ValueError(f"{path}: {_one_line(exc)}") from None
     for k in cls.ARRAYS:
         expected = getattr(obj, k).shape
         if data[k].shape != expected:
@@ -976,6 +1509,6 @@ def load_model(path):
     obj.n_steps_seen_ = int(meta["n_steps_seen"])
     try:
         obj.rng_.bit_generator.state = meta["rng_state"]
-    except Exception:
-        pass
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: unreadable generator state ({_one_line(exc)})") from None
     return obj
