@@ -36,11 +36,7 @@ def demos():
 
 def _learn_blocks(m, Z, ch, block):
     for s in range(0, len(Z), block):
-        if hasattr(m, "learn_block"):
-            m.learn_block(Z[s:s + block], ch[s:s + block])
-        else:                                      # the code before issue 11
-            m._ensure_init()
-            m._train_block(Z[s:s + block], ch[s:s + block])
+        m.learn_block(Z[s:s + block], ch[s:s + block])   # recorded with _ensure_init + _train_block
     return m
 
 
