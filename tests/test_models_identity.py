@@ -84,10 +84,13 @@ EXPECTED = {
     'hmpick-best-fit': '9dc6afd647978c993a98f551',
     'hmpick-paper-fit': 'd667f402a58d3050882d81db',
     'single-best-blocks': '2b22b5eb0f314c393dcbdbc0',
-    'single-best-fit': '26de3e3b36e1e76b70101a67',
+    # re-recorded on purpose (issue 12): init_from_data draws the units from the first
+    # learned block (fit's first chunk, the online learner's first block), no longer from
+    # the whole data set, so that online and offline learning are one path
+    'single-best-fit': '3d85b574c48d4c6eda75deda',
     'single-paper-fit': '747bd8bac8fed43e9bb721e2',
     'single-small-partial': '70fe9d63cb6bbb81beb5b1c1',
-    'single-variants-fit': '6565abf51312db43f4290d4e',
+    'single-variants-fit': 'a379f76ff2c490b01ad31d88',   # re-recorded: as single-best-fit
 }
 
 

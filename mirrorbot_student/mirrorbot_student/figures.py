@@ -687,7 +687,8 @@ def training_curve(entry, ctx):
     """
     from mirrorbot_teacher.sequencer import demonstrations
     from .evaluate import evaluate_performance, evaluate_recognition
-    from .models import WORDS, _StudentBase, encode_demos, make_model
+    from .models import WORDS, encode_demos, make_model
+    from .online import StreamLearner
     from .training import DATA_SEED_OFFSET
     m0 = entry.model
     params = {k: v for k, v in m0.params.items()}
@@ -726,9 +727,9 @@ def training_curve(entry, ctx):
                 # its own fit: motor changes counted within the 'pick' episodes, as in training
                 model.fit({k: v[a:b] for k, v in demos.items()})
             else:
-                # the generic online path (HM first, then SOM for the hierarchical model);
+                # the online learner's path (HM first, then SOM for the hierarchical model);
                 # HierarchicalStudent.fit itself always trains the SOM on the chunk it gets
-                _StudentBase.fit(model, (Zc[a:b], cc[a:b]))
+                StreamLearner(model).add_encoded(Zc[a:b], cc[a:b]).flush()
             done += b - a
         out["steps"].append(int(done))
         if "recognition" in out:

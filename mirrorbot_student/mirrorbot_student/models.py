@@ -497,14 +497,6 @@ class _StudentBase:
         self._init_weights()
         self.n_steps_seen_ = 0
 
-    def _ensure_init(self):
-        # Deprecated: for callers not yet switched to learn_block (student_node.flush).
-        self._initialise()
-
-    def _train_block(self, Z, changed):
-        # Deprecated: for callers not yet switched to learn_block (student_node.flush).
-        self.learn_block(Z, changed)
-
     def _check_fitted(self):
         if not hasattr(self, "n_steps_seen_"):
             raise ValueError(f"this {type(self).__name__} is not trained yet: call fit or partial_fit")
@@ -528,6 +520,9 @@ class _StudentBase:
         the chunks from the start of each block, so those results depend on the blocking
         (as on ``fit``'s ``chunk``).  The hierarchical model learns its HM area for the
         first ``total_steps`` steps and its SOM area (HM frozen) for the later ones.
+        With ``init_from_data`` the first block (if it holds at least as many steps as
+        there are hidden units) initialises the units from its steps: online and offline
+        alike, the learner's first block (``mirrorbot_student.online.INIT_BLOCK``).
 
         Parameters
         ----------
@@ -542,8 +537,13 @@ class _StudentBase:
         """
         Z, changed = _check_block(Z, motor_changed)
         self._initialise()
+        if self.n_steps_seen_ == 0:
+            self._init_from_block(Z)
         self._learn(Z, changed)
         return self
+
+    def _init_from_block(self, Z):
+        """Hook: the first learned block may initialise the units from its steps."""
 
     def partial_fit(self, vision, motor, language, motor_changed=False):
         """Learn from one demonstration step (``learn_block`` of one step).
@@ -561,19 +561,6 @@ class _StudentBase:
                             _check_vec("language", language, LANGUAGE_SIZE, False)])
         return self.learn_block(z[None, :], np.array([bool(motor_changed)]))
 
-    def learn_block(self, Z, motor_changed):
-        """Learn the encoded steps ``Z (T, 180)`` in order, ``motor_changed (T,)`` bool.
-
-        Eqs. (1)-(2) per step, as ``T`` ``partial_fit`` calls; the model is initialised on
-        first use, and a first block of at least as many steps as hidden units initialises
-        the units from its steps where ``init_from_data`` is on.  This is the learning of
-        :class:`mirrorbot_student.online.StreamLearner`, online and offline.
-        """
-        Z, changed = self._encoded((Z, motor_changed), None)
-        self._ensure_init()
-        self._fit_encoded(Z, changed, None, max(1, len(Z)))
-        return self
-
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """Learn from a whole demonstration dataset (one pass, in order, ``learn_block``
         per ``chunk`` steps).
@@ -589,16 +576,11 @@ class _StudentBase:
         """
         Z, changed = self._encoded(demos, n_steps)
         self._initialise()
-        chunk = self._fit_start(Z, chunk)
         for s in range(0, len(Z), chunk):
             self.learn_block(Z[s:s + chunk], changed[s:s + chunk])
             if progress is not None:
                 progress(min(chunk, len(Z) - s))
         return self
-
-    def _fit_start(self, Z, chunk):
-        """Hook before ``fit``'s first block; returns the chunk length to use."""
-        return chunk
 
     @staticmethod
     def _encoded(demos, n_steps):
@@ -788,7 +770,24 @@ class SingleLayerStudent(_StudentBase):
         return float(s0 * (p["sigma_wake"] / s0) ** f)
 
     def _learn(self, Z, changed):
-        """Eqs. (1)-(2) for the steps of one block (the kernel's per-step loop)."""
+        """Eqs. (1)-(2) for the steps of one block (the kernel's per-step loop).
+
+        An annealed envelope (``sigma_wake_start``) keeps its width for ``_anneal_every()``
+        steps, counted from step 0, however the stream is cut into blocks.
+        """
+        every = self._anneal_every()
+        start = 0
+        while start < len(Z):
+            end = min(len(Z), start + every - self.n_steps_seen_ % every)
+            self._learn_steps(Z[start:end], changed[start:end])
+            start = end
+
+    def _anneal_every(self):
+        if self.params["sigma_wake_start"] is None:
+            return 1 << 62
+        return max(100, self.total_steps // 200)
+
+    def _learn_steps(self, Z, changed):
         p = self.params
         T = len(Z)
         t0 = self.n_steps_seen_
@@ -806,17 +805,14 @@ class SingleLayerStudent(_StudentBase):
         self.n_steps_seen_ += T
         self._proto = None
 
-    def _fit_start(self, Z, chunk):
-        if self.params["init_from_data"] and self.n_steps_seen_ == 0 and len(Z) >= self.n_hidden:
+    def _init_from_block(self, Z):
+        if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a random training input (no dead units
             # from a random start): W^td columns = inputs, W^bu rows = the same, unit length
             pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
             X = Z[pick] * self._weights_vector()[None, :]
             self.w_td_[:] = X.T
             self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
-        if self.params["sigma_wake_start"] is not None:
-            chunk = min(chunk, max(100, self.total_steps // 200))  # envelope annealed per chunk
-        return chunk
 
     # -- inference -------------------------------------------------------------
     def _prototypes(self):
@@ -1346,11 +1342,6 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         sigma schedule)."""
         s = self.params["som_steps"]
         return self.total_steps if s is None else min(int(s), int(self.total_steps))
-
-    def _som_total(self):
-        # Deprecated: for callers not yet switched to som_total_steps / n_training_steps
-        # (train_command.train_one, student_node.training_length).
-        return self.som_total_steps
 
     @property
     def n_training_steps(self):

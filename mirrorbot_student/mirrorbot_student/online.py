@@ -33,8 +33,7 @@ INIT_BLOCK = 5000
 
 def training_length(model):
     """Steps after which ``model`` has learned all it will (HM + SOM steps for hierarchical)."""
-    som = getattr(model, "_som_total", None)
-    return int(model.total_steps) + (int(som()) if callable(som) else 0)
+    return int(model.n_training_steps)
 
 
 class StreamLearner:
