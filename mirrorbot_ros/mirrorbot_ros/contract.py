@@ -116,8 +116,19 @@ class Service:
 SERVICES = (
     Service("/sim/reset_teacher", TRIGGER, "sim", "teacher to a random start pose"),
     Service("/sim/reset_student", TRIGGER, "sim", "student to a random start pose"),
+    Service("/student/recognise", "mirrorbot_interfaces/srv/Recognise", "student",
+            "the word for the last N recognised steps (0 = the newest episode's), confidence"),
+    Service("/student/save", TRIGGER, "student", "write the weights to out now (atomic); "
+            "answers with the path"),
 )
 SERVICE = {s.name: s for s in SERVICES}
+
+#: Actions: name -> (type, server, meaning)
+ACTIONS = {
+    "/student/perform": ("mirrorbot_interfaces/action/Perform", "student",
+                         "perform a word: feedback per step, result = success, steps, "
+                         "collisions, end reason; a new goal pre-empts, cancel stops at once"),
+}
 
 
 def qos_of(topic):

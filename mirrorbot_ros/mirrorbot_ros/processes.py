@@ -212,6 +212,16 @@ class Probe:
             raise RuntimeError(f"/{node_name}/set_parameters did not answer in {timeout} s")
         return fut.result().results[0]
 
+    def call(self, srv_type, name, request, timeout=10.0):
+        """Call service ``name``; its response (RuntimeError when it does not answer)."""
+        cli = self.node.create_client(srv_type, name)
+        if not self.spin_until(cli.service_is_ready, timeout):
+            raise RuntimeError(f"{name} is not available")
+        fut = cli.call_async(request)
+        if not self.spin_until(fut.done, timeout):
+            raise RuntimeError(f"{name} did not answer in {timeout} s")
+        return fut.result()
+
     def close(self):
         self.ex.close()
         self.node.destroy_node()

@@ -63,6 +63,10 @@ class Param:
     #: lower bound of a number (``low_open``: the bound itself is excluded)
     low: float | None = None
     low_open: bool = False
+    #: upper bound of a number (inclusive)
+    high: float | None = None
+    #: a list value: ``choices`` apply to each of its items
+    each: bool = False
 
 
 def declare_params(node, params):
@@ -86,15 +90,25 @@ def declare_params(node, params):
 
 def _constraint_text(p):
     if p.choices:
-        return f" (one of: {', '.join(p.choices)})"
+        return f" ({'each ' if p.each else ''}one of: {', '.join(p.choices)})"
+    if p.low is not None and p.high is not None:
+        return f" (in {'(' if p.low_open else '['}{p.low}, {p.high}])"
     if p.low is not None:
         return f" ({'>' if p.low_open else '>='} {p.low})"
+    if p.high is not None:
+        return f" (<= {p.high})"
     return ""
 
 
 def check_choice(param, value):
     """Raise ``ValueError`` if ``value`` breaks ``param``'s constraints (one line, naming it)."""
-    if param.choices and value not in param.choices:
+    if param.choices and param.each:
+        items = value if isinstance(value, (list, tuple)) else [value]
+        bad = [v for v in items if v not in param.choices]
+        if bad or not isinstance(value, (list, tuple)):
+            raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a list "
+                             f"of {list(param.choices)}")
+    elif param.choices and value not in param.choices:
         raise ValueError(
             f"parameter {param.name}={value!r} is not valid: expected one of {list(param.choices)}")
     if param.low is not None:
@@ -104,6 +118,74 @@ def check_choice(param, value):
             op = ">" if param.low_open else ">="
             raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a number "
                              f"{op} {param.low}")
+    if param.high is not None:
+        if value is None or isinstance(value, (str, bool)) or value > param.high:
+            raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a number "
+                             f"<= {param.high}")
+
+
+def param_callback(params, apply, check=None):
+    """An ``add_on_set_parameters_callback`` callback: every value is checked against its
+    :class:`Param` constraints first, and by ``check(name, value)`` if given (a ValueError
+    refuses the whole set with its text as the reason; all or none are applied), then
+    ``apply(name, value)`` runs for each.  Read-only parameters never get here: rclpy
+    refuses them ("Trying to set a read-only parameter")."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    specs = {p.name: p for p in params}
+
+    def on_set(changes):
+        for prm in changes:
+            try:
+                if prm.name in specs:
+                    check_choice(specs[prm.name], prm.value)
+                if check is not None:
+                    check(prm.name, prm.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        for prm in changes:
+            apply(prm.name, prm.value)
+        return SetParametersResult(successful=True)
+
+    return on_set
+
+
+def steady_timer(node, period, callback):
+    """A timer on the steady clock: it runs whatever the node's clock does (with
+    ``use_sim_time`` a timer on the node's clock stalls while /clock does; the sim, whose
+    steps *make* the clock, would never step again)."""
+    from rclpy.clock import Clock, ClockType
+
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+class CauseLog:
+    """Warnings throttled per cause, each with its running count.
+
+    ``warn(cause, text)`` counts every occurrence of ``cause`` and logs
+    ``"text [cause: N so far]"`` at most once per ``period`` seconds per cause (each
+    cause has its own child logger, so ``throttle_duration_sec`` of one cause never
+    swallows another's; the cheap time check first keeps a flood of one cause cheap).
+    """
+
+    def __init__(self, logger, period=1.0):
+        import time
+
+        self.logger, self.period, self._clock = logger, float(period), time.monotonic
+        self.counts, self._at, self._loggers = {}, {}, {}
+
+    def warn(self, cause, text, level="warning"):
+        n = self.counts[cause] = self.counts.get(cause, 0) + 1
+        now = self._clock()
+        if now - self._at.get(cause, -float("inf")) < self.period:
+            return n
+        self._at[cause] = now
+        log = self._loggers.get(cause)
+        if log is None:
+            log = self._loggers[cause] = self.logger.get_child(cause)
+        getattr(log, level)(f"{text} [{cause}: {n} so far]",
+                            throttle_duration_sec=self.period)
+        return n
 
 
 def request_stop():
@@ -177,28 +259,16 @@ class LeanExecutor:
 
     def spin_once(self, timeout_sec=None):
         """Wait at most ``timeout_sec`` (default ``idle_timeout``) and handle what is ready."""
-        import contextlib
         import time
-
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         node, ctx = self.node, self.node.context
         subs, timers = list(node.subscriptions), list(node.timers)  # (generators)
         services, clients = list(node.services), list(node.clients)
+        waitables = list(node.waitables)   # action servers and clients
         key = (tuple(map(id, subs)), tuple(map(id, timers)), tuple(map(id, services)),
-               tuple(map(id, clients)))
+               tuple(map(id, clients)), tuple(map(id, waitables)))
         if key != getattr(self, "_key", None):
-            # Entities changed: hold the new handles (entering a handle keeps it valid
-            # while it sits in the wait set) for as long as they stay.
-            self.close()
-            self._key = key
-            self._stack = contextlib.ExitStack()
-            for e in subs + timers + services + clients:
-                self._stack.enter_context(e.handle)
-            self._stack.enter_context(ctx.handle)
-            self._ws = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients), len(services),
-                                      0, ctx.handle)
-            self._hot = [(sub, sub.handle) for sub in subs]
+            self._rebuild(key, subs, timers, services, clients, waitables, ctx)
         ws = self._ws
         ws.clear_entities()
         for _, h in self._hot:
@@ -209,13 +279,15 @@ class LeanExecutor:
             ws.add_service(srv.handle)
         for cli in clients:
             ws.add_client(cli.handle)
+        for w in waitables:
+            w.add_to_wait_set(ws)
         timeout = self.idle_timeout if timeout_sec is None else timeout_sec
         ws.wait(int(timeout * 1e9))
         if not ctx.ok():
             return
         ready = ws.get_ready_entities("subscription")
         others = (ws.get_ready_entities("timer") or ws.get_ready_entities("service")
-                  or ws.get_ready_entities("client"))
+                  or ws.get_ready_entities("client") or any(w.is_ready(ws) for w in waitables))
         if ready:
             ready = set(ready)
             for sub, h in self._hot:
@@ -229,7 +301,39 @@ class LeanExecutor:
         now = time.monotonic()
         if others or now - getattr(self, "_last_service", 0.0) >= self.service_period:
             self._last_service = now
-            self.inner.spin_once(timeout_sec=0)
+            try:
+                self.inner.spin_once(timeout_sec=0)
+            except Exception as exc:  # a failing service/timer/action callback: log, go on
+                if not ctx.ok():
+                    return
+                import traceback
+
+                self.node.get_logger().error(
+                    f"callback failed: {exc!r}\n{traceback.format_exc()}")
+
+    def _rebuild(self, key, subs, timers, services, clients, waitables, ctx):
+        """Entities changed: hold the new handles (entering a handle keeps it valid while it
+        sits in the wait set) for as long as they stay, and size the wait set for them."""
+        import contextlib
+
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        self.close()
+        self._key = key
+        self._stack = contextlib.ExitStack()
+        for e in subs + timers + services + clients:
+            self._stack.enter_context(e.handle)
+        for w in waitables:
+            self._stack.enter_context(w)
+        self._stack.enter_context(ctx.handle)
+        n = [len(subs), 0, len(timers), len(clients), len(services), 0]
+        for w in waitables:
+            e = w.get_num_entities()
+            for i, k in enumerate((e.num_subscriptions, e.num_guard_conditions, e.num_timers,
+                                   e.num_clients, e.num_services, e.num_events)):
+                n[i] += k
+        self._ws = _rclpy.WaitSet(*n, ctx.handle)
+        self._hot = [(sub, sub.handle) for sub in subs]
 
     def close(self):
         """Release the entity handles held between iterations."""

@@ -6,6 +6,11 @@ would do, but first waits (at most ``--timeout`` s) until a subscriber has
 matched, so the message is not lost to discovery, and then until it has been
 acknowledged (reliable QoS).  Exit status 0 when delivered; 1 with a clear
 message when no student listens.
+
+``--action`` sends the word as a goal of the student's ``Perform`` action instead,
+prints one line per feedback (step, pose, action) and the result, and exits with
+0 when the behaviour succeeded, 1 when it did not (or was refused), 130 on Ctrl-C
+(the goal is cancelled first).
 """
 from __future__ import annotations
 
@@ -22,7 +27,51 @@ def build_parser():
     ap.add_argument("--timeout", type=float, default=5.0,
                     help="seconds to wait for a listening student (default 5)")
     ap.add_argument("--topic", default="/student/instruction", help=argparse.SUPPRESS)
+    ap.add_argument("--action", action="store_true",
+                    help="send a Perform goal; print feedback and the result")
+    ap.add_argument("--step-cap", type=int, default=0,
+                    help="with --action: most steps (0 = the behaviour's cap)")
+    ap.add_argument("--quiet", action="store_true", help="with --action: no feedback lines")
     return ap
+
+
+def _perform(node, args):
+    """Send the goal, print feedback and the result; the exit status."""
+    import rclpy
+    from rclpy.action import ActionClient
+
+    from mirrorbot_interfaces.action import Perform
+
+    client = ActionClient(node, Perform, "/student/perform")
+    if not client.wait_for_server(timeout_sec=args.timeout):
+        print(f"mirrorbot say: no student serves /student/perform (waited {args.timeout:g} s)",
+              file=sys.stderr)
+        return 1
+
+    def on_feedback(msg):
+        fb = msg.feedback
+        if not args.quiet:
+            print(f"step {fb.step}: x={fb.pose.position.x:+.2f} y={fb.pose.position.y:+.2f} "
+                  f"action {fb.action}", flush=True)
+
+    sent = client.send_goal_async(Perform.Goal(word=args.word, step_cap=args.step_cap),
+                                  feedback_callback=on_feedback)
+    rclpy.spin_until_future_complete(node, sent, timeout_sec=args.timeout)
+    handle = sent.result()
+    if handle is None or not handle.accepted:
+        print(f"mirrorbot say: the student refused the goal {args.word!r}", file=sys.stderr)
+        return 1
+    done = handle.get_result_async()
+    try:
+        while not done.done():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
+        rclpy.spin_until_future_complete(node, handle.cancel_goal_async(), timeout_sec=2.0)
+        return 130
+    r = done.result().result
+    print(f"{args.word}: success={r.success} steps={r.steps} collisions={r.collisions} "
+          f"end_reason={r.end_reason!r}")
+    return 0 if r.success else 1
 
 
 def main(argv=None):
@@ -47,6 +96,8 @@ def main(argv=None):
     rclpy.init(args=["say"] + argv)
     node = rclpy.create_node("say")
     try:
+        if args.action:
+            return _perform(node, args)
         pub = node.create_publisher(String, args.topic, EVENT_QOS)
         deadline = time.monotonic() + args.timeout
         while pub.get_subscription_count() == 0:

@@ -42,9 +42,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
+from mirrorbot_interfaces.srv import Recognise
 from mirrorbot_ros import conv
+from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
     EVENT_QOS, STEP_QOS, VIEW_QOS, Param, check_choice, declare_params, request_stop, run_node,
 )
@@ -162,6 +165,9 @@ class StudentNode(Node):
         sub(String, "/teacher/behaviour_done", self.on_teacher_done, EVENT_QOS)
         sub(PoseStamped, "/student/pose", self.on_my_pose, STEP_QOS)
         sub(String, "/student/instruction", self.on_instruction, EVENT_QOS)
+        self.action = PerformAction(self, "/student/perform", self.start_task, self.cancel_task)
+        self.create_service(Recognise, "/student/recognise", self.on_recognise)
+        self.create_service(Trigger, "/student/save", self.on_save)
 
     def warm_up(self):
         """Compile / load the Numba kernels before joining the lock-step loop (else the
@@ -333,21 +339,59 @@ class StudentNode(Node):
     # ---------------------------------------------------------- perform
     def on_instruction(self, msg):
         word = msg.data.strip().lower()
-        if self.mode not in ("perform", "auto"):
-            self.get_logger().warn(f"instruction {word!r} ignored: mode is {self.mode!r} "
-                                   "(set mode to perform or auto)", throttle_duration_sec=1.0)
-            return
         try:
-            results = self.perform.instruct(word, WORDS)
+            self.start_task(word, None)
         except ValueError as exc:
-            self.get_logger().warn(f"instruction {word[:40]!r} not performed: {exc}; stopping",
+            self.get_logger().warn(f"instruction {word[:40]!r} not performed: {exc}",
                                    throttle_duration_sec=1.0)
+
+    def start_task(self, word, cap):
+        """Perform ``word`` (a word on the topic or an action goal): ``(task id, results)``."""
+        if self.mode not in ("perform", "auto"):
+            raise ValueError(f"mode is {self.mode!r} (set mode to perform or auto)")
+        try:
+            results = self.perform.instruct(word, WORDS, cap)
+        except ValueError:
             self._publish_results(self.perform.stop("bad instruction"))
-            return
+            raise
         self._publish_results(results)
         self.get_logger().info(f"performing {word!r}")
+        return self.perform.next_id - 1, results
+
+    def cancel_task(self):
+        """Stop the robot at once (a zero twist) and end the running behaviour."""
+        results = self.perform.stop("canceled")
+        last = self.perform.last
+        if last is not None:
+            self.perform.last = (last[0], last[1], None)   # a re-published pose: stay
+            self.cmd_pub.publish(conv.action_to_twist(None, last[0], self.rate_hz))
+        self._publish_results(results)
+        return results
+
+    def on_recognise(self, request, response):
+        try:
+            word, confidence, steps = self.episodes.recognise(int(request.last_n))
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success, response.word = True, word
+        response.confidence, response.steps = confidence, steps
+        response.message = f"{word} from {steps} recognised steps"
+        return response
+
+    def on_save(self, _request, response):
+        if not self.out or not self.fitted():
+            response.success = False
+            response.message = ("no weights to save: the model is untrained" if self.out else
+                                "parameter out is empty: set out to a .npz path first")
+            return response
+        self.learner.flush()
+        self.save()
+        response.success, response.message = True, self.out
+        return response
 
     def _publish_results(self, results):
+        self.action.finish(results)
         for result in results:
             self.get_logger().info(f"{result['word']!r} ended: {result}")
             self.done_pub.publish(String(data=json.dumps(result)))
@@ -361,12 +405,13 @@ class StudentNode(Node):
             return
         action, results = self.perform.on_pose(conv.stamp_to_ns(stamp), pose)
         self._publish_results(results)
-        if action is not None and self.publish_activations:
-            word = self.perform.task[0] if self.perform.task else None
-            if word is not None:
-                self.publish_views(vision_code_world(pose)[None],
-                                   language=language_code(word)[None])
+        task = self.perform.task
         self.cmd_pub.publish(conv.action_to_twist(action, stamp, self.rate_hz))
+        if task is not None and action is not None:
+            self.action.feedback(task[3], task[1].steps, pose, action)
+            if self.publish_activations:
+                self.publish_views(vision_code_world(pose)[None],
+                                   language=language_code(task[0])[None])
 
     def close(self):
         """Shutdown: learn what is buffered, save the weights."""

@@ -12,7 +12,7 @@ blocks.
 """
 from __future__ import annotations
 
-from collections import Counter, OrderedDict
+from collections import Counter, OrderedDict, deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,6 +231,7 @@ class EpisodeAnswers:
 
     def __init__(self, buffer=1000):
         self.buffer = int(buffer)
+        self.recent = deque(maxlen=self.buffer)   # (episode, activation) of recent steps
         self.numbered = None          # markers carry ids? (None = no marker seen yet)
         self.episode_of = OrderedDict()
         self.current = None
@@ -258,7 +259,24 @@ class EpisodeAnswers:
             self.current = episode
         self._sum = activation.copy() if self._sum is None else self._sum + activation
         self._n += 1
+        self.recent.append((self.current, activation))
         return answers
+
+    def recognise(self, last_n=0):
+        """The word for the last ``last_n`` recognised steps (0 = those of the newest episode).
+
+        Returns ``(word, confidence, steps)``; ``ValueError`` if there is no such step.
+        """
+        if not self.recent:
+            raise ValueError("no teacher step has been recognised yet (mode recognise or auto, "
+                             "with the teacher running)")
+        if last_n:
+            acts = [a for _, a in list(self.recent)[-int(last_n):]]
+        else:
+            newest = self.recent[-1][0]
+            acts = [a for e, a in self.recent if e == newest]
+        word, confidence = decode_word(np.mean(acts, axis=0))
+        return str(word), float(confidence), len(acts)
 
     def done(self):
         """The teacher reported an episode's end: the answers now due (unnumbered only)."""
@@ -290,14 +308,17 @@ class PerformLoop:
 
     def __init__(self, model, cap=None):
         self.model, self.cap = model, cap
-        self.task = None          # (word, EpisodeTracker, ActionMemory)
-        self.waiting = None       # instructed word waiting for the first pose
+        self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
+        self.waiting = None       # (word, cap, task id) waiting for the first pose
+        self.next_id = 1          # id of the next instructed behaviour
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
 
-    def instruct(self, word, words):
-        """Perform ``word`` next; returns the results of what it interrupted.
+    def instruct(self, word, words, cap=None):
+        """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap); returns the
+        results of what it interrupted.  The new behaviour's id is ``self.next_id - 1``;
+        every result carries the ``task`` id it ends.
 
         Raises ``ValueError`` (the robot is stopped first) for a word outside ``words`` or
         without a phoneme code, or if the model is untrained.
@@ -314,24 +335,29 @@ class PerformLoop:
             self.waiting = None
             raise
         results += self.stop(f"new instruction {word!r}")
+        task = (word, cap, self.next_id)
+        self.next_id += 1
         if self.pose is not None:
-            results += self._start(word, self.pose)
+            results += self._start(task, self.pose)
         else:
-            self.waiting = word
+            self.waiting = task
         return results
 
     def stop(self, why):
         """End the running behaviour (if any); returns its result as a one-element list."""
         if self.task is None:
             return []
-        word, tracker, _ = self.task
+        word, tracker, _, task_id = self.task
         self.task = None
         return [{"word": word, "success": bool(tracker.success), "steps": tracker.steps,
-                 "collisions": tracker.collisions, "end_reason": tracker.end_reason or why}]
+                 "collisions": tracker.collisions, "end_reason": tracker.end_reason or why,
+                 "task": task_id}]
 
-    def _start(self, word, pose):
+    def _start(self, task, pose):
+        word, cap, task_id = task
         self.waiting = None
-        self.task = (word, EpisodeTracker(word, pose, cap=self.cap), self.model.new_memory())
+        cap = cap or self.cap
+        self.task = (word, EpisodeTracker(word, pose, cap=cap), self.model.new_memory(), task_id)
         self._acted = False
         return self.stop("goal met at the start") if self.task[1].done else []
 

@@ -1,0 +1,124 @@
+"""The student's ROS-native interfaces over real DDS: the Perform action, recognise, save.
+
+Separate processes (sim + student, lock-step), an ActionClient of the test's own.
+"""
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.test_nodes import pick_start, probe, system, weights  # noqa: F401  (fixtures)
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _send(probe, word, step_cap=0, timeout=60):
+    """Send a Perform goal; (accepted, result, feedback list, final status)."""
+    from rclpy.action import ActionClient
+
+    from mirrorbot_interfaces.action import Perform
+
+    client = ActionClient(probe.node, Perform, "/student/perform")
+    assert probe.spin_until(client.server_is_ready, 30), "no /student/perform server"
+    feedback = []
+    sent = client.send_goal_async(Perform.Goal(word=word, step_cap=step_cap),
+                                  feedback_callback=lambda m: feedback.append(m.feedback))
+    assert probe.spin_until(sent.done, 10)
+    handle = sent.result()
+    return client, handle, feedback
+
+
+def _result(probe, handle, timeout=60):
+    fut = handle.get_result_async()
+    assert probe.spin_until(fut.done, timeout)
+    return fut.result().result, fut.result().status
+
+
+def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(system, probe,
+                                                                         weights):
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+
+    from mirrorbot_ros import conv
+    from mirrorbot_student.models import load_model
+
+    model = load_model(weights)
+    start, offline = pick_start(model)
+    cmds = probe.listen(TwistStamped, "/student/cmd_vel")
+    poses = probe.listen(PoseStamped, "/student/pose")
+    system.start("student", mode="perform", weights=str(weights), publish_activations=False)
+    system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
+
+    # pick from the start pose: the very episode of the offline run, one feedback per step
+    _, handle, feedback = _send(probe, "pick")
+    assert handle.accepted
+    result, status = _result(probe, handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED, result
+    assert result.success and result.steps == offline.steps, (result, offline)
+    assert result.collisions == offline.collisions
+    probe.spin_for(0.5)
+    assert len(feedback) == result.steps
+    assert [f.step for f in feedback] == list(range(result.steps))
+
+    # an unknown word: refused, with the reason
+    _, handle, _ = _send(probe, "dance")
+    result, status = _result(probe, handle, 10)
+    assert status == GoalStatus.STATUS_ABORTED
+    assert "unknown word 'dance'" in result.end_reason and not result.success
+
+    # go, cancelled mid-way (the sim now stepping at 10 Hz, as a real robot would): a zero
+    # twist at once, then no further commands
+    system.stop("sim")
+    system.start("sim2", node="sim", lockstep=False, rate_hz=10.0, seed=3, student_start=start,
+                 log_every=0.0)
+    _, handle, feedback = _send(probe, "go", step_cap=200)
+    assert probe.spin_until(lambda: len(feedback) >= 3, 30)
+    cancel = handle.cancel_goal_async()
+    assert probe.spin_until(cancel.done, 10)
+    result, status = _result(probe, handle, 10)
+    assert status == GoalStatus.STATUS_CANCELED, result
+    # steps = the moves observed; the last commanded one may not have been seen yet
+    assert result.end_reason == "canceled" and 2 <= result.steps < 200
+    n = len(cmds)
+    probe.spin_for(1.5)
+    after = [conv.twist_to_action(c) for c in cmds[n - 1:]]
+    assert after and all(a is None for a in after), after       # only stops from now on
+    still = [conv.pose_from_msg(m) for m in poses[-5:]]
+    assert all(p == still[0] for p in still)                    # the robot stays put
+    assert system.alive("sim2", "student")
+
+
+def test_recognise_and_save_services(system, probe, weights, tmp_path):
+    from std_srvs.srv import Trigger
+
+    from mirrorbot_interfaces.srv import Recognise
+    from mirrorbot_student.models import load_model
+
+    out = tmp_path / "saved.npz"
+    system.start("student", mode="recognise", weights=str(weights), out=str(out),
+                 publish_activations=False)
+    r = probe.call(Recognise, "/student/recognise", Recognise.Request(last_n=0), 30)
+    assert not r.success and "no teacher step" in r.message      # nothing watched yet
+    system.start("sim", lockstep=True, seed=2, log_every=0.0)
+    system.start("teacher")
+    system.start("language", seed=2)
+    from visualization_msgs.msg import Marker
+    recog = probe.listen(Marker, "/student/recognition")
+    truth = probe.listen(Marker, "/teacher/behaviour")
+    assert probe.spin_until(lambda: len(recog) >= 60, 60, system), system.report()
+    r = probe.call(Recognise, "/student/recognise", Recognise.Request(last_n=10))
+    assert r.success and r.steps == 10 and r.word in ("go", "pick", "lift"), r
+    assert 0.0 <= r.confidence <= 1.0
+    recent = [m.text for m in truth[-40:]]
+    assert r.word in recent                                        # a behaviour just watched
+    s = probe.call(Trigger, "/student/save", Trigger.Request())
+    assert s.success and s.message == str(out), s.message
+    model = load_model(out)                                        # evaluate loads it
+    assert model.n_steps_seen_ == load_model(weights).n_steps_seen_
+    res = system.run("evaluate", "--weights", str(out), "--episodes", "2", "--seed", "3",
+                     timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert system.stop("student", signal.SIGTERM) == 0
