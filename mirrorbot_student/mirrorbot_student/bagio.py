@@ -4,10 +4,15 @@ The bags are rosbag2 directories exactly as a ROS 2 Jazzy ``ros2 bag record -s m
 them, so a real ``ros2 bag play`` and Foxglove open them:
 
 * ``metadata.yaml`` version 9, ``storage_identifier: mcap``, ``serialization_format: cdr``,
-  per topic the ``offered_qos_profiles`` (in version 9 a YAML list of profiles with
-  ``history: keep_last``, ``reliability: reliable`` ..., Jazzy's format) and the type hash;
-* one ``<name>_0.mcap`` file (profile ``ros2``, ``ros2msg`` schemas, channel metadata
-  ``offered_qos_profiles`` as a YAML string) with zstd chunk compression (storage-level, so
+  ``ros_distro: jazzy``, per topic the ``offered_qos_profiles`` (in version 9 a YAML list of
+  profiles with ``history: keep_last``, ``reliability: reliable`` ..., Jazzy's format) and the
+  RIHS01 ``type_description_hash``; keys in rosbag2's order and yaml-cpp's block style
+  (``rosbag2_storage/yaml.hpp``, ``qos.cpp``);
+* one ``<name>_0.mcap`` file (profile ``ros2``; ``ros2msg`` schemas holding the ``.msg`` file
+  with its dependencies appended as rosbag2's ``LocalMessageDefinitionSource`` does; channel
+  metadata ``offered_qos_profiles`` as a YAML string and ``topic_type_hash``; a ``rosbag2``
+  metadata record whose ``serialized_metadata`` is the bag's metadata, as Jazzy's
+  ``MCAPStorage::update_metadata`` writes it) with zstd chunk compression (storage-level, so
   ``compression_mode`` stays empty, as with Jazzy's ``--storage-preset-profile zstd_fast``).
 
 Writing goes through ``rosbags`` (``Writer(version=9, storage_plugin=MCAP)``) into
@@ -17,13 +22,17 @@ live recording also every ``chunk_seconds``), so a recorder killed with SIGKILL 
 ``.partial`` bag readable up to its last complete chunk; :func:`repair` rewrites it whole.
 
 This module imports no ``rclpy``: messages are (de)serialised with the ``rosbags`` Jazzy
-typestore, whose CDR is byte-identical to ``rclpy.serialization``.
+typestore, whose CDR is byte-identical to ``rclpy.serialization``; type hashes and message
+definitions are read from the installed ROS packages' ``share/`` files when present.
 """
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
 import struct
+import sys
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -68,6 +77,10 @@ STEP_TOPICS = {"/teacher/pose": POSE_TYPE, "/teacher/cmd_vel": TWIST_TYPE,
 #: Announces the end of a behaviour run (numbers the episodes of a bag).
 DONE_TOPIC = "/teacher/behaviour_done"
 
+#: What Jazzy's rosbag2 writes as metadata version and ``ros_distro`` (from $ROS_DISTRO there).
+METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+
 #: RMW_DURATION_INFINITE as rosbag2 writes it for unset deadline/lifespan/lease.
 INFINITE = (9223372036, 854775807)
 PARTIAL_SUFFIX = ".partial"
@@ -89,6 +102,192 @@ def typestore():
         from rosbags.typesys import Stores, get_typestore
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
+
+
+# ------------------------------------------------------- type hashes and message definitions
+def _share_dirs():
+    """The ``share/`` directories of the ament prefixes (the venv's, where the wheels put them)."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    dirs = []
+    for prefix in prefixes + [sys.prefix]:
+        d = Path(prefix) / "share"
+        if d.is_dir() and d not in dirs:
+            dirs.append(d)
+    return dirs
+
+
+def _interface_file(msgtype, ext):
+    """``share/<pkg>/<kind>/<Type>.<ext>`` of an installed package, or None."""
+    parts = msgtype.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        return None
+    pkg, kind, name = parts
+    for d in _share_dirs():
+        f = d / pkg / kind / f"{name}.{ext}"
+        if f.is_file():
+            return f
+    return None
+
+
+def installed_type_hash(msgtype):
+    """The RIHS01 hash the installed package ships for ``msgtype`` (its type description JSON,
+    ``share/<pkg>/msg/<Type>.json``, what rclpy/rmw announce on the graph), or None."""
+    f = _interface_file(msgtype, "json")
+    if f is None:
+        return None
+    try:
+        for entry in json.loads(f.read_text(encoding="utf8")).get("type_hashes", []):
+            if entry.get("type_name") == msgtype:
+                return entry.get("hash_string")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return None
+
+
+def type_hash(msgtype):
+    """RIHS01 hash of a type: the installed package's, else computed by the rosbags typestore."""
+    return installed_type_hash(msgtype) or typestore().hash_rihs01(msgtype)
+
+
+#: rosbag2's LocalMessageDefinitionSource: field types of a .msg ("pkg/Type" in "pkg/Type[] x").
+_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+               "int32", "uint32", "int64", "uint64", "string"}
+_DELIMITER = "=" * 80 + "\nMSG: "
+
+
+def installed_msgdef(msgtype):
+    """The schema text Jazzy's rosbag2 records for ``msgtype``, or None if a .msg is missing.
+
+    As ``rosbag2_cpp::LocalMessageDefinitionSource::get_full_text``: the installed ``.msg`` file
+    as it is (comments included), then each dependency not seen yet, in sorted order and depth
+    first, after ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n"``.
+    """
+    seen = set()
+
+    def text_of(name):
+        f = _interface_file(name, "msg")
+        if f is None:
+            raise LookupError(name)
+        return f.read_text(encoding="utf8")
+
+    def append(name, package, depth):
+        if depth <= 0:
+            raise LookupError(name)
+        text = text_of(name)
+        deps = set()
+        for m in _MSG_FIELD_TYPE.finditer(text):
+            t = m.group(1)
+            if t not in _PRIMITIVES:
+                deps.add(t if "/" in t else f"{package}/{t}")
+        out = text
+        for dep in sorted(deps):
+            if dep not in seen:
+                seen.add(dep)
+                out += "\n" + _DELIMITER + dep + "\n" + append(dep, dep.split("/")[0], depth - 1)
+        return out
+
+    try:
+        return append(msgtype, msgtype.split("/")[0], 50)
+    except (LookupError, OSError, UnicodeDecodeError):
+        return None
+
+
+# ------------------------------------------------------------- metadata as rosbag2 writes it
+#: Key order of rosbag2's YAML encoders (rosbag2_storage/yaml.hpp, qos.cpp; Jazzy, version 9).
+_BAG_KEYS = ("version", "storage_identifier", "duration", "starting_time", "message_count",
+             "topics_with_message_count", "compression_format", "compression_mode",
+             "relative_file_paths", "files", "custom_data", "ros_distro")
+_TOPIC_KEYS = ("name", "type", "serialization_format", "offered_qos_profiles",
+               "type_description_hash")
+_FILE_KEYS = ("path", "starting_time", "duration", "message_count")
+_QOS_KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan",
+             "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions")
+_PLAIN = re.compile(r"[A-Za-z0-9_/.][A-Za-z0-9_/.+-]*")
+_NOT_PLAIN = re.compile(r"[-+]?(\.?[0-9].*|\.(inf|nan))|~|null|true|false|yes|no|on|off|y|n",
+                        re.IGNORECASE)
+
+
+def _ordered(d, keys):
+    """``d`` with ``keys`` first in that order (then anything else, as found)."""
+    return {**{k: d[k] for k in keys if k in d}, **{k: v for k, v in d.items() if k not in keys}}
+
+
+def _qos_node(q):
+    return _ordered({k: (_ordered(v, ("sec", "nsec")) if isinstance(v, dict) else v)
+                     for k, v in q.items()}, _QOS_KEYS)
+
+
+def jazzy_bag_metadata(info):
+    """A ``rosbag2_bagfile_information`` mapping in rosbag2's key order, ``ros_distro`` jazzy."""
+    info = dict(info)
+    info["version"] = METADATA_VERSION
+    info["ros_distro"] = ROS_DISTRO
+    topics = []
+    for entry in info.get("topics_with_message_count") or []:
+        tm = dict(entry["topic_metadata"])
+        tm["offered_qos_profiles"] = [_qos_node(q) for q in tm.get("offered_qos_profiles") or []]
+        topics.append(_ordered({"topic_metadata": _ordered(tm, _TOPIC_KEYS),
+                                "message_count": entry["message_count"]},
+                               ("topic_metadata", "message_count")))
+    info["topics_with_message_count"] = topics
+    info["files"] = [_ordered(f, _FILE_KEYS) for f in info.get("files") or []]
+    return _ordered(info, _BAG_KEYS)
+
+
+def _yaml_scalar(v):
+    if v is None:
+        return "~"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, dict):
+        return "{}"
+    if isinstance(v, list):
+        return "[]"
+    s = str(v)
+    if _PLAIN.fullmatch(s) and not _NOT_PLAIN.fullmatch(s):
+        return s
+    return json.dumps(s)  # a YAML double-quoted scalar (yaml-cpp writes "" for empty strings)
+
+
+def _yaml_lines(node, indent):
+    pad = " " * indent
+    lines = []
+    items = node.items() if isinstance(node, dict) else ((None, v) for v in node)
+    for key, value in items:
+        head = f"{pad}{key}:" if key is not None else f"{pad}-"
+        if isinstance(value, (dict, list)) and value:
+            sub = _yaml_lines(value, indent + 2)
+            if key is None and isinstance(value, dict):
+                lines.append(f"{pad}- " + sub[0][indent + 2:])  # "- first_key: ..."
+                lines += sub[1:]
+            else:
+                lines.append(head)
+                lines += sub
+        else:
+            lines.append(f"{head} {_yaml_scalar(value)}")
+    return lines
+
+
+def to_yaml(node):
+    """YAML text of plain data in yaml-cpp's default block style, as rosbag2 emits it
+    (2-space indents, sequences indented under their key, ``~`` for null, ``""`` for an empty
+    string, no trailing newline)."""
+    if isinstance(node, (dict, list)) and node:
+        return "\n".join(_yaml_lines(node, 0))
+    return _yaml_scalar(node)
+
+
+def qos_yaml(profiles):
+    """Channel metadata ``offered_qos_profiles``: rosbag2's ``serialize_rclcpp_qos_vector``
+    (a YAML sequence of version-9 profiles) of a list of rosbags ``Qos``."""
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    return to_yaml([_qos_node(q) for q in dump_qos_v9(list(profiles))])
 
 
 # ----------------------------------------------------------------------------------- QoS
@@ -150,6 +349,32 @@ def _storage_class():
             self.chunk_seconds = chunk_seconds
             self.chunk_bytes = chunk_bytes
             self._last_close = time.monotonic()
+
+        def add_connection(self, connection, offered_qos_profiles):
+            # As rosbags' McapWriter.add_connection, with the channel metadata Jazzy's
+            # MCAPStorage::create_topic writes: the QoS YAML and the RIHS01 type hash.
+            from io import BytesIO
+
+            from rosbags.rosbag2.storage_mcap import Channel, write_channel, write_string
+
+            metadata = BytesIO()
+            for key, value in (("offered_qos_profiles",
+                                qos_yaml(connection.ext.offered_qos_profiles)),
+                               ("topic_type_hash", connection.digest or "")):
+                write_string(metadata, key)
+                write_string(metadata, value)
+            self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                         connection.ext.serialization_format,
+                                         metadata.getvalue()))
+            self.channel_stats[connection.id] = 0
+            write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+        def close(self, version, metadata):
+            # The 'rosbag2' metadata record: serialized_metadata = the bag's metadata as
+            # rosbag2's MetadataIo::serialize_metadata writes it (the same mapping as
+            # metadata.yaml's rosbag2_bagfile_information, yaml-cpp style).
+            self.bag_metadata = jazzy_bag_metadata(yaml.safe_load(metadata))
+            super().close(version, to_yaml(self.bag_metadata))
 
         def close_chunk(self):
             super().close_chunk()
@@ -269,7 +494,9 @@ class BagWriter:
         qos_profiles : list of rosbags Qos, optional
             The publishers' offered profiles (default: the contract's, else none).
         msgdef, rihs01 : str, optional
-            Message definition and type hash, for types outside the Jazzy typestore.
+            Message definition and type hash (default: the installed package's ``.msg``
+            files and type description hash, as rosbag2 records them, else the Jazzy
+            typestore's); needed for types in neither.
         """
         if topic in self._conns:
             conn = self._conns[topic]
@@ -281,10 +508,15 @@ class BagWriter:
             qos_profiles = contract_qos(topic) if topic in CONTRACT_TOPICS else []
         ts = typestore()
         if msgdef is None:
+            # What rosbag2 records: the installed .msg files (else the typestore's text).
+            msgdef = installed_msgdef(msgtype)
+        if msgdef is None:
             if msgtype not in ts.types:
                 raise BagError(f"message type {msgtype!r} of {topic} is not in the ROS 2 "
                                "Jazzy typestore; pass its definition")
             msgdef, _ = ts.generate_msgdef(msgtype, ros_version=2)
+        if rihs01 is None:
+            rihs01 = installed_type_hash(msgtype)
         if rihs01 is None:
             if msgtype not in ts.types:
                 from rosbags.typesys import get_types_from_msg
@@ -321,7 +553,15 @@ class BagWriter:
             # An empty bag starts at 0 (rosbags would write the 'no message yet' sentinel).
             writer.min_timestamp = writer.max_timestamp = 0
             writer.storage.message_start_time = writer.storage.message_end_time = 0
+        storage = writer.storage
         writer.close()
+        # metadata.yaml as rosbag2's MetadataIo::write_metadata writes it (rosbags wrote its
+        # own layout with ros_distro 'rosbags'): the mapping of the MCAP 'rosbag2' record.
+        meta = self.partial / "metadata.yaml"
+        tmp = meta.with_suffix(".yaml.tmp")
+        tmp.write_text(to_yaml({"rosbag2_bagfile_information": storage.bag_metadata}),
+                       encoding="utf8")
+        os.replace(tmp, meta)
         if self.out.exists():
             # force: the old bag goes only now that the new one is complete.
             old = self.out.with_name(self.out.name + ".old")
@@ -594,7 +834,7 @@ def salvage(path):
     Returns
     -------
     channels : dict
-        channel id -> (topic, msgtype, msgdef, encoding, qos list).
+        channel id -> (topic, msgtype, msgdef, encoding, qos list, topic_type_hash or '').
     messages : list of (channel id, log_time_ns, bytes)
     truncated : bool
         Whether the file ended before its footer.
@@ -631,7 +871,8 @@ def salvage(path):
             except Exception:  # noqa: BLE001 - keep the messages even if QoS text is bad
                 qos = []
             channels[rec.id] = (rec.topic, sch.name if sch else "", sch.data.decode()
-                                if sch else "", rec.message_encoding, qos)
+                                if sch else "", rec.message_encoding, qos,
+                                rec.metadata.get("topic_type_hash", ""))
         elif isinstance(rec, Message):
             messages.append((rec.channel_id, rec.log_time, bytes(rec.data)))
 
@@ -691,11 +932,12 @@ def repair(path, out=None, force=False):
     with BagWriter(out, force=force or in_place,
                    work_dir=out.with_name(out.name + ".repairing")) as w:
         for cid in sorted(channels):
-            topic, msgtype, msgdef, enc, qos = channels[cid]
+            topic, msgtype, msgdef, enc, qos, rihs01 = channels[cid]
             if enc != "cdr":
                 raise BagError(f"{path}: channel {topic} is {enc!r} encoded; expected cdr")
             known = msgtype in typestore().types
-            w.add_topic(topic, msgtype, qos, msgdef=None if known else msgdef)
+            w.add_topic(topic, msgtype, qos, msgdef=None if known else msgdef,
+                        rihs01=rihs01 or None)
         for cid, t_ns, data in messages:
             if cid in channels:
                 w.write(channels[cid][0], t_ns, data)
