@@ -148,6 +148,127 @@ def test_independent_reader_shipped_bag():
     assert meta_of(SHIPPED)["topics_with_message_count"]
 
 
+# ------------------------------------------------- as Jazzy's rosbag2 writes it
+#: Key order of rosbag2's metadata encoder (rosbag2_storage/yaml.hpp, Jazzy).
+JAZZY_KEYS = ["version", "storage_identifier", "duration", "starting_time", "message_count",
+              "topics_with_message_count", "compression_format", "compression_mode",
+              "relative_file_paths", "files", "custom_data", "ros_distro"]
+JAZZY_QOS_KEYS = ["history", "depth", "reliability", "durability", "deadline", "lifespan",
+                  "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
+
+
+def _package_hash(msgtype):
+    """The RIHS01 hash the installed ROS wheel ships (share/<pkg>/msg/<Type>.json)."""
+    import json
+
+    pkg, kind, name = msgtype.split("/")
+    doc = json.loads((Path(sys.prefix) / "share" / pkg / kind / f"{name}.json").read_text())
+    (h,) = [t["hash_string"] for t in doc["type_hashes"] if t["type_name"] == msgtype]
+    return h
+
+
+def _check_jazzy_bag(bag):
+    """metadata.yaml, the MCAP 'rosbag2' record, channel metadata, schemas and times as Jazzy's
+    rosbag2 (mcap_storage.cpp, yaml.hpp, qos.cpp) writes them, read by rosbags and by mcap."""
+    import re
+
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    text = (bag / "metadata.yaml").read_text()
+    assert text.startswith("rosbag2_bagfile_information:\n  version: 9\n"
+                           "  storage_identifier: mcap\n")
+    m = meta_of(bag)
+    assert list(m) == JAZZY_KEYS
+    assert m["version"] == 9 and m["ros_distro"] == "jazzy" and m["custom_data"] is None
+    assert m["compression_mode"] == "" and m["compression_format"] == ""
+    (f,) = m["files"]
+    assert list(f) == ["path", "starting_time", "duration", "message_count"]
+    assert [f["path"]] == m["relative_file_paths"]
+    assert (f["starting_time"], f["duration"], f["message_count"]) == (
+        m["starting_time"], m["duration"], m["message_count"])
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"]
+              for t in m["topics_with_message_count"]}
+    start = m["starting_time"]["nanoseconds_since_epoch"]
+    end = start + m["duration"]["nanoseconds"]
+
+    with open(bag / f["path"], "rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_header().profile == "ros2"
+        # The 'rosbag2' metadata record: serialized_metadata is metadata.yaml's mapping.
+        (rec,) = [r for r in reader.iter_metadata() if r.name == "rosbag2"]
+        assert list(rec.metadata) == ["serialized_metadata"]
+        assert yaml.safe_load(rec.metadata["serialized_metadata"]) == m
+        summary = reader.get_summary()
+        assert summary.statistics.metadata_count == 1
+        assert (summary.statistics.message_start_time,
+                summary.statistics.message_end_time) == (start, end)
+        for ch in summary.channels.values():
+            tm = topics[ch.topic]
+            assert set(ch.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+            h = ch.metadata["topic_type_hash"]
+            assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", h)
+            assert h == tm["type_description_hash"] == _package_hash(tm["type"])
+            qos = yaml.safe_load(ch.metadata["offered_qos_profiles"])
+            assert qos == tm["offered_qos_profiles"]
+            assert [list(q) for q in qos] == [JAZZY_QOS_KEYS] * len(qos)
+            sch = summary.schemas[ch.schema_id]
+            assert sch.encoding == "ros2msg" and sch.name == tm["type"]
+            pkg, _, name = tm["type"].split("/")
+            msgfile = (Path(sys.prefix) / "share" / pkg / "msg" / f"{name}.msg").read_text()
+            # rosbag2's LocalMessageDefinitionSource: the .msg file, then its dependencies.
+            head, *deps = sch.data.decode().split("\n" + "=" * 80 + "\nMSG: ")
+            assert head == msgfile
+            for dep in deps:
+                dname, body = dep.split("\n", 1)
+                dpkg, dtype = dname.split("/")
+                assert body == (Path(sys.prefix) / "share" / dpkg / "msg" / f"{dtype}.msg"
+                                ).read_text(), dname
+            if "Header header" in head:
+                assert "std_msgs/Header" in [d.split("\n")[0] for d in deps]
+        # starting_time / duration: the first and last message log times.
+        first = next(reader.iter_messages())[2].log_time
+        last = next(reader.iter_messages(reverse=True))[2].log_time
+    assert (first, last) == (start, end)
+
+    with Reader(bag) as r:
+        assert r.ros_distro == "jazzy"
+        assert (r.start_time, r.end_time) == (start, end + 1)  # rosbags: end is exclusive
+        for c in r.connections:
+            assert c.digest == topics[c.topic]["type_description_hash"]
+            assert c.ext.serialization_format == "cdr"
+            assert [bagio.qos_summary(q) for q in c.ext.offered_qos_profiles] == \
+                [bagio.qos_summary(q) for q in bagio.contract_qos(c.topic)]
+    with AnyReader([bag], default_typestore=bagio.typestore()) as r:
+        assert {c.topic: c.digest for c in r.connections} == \
+            {t: tm["type_description_hash"] for t, tm in topics.items()}
+        for c in r.connections:
+            assert c.digest == bagio.typestore().hash_rihs01(c.msgtype)  # = computed RIHS01
+        conn, t, raw = next(r.messages())
+        assert t == start and r.deserialize(raw, conn.msgtype) is not None
+
+
+def test_small_bag_is_what_jazzy_rosbag2_writes(small_bag):
+    _check_jazzy_bag(small_bag)
+
+
+@pytest.mark.skipif(not SHIPPED.is_dir(), reason="bags/teacher_demo not generated")
+def test_shipped_bag_is_what_jazzy_rosbag2_writes():
+    _check_jazzy_bag(SHIPPED)
+
+
+def test_yaml_is_yaml_cpp_style():
+    """The emitter rosbag2's files are matched with: block style, sequences indented under
+    their key, ~ for null, "" for empty strings, quotes where a plain scalar would misread."""
+    doc = {"a": [{"b": 1, "c": {"d": ""}}, "x"], "e": None, "f": [], "g": "true", "h": "09",
+           "i": False, "j": "/topic/name", "k": "a: b"}
+    text = bagio.to_yaml(doc)
+    assert text == ("a:\n  - b: 1\n    c:\n      d: \"\"\n  - x\ne: ~\nf: []\n"
+                    "g: \"true\"\nh: \"09\"\ni: false\nj: /topic/name\nk: \"a: b\"")
+    assert yaml.safe_load(text) == doc
+
+
 # ----------------------------------------------------------------------- repair
 def test_cut_short_bag_is_readable_and_repaired(small_bag, tmp_path):
     part = tmp_path / "rec.partial"
@@ -171,6 +292,7 @@ def test_cut_short_bag_is_readable_and_repaired(small_bag, tmp_path):
     assert not part.exists() and (out / "rec_0.mcap").is_file()
     assert meta_of(out)["message_count"] == len(msgs)
     _independent_check(out, 1)
+    _check_jazzy_bag(out)  # the repaired bag is rosbag2's format too (hashes kept)
     d = bagio.load_demonstrations(out)
     assert 0 < len(d["action"]) < 1500
 
