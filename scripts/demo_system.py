@@ -30,8 +30,9 @@ import sys
 import time
 from pathlib import Path
 
+from mirrorbot_teacher.behaviours import WORDS
+
 ROOT = Path(__file__).resolve().parents[1]
-WORDS = ("go", "pick", "lift")
 
 
 def node_env(logdir):

@@ -33,6 +33,7 @@ from functools import lru_cache
 import numpy as np
 
 from mirrorbot_sim import frame
+from mirrorbot_teacher.behaviours import WORDS as _BEHAVIOUR_WORDS
 from mirrorbot_student.phonemes import (  # noqa: F401  (re-exported)
     N_FEATURES,
     N_SLOTS,
@@ -59,8 +60,8 @@ VISION_PHI = slice(frame.N_X + frame.N_Y, VISION_SIZE)
 
 #: Width of the vision Gaussians, in unit spacings (documented choice: ~1 unit).
 VISION_SIGMA = 1.0
-#: The words of the teacher's behaviours (same as mirrorbot_teacher.behaviours.WORDS).
-WORDS = ("go", "pick", "lift")
+#: The words of the teacher's behaviours (defined once, by the teacher's behaviours).
+WORDS = _BEHAVIOUR_WORDS
 
 _DX = float(frame.X_CENTRES[1] - frame.X_CENTRES[0])
 _DY = float(frame.Y_CENTRES[1] - frame.Y_CENTRES[0])

@@ -46,18 +46,17 @@ import numpy as np
 from mirrorbot_sim.constraints import Rule, check, rule_table
 
 from . import kernels as _ref_kernels
+from .codes import (  # noqa: F401  (WORDS and the sizes are re-exported for the callers)
+    INPUT_SIZE, LANGUAGE, LANGUAGE_SIZE, MOTOR, MOTOR_SIZE, VISION, VISION_SIZE, WORDS,
+)
 
 #: Version of the weight-file format and of the learning code that writes it.
 CODE_VERSION = 1
 
-VISION_SIZE, MOTOR_SIZE, LANGUAGE_SIZE = 96, 4, 80
-INPUT_SIZE = VISION_SIZE + MOTOR_SIZE + LANGUAGE_SIZE
-V = slice(0, VISION_SIZE)
-M = slice(VISION_SIZE, VISION_SIZE + MOTOR_SIZE)
-L = slice(VISION_SIZE + MOTOR_SIZE, INPUT_SIZE)
-INPUT_LAYOUT = {"vision": [0, VISION_SIZE], "motor": [VISION_SIZE, VISION_SIZE + MOTOR_SIZE],
-                "language": [VISION_SIZE + MOTOR_SIZE, INPUT_SIZE]}
-WORDS = ("go", "pick", "lift")
+# The code sizes, slices and words have one source: codes.py (and behaviours.WORDS).
+V, M, L = VISION, MOTOR, LANGUAGE
+INPUT_LAYOUT = {"vision": [V.start, V.stop], "motor": [M.start, M.stop],
+                "language": [L.start, L.stop]}
 
 
 # --------------------------------------------------------------------------- helpers

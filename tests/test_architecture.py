@@ -1,0 +1,177 @@
+"""The package layout's promises (docs/DESIGN.md, "Layout"), checked on the source.
+
+* One ROS boundary: the cores (mirrorbot_sim, mirrorbot_teacher, mirrorbot_student) import
+  no rclpy, rosbags, mcap or mirrorbot_ros, at import time or inside functions.
+* No import cycles between project modules (function-level imports count).
+* No function outside the Numba kernels is longer than ~120 lines.
+* Every topic and service a node creates is a row of the topic contract.
+"""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CORES = ("mirrorbot_sim", "mirrorbot_teacher", "mirrorbot_student")
+PACKAGES = CORES + ("mirrorbot_ros",)
+ROS_LIBS = ("rclpy", "rosbags", "mcap", "mcap_ros2", "mirrorbot_ros", "mirrorbot_interfaces")
+MAX_LINES = 120
+
+
+def _modules():
+    """module name -> source path of every project module."""
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg / pkg).glob("*.py")):
+            name = pkg if path.stem == "__init__" else f"{pkg}.{path.stem}"
+            out[name] = path
+    return out
+
+
+def _imports(name, path):
+    """Every module ``name`` imports (absolute names; relative imports resolved), anywhere."""
+    pkg = name.split(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = pkg + ("." + base if base else "")
+            found.add(base)
+            found |= {f"{base}.{a.name}" for a in node.names}
+    return found
+
+
+def test_the_cores_import_no_ros_anywhere():
+    bad = []
+    for name, path in _modules().items():
+        if name.split(".")[0] not in CORES:
+            continue
+        for imp in _imports(name, path):
+            if imp.split(".")[0] in ROS_LIBS:
+                bad.append(f"{name} imports {imp}")
+    assert not bad, bad
+
+
+def test_importing_every_core_module_loads_no_ros_library():
+    names = [n for n in _modules() if n.split(".")[0] in CORES]
+    code = ("import sys\n" + "".join(f"import {n}\n" for n in names)
+            + f"print(sorted(m for m in sys.modules if m.split('.')[0] in {ROS_LIBS!r}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out
+
+
+def _graph():
+    mods = _modules()
+    graph = {}
+    for name, path in mods.items():
+        deps = set()
+        for imp in _imports(name, path):
+            # "pkg.module.attr" -> the module it names
+            while imp and imp not in mods:
+                imp = imp.rpartition(".")[0]
+            if imp and imp != name and imp.count(".") == 1:
+                deps.add(imp)
+        graph[name] = deps
+    return graph
+
+
+def _cycles(graph):
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycles_between_project_modules():
+    assert _cycles(_graph()) == []
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}, "a.w": {"a.x"}}) == [
+        ["a.x", "a.y", "a.z"]]
+
+
+def _is_numba_kernel(fn):
+    for d in fn.decorator_list:
+        target = d.func if isinstance(d, ast.Call) else d
+        name = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
+        if name in ("njit", "jit", "_njit", "vectorize", "guvectorize"):
+            return True
+    return False
+
+
+def _compiled_by_name():
+    """kernels_fast compiles its kernels and helpers by name (``_KERNELS``, ``_HELPERS``)."""
+    import mirrorbot_student.kernels_fast as kf
+
+    return set(kf._KERNELS) | set(kf._HELPERS)
+
+
+def test_functions_are_short_enough_to_read_at_once():
+    long = []
+    compiled = _compiled_by_name()
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                kernel = _is_numba_kernel(node) or (
+                    name.endswith("kernels_fast") and node.name in compiled)
+                if n > MAX_LINES and not kernel:
+                    long.append(f"{name}.{node.name}: {n} lines")
+    assert not long, long
+
+
+def _created_names(path, method):
+    """The string-literal names passed to ``self.<method>(Type, "name", ...)`` in a file."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            f = node.func
+            attr = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            if attr == method and len(node.args) >= 2 and isinstance(node.args[1], ast.Constant):
+                names.add(node.args[1].value)
+    return names
+
+
+@pytest.mark.parametrize("node", ["sim_node", "teacher_node", "language_node", "student_node"])
+def test_every_topic_and_service_a_node_creates_is_in_the_contract(node):
+    from mirrorbot_ros import contract
+
+    path = ROOT / "mirrorbot_ros" / "mirrorbot_ros" / f"{node}.py"
+    topics = _created_names(path, "create_publisher") | _created_names(path, "create_subscription")
+    # helper aliases (pub = self.create_publisher) are resolved by the call sites' names
+    topics |= _created_names(path, "pub") | _created_names(path, "sub")
+    assert topics, f"no topic found in {node}: the scan is broken"
+    assert topics <= set(contract.TOPIC), topics - set(contract.TOPIC)
+    services = _created_names(path, "create_service")
+    assert services <= set(contract.SERVICE), services - set(contract.SERVICE)
