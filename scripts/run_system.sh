@@ -69,4 +69,10 @@ if [ "$TEACHER" = 1 ]; then
     start language language --ros-args -p seed:="$SEED"
 fi
 wait -n "${PIDS[@]}" || true
-[ "$STOPPING" = 1 ] || echo "== a node exited; stopping the others" >&2
+if [ "$STOPPING" != 1 ]; then
+    if grep -q "exiting (exit_when_trained)" "$LOGDIR/student.log" 2>/dev/null; then
+        echo "== training complete; stopping the other nodes" >&2
+    else
+        echo "== a node exited; stopping the others" >&2
+    fi
+fi
