@@ -1,0 +1,142 @@
+"""When the sim steps: the timer and lock-step rules, without ROS (the sim node's logic).
+
+:class:`Stepper` holds step ``k`` (whose poses are out) and the robots' answers, and
+decides when to step and with which actions; the node only decodes the commands,
+moves the arenas and publishes.  Times are seconds on any monotonic clock (the node
+passes the steady clock, so ``use_sim_time`` never stalls the sim: its steps *make*
+the sim time).
+
+Timer mode (``lockstep=False``)
+    every ``1 / rate_hz`` s each robot applies the latest command received since the
+    last step (none = it stays).
+Lock-step mode
+    step ``k+1`` as soon as every robot *in the loop* answered stamp ``k``.  A robot is
+    in the loop per ``wait_for[robot]``: ``always``, ``never``, or ``auto`` = while
+    something publishes its ``cmd_vel`` (and once it answered the current stamp).  An
+    answer for another stamp is stale and ignored.  If every answer is "stay" the step
+    waits until ``0.9 / rate_hz`` s after the poses went out (an idle system does not
+    spin).  If an answer is missing ``answer_timeout`` s after the poses went out, they
+    are re-published (a lost message, a robot not up yet or holding): nothing deadlocks.
+"""
+from __future__ import annotations
+
+WAIT_CHOICES = ("auto", "always", "never")
+
+
+def step_to_ns(k, rate_hz):
+    """Stamp (ns) of step ``k``: sim time ``k / rate_hz`` s (as ``conv.step_to_ns``)."""
+    return int(round(int(k) * 1_000_000_000 / float(rate_hz)))
+
+
+class Stepper:
+    """The sim's stepping rule (see the module docstring).
+
+    Parameters
+    ----------
+    robots : sequence of str
+    lockstep : bool
+    rate_hz : float
+    answer_timeout : float
+        Lock-step: seconds before the poses of a step are re-published.
+    wait_for : dict robot -> 'auto' | 'always' | 'never'
+    """
+
+    def __init__(self, robots, lockstep, rate_hz, answer_timeout, wait_for):
+        if not rate_hz > 0 or not answer_timeout > 0:
+            raise ValueError(f"rate_hz={rate_hz!r} and answer_timeout={answer_timeout!r} "
+                             "must be > 0")
+        self.robots = tuple(robots)
+        self.lockstep, self.rate_hz, self.timeout = bool(lockstep), float(rate_hz), \
+            float(answer_timeout)
+        self.wait_for, self.in_loop = {}, {}
+        for r in self.robots:
+            self.set_wait(r, wait_for.get(r, "auto"))
+        self.k = 0
+        self.answers = {}           # lock-step: robot -> action (None = stay) for step k
+        self.latest = {}            # timer mode: robot -> latest action
+        self.idle = None            # lock-step: all-"stay" answers waiting for rate_hz
+        self.sent_at = 0.0
+        self.stale = 0              # answers for another stamp, ignored
+        self.republished = 0
+        self.answer_wait = 0.0      # lock-step: seconds from poses out to the last answer
+
+    @property
+    def stamp_ns(self):
+        return step_to_ns(self.k, self.rate_hz)
+
+    def set_wait(self, robot, mode):
+        if mode not in WAIT_CHOICES:
+            raise ValueError(f"wait_for_{robot}={mode!r}: expected one of {list(WAIT_CHOICES)}")
+        self.wait_for[robot] = mode
+        self.in_loop[robot] = mode == "always"
+
+    def sent(self, now):
+        """The poses of step ``k`` went out at ``now`` (first time or re-published)."""
+        self.sent_at = now
+
+    def advanced(self, now):
+        """Step ``k+1``'s poses went out at ``now``."""
+        self.k += 1
+        self.sent_at = now
+
+    def command(self, robot, stamp_ns, action, now):
+        """A robot's command; the actions to step with now, or None (not yet)."""
+        if not self.lockstep:
+            self.latest[robot] = action
+            return None
+        if stamp_ns != self.stamp_ns:
+            self.stale += 1
+            return None
+        if self.wait_for[robot] != "never":
+            self.in_loop[robot] = True
+        self.answers[robot] = action
+        return self._ready(now)
+
+    def _ready(self, now):
+        need = [r for r in self.robots if self.in_loop[r]]
+        if not need or not all(r in self.answers for r in need) or self.idle is not None:
+            return None
+        actions, self.answers = self.answers, {}
+        self.answer_wait += now - self.sent_at
+        if all(a is None for a in actions.values()):
+            self.idle = actions     # nobody moves: this step waits for rate_hz (tick)
+            return None
+        return actions
+
+    def tick(self, now):
+        """The ``1 / rate_hz`` timer: actions to step with now, or None."""
+        if not self.lockstep:
+            actions, self.latest = self.latest, {}
+            return actions
+        if self.idle is not None and now - self.sent_at >= 0.9 / self.rate_hz:
+            actions, self.idle = self.idle, None
+            return actions
+        return None
+
+    def watchdog(self, now, publishing):
+        """Lock-step check every ``answer_timeout / 2`` s.
+
+        ``publishing[robot]``: something publishes its ``cmd_vel`` (for ``auto``).
+        Returns ``("step", actions)``, ``("republish", missing robots)`` or None.
+        """
+        for r in self.robots:
+            if self.wait_for[r] == "auto":
+                self.in_loop[r] = bool(publishing.get(r, False))
+        if self.idle is not None or now - self.sent_at < self.timeout:
+            return None
+        need = [r for r in self.robots if self.in_loop[r]]
+        if need and all(r in self.answers for r in need):
+            actions = self._ready(now)  # a robot left the loop: go on without it
+            return ("step", actions) if actions is not None else None
+        self.republished += 1
+        return ("republish", [r for r in need if r not in self.answers])
+
+    def moved(self, robot):
+        """``robot`` was teleported: the actions to step with at once (a fresh stamp, so no
+        answer to its old pose is applied to the new one), or None in timer mode."""
+        self.latest.pop(robot, None)
+        if not self.lockstep:
+            return None
+        actions, self.answers, self.idle = self.answers, {}, None
+        actions[robot] = None
+        return actions
