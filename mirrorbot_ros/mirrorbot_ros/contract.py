@@ -57,7 +57,8 @@ class Topic:
     type: str
     qos: str             # key of QOS
     publisher: str       # node (or tool) that publishes it
-    side: str            # 'teacher': recorded by default (the demonstrations); 'student'
+    side: str            # 'teacher': recorded by default (the demonstrations); 'student';
+                         # 'loop': the loop's own bookkeeping (record it with --topics)
     meaning: str
 
 
@@ -72,6 +73,9 @@ TOPICS = (
           "per answered pose: text = the word acted on, id = the teacher's episode number"),
     Topic("/teacher/behaviour_done", STRING, "event", "teacher", "teacher",
           "the word of a behaviour that just ended"),
+    Topic("/teacher/status", STRING, "latched", "teacher", "loop",
+          "JSON: the teacher's id, episode, word and state (idle / running / ended) at every "
+          "transition; the instructor follows it (docs/ros.md, the loop protocol)"),
     Topic("/arena/target", POSE, "latched", "sim", "teacher", "the table's pose"),
     Topic("/arena/markers", MARKER_ARRAY, "latched", "sim", "teacher",
           "walls, table, both robots"),

@@ -1,113 +1,124 @@
 """The ``language`` node: the instructor that tells the teacher what to do.
 
-Publishes the word of the behaviour to perform on ``/teacher/word`` (``String``,
-transient-local, so a teacher that starts later still hears it) and moves on
-to the next word of ``words`` (go -> pick -> lift -> go ...) each time the
-teacher reports on ``/teacher/behaviour_done`` that the current one ended.
+Messages in, :class:`mirrorbot_teacher.instructor.Instructor` (which word when: it
+follows the teacher's reports on ``/teacher/status``, re-issues its word after a
+timeout, accepts a word from elsewhere as an interruption), messages out:
 
-As the offline :class:`~mirrorbot_teacher.sequencer.Sequencer` does, each
-behaviour starts where the previous one ended, and at the start of every cycle
-(before ``words[0]``, not the very first) the teacher is put at a fresh random
-pose with probability ``p_restart``: the node asks the sim
-(``/sim/reset_teacher``, ``std_srvs/Trigger``) and tells the word when the sim has
-answered (or after ``reset_timeout`` s without an answer).
+* publishes the word on ``/teacher/word`` (``String``, transient-local: a teacher that
+  starts later still hears it);
+* subscribes ``/teacher/status`` (latched ``String``, JSON, published by the teacher);
+* before each new cycle, with probability ``p_restart``, asks the sim to reset the teacher
+  (``/sim/reset_teacher``, ``std_srvs/Trigger``) and tells the word when the sim answered
+  (or after ``reset_timeout`` s).
+
+Its timers run on the steady clock (``use_sim_time`` cannot stall the watchdog).
 """
 from __future__ import annotations
 
-from mirrorbot_ros.rosutil import Param
+import json
+import time
+
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from mirrorbot_ros.rosutil import (
+    LATCHED_QOS, CauseLog, Param, declare_params, param_callback, run_node, steady_timer,
+)
+from mirrorbot_teacher.behaviours import WORDS
+from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
 
 PROG = "mirrorbot language"
 SUMMARY = "The instructor: publishes /teacher/word and cycles the words as behaviours end."
 PARAMS = (
-    Param("words", ["go", "pick", "lift"], "the behaviours in loop order"),
+    Param("words", ["go", "pick", "lift"], "the behaviours in loop order (a change applies "
+          "from the next word)", choices=WORDS, each=True),
     Param("p_restart", 0.1, "probability of a random restart of the teacher (via "
-          "/sim/reset_teacher) at the start of each cycle, as the offline Sequencer's p_restart"),
-    Param("seed", 0, "seed of the restart draws"),
-    Param("reset_timeout", 1.0, "seconds to wait for /sim/reset_teacher before going on"),
-    Param("episodes", 0, "stop instructing after this many behaviours (0 = forever)"),
+          "/sim/reset_teacher) at the start of each cycle, as the offline Sequencer's p_restart",
+          low=0.0, high=1.0),
+    Param("seed", 0, "seed of the restart draws", read_only=True),
+    Param("reset_timeout", 1.0, "seconds to wait for /sim/reset_teacher before going on",
+          low=0.0, low_open=True),
+    Param("episodes", 0, "stop instructing after this many behaviours (0 = forever)", low=0),
+    Param("rate_hz", 10.0, "the sim's step rate: the timeout is the behaviour's step cap at "
+          "this rate plus margin", read_only=True, low=0.0, low_open=True),
+    Param("margin", 2.0, "seconds added to the step cap before the word is re-issued (alone: "
+          "while the teacher holds after a behaviour)", low=0.0),
+    Param("start_wait", 1.0, "seconds to wait for the teacher's status before telling the "
+          "first word", read_only=True, low=0.0),
 )
 
 
-def make_node():
-    """Build the language node."""
-    import numpy as np
-    from rclpy.node import Node
-    from std_msgs.msg import String
-    from std_srvs.srv import Trigger
+class LanguageNode(Node):
+    """The instructor's node (see the module docstring)."""
 
-    from mirrorbot_ros.rosutil import EVENT_QOS, LATCHED_QOS, declare_params
-    from mirrorbot_teacher.behaviours import check_word
+    def __init__(self):
+        super().__init__("language")
+        p = declare_params(self, PARAMS)
+        self.instructor = Instructor(p["words"], p["p_restart"], p["seed"], p["episodes"],
+                                     p["rate_hz"], p["margin"], p["start_wait"],
+                                     now=time.monotonic())
+        self.reset_timeout = float(p["reset_timeout"])
+        self.reset_timer = None
+        self.warnings = CauseLog(self.get_logger())
+        self.word_pub = self.create_publisher(String, "/teacher/word", LATCHED_QOS)
+        self.create_subscription(String, "/teacher/status", self.on_status, LATCHED_QOS)
+        self.reset_client = self.create_client(Trigger, "/sim/reset_teacher")
+        self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply, self._check))
+        steady_timer(self, 0.1, lambda: self.act(self.instructor.tick(time.monotonic())))
+        self.get_logger().info(f"instructing the loop {' -> '.join(self.instructor.words)}")
 
-    class LanguageNode(Node):
-        def __init__(self):
-            super().__init__("language")
-            p = declare_params(self, PARAMS)
-            words = [str(w).strip().lower() for w in p["words"]]
-            if not words:
-                raise ValueError("parameter words=[] must list at least one behaviour")
-            for w in words:
-                check_word(w)
-            if not 0.0 <= p["p_restart"] <= 1.0:
-                raise ValueError(f"parameter p_restart={p['p_restart']!r} must be in [0, 1]")
-            if p["episodes"] < 0:
-                raise ValueError(f"parameter episodes={p['episodes']} must be >= 0")
-            self.words = words
-            self.p_restart = float(p["p_restart"])
-            self.rng = np.random.default_rng(int(p["seed"]))
-            self.reset_timeout = float(p["reset_timeout"])
-            self.max_episodes = int(p["episodes"])
-            self.i = 0
-            self.told = 0
-            self.waiting_reset = None   # (future, timer) while a reset is in flight
-            self.word_pub = self.create_publisher(String, "/teacher/word", LATCHED_QOS)
-            self.create_subscription(String, "/teacher/behaviour_done", self.on_done, EVENT_QOS)
-            self.reset_client = self.create_client(Trigger, "/sim/reset_teacher")
-            self.tell()
-            self.get_logger().info(f"instructing the loop {' -> '.join(words)}")
+    @staticmethod
+    def _check(name, value):
+        if name == "words" and not value:
+            raise ValueError("parameter words=[] must list at least one behaviour")
 
-        def tell(self):
-            word = self.words[self.i]
-            self.told += 1
-            self.get_logger().debug(f"behaviour {self.told}: {word}")
-            self.word_pub.publish(String(data=word))
+    def _apply(self, name, value):
+        ins = self.instructor
+        if name == "words":
+            ins.set_words(value)
+        elif name in ("p_restart", "margin"):
+            setattr(ins, name, float(value))
+        elif name == "episodes":
+            ins.episodes = int(value)
+        elif name == "reset_timeout":
+            self.reset_timeout = float(value)
 
-        def on_done(self, msg):
-            if msg.data != self.words[self.i] or self.waiting_reset is not None:
-                self.get_logger().debug(f"behaviour_done {msg.data!r} ignored (told "
-                                        f"{self.words[self.i]!r})")
-                return
-            if self.max_episodes and self.told >= self.max_episodes:
-                self.get_logger().info(f"{self.told} behaviours instructed; done")
-                return
-            self.i = (self.i + 1) % len(self.words)
-            restart = self.i == 0 and self.rng.random() < self.p_restart
-            if restart and self.reset_client.service_is_ready():
-                future = self.reset_client.call_async(Trigger.Request())
-                timer = self.create_timer(self.reset_timeout, self.after_reset)
-                self.waiting_reset = (future, timer)
-                future.add_done_callback(lambda _f: self.after_reset())
-            else:
-                self.tell()
+    def on_status(self, msg):
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            status = msg.data
+        self.act(self.instructor.on_status(status, time.monotonic()))
 
-        def after_reset(self):
-            if self.waiting_reset is None:
-                return
-            future, timer = self.waiting_reset
-            self.waiting_reset = None
-            timer.cancel()
-            self.destroy_timer(timer)
-            if not future.done():
-                self.get_logger().warn("/sim/reset_teacher did not answer; going on without reset")
-            self.tell()
+    def act(self, actions):
+        for a in actions:
+            if isinstance(a, Tell):
+                self.get_logger().debug(f"tell {a.word!r} ({a.why})")
+                self.word_pub.publish(String(data=a.word))
+            elif isinstance(a, Note):
+                self.warnings.warn(a.cause, a.text, level=a.level)
+            elif isinstance(a, Reset):
+                self.reset()
 
-    return LanguageNode()
+    def reset(self):
+        if not self.reset_client.service_is_ready():
+            self.act(self.instructor.after_reset(time.monotonic(), ok=True))  # no sim: no reset
+            return
+        future = self.reset_client.call_async(Trigger.Request())
+        self.reset_timer = steady_timer(self, self.reset_timeout, lambda: self.after_reset(False))
+        future.add_done_callback(lambda _f: self.after_reset(True))
+
+    def after_reset(self, ok):
+        if self.reset_timer is not None:
+            self.destroy_timer(self.reset_timer)
+            self.reset_timer = None
+        self.act(self.instructor.after_reset(time.monotonic(), ok=ok))
 
 
 def main(args=None):
-    """Entry point (``mirrorbot language`` and ``ros2 run mirrorbot_teacher language``)."""
-    from mirrorbot_ros.rosutil import run_node
-
-    return run_node(make_node, args, prog=PROG, summary=SUMMARY, params=PARAMS)
+    """Entry point (``mirrorbot language`` and ``ros2 run mirrorbot_ros language``)."""
+    return run_node(LanguageNode, args, prog=PROG, summary=SUMMARY, params=PARAMS)
 
 
 if __name__ == "__main__":

@@ -201,7 +201,7 @@ def help_text(prog, summary, params):
     lines = [f"usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]", "", summary,
              "", "parameters:"]
     for p in params:
-        extra = _constraint_text(p)
+        extra = _constraint_text(p) + (" [read-only: fixed at start-up]" if p.read_only else "")
         lines.append(f"  {p.name} (default {p.default!r}){extra}")
         lines.append(f"      {p.description}")
     return "\n".join(lines)

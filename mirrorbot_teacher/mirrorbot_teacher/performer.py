@@ -1,0 +1,167 @@
+"""The teacher's episode bookkeeping, without ROS (the teacher node's logic).
+
+:class:`Performer` turns words and poses into answers and status reports:
+
+* **Words.**  Anyone may tell the teacher a word (the instructor or a user by hand, on
+  ``/teacher/word``).  A word is performed from the teacher's current pose; a *different*
+  word during a behaviour interrupts it (the interrupted episode has no end report and
+  the new one starts at the next pose); the *same* word as the running (or about to
+  start) behaviour is a duplicate and ignored, so a repeated, re-issued or stale copy
+  never restarts a behaviour.  An unknown word raises ``ValueError``.
+* **Holding.**  With no behaviour running (none told yet, or the last one ended) the
+  teacher does not answer; it keeps the newest pose and answers it as soon as a word
+  arrives.  So every command belongs to a behaviour.
+* **Steps.**  Each pose is where the last action took the robot: the step's events are
+  re-derived with the arena's motion model (``step_events``) and fed to the episode's
+  :class:`~mirrorbot_teacher.behaviours.EpisodeTracker`; a pose stamp already answered
+  (the sim re-published it: our answer was lost) gets the same answer again.
+* **Status.**  Every transition yields a status report (``status()``): which teacher
+  (``teacher``, a random id per process, so a restarted teacher is told apart), its
+  ``episode`` number (1, 2, ...), the ``word``, ``state`` (``idle`` | ``running`` |
+  ``ended``) and, once ended, ``end_reason``, ``success``, ``steps``; the step ``cap``.
+  The instructor follows these reports (:mod:`mirrorbot_teacher.instructor`).
+"""
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass, field
+
+from mirrorbot_sim.arena import step_events
+from mirrorbot_teacher.behaviours import STEP_CAP, EpisodeTracker, check_word, fast_teacher_action
+
+
+@dataclass
+class Answer:
+    """One command: answer the pose of ``stamp_ns`` with ``action`` for ``word``."""
+
+    stamp_ns: int
+    pose: tuple
+    action: int
+    word: str
+    episode: int
+
+
+@dataclass
+class Reply:
+    """What one input made the teacher do."""
+
+    answer: Answer | None = None
+    #: status reports of the transitions, in order (each to be published)
+    statuses: list = field(default_factory=list)
+    #: trackers of the episodes that ended (each a ``behaviour_done``)
+    ended: list = field(default_factory=list)
+    #: (old word, new word) when a word interrupted a running behaviour
+    interrupted: tuple | None = None
+    duplicate: bool = False
+
+
+class Performer:
+    """The teacher's episodes (see the module docstring).
+
+    Parameters
+    ----------
+    cap : int or None
+        Step cap of every episode; None = each behaviour's ``STEP_CAP``.
+    session : str, optional
+        This teacher's id in its status reports (default: random).
+    """
+
+    def __init__(self, cap=None, session=None):
+        self.cap = cap
+        self.session = session or uuid.uuid4().hex[:8]
+        self.tracker = None         # the running episode; None = holding
+        self.next_word = None       # word to start at the next pose
+        self.pending = None         # (stamp ns, pose): newest pose not answered (holding)
+        self.last = None            # Answer: the last command
+        self.last_in_episode = False
+        self.episode = 0
+        self._ended = None          # the last ended tracker
+
+    # ------------------------------------------------------------ reports
+    def cap_of(self, word):
+        return int(self.cap) if self.cap else STEP_CAP[word]
+
+    def status(self):
+        """The current status report (a JSON-able dict)."""
+        s = {"teacher": self.session, "episode": self.episode}
+        if self.tracker is not None:
+            t = self.tracker
+            s.update(word=t.word, state="running", steps=t.steps, cap=t.cap)
+        elif self._ended is not None:
+            t = self._ended
+            s.update(word=t.word, state="ended", steps=t.steps, cap=t.cap,
+                     end_reason=t.end_reason, success=bool(t.success))
+        else:
+            s.update(word="", state="idle")
+        return s
+
+    def set_cap(self, cap):
+        """A new step cap (None = the behaviours' own), for this episode and the next ones."""
+        self.cap = cap
+        if self.tracker is not None:
+            self.tracker.cap = self.cap_of(self.tracker.word)
+
+    # ------------------------------------------------------------ inputs
+    def on_word(self, word):
+        """A told word (stripped, lower case); ValueError if it is no behaviour."""
+        check_word(word)
+        reply = Reply()
+        current = self.tracker.word if self.tracker is not None else self.next_word
+        if word == current:
+            reply.duplicate = True
+            return reply
+        if self.pending is not None:
+            # Holding at a known pose: start there and answer it now.
+            stamp, pose = self.pending
+            self._start(word, pose, reply)
+            if self.tracker is not None:
+                self.pending = None
+                reply.answer = self._answer(stamp, pose)
+            return reply
+        if self.tracker is not None:
+            reply.interrupted = (self.tracker.word, word)
+            self.tracker = None
+        # No pose yet (or our last command is in flight): start at the next pose.
+        self.next_word = word
+        return reply
+
+    def on_pose(self, stamp_ns, pose):
+        """A pose of the teacher's robot; the Reply (``answer`` None = holding)."""
+        reply = Reply()
+        if self.last is not None and stamp_ns == self.last.stamp_ns:
+            reply.answer = self.last   # the sim re-published a pose we answered: send again
+            return reply
+        if self.tracker is not None and self.last_in_episode:
+            # This pose is where our last action took the robot: account for that step.
+            prev, action = self.last.pose, self.last.action
+            if self.tracker.update(pose, step_events(prev, action, pose)):
+                self._finish(reply)
+        if self.tracker is None and self.next_word is not None:
+            word, self.next_word = self.next_word, None
+            self._start(word, pose, reply)
+        if self.tracker is None:
+            self.pending = (stamp_ns, pose)   # hold: answered when the next word arrives
+            return reply
+        self.pending = None
+        reply.answer = self._answer(stamp_ns, pose)
+        return reply
+
+    # ------------------------------------------------------------ internals
+    def _start(self, word, pose, reply):
+        self.tracker = EpisodeTracker(word, pose, cap=self.cap_of(word))
+        self.last_in_episode = False
+        self.episode += 1
+        reply.statuses.append(self.status())
+        if self.tracker.done:  # goal already met at the start (a 0-step episode)
+            self._finish(reply)
+
+    def _finish(self, reply):
+        self._ended, self.tracker = self.tracker, None
+        reply.ended.append(self._ended)
+        reply.statuses.append(self.status())
+
+    def _answer(self, stamp_ns, pose):
+        word = self.tracker.word
+        self.last = Answer(stamp_ns, pose, fast_teacher_action(word, pose), word, self.episode)
+        self.last_in_episode = True
+        return self.last

@@ -1,0 +1,187 @@
+"""The loop's ROS-free logic: the instructor's sequencing, the teacher's episode bookkeeping
+and the sim's stepping rule (no DDS)."""
+import pytest
+
+from mirrorbot_sim.arena import Arena
+from mirrorbot_sim.stepper import Stepper, step_to_ns
+from mirrorbot_teacher.behaviours import STEP_CAP
+from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
+from mirrorbot_teacher.performer import Performer
+
+
+def tells(actions):
+    return [a.word for a in actions if isinstance(a, Tell)]
+
+
+def notes(actions):
+    return [a.cause for a in actions if isinstance(a, Note)]
+
+
+def st(state, episode, word="", teacher="T1", **kw):
+    return {"teacher": teacher, "episode": episode, "word": word, "state": state, **kw}
+
+
+# ---------------------------------------------------------------- instructor
+def test_instructor_follows_the_teachers_reports():
+    ins = Instructor(p_restart=0.0, now=0.0)
+    assert tells(ins.on_status(st("idle", 0), 0.1)) == ["go"]
+    assert tells(ins.on_status(st("running", 1, "go", cap=60), 0.2)) == []
+    assert tells(ins.on_status(st("ended", 1, "go"), 1.0)) == ["pick"]
+    assert tells(ins.on_status(st("ended", 1, "go"), 1.1)) == []          # duplicate report
+    ins.on_status(st("running", 2, "pick"), 1.2)
+    assert tells(ins.on_status(st("ended", 2, "pick"), 2.0)) == ["lift"]
+    ins.on_status(st("running", 3, "lift"), 2.1)
+    assert tells(ins.on_status(st("ended", 3, "lift"), 3.0)) == ["go"]
+
+
+def test_a_word_from_elsewhere_is_accepted_and_the_loop_goes_on_after_it():
+    ins = Instructor(p_restart=0.0)
+    ins.on_status(st("idle", 0), 0.0)
+    ins.on_status(st("ended", 1, "go"), 1.0)                               # told pick
+    assert ins.told == "pick"
+    out = ins.on_status(st("running", 2, "pick"), 1.1)
+    assert not notes(out)
+    out = ins.on_status(st("running", 3, "go"), 1.5)                       # a rogue 'go'
+    assert notes(out) == ["word_from_elsewhere"] and not tells(out)
+    assert tells(ins.on_status(st("ended", 3, "go"), 3.0)) == ["pick"]     # after *its* word
+
+
+def test_restarted_teacher_and_restarted_instructor_resume_at_once():
+    ins = Instructor(p_restart=0.0)
+    ins.on_status(st("idle", 0), 0.0)
+    ins.on_status(st("ended", 1, "go"), 1.0)
+    ins.on_status(st("running", 2, "pick"), 1.1)
+    out = ins.on_status(st("idle", 0, teacher="T2"), 2.0)                  # teacher restarted
+    assert tells(out) == ["pick"] and "teacher_restarted" in notes(out)
+    assert tells(ins.on_status(st("ended", 1, "pick", teacher="T2"), 3.0)) == ["lift"]
+    # a fresh instructor meets a teacher mid-behaviour: it follows, tells nothing yet
+    fresh = Instructor(p_restart=0.0, now=10.0)
+    assert tells(fresh.on_status(st("running", 7, "lift", teacher="T2"), 10.1)) == []
+    assert tells(fresh.tick(10.5)) == []
+    assert tells(fresh.on_status(st("ended", 7, "lift", teacher="T2"), 11.0)) == ["go"]
+    # nobody reports: words[0] after start_wait
+    alone = Instructor(start_wait=1.0, now=0.0)
+    assert tells(alone.tick(0.5)) == [] and tells(alone.tick(1.0)) == ["go"]
+
+
+def test_timeout_reissues_the_word_after_the_step_cap_plus_margin():
+    ins = Instructor(p_restart=0.0, rate_hz=10.0, margin=2.0)
+    ins.on_status(st("idle", 0), 0.0)
+    ins.on_status(st("running", 1, "go", cap=60), 0.1)
+    assert ins.timeout() == pytest.approx(6.0 + 2.0)
+    assert tells(ins.tick(8.0)) == []
+    out = ins.tick(8.2)
+    assert tells(out) == ["go"] and notes(out) == ["no_progress"]
+    ins.on_status(st("ended", 1, "go"), 9.0)                               # told pick: lost
+    assert ins.timeout() == pytest.approx(2.0)                             # holding: margin
+    assert tells(ins.tick(10.9)) == [] and tells(ins.tick(11.1)) == ["pick"]
+
+
+def test_reset_before_a_new_cycle_and_episode_limit():
+    ins = Instructor(words=["go"], p_restart=1.0, episodes=3)
+    ins.on_status(st("idle", 0), 0.0)
+    out = ins.on_status(st("ended", 1, "go"), 1.0)
+    assert any(isinstance(a, Reset) for a in out) and not tells(out)
+    assert tells(ins.tick(100.0)) == []                                    # waits for the sim
+    assert tells(ins.after_reset(1.2, ok=False)) == ["go"]
+    ins.after_reset(1.3)                                                   # late answer: nothing
+    ins.on_status(st("ended", 2, "go"), 2.0)
+    ins.after_reset(2.1)
+    out = ins.on_status(st("ended", 3, "go"), 3.0)
+    assert ins.stopped and not tells(out) and not tells(ins.tick(100.0))
+    with pytest.raises(ValueError):
+        Instructor(words=[])
+    with pytest.raises(ValueError):
+        Instructor(words=["go", "dance"])
+    assert notes(ins.on_status("garbage", 4.0)) == ["bad_status"]
+
+
+# ---------------------------------------------------------------- performer
+def drive(perf, arena, n, k0=0):
+    """Feed ``n`` poses of a live arena to the performer, applying its answers."""
+    k, replies = k0, []
+    for _ in range(n):
+        reply = perf.on_pose(k, arena.pose_)
+        replies.append(reply)
+        if reply.answer is not None:
+            arena.step(reply.answer.action)
+        k += 1
+    return k, replies
+
+
+def test_performer_holds_interrupts_and_ignores_duplicates():
+    arena = Arena()
+    arena.reset(seed=4)
+    perf = Performer(session="S")
+    assert perf.status() == {"teacher": "S", "episode": 0, "word": "", "state": "idle"}
+    k, replies = drive(perf, arena, 3)
+    assert all(r.answer is None for r in replies)                          # holding
+    r = perf.on_word("go")                                                 # answers at once
+    assert r.answer is not None and r.answer.stamp_ns == 2 and r.statuses[0]["state"] == "running"
+    arena.step(r.answer.action)
+    assert perf.on_word("go").duplicate                                    # same word: ignored
+    k, _ = drive(perf, arena, 2, k0=3)
+    r = perf.on_word("pick")                                               # interrupts go
+    assert r.interrupted == ("go", "pick") and r.answer is None and not r.ended
+    assert perf.on_word("pick").duplicate                                  # pending: duplicate
+    k, replies = drive(perf, arena, 1, k0=k)
+    assert replies[0].statuses[0]["word"] == "pick" and replies[0].statuses[0]["episode"] == 2
+    # a re-published pose gets the same answer again
+    again = perf.on_pose(k - 1, arena.pose_)
+    assert again.answer == replies[0].answer
+    with pytest.raises(ValueError):
+        perf.on_word("dance")
+
+
+def test_performer_ends_episodes_with_one_report_each_and_applies_a_new_cap():
+    arena = Arena()
+    arena.reset(seed=1)
+    perf = Performer(session="S")
+    perf.on_pose(0, arena.pose_)
+    r = perf.on_word("go")
+    arena.step(r.answer.action)
+    perf.set_cap(3)                                                        # applies at once
+    k, replies = drive(perf, arena, 10, k0=1)
+    ended = [s for rep in replies for s in rep.statuses if s["state"] == "ended"]
+    assert len(ended) == 1 and ended[0]["steps"] <= 3 and ended[0]["episode"] == 1
+    assert sum(len(rep.ended) for rep in replies) == 1
+    assert all(rep.answer is None for rep in replies[3:])                  # holding after it
+    assert perf.status()["state"] == "ended"
+    perf.set_cap(None)
+    r = perf.on_word("lift")
+    assert r.statuses[0]["cap"] == STEP_CAP["lift"]
+
+
+# ---------------------------------------------------------------- stepper
+def test_lockstep_steps_when_every_robot_in_the_loop_answered():
+    s = Stepper(("teacher", "student"), True, 10.0, 0.25, {"teacher": "auto",
+                                                           "student": "always"})
+    s.sent(0.0)
+    assert s.command("teacher", s.stamp_ns, 0, 0.01) is None               # student missing
+    assert s.command("student", step_to_ns(5, 10.0), 1, 0.01) is None      # stale: ignored
+    assert s.stale == 1
+    assert s.command("student", s.stamp_ns, 1, 0.02) == {"teacher": 0, "student": 1}
+    s.advanced(0.02)
+    assert s.k == 1
+    # all "stay": the step waits for 0.9 / rate_hz
+    s.command("teacher", s.stamp_ns, None, 0.03)
+    assert s.command("student", s.stamp_ns, None, 0.03) is None
+    assert s.tick(0.05) is None and s.tick(0.12) == {"teacher": None, "student": None}
+    s.advanced(0.12)
+    # a lost answer: re-publish after the timeout; a robot that left the loop is not awaited
+    assert s.watchdog(0.2, {"teacher": True}) is None
+    assert s.watchdog(0.4, {"teacher": True}) == ("republish", ["teacher", "student"])
+    s.command("student", s.stamp_ns, 2, 0.5)
+    assert s.watchdog(0.8, {"teacher": False}) == ("step", {"student": 2})
+
+
+def test_timer_mode_applies_the_latest_command_and_a_move_starts_a_fresh_step():
+    s = Stepper(("teacher", "student"), False, 10.0, 0.25, {})
+    s.command("teacher", 123, 0, 0.0)
+    s.command("teacher", 456, 3, 0.0)
+    assert s.tick(0.1) == {"teacher": 3} and s.tick(0.2) == {}
+    lock = Stepper(("teacher", "student"), True, 10.0, 0.25, {"teacher": "always"})
+    lock.command("student", lock.stamp_ns, 1, 0.0)
+    assert lock.moved("teacher") == {"student": 1, "teacher": None}
+    with pytest.raises(ValueError):
+        lock.set_wait("teacher", "sometimes")

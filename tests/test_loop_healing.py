@@ -1,0 +1,239 @@
+"""A loop that heals itself (issue 15), run-time parameters (issue 14), sim time (issue 13).
+
+sim, teacher and language run as separate processes over real DDS (loopback, a domain per
+test), the sim on a 20 Hz timer, so one step cap ('pick', 100 steps) is 5 s.  Each test
+disturbs the running loop once -- a rogue word mid-behaviour, duplicated and stale words, the
+language node or the teacher killed (SIGKILL) and restarted, a flood of messages -- and checks
+that the loop resumes within one step cap: teacher commands flow again and behaviour_done
+events keep coming (the instructor follows the teacher's /teacher/status reports).
+"""
+import json
+import random
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+RATE = 20.0
+CAP_S = 100 / RATE          # one step cap: STEP_CAP['pick'] = 100 steps at 20 Hz
+
+
+@pytest.fixture
+def system(ros_env, tmp_path):
+    from mirrorbot_ros.processes import NodeProcesses
+
+    s = NodeProcesses(dict(ros_env), tmp_path, cwd=tmp_path)
+    yield s
+    s.stop_all()
+
+
+@pytest.fixture
+def probe(ros_env):
+    from mirrorbot_ros.processes import Probe
+
+    p = Probe(ros_env["ROS_DOMAIN_ID"])
+    yield p
+    p.close()
+
+
+class Loop:
+    """What the probe hears of the loop: teacher commands, behaviour_done, status reports."""
+
+    def __init__(self, probe, system):
+        from geometry_msgs.msg import TwistStamped
+        from std_msgs.msg import String
+
+        self.probe, self.system = probe, system
+        self.cmds = probe.listen(TwistStamped, "/teacher/cmd_vel")
+        self.done = probe.listen(String, "/teacher/behaviour_done")
+        self._status = probe.listen(String, "/teacher/status")
+        self.word = probe.publisher(String, "/teacher/word")
+        self.String = String
+
+    def start(self, sim=None, teacher=None, language=None):
+        s = self.system
+        s.start("sim", rate_hz=RATE, seed=1, log_every=0.0, **(sim or {}))
+        s.start("teacher", rate_hz=RATE, **(teacher or {}))
+        s.start("language", rate_hz=RATE, seed=1, p_restart=0.3, **(language or {}))
+        assert self.probe.spin_until(lambda: len(self.done) >= 2, 60, s), s.report()
+
+    def statuses(self):
+        return [json.loads(m.data) for m in self._status]
+
+    def wait_status(self, pred, timeout):
+        """Spin until a status report satisfying ``pred`` arrives (after now); that report."""
+        n = len(self._status)
+
+        def seen():
+            return next((s for s in map(json.loads, (m.data for m in self._status[n:]))
+                         if pred(s)), None)
+        assert self.probe.spin_until(lambda: seen() is not None, timeout, self.system), (
+            self.statuses()[-5:], self.system.report())
+        return seen()
+
+    def tell(self, word, times=1):
+        for _ in range(times):
+            self.word.publish(self.String(data=word))
+
+    def resumes(self, since=None, dones=2, what=""):
+        """Assert teacher commands flow within 2 s and ``dones`` behaviour_done events come
+        within one step cap (both from ``since``, default now); the seconds each took."""
+        t0 = time.monotonic() if since is None else since
+        n_cmd, n_done = len(self.cmds), len(self.done)
+        ok = self.probe.spin_until(lambda: len(self.cmds) > n_cmd, t0 + 2.0 - time.monotonic(),
+                                   self.system)
+        t_cmd = time.monotonic() - t0
+        assert ok, f"{what}: no teacher command within 2 s\n{self.system.report()}"
+        ok = self.probe.spin_until(lambda: len(self.done) >= n_done + dones,
+                                   t0 + CAP_S - time.monotonic(), self.system)
+        t_done = time.monotonic() - t0
+        assert ok, (f"{what}: {len(self.done) - n_done} behaviour_done within one step cap "
+                    f"({CAP_S} s)\n{self.system.report()}")
+        print(f"{what}: commands after {t_cmd:.2f} s, {dones} behaviours ended after "
+              f"{t_done:.2f} s")
+        return t_cmd, t_done
+
+
+def running(word):
+    return lambda s: s["state"] == "running" and s["word"] == word
+
+
+def test_a_rogue_word_mid_behaviour_is_an_interruption_and_the_loop_goes_on(system, probe):
+    loop = Loop(probe, system)
+    loop.start()
+    pick = loop.wait_status(running("pick"), 20)
+    t0 = time.monotonic()
+    loop.tell("go")                                   # the user's report: 'go' during 'pick'
+    rogue = loop.wait_status(running("go"), 5)
+    assert rogue["episode"] == pick["episode"] + 1
+    loop.resumes(since=t0, what="rogue word")
+    # the loop went on after the rogue behaviour: go ended, then the language told pick
+    after = [s for s in loop.statuses() if s["episode"] > rogue["episode"]]
+    assert after and after[0]["word"] == "pick", loop.statuses()[-6:]
+    assert "interrupted by 'go'" in system.log("teacher")
+    assert "from elsewhere" in system.log("language")
+    assert system.alive("sim", "teacher", "language")
+
+
+def test_duplicated_and_stale_words_do_not_stall_the_loop(system, probe):
+    loop = Loop(probe, system)
+    loop.start()
+    pick = loop.wait_status(running("pick"), 20)
+    t0 = time.monotonic()
+    loop.tell("pick", times=3)                        # duplicates of the running word: ignored
+    end = loop.wait_status(lambda s: s["state"] == "ended", CAP_S)
+    assert (end["episode"], end["word"]) == (pick["episode"], "pick")   # not restarted
+    assert "interrupted" not in system.log("teacher")
+    loop.resumes(since=t0, what="duplicated word")
+    # a late joiner's latched word (here: a publisher that appears with an old word)
+    from std_msgs.msg import String
+
+    from mirrorbot_ros.rosutil import LATCHED_QOS
+
+    stale = probe.node.create_publisher(String, "/teacher/word", LATCHED_QOS)
+    stale.publish(String(data="lift"))
+    loop.resumes(what="stale latched word")
+    assert system.alive("sim", "teacher", "language")
+
+
+def test_language_node_killed_and_restarted_the_loop_resumes(system, probe):
+    loop = Loop(probe, system)
+    loop.start()
+    loop.wait_status(running("pick"), 20)
+    assert system.stop("language", signal.SIGKILL) == -signal.SIGKILL
+    probe.spin_for(1.0)                               # the teacher finishes pick and holds
+    system.start("language2", node="language", rate_hz=RATE, seed=2)
+    system.wait_log("language2", "instructing", 30)
+    loop.resumes(what="language restarted")
+    # the restarted instructor followed the teacher: the cycle order holds across it
+    words = [s["word"] for s in loop.statuses() if s["state"] == "running"]
+    cycle = ["go", "pick", "lift"]
+    assert all(cycle[(cycle.index(a) + 1) % 3] == b for a, b in zip(words, words[1:])), words
+
+
+def test_teacher_killed_mid_behaviour_and_restarted_the_loop_resumes(system, probe):
+    loop = Loop(probe, system)
+    loop.start()
+    loop.wait_status(running("pick"), 20)
+    assert system.stop("teacher", signal.SIGKILL) == -signal.SIGKILL
+    probe.spin_for(1.0)
+    system.start("teacher2", node="teacher", rate_hz=RATE)
+    system.wait_log("teacher2", "ready", 30)
+    loop.resumes(what="teacher restarted")
+    ids = {s["teacher"] for s in loop.statuses()}
+    assert len(ids) == 2, ids                         # two teacher processes reported
+    assert "replaces" in system.log("language")
+
+
+def test_a_flood_on_word_and_cmd_vel_topics_kills_nothing(system, probe):
+    from geometry_msgs.msg import TwistStamped
+
+    from mirrorbot_ros import conv
+
+    loop = Loop(probe, system)
+    loop.start()
+    tw = {r: probe.publisher(TwistStamped, f"/{r}/cmd_vel") for r in ("teacher", "student")}
+    probe.spin_for(1.0)
+    rng = random.Random(0)
+    words = ["go", "pick", "lift", "dance", "", "x" * 200]
+    end, n = time.monotonic() + 5.0, 0
+    while time.monotonic() < end:
+        loop.tell(rng.choice(words))
+        for pub in tw.values():
+            msg = conv.action_to_twist(rng.randrange(4), conv.step_to_ns(rng.randrange(10 ** 4),
+                                                                         RATE), RATE)
+            if rng.random() < 0.5:
+                msg.twist.linear.x, msg.twist.angular.z = float("nan"), 3.0    # garbage
+            pub.publish(msg)
+        n += 3
+    print(f"flood: {n} messages in 5 s ({n / 5:.0f}/s)")
+    loop.tell("go")                                   # the flood's last word, a real one
+    loop.resumes(what="after the flood")
+    assert system.alive("sim", "teacher", "language")
+    assert "so far]" in system.log("teacher") and "so far]" in system.log("sim")
+
+
+def test_parameters_read_only_refused_dynamic_applied(system, probe):
+    loop = Loop(probe, system)
+    loop.start()
+    for node, name, value in (("teacher", "rate_hz", 5.0), ("sim", "lockstep", True),
+                              ("sim", "rate_hz", 1.0), ("language", "seed", 3)):
+        res = probe.set_param(node, name, value)
+        assert not res.successful and "read-only" in res.reason, (node, name, res.reason)
+    for node, name, value, why in (("language", "p_restart", 1.5, "<= 1.0"),
+                                   ("language", "words", ["go", "dance"], "expected a list"),
+                                   ("teacher", "step_cap", -1, ">= 0"),
+                                   ("sim", "wait_for_teacher", "sometimes", "one of")):
+        res = probe.set_param(node, name, value)
+        assert not res.successful and why in res.reason, (node, name, res.reason)
+    # a dynamic one takes effect: the teacher's step cap (today's 'accepted and ignored')
+    res = probe.set_param("teacher", "step_cap", 3)
+    assert res.successful, res.reason
+    n = len(loop.statuses())
+    assert probe.spin_until(lambda: sum(s["state"] == "ended" for s in loop.statuses()[n:]) >= 4,
+                            20, system), system.report()
+    ended = [s for s in loop.statuses()[n:] if s["state"] == "ended"][1:]   # the first may
+    assert all(s["steps"] <= 3 for s in ended), ended                      # predate the set
+    assert any(s["end_reason"] == "cap" for s in ended), ended
+    res = probe.set_param("language", "words", ["go", "lift"])
+    assert res.successful, res.reason
+    n = len(loop.statuses())
+    assert probe.spin_until(lambda: sum(s["state"] == "running" for s in loop.statuses()[n:])
+                            >= 4, 20, system)
+    words = [s["word"] for s in loop.statuses()[n:] if s["state"] == "running"][1:]
+    assert "pick" not in words and set(words) == {"go", "lift"}, words
+
+
+def test_teacher_and_language_run_on_sim_time(system, probe):
+    loop = Loop(probe, system)
+    loop.start(sim={"use_sim_time": True}, teacher={"use_sim_time": True},
+               language={"use_sim_time": True})
+    loop.resumes(what="sim time")
+    last = loop.statuses()[-1]
+    # the teacher's clock is the sim's /clock (k / rate_hz s), not the wall clock
+    assert 0 < last["t"] < 1e6, last
+    assert abs(last["t"] - time.time()) > 1e8
