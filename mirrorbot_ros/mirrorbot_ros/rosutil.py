@@ -19,6 +19,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
+import rclpy
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
 )
@@ -76,13 +77,20 @@ def declare_params(node, params):
     constraints raises ``ValueError`` naming the parameter.
     """
     from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.exceptions import InvalidParameterTypeException
 
     values = {}
     for p in params:
-        value = node.declare_parameter(
-            p.name, p.default, ParameterDescriptor(
-                description=p.description + _constraint_text(p), read_only=p.read_only,
-                dynamic_typing=p.dynamic)).value
+        try:
+            value = node.declare_parameter(
+                p.name, p.default, ParameterDescriptor(
+                    description=p.description + _constraint_text(p), read_only=p.read_only,
+                    dynamic_typing=p.dynamic)).value
+        except InvalidParameterTypeException as exc:
+            given = getattr(exc, "args", [""])[0]
+            raise ValueError(f"parameter {p.name} has the wrong type: expected "
+                             f"{type(p.default).__name__} like the default {p.default!r} "
+                             f"({str(given).split(':')[0]})") from None
         check_choice(p, value)
         values[p.name] = value
     return values
@@ -432,6 +440,23 @@ def init_with_stop_flag():
     return flag
 
 
+def user_args(argv):
+    """``argv`` without the ROS arguments; ``ValueError`` with one clear line when the ROS
+    arguments themselves are bad (an unreadable ``--params-file``, a malformed ``-p``)."""
+    import re
+
+    from rclpy.utilities import remove_ros_args
+
+    try:
+        return remove_ros_args(argv)
+    except rclpy._rclpy_pybind11.RCLInvalidROSArgsError as exc:
+        text = re.sub(r",? at /\S+:\d+", "", str(exc)).replace("Failed to parse ROS arguments: ",
+                                                                "")
+        raise ValueError(f"bad ROS arguments: {text} (expected --ros-args -p NAME:=VALUE or "
+                         "--params-file FILE with a YAML mapping node: ros__parameters: ...)"
+                         ) from None
+
+
 def run_node(make_node: Callable[[], Any], args=None, *, prog, summary, params) -> int:
     """Start ROS, build the node, spin until SIGINT/SIGTERM, clean up; return the exit code.
 
@@ -448,12 +473,15 @@ def run_node(make_node: Callable[[], Any], args=None, *, prog, summary, params) 
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.utilities import remove_ros_args
 
     RCLError = rclpy._rclpy_pybind11.RCLError
 
     argv = normalise_argv(args, prog)
-    user = remove_ros_args(argv)[1:]
+    try:
+        user = user_args(argv)[1:]
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
     if any(a in ("-h", "--help") for a in user):
         print(help_text(prog, summary, params))
         return 0

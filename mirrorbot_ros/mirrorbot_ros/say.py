@@ -77,10 +77,15 @@ def _perform(node, args):
 def main(argv=None):
     """Entry point; ``argv`` without the program name. ROS arguments after ``--ros-args``."""
     import rclpy
-    from rclpy.utilities import remove_ros_args
+    from mirrorbot_ros.rosutil import user_args
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(remove_ros_args(["say"] + argv)[1:])
+    try:
+        rest = user_args(["say"] + argv)[1:]
+    except ValueError as exc:
+        print(f"mirrorbot say: {exc}", file=sys.stderr)
+        return 2
+    args = build_parser().parse_args(rest)
     if not args.word.strip():
         print("mirrorbot say: the word is empty", file=sys.stderr)
         return 2

@@ -74,7 +74,9 @@ class StreamLearner:
         # encoder the offline path uses (its float rounding differs from the one-pose path)
         self._raw = []
         self._n = 0
-        self._prev_action = None
+        # the previous step's action (the motor-change flag of the next step) is saved with
+        # the model, so a student restarted from its save goes on exactly
+        self._prev_action = getattr(model, "training_", {}).get("prev_action")
         info = dict(getattr(model, "training_", {}), block=self.block, init_block=self.init_block)
         if getattr(model, "params", {}).get("init_from_data"):
             info["init_from_data"] = f"units drawn from the stream's first {self.init_block} steps"
@@ -146,6 +148,7 @@ class StreamLearner:
         n, self._n = self._n, 0
         self.model.learn_block(self._Z[:n].copy(), self._changed[:n].copy())
         self.learned = int(self.model.n_steps_seen_)
+        self.model.training_["prev_action"] = self._prev_action
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,49 @@
+"""Bad input at start-up gets one clear line naming what was wrong and what was expected."""
+import subprocess
+import sys
+
+import pytest
+
+CLI = [sys.executable, "-m", "mirrorbot_ros.cli"]
+
+
+def _run(args, env, timeout=60):
+    return subprocess.run(CLI + args, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def _one_line(res):
+    lines = [x for x in res.stderr.splitlines() if x.strip()]
+    assert res.returncode == 2, (res.returncode, res.stderr)
+    assert "Traceback" not in res.stderr, res.stderr
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("student:\n  ros__parameters:\n    mode: [unclosed\n", "Couldn't parse params file"),
+    ("student:\n  ros__parameters:\n    save_every: \"abc\"\n",
+     "parameter save_every has the wrong type: expected int"),
+    ("student:\n  ros__parameters:\n    mode: dance\n", "parameter mode='dance' is not valid"),
+    ("student:\n  ros__parameters:\n    buffer: 0\n", "parameter buffer=0 is not valid"),
+])
+def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
+    f = tmp_path / "params.yaml"
+    f.write_text(text)
+    line = _one_line(_run(["student", "--ros-args", "--params-file", str(f)], ros_env))
+    assert line.startswith("mirrorbot student: ") and expect in line, line
+
+
+def test_a_missing_params_file_is_one_line(tmp_path, ros_env):
+    line = _one_line(_run(["sim", "--ros-args", "--params-file", str(tmp_path / "no.yaml")],
+                          ros_env))
+    assert "Error opening YAML file" in line and "--params-file FILE" in line, line
+
+
+def test_random_bytes_as_weights_say_it_is_not_a_weight_file(tmp_path, ros_env):
+    f = tmp_path / "random.npz"
+    f.write_bytes(bytes(range(256)) * 40)
+    for args in (["student", "--ros-args", "-p", f"weights:={f}"],
+                 ["evaluate", "--weights", str(f)]):
+        line = _one_line(_run(args, ros_env, timeout=120))
+        assert line.endswith(f"{f}: not a MirrorBot weight file (not an .npz archive)"), line
+        assert "pickle" not in line

@@ -1,0 +1,140 @@
+"""The student node's ROS-free logic (mirrorbot_student.online), without DDS."""
+import numpy as np
+import pytest
+
+from mirrorbot_student.models import load_model, make_model
+from mirrorbot_student.online import (
+    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, training_length,
+)
+from mirrorbot_teacher.sequencer import demonstrations
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return demonstrations(7000, seed=3)
+
+
+def _steps(d, a, b):
+    return [(tuple(d["pose"][i]), int(d["action"][i]), str(d["word"][i])) for i in range(a, b)]
+
+
+def _arrays(m):
+    return [np.asarray(getattr(m, k)).copy() for k in m.ARRAYS]
+
+
+@pytest.mark.parametrize("name,config,total,extra", [
+    ("single", "best", 6000, {}), ("single", "paper", 6000, {}),
+    ("hierarchical", "best", 3000, {"som_steps": 3000}),
+])
+def test_steps_one_by_one_equal_the_offline_stream(demos, name, config, total, extra):
+    from mirrorbot_student.models import encode_demos
+
+    online = make_model(name, config=config, seed=2, total_steps=total,
+                        **extra)
+    learner = StreamLearner(online, block=700)
+    for step in _steps(demos, 0, training_length(online)):
+        learner.add(*step)
+    learner.flush()
+    offline = make_model(name, config=config, seed=2, total_steps=total,
+                         **extra)
+    Z, changed = encode_demos(demos, training_length(offline))
+    StreamLearner(offline, block=700).add_encoded(Z, changed).flush()
+    assert online.n_steps_seen_ == offline.n_steps_seen_ == training_length(online)
+    for a, b in zip(_arrays(online), _arrays(offline)):
+        assert np.array_equal(a, b)
+
+
+def test_a_student_restarted_from_its_save_ends_as_one_never_stopped(demos, tmp_path):
+    """Resume exactly: step count, rate schedule, random generator and motor-change state."""
+    def fresh():
+        return make_model("single", config="best", seed=4, total_steps=6000)
+
+    straight = fresh()
+    learner = StreamLearner(straight, block=500)
+    for step in _steps(demos, 0, 6000):
+        learner.add(*step)
+    first = fresh()
+    learner = StreamLearner(first, block=500)
+    for step in _steps(demos, 0, 5500):          # saves happen after a learned block
+        learner.add(*step)
+    assert learner.learned == 5500 and learner.pending == 0
+    first.save(tmp_path / "s.npz")
+    resumed = load_model(tmp_path / "s.npz")
+    learner = StreamLearner(resumed, block=500)
+    for step in _steps(demos, 5500, 6000):
+        learner.add(*step)
+    for a, b in zip(_arrays(straight), _arrays(resumed)):
+        assert np.array_equal(a, b)
+
+
+def test_block_boundaries_and_init_block():
+    m = make_model("single", config="best", seed=0, total_steps=12000)
+    learner = StreamLearner(m, block=1000)
+    assert learner.init_block == 5000            # init_from_data draws the units from it
+    assert learner._boundary() == 5000
+    paper = StreamLearner(make_model("single", config="paper", total_steps=3500), block=1000)
+    assert paper.init_block == 1000 and paper._boundary() == 1000
+    with pytest.raises(ValueError, match="block"):
+        StreamLearner(m, block=0)
+
+
+def test_pairer_pairs_by_stamp_drops_repeats_and_stale():
+    p = StampPairer(buffer=3)
+    assert p.put("pose", 10, (0, 0, 0), True) is None
+    assert p.put("cmd", 10, 1, True) is None                  # waits for the word
+    step = p.put("word", 10, "go", True)
+    assert (step.stamp, step.action, step.word) == (10, 1, "go")
+    assert p.put("pose", 10, (0, 0, 0), True) is None         # the sim re-published it
+    assert p.dropped["repeated"] == 1
+    assert p.put("cmd", 5, 0, True) is None and p.dropped["stale"] == 1
+    for k in range(20, 26):
+        p.put("pose", k, (0, 0, 0), True)
+    assert p.dropped["overflow"] == 3 and len(p.tables["pose"]) == 3
+    step = p.put("cmd", 25, 2, False)                         # recognition: no word needed
+    assert step.stamp == 25 and step.word is None
+    assert not p.tables["pose"] and p.dropped["stale"] == 3
+
+
+def test_episode_answers_one_per_teacher_episode():
+    from mirrorbot_student.codes import language_code
+
+    e = EpisodeAnswers()
+    go, lift = language_code("go"), language_code("lift")
+    for stamp, ep in ((1, 1), (2, 1), (3, 3)):
+        e.marker(stamp, ep)
+    assert e.step(1, go) == [] and e.step(2, go) == []
+    assert e.step(3, lift) == ["go", ""]                      # episode 2 had no step
+    assert e.recognise(0) == ("lift", pytest.approx(e.recognise(0)[1]), 1)
+    assert e.recognise(3)[2] == 3
+    un = EpisodeAnswers()
+    un.marker(7, 0)
+    un.step(7, lift)
+    assert un.done() == ["lift"]
+    with pytest.raises(ValueError, match="no teacher step"):
+        EpisodeAnswers().recognise()
+
+
+def test_perform_loop_answers_every_pose_and_ends_by_the_teachers_criteria():
+    from mirrorbot_sim.arena import Arena
+
+    from mirrorbot_student.evaluate import student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+
+    model = load_model("bags/weights/single.npz")
+    start = (0.0, 0.3, np.pi / 2)
+    offline = run_episode("pick", start, student_policy(model))
+    loop = PerformLoop(model)
+    assert loop.on_pose(0, start) == (None, [])               # nothing to do: stay
+    assert loop.instruct("pick", ("go", "pick", "lift")) == []
+    arena, pose, results, k = Arena(), start, [], 1
+    arena.reset(pose=start)
+    while not results:
+        action, results = loop.on_pose(k, pose)
+        assert loop.on_pose(k, pose) == (action, [])          # a repeated pose: same answer
+        if action is not None:
+            pose, _ = arena.step(action)
+        k += 1
+    (r,) = results
+    assert (r["success"], r["steps"], r["task"]) == (offline.success, offline.steps, 1)
+    with pytest.raises(ValueError, match="unknown word"):
+        loop.instruct("dance", ("go", "pick", "lift"))
