@@ -47,6 +47,7 @@ STRING = "std_msgs/msg/String"
 CLOCK = "rosgraph_msgs/msg/Clock"
 IMAGE = "sensor_msgs/msg/Image"
 TRIGGER = "std_srvs/srv/Trigger"
+DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,8 @@ TOPICS = (
           "hidden-area activation (mono8)"),
     Topic("/student/activations/som", IMAGE, "view", "student", "student",
           "SOM-area activation (mono8)"),
+    Topic("/diagnostics", DIAGNOSTICS, "event", "every node", "loop",
+          "once a second per node: messages taken, dropped by cause, steps, mode"),
 )
 
 #: name -> Topic

@@ -47,6 +47,7 @@ from visualization_msgs.msg import Marker
 
 from mirrorbot_interfaces.srv import Recognise
 from mirrorbot_ros import conv
+from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
     EVENT_QOS, STEP_QOS, VIEW_QOS, Param, check_choice, declare_params, request_stop, run_node,
@@ -121,6 +122,7 @@ class StudentNode(Node):
         if self.learning():
             self._say_online_limits()
             self.warm_up()
+        self.health = Health(self, self._counters)
         self._make_interfaces()
         self.add_on_set_parameters_callback(self.on_params)
         self.get_logger().info(
@@ -168,6 +170,13 @@ class StudentNode(Node):
         self.action = PerformAction(self, "/student/perform", self.start_task, self.cancel_task)
         self.create_service(Recognise, "/student/recognise", self.on_recognise)
         self.create_service(Trigger, "/student/save", self.on_save)
+
+    def _counters(self):
+        out = {"mode": self.mode, "steps_learned": self.learner.learned,
+               "steps_total": self.learner.total, "pending": self.learner.pending,
+               "performing": self.perform.task[0] if self.perform.task else ""}
+        out.update({f"pairing/{k}": v for k, v in self.pairer.dropped.items()})
+        return out
 
     def warm_up(self):
         """Compile / load the Numba kernels before joining the lock-step loop (else the
@@ -235,26 +244,29 @@ class StudentNode(Node):
             self.recognise(step)
 
     def on_teacher_pose(self, msg):
+        self.health.took("/teacher/pose")
         try:
             pose = conv.pose_from_msg(msg)
         except ValueError as exc:
-            self.get_logger().warn(f"/teacher/pose dropped: {exc}", throttle_duration_sec=1.0)
+            self.health.dropped("bad teacher pose", f"/teacher/pose dropped: {exc}")
             return
         self._put("pose", conv.stamp_to_ns(msg.header.stamp), pose)
 
     def on_teacher_cmd(self, msg):
+        self.health.took("/teacher/cmd_vel")
         try:
             action = conv.twist_to_action(msg)
         except ValueError as exc:
-            self.get_logger().warn(f"/teacher/cmd_vel dropped: {exc}", throttle_duration_sec=1.0)
+            self.health.dropped("bad teacher twist", f"/teacher/cmd_vel dropped: {exc}")
             return
         self._put("cmd", conv.stamp_to_ns(msg.header.stamp), action)
 
     def on_teacher_word(self, msg):
+        self.health.took("/teacher/behaviour")
         word = conv.marker_word(msg).strip().lower()
         if word not in WORDS:
-            self.get_logger().warn(f"/teacher/behaviour word {word!r} is not one of "
-                                   f"{list(WORDS)}; step dropped", throttle_duration_sec=1.0)
+            self.health.dropped("unknown teacher word", f"/teacher/behaviour word "
+                                f"{word[:40]!r} is not one of {list(WORDS)}; step dropped")
             return
         stamp = conv.stamp_to_ns(msg.header.stamp)
         # before the pairing: completing the triple may recognise the step at once
@@ -338,12 +350,13 @@ class StudentNode(Node):
 
     # ---------------------------------------------------------- perform
     def on_instruction(self, msg):
+        self.health.took("/student/instruction")
         word = msg.data.strip().lower()
         try:
             self.start_task(word, None)
         except ValueError as exc:
-            self.get_logger().warn(f"instruction {word[:40]!r} not performed: {exc}",
-                                   throttle_duration_sec=1.0)
+            self.health.dropped("instruction not performed",
+                                f"instruction {word[:40]!r} not performed: {exc}")
 
     def start_task(self, word, cap):
         """Perform ``word`` (a word on the topic or an action goal): ``(task id, results)``."""
@@ -397,11 +410,12 @@ class StudentNode(Node):
             self.done_pub.publish(String(data=json.dumps(result)))
 
     def on_my_pose(self, msg):
+        self.health.took("/student/pose")
         stamp = msg.header.stamp
         try:
             pose = conv.pose_from_msg(msg)
         except ValueError as exc:
-            self.get_logger().warn(f"/student/pose dropped: {exc}", throttle_duration_sec=1.0)
+            self.health.dropped("bad student pose", f"/student/pose dropped: {exc}")
             return
         action, results = self.perform.on_pose(conv.stamp_to_ns(stamp), pose)
         self._publish_results(results)
