@@ -7,11 +7,14 @@
 #                         [--out FILE] [--model single|hierarchical] [--config paper|best]
 #                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
 #                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
+#                         [--respawn]
+# --respawn restarts a node that died (as launch's respawn=True does) instead of stopping
+# everything; the student restarts from its last save (--out) when there is one.
 set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=500000 SEED=0
-START="" TEACHER=1 STUDENT=1 EXTRA=()
+START="" TEACHER=1 STUDENT=1 EXTRA=() RESPAWN=0
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) LOCKSTEP=true; shift ;;
@@ -26,7 +29,8 @@ while [ $# -gt 0 ]; do
         --no-teacher) TEACHER=0; shift ;;
         --no-student) STUDENT=0; shift ;;
         --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
-        -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+        --respawn) RESPAWN=1; shift ;;
+        -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
         *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -34,6 +38,7 @@ LOGDIR="${LOGDIR:-runs/system-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$LOGDIR"
 export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
 PIDS=()
+declare -A NAME_OF=()
 STOPPING=0
 stop_all() {
     trap - INT TERM EXIT
@@ -48,31 +53,58 @@ stop_all() {
 trap stop_all INT TERM EXIT
 start() {  # start NAME ARGS...: one node process, its output to $LOGDIR/NAME.log and the terminal
     local name="$1"; shift
-    mirrorbot "$@" > >(tee "$LOGDIR/$name.log") 2>&1 &
+    mirrorbot "$@" > >(tee -a "$LOGDIR/$name.log") 2>&1 &
     PIDS+=($!)
+    NAME_OF[$!]="$name"
 }
 echo "== MirrorBot nodes in ROS_DOMAIN_ID=$ROS_DOMAIN_ID (loopback only); Ctrl-C stops them all" >&2
+start_student() {  # after a crash (restart), from its last save
+    local sargs=(-p mode:="$MODE" -p model:="$MODEL" -p config:="$CONFIG" -p total_steps:="$TOTAL"
+                 -p seed:="$SEED")
+    if [ -n "$OUT" ] && [ -f "$OUT" ] && [ "${1:-}" = restart ]; then
+        sargs+=(-p weights:="$OUT")
+    elif [ -n "$WEIGHTS" ]; then
+        sargs+=(-p weights:="$WEIGHTS")
+    fi
+    [ -n "$OUT" ] && sargs+=(-p out:="$OUT")
+    start student student --ros-args "${sargs[@]}" ${EXTRA[@]+"${EXTRA[@]}"}
+}
+start_sim() {
+    local sim=(-p lockstep:="$LOCKSTEP" -p seed:="$SEED")
+    [ -n "$START" ] && sim+=(-p "student_start:=$START")
+    start sim sim --ros-args "${sim[@]}"
+}
+start_teacher() { start teacher teacher; }
+start_language() { start language language --ros-args -p seed:="$SEED"; }
 if [ "$STUDENT" = 1 ]; then
-    SARGS=(-p mode:="$MODE" -p model:="$MODEL" -p config:="$CONFIG" -p total_steps:="$TOTAL"
-           -p seed:="$SEED")
-    [ -n "$WEIGHTS" ] && SARGS+=(-p weights:="$WEIGHTS")
-    [ -n "$OUT" ] && SARGS+=(-p out:="$OUT")
-    start student student --ros-args "${SARGS[@]}" ${EXTRA[@]+"${EXTRA[@]}"}
+    start_student
     # let the student load its model (and kernels) before the loop starts
     for _ in $(seq 600); do grep -q "student ready" "$LOGDIR/student.log" 2>/dev/null && break; sleep 0.2; done
 fi
-SIM=(-p lockstep:="$LOCKSTEP" -p seed:="$SEED")
-[ -n "$START" ] && SIM+=(-p "student_start:=$START")
-start sim sim --ros-args "${SIM[@]}"
+start_sim
 if [ "$TEACHER" = 1 ]; then
-    start teacher teacher
-    start language language --ros-args -p seed:="$SEED"
+    start_teacher
+    start_language
 fi
-wait -n "${PIDS[@]}" || true
-if [ "$STOPPING" != 1 ]; then
+while true; do
+    set +e
+    wait -n -p DEAD "${PIDS[@]}"
+    code=$?
+    set -e
+    [ "$STOPPING" = 1 ] && break
+    name="${NAME_OF[$DEAD]:-?}"
     if grep -q "exiting (exit_when_trained)" "$LOGDIR/student.log" 2>/dev/null; then
         echo "== training complete; stopping the other nodes" >&2
-    else
-        echo "== a node exited; stopping the others" >&2
+        break
     fi
-fi
+    if [ "$RESPAWN" != 1 ]; then
+        echo "== $name exited ($code); stopping the others" >&2
+        break
+    fi
+    alive=()
+    for pid in "${PIDS[@]}"; do [ "$pid" != "$DEAD" ] && alive+=("$pid"); done
+    PIDS=("${alive[@]}")
+    echo "== $name exited ($code); respawning it (--respawn)" >&2
+    sleep 1
+    "start_$name" restart
+done
