@@ -237,3 +237,21 @@ def test_teacher_and_language_run_on_sim_time(system, probe):
     # the teacher's clock is the sim's /clock (k / rate_hz s), not the wall clock
     assert 0 < last["t"] < 1e6, last
     assert abs(last["t"] - time.time()) > 1e8
+
+
+@pytest.mark.parametrize("name", ["sim", "sim_lockstep", "teacher", "language"])
+def test_config_files_set_only_declared_parameters_with_valid_values(name):
+    import importlib
+
+    import yaml
+
+    from mirrorbot_ros.rosutil import check_choice
+
+    node = "sim" if name.startswith("sim") else name
+    params = {p.name: p for p in importlib.import_module(f"mirrorbot_ros.{node}_node").PARAMS}
+    doc = yaml.safe_load((ROOT / "mirrorbot_ros" / "config" / f"{name}.yaml").read_text())
+    values = doc[node]["ros__parameters"]
+    assert set(values) <= set(params), set(values) - set(params)
+    for k, v in values.items():
+        check_choice(params[k], v)
+        assert type(v) is type(params[k].default) or params[k].dynamic, (k, v)

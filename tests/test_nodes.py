@@ -221,6 +221,9 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     result = json.loads(s_done[-1].data)
     assert result["word"] == "pick" and result["success"], result
     assert result["steps"] == offline_pick.steps             # the very episode of the offline run
+    # the probe drains at most 50 messages per topic and spin: let it catch up with the
+    # /student/pose backlog of the lock-step loop before reading the newest poses
+    probe.spin_for(1.0)
     final = [rosconv.pose_from_msg(m) for m in s_poses[-5:]]
     assert any(bool(docked(*world_to_perceived(*p))) for p in final)
     assert system.alive("sim", "teacher", "language", "student")

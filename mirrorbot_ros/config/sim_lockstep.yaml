@@ -1,8 +1,9 @@
-# The sim for online training: lock-step, as fast as the nodes answer.
+# The sim for online training: lock-step, as fast as the nodes answer
+# (`mirrorbot sim --ros-args --params-file mirrorbot_ros/config/sim_lockstep.yaml`).
 sim:
   ros__parameters:
-    lockstep: true
-    answer_timeout: 0.25
-    seed: 0
+    lockstep: true           # read-only
+    answer_timeout: 0.25     # read-only
+    seed: 0                  # read-only
     markers_hz: 5.0
     log_every: 10.0

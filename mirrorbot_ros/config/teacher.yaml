@@ -1,12 +1,6 @@
-# Parameters of the teacher and language nodes.
+# Parameters of the teacher node (`mirrorbot teacher --ros-args --params-file mirrorbot_ros/config/teacher.yaml`).
+# The language node has its own file, language.yaml.
 teacher:
   ros__parameters:
-    rate_hz: 10.0            # must match the sim: twist magnitudes are one step per 1/rate_hz
-    step_cap: 0              # 0 = each behaviour's own STEP_CAP
-language:
-  ros__parameters:
-    words: [go, pick, lift]  # the loop, in order
-    p_restart: 0.1           # random restart of the teacher at the start of each cycle
-    seed: 0
-    reset_timeout: 1.0
-    episodes: 0              # 0 = forever
+    rate_hz: 10.0            # read-only; must match the sim: twist magnitudes are one step per 1/rate_hz
+    step_cap: 0              # 0 = each behaviour's own STEP_CAP; a run-time change applies at once
