@@ -20,9 +20,9 @@ state ``idle`` | ``running`` | ``ended``) decide the next word.  The rules:
 * **Timeout**: no new report for the step cap of the behaviour under way (the teacher's
   reported ``cap``, else ``STEP_CAP``) at ``rate_hz``, plus ``margin`` s, since the last
   word or report (only ``margin`` s when the teacher holds after an ended behaviour: a
-  word it hears starts at once): the told word is re-issued (warned, counted).  The teacher ignores a
-  copy of the word it is performing, so a re-issue never restarts a behaviour; it only
-  heals a word that was lost.
+  word it hears starts at once): the told word is re-issued (warned, counted).  The
+  teacher ignores a copy of the word it is performing, so a re-issue never restarts a
+  behaviour; it only heals a word that was lost.
 
 Times are seconds on a monotonic clock of the caller's (the node passes the steady
 clock: with ``use_sim_time`` a paused /clock must not stop the watchdog).
