@@ -22,8 +22,9 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    LATCHED_QOS, CauseLog, Param, declare_params, param_callback, run_node, steady_timer,
+    LATCHED_QOS, Param, declare_params, param_callback, run_node, steady_timer,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
@@ -60,7 +61,8 @@ class LanguageNode(Node):
                                      now=time.monotonic())
         self.reset_timeout = float(p["reset_timeout"])
         self.reset_timer = None
-        self.warnings = CauseLog(self.get_logger())
+        self.health = Health(self)        # /diagnostics; warnings per cause with a count
+        self.warnings = self.health.log
         self.word_pub = self.create_publisher(String, "/teacher/word", LATCHED_QOS)
         self.create_subscription(String, "/teacher/status", self.on_status, LATCHED_QOS)
         self.reset_client = self.create_client(Trigger, "/sim/reset_teacher")

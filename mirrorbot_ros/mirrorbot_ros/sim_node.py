@@ -28,8 +28,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from mirrorbot_ros import conv
+from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    CLOCK_QOS, LATCHED_QOS, STEP_QOS, CauseLog, Param, declare_params, param_callback, run_node,
+    CLOCK_QOS, LATCHED_QOS, STEP_QOS, Param, declare_params, param_callback, run_node,
     steady_timer,
 )
 from mirrorbot_sim.arena import Arena, random_pose, validate_pose
@@ -103,7 +104,8 @@ class SimNode(Node):
         self.collisions = {r: 0 for r in ROBOTS}
         self.markers_at = -math.inf
         self.log_at, self.log_k = time.monotonic(), 0
-        self.warnings = CauseLog(self.get_logger())
+        self.health = Health(self)        # /diagnostics; warnings per cause with a count
+        self.warnings = self.health.log
 
         self.pose_pub = {r: self.create_publisher(PoseStamped, f"/{r}/pose", STEP_QOS)
                          for r in ROBOTS}

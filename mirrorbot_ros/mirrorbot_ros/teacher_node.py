@@ -25,8 +25,9 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker
 
 from mirrorbot_ros import conv
+from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, LATCHED_QOS, STEP_QOS, CauseLog, Param, declare_params, param_callback, run_node,
+    EVENT_QOS, LATCHED_QOS, STEP_QOS, Param, declare_params, param_callback, run_node,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.performer import Performer
@@ -49,7 +50,8 @@ class TeacherNode(Node):
         p = declare_params(self, PARAMS)
         self.rate_hz = float(p["rate_hz"])
         self.performer = Performer(cap=int(p["step_cap"]) or None)
-        self.warnings = CauseLog(self.get_logger())
+        self.health = Health(self)        # /diagnostics; warnings per cause with a count
+        self.warnings = self.health.log
         self.marker = conv.behaviour_marker("", 0)
         self.cmd_pub = self.create_publisher(TwistStamped, "/teacher/cmd_vel", STEP_QOS)
         self.marker_pub = self.create_publisher(Marker, "/teacher/behaviour", STEP_QOS)
