@@ -349,7 +349,7 @@ def main(argv=None):
     seg = max(N // 10, 10)
     som_s, som_cpu, work = 0.0, 0.0, []
     best_som = None
-    for r in range(rep):
+    for r in range(rep):  # noqa: B007
         w = (rng.random((576, 80 + 1024)) * 0.01).astype(np.float32)
         tot_w, tot_c, wk = 0.0, 0.0, []
         for k in range(10):
@@ -368,7 +368,7 @@ def main(argv=None):
             best_som = (tot_w, tot_c, wk)
     som_s, som_cpu, work = best_som
     som_sps, som_cpu_sps = TOTAL / som_s, TOTAL / som_cpu
-    I = som_input(0, max(NR, 200))
+    I = som_input(0, max(NR, 200))  # noqa: E741
     w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
     sig = som_sigma(np.arange(NR), TOTAL, pm["sigma"], pm["coarse"])
     wall, cpu = best_time(lambda: ref.train_som(w, I[:NR], np.full(NR, pm["alpha"], np.float32),
@@ -408,17 +408,23 @@ def main(argv=None):
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     out = {
-        "single": {"fast_steps_per_s": single_fast_sps, "reference_steps_per_s": single_ref_sps,
-                   "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps,
-                   "trunc": ps["trunc"], "fast_cpu_steps_per_s": single_fast_cpu,
-                   "reference_cpu_steps_per_s": single_ref_cpu,
-                   "ratio_cpu": single_fast_cpu / single_ref_cpu},
-        "hierarchical": {"hm_steps_per_s": hm_sps, "som_steps_per_s": som_sps,
-                         "seconds_500k_total": TOTAL / hm_sps + TOTAL / som_sps},
+        "single": {
+            "fast_steps_per_s": single_fast_sps, "reference_steps_per_s": single_ref_sps,
+            "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps,
+            "trunc": ps["trunc"], "fast_cpu_steps_per_s": single_fast_cpu,
+            "reference_cpu_steps_per_s": single_ref_cpu,
+            "ratio_cpu": single_fast_cpu / single_ref_cpu
+        },
+        "hierarchical": {
+            "hm_steps_per_s": hm_sps, "som_steps_per_s": som_sps,
+            "seconds_500k_total": TOTAL / hm_sps + TOTAL / som_sps
+        },
         "minisom": {"steps_per_s": mini_sps, "ratio": som_sps / mini_sps},
-        "multi_seed": {"speedup_2": speedup_2, "one_steps_per_s": one, "two_steps_per_s": two,
-                       "cpu_us_per_step_one": cpu1 * 1e6, "cpu_us_per_step_two": cpu2 * 1e6,
-                       "steps_per_trial": 2 * NP, "load_average": load_before},
+        "multi_seed": {
+            "speedup_2": speedup_2, "one_steps_per_s": one, "two_steps_per_s": two,
+            "cpu_us_per_step_one": cpu1 * 1e6, "cpu_us_per_step_two": cpu2 * 1e6,
+            "steps_per_trial": 2 * NP, "load_average": load_before
+        },
         "peak_rss_mb": peak_mb,
         "load_average_end": os.getloadavg()[0],
     }
@@ -445,10 +451,12 @@ def main(argv=None):
           f"   SOM rows searched per step over the schedule: "
           f"{' '.join(f'{v:.0f}' for v in work)} (of 576)")
     print(f"MiniSom: {mini_sps:.0f} steps/s, ours {out['minisom']['ratio']:.0f}x faster")
-    print(f"two seeds in parallel ({2 * NP} steps each, best of {rep}, load average "
-          f"{load_before:.1f} before): {two:.0f} vs one {one:.0f} steps/s -> speedup {speedup_2:.2f}x;"
-          f" CPU per step {cpu2 * 1e6:.1f} vs {cpu1 * 1e6:.1f} us (2 x {cpu1 / cpu2:.2f} ="
-          f" {2 * cpu1 / cpu2:.2f}x on two free cores)")
+    print(
+        f"two seeds in parallel ({2 * NP} steps each, best of {rep}, load average "
+        f"{load_before:.1f} before): {two:.0f} vs one {one:.0f} steps/s -> speedup "
+        f"{speedup_2:.2f}x; CPU per step {cpu2 * 1e6:.1f} vs {cpu1 * 1e6:.1f} us (2 x "
+        f"{cpu1 / cpu2:.2f} = {2 * cpu1 / cpu2:.2f}x on two free cores)"
+    )
     print(f"peak RSS: {peak_mb:.0f} MB (children {peak_child_mb:.0f} MB)")
     if "ros" in out:
         print(f"ros: {out['ros']}")

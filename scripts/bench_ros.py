@@ -38,7 +38,9 @@ def _env():
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env["ROS_DOMAIN_ID"] = str(random.Random(os.getpid() * 7 + int(time.time())).randrange(101, 200))
+    env["ROS_DOMAIN_ID"] = str(
+        random.Random(os.getpid() * 7 + int(time.time())).randrange(101, 200)
+    )
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
     env["PYTHONUNBUFFERED"] = "1"
     return env

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The ROS 2 part of the demo: the nodes as processes, the student learning, recognising, performing.
+"""The ROS 2 part of the demo: the nodes as processes; the student learns, recognises, performs.
 
 1. weights: ``--online`` lets the student learn from the live teacher through the
    topics (sim lock-step <-> teacher <-> student ``mode:=train``) for ``--steps``
@@ -20,6 +20,7 @@
 All nodes run in one ROS domain of their own with loopback-only discovery and are
 stopped together at the end or on Ctrl-C.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -82,7 +83,6 @@ def train_online(nodes, steps, out, model, config):
 
 
 def run(args):
-    import numpy as np
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
@@ -179,7 +179,7 @@ def run(args):
                 res = nodes.say(word)
                 if res.returncode != 0:
                     raise RuntimeError(f"mirrorbot say {word} failed: {res.stderr}")
-                if not listener.spin_until(lambda: len(s_done) > n_done, 60):
+                if not listener.spin_until(lambda: len(s_done) > n_done, 60):  # noqa: B023
                     raise RuntimeError(f"no result for {word!r}:\n" + nodes.log("student")[-2000:])
                 live = json.loads(s_done[-1].data)
                 off = run_episode(word, tuple(pose), student_policy(model))
@@ -214,8 +214,8 @@ def run(args):
                  f"{frac(tot_p[0], tot_p[3]):<16} {frac(tot_p[1], tot_p[3]):<21} "
                  f"{frac(tot_p[2], tot_p[3]):<9}")
     same = sum(perf[w]["same_steps"] for w in WORDS)
-    lines += ["", f"recognition: per step, the student's answer on /student/recognition paired by "
-              f"stamp with the teacher's word; per episode, /student/recognised_behaviour.",
+    lines += ["", "recognition: per step, the student's answer on /student/recognition paired by "
+              "stamp with the teacher's word; per episode, /student/recognised_behaviour.",
               f"performance: success by the teacher's own criteria (EpisodeTracker); live and "
               f"offline episodes had the same length in {same}/{tot_p[3]} trials.",
               f"all nodes alive at the end: {alive}"]

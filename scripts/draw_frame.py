@@ -33,10 +33,14 @@ EXAMPLE = (1.5, 0.5, 40.0)
 
 
 def arrow(ax, p, q, color, text=None, text_at=None, style="<|-|>", lw=1.6, **kw):
-    ax.add_patch(FancyArrowPatch(p, q, arrowstyle=style, mutation_scale=12, color=color, lw=lw, **kw))
+    ax.add_patch(
+        FancyArrowPatch(p, q, arrowstyle=style, mutation_scale=12, color=color, lw=lw, **kw)
+    )
     if text:
-        ax.text(*(text_at or ((p[0] + q[0]) / 2, (p[1] + q[1]) / 2)), text, color=color, fontsize=11,
-                ha="center", va="center", bbox=dict(fc="white", ec="none", alpha=0.85, pad=1))
+        ax.text(
+            *(text_at or ((p[0] + q[0]) / 2, (p[1] + q[1]) / 2)), text, color=color, fontsize=11,
+            ha="center", va="center", bbox=dict(fc="white", ec="none", alpha=0.85, pad=1)
+        )
 
 
 def draw(out):
@@ -52,13 +56,19 @@ def draw(out):
 
     # walls, the robot-centre limit, the table
     ax.add_patch(Rectangle((-H, -H), 2 * H, 2 * H, fill=False, lw=3, ec="0.2"))
-    ax.add_patch(Rectangle((-frame.LIMIT, -frame.LIMIT), 2 * frame.LIMIT, 2 * frame.LIMIT, fill=False,
-                           lw=0.8, ls=":", ec="0.5"))
+    ax.add_patch(
+        Rectangle(
+            (-frame.LIMIT, -frame.LIMIT), 2 * frame.LIMIT, 2 * frame.LIMIT, fill=False, lw=0.8,
+            ls=":", ec="0.5"
+        )
+    )
     ax.text(-frame.LIMIT + 0.02, -frame.LIMIT + 0.03, "robot centre stays 0.1 m from the walls",
             fontsize=8, color="0.4")
     ax.add_patch(Rectangle((-frame.TABLE_HALF_WIDTH, H - 0.06), 2 * frame.TABLE_HALF_WIDTH, 0.06,
                            fc="saddlebrown", ec="black"))
-    ax.text(0, H + 0.07, "table (target)", ha="center", va="bottom", fontsize=10, color="saddlebrown")
+    ax.text(
+        0, H + 0.07, "table (target)", ha="center", va="bottom", fontsize=10, color="saddlebrown"
+    )
     ax.text(0, H + 0.22, "FRONT WALL", ha="center", va="bottom", fontsize=11, weight="bold")
     ax.plot([0, 0], [-H, H], color="0.6", ls="--", lw=0.8)
     ax.text(0.02, -H + 0.04, "y = 0", fontsize=8, color="0.4")
@@ -69,8 +79,10 @@ def draw(out):
     ax.text(0.38, -0.02, "X", fontsize=11, va="center")
     ax.text(0.0, 0.40, "Y", fontsize=11, ha="center")
     ax.plot(0, 0, "ko", ms=4)
-    ax.text(-0.05, -0.08, "world frame 'arena'\norigin at the centre\ntheta CCW from +X", fontsize=8,
-            ha="right", va="top")
+    ax.text(
+        -0.05, -0.08, "world frame 'arena'\norigin at the centre\ntheta CCW from +X", fontsize=8,
+        ha="right", va="top"
+    )
 
     # the robot and its heading
     ax.add_patch(Circle((X, Y), frame.ROBOT_RADIUS, fc="#9ecae1", ec="#08519c", lw=1.5))
@@ -86,9 +98,16 @@ def draw(out):
     a = math.radians(90 + phi / 2)
     ax.text(X + 0.38 * math.cos(a), Y + 0.38 * math.sin(a), "phi", color="tab:purple", fontsize=11,
             ha="center", va="center")
-    ax.text(-frame.LIMIT + 0.05, frame.LIMIT - 0.12,
-            f"example: x = {x} m, y = {y} m, phi = {phi:g} deg\n(world X = {X:.2f}, Y = {Y:.2f}, "
-            f"theta = {math.degrees(theta):.0f} deg)", fontsize=9, ha="left", va="top", color="#08519c")
+    ax.text(
+        -frame.LIMIT + 0.05,
+        frame.LIMIT - 0.12,
+        f"example: x = {x} m, y = {y} m, phi = {phi:g} deg\n(world X = {X:.2f}, Y = {Y:.2f}, "
+        f"theta = {math.degrees(theta):.0f} deg)",
+        fontsize=9,
+        ha="left",
+        va="top",
+        color="#08519c",
+    )
     ax.text(-H, -H - 0.1,
             "perceptual frame (what the student sees, paper 5.2):\n"
             "x = distance from the front wall [m];  y = offset from the table [m], + right;\n"
@@ -98,12 +117,18 @@ def draw(out):
 
     # the vision code of the example
     v = codes.vision_code(x, y, phi)
-    parts = [("x: 36 units, 0.1 m (wall) .. 1.9 m", codes.VISION_X, frame.X_CENTRES, "tab:red", "m"),
-             ("y: 36 units, -0.9 .. 0.9 m (centre between units 17/18)", codes.VISION_Y, frame.Y_CENTRES,
-              "tab:green", "m"),
-             ("phi: 24 units, -180 .. 165 deg (unit 12 = 0 deg), circular", codes.VISION_PHI, frame.PHI_CENTRES,
-              "tab:purple", "deg")]
-    for k, (title, sl, centres, color, unit) in enumerate(parts):
+    parts = [
+        ("x: 36 units, 0.1 m (wall) .. 1.9 m", codes.VISION_X, frame.X_CENTRES, "tab:red", "m"),
+        (
+            "y: 36 units, -0.9 .. 0.9 m (centre between units 17/18)", codes.VISION_Y,
+            frame.Y_CENTRES, "tab:green", "m"
+        ),
+        (
+            "phi: 24 units, -180 .. 165 deg (unit 12 = 0 deg), circular", codes.VISION_PHI,
+            frame.PHI_CENTRES, "tab:purple", "deg"
+        ),
+    ]
+    for k, (title, sl, centres, color, unit) in enumerate(parts):  # noqa: B007
         bx = fig.add_axes([0.58, 0.70 - k * 0.31, 0.40, 0.2])
         vals = v[sl]
         bx.bar(range(len(vals)), vals, color=color)
@@ -114,8 +139,13 @@ def draw(out):
         ticks = list(range(0, len(vals), 6)) + [len(vals) - 1]
         bx.set_xticks(ticks)
         bx.set_xticklabels([f"{i}\n{centres[i]:.3g}" for i in ticks], fontsize=7)
-    fig.text(0.58, 0.955, f"vision code of the example (96 units, Gaussian width {codes.VISION_SIGMA:g} unit "
-             "spacing)", fontsize=11)
+    fig.text(
+        0.58,
+        0.955,
+        f"vision code of the example (96 units, Gaussian width {codes.VISION_SIGMA:g} unit "
+        "spacing)",
+        fontsize=11,
+    )
     fig.text(0.58, 0.015, "unit index / centre", fontsize=8)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
@@ -124,7 +154,9 @@ def draw(out):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Draw the arena and the perceptual frame (docs/frame.png).")
+    ap = argparse.ArgumentParser(
+        description="Draw the arena and the perceptual frame (docs/frame.png)."
+    )
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "frame.png")
     args = ap.parse_args(argv)
     print(f"wrote {draw(args.out)}")

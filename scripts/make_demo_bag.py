@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 
 def main(argv=None):
@@ -60,7 +59,9 @@ def main(argv=None):
                          chunk_bytes=args.chunk_kib << 10) as w:
         for topic, msgtype in bagio.TEACHER_TOPICS.items():
             w.add_topic(topic, msgtype)
-        w.write("/arena/target", 0, serialize_message(rosconv.pose_to_msg(rosconv.target_pose(), 0)))
+        w.write(
+            "/arena/target", 0, serialize_message(rosconv.pose_to_msg(rosconv.target_pose(), 0))
+        )
         n_done = 0
         episode = None
         for k, step in enumerate(seq.steps(args.steps)):

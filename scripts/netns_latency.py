@@ -35,7 +35,9 @@ def measure(lab, ping_host, pong_host, n, env=None):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--n", type=int, default=300)
     a = ap.parse_args()
     if (why := netns.skip_reason()) is not None:

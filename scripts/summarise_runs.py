@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Mean (min) of the headline figures over several evaluation JSON files.
 
-    python scripts/summarise_runs.py 'runs/final/single_best_*.json' ['runs/final/single_paper_*.json' ...]
+    python scripts/summarise_runs.py 'runs/final/single_best_*.json'
+    ['runs/final/single_paper_*.json' ...]
 
 Each pattern is one column (e.g. one model/config over its training seeds), as the README's
 results tables print them. The files are what ``mirrorbot evaluate --json`` or
@@ -40,7 +41,9 @@ def main(patterns):
                 with open(f) as fh:
                     runs.append(json.load(fh))
             except (OSError, ValueError) as exc:
-                print(f"summarise_runs: {f} is not an evaluation JSON file ({exc})", file=sys.stderr)
+                print(
+                    f"summarise_runs: {f} is not an evaluation JSON file ({exc})", file=sys.stderr
+                )
                 return 2
         columns.append((pat, runs))
     print("| figure | " + " | ".join(f"`{p}` (n={len(r)})" for p, r in columns) + " |")

@@ -3,7 +3,8 @@
     python tests/netns_nodes.py talker   [--topic T] [--side S]    publish "hello <n>" at 20 Hz
     python tests/netns_nodes.py listener [--topic T] [--count K] [--timeout S] [--look-for TOPIC]
     python tests/netns_nodes.py pong                                echo /mb_ping -> /mb_pong
-    python tests/netns_nodes.py ping     [--n N]                    round trips over /mb_ping, /mb_pong
+    python tests/netns_nodes.py ping     [--n N]                    round trips over /mb_ping,
+    /mb_pong
 
 The listener prints ``GOT <data>`` per message and, once it has K, ``TOPICS <json>``: the topic
 names its graph shows (after waiting up to --graph-wait s for --look-for to appear); exit 0,
@@ -75,7 +76,9 @@ def ping(a):
     node = Node("mb_ping")
     pub = node.create_publisher(String, "/mb_ping", 10)
     back = {}
-    node.create_subscription(String, "/mb_pong", lambda m: back.setdefault(m.data, time.perf_counter()), 10)
+    node.create_subscription(
+        String, "/mb_pong", lambda m: back.setdefault(m.data, time.perf_counter()), 10
+    )
     # Wait until the echo is matched both ways: a first message comes back.
     deadline = time.monotonic() + a.timeout
     while "warm" not in back and time.monotonic() < deadline:

@@ -107,13 +107,13 @@ def _independent_check(bag, decode_per_topic):
             assert sch.encoding == "ros2msg"
             assert sch.name == want[ch.topic][0]
             assert "offered_qos_profiles" in ch.metadata
-        for sch, ch, msg in reader.iter_messages():
+        for sch, ch, msg in reader.iter_messages():  # noqa: B007
             counts[ch.topic] = counts.get(ch.topic, 0) + 1
         f.seek(0)
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for topic in want:
             decoded[topic] = []
-        for sch, ch, msg, ros in reader.iter_decoded_messages():
+        for sch, ch, msg, ros in reader.iter_decoded_messages():  # noqa: B007
             lst = decoded[ch.topic]
             if len(lst) < decode_per_topic:
                 lst.append((msg.log_time, ros))
@@ -134,7 +134,7 @@ def test_independent_reader_small_bag(small_bag):
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == k * 100_000_000
         assert log_time == k * 100_000_000
     for (_, cmd), (_, pose), (_, mk) in zip(dec["/teacher/cmd_vel"], poses,
-                                           dec["/teacher/behaviour"]):
+                                            dec["/teacher/behaviour"]):
         st = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in (cmd, pose, mk)]
         assert st[0] == st[1] == st[2]
         assert mk.text in WORDS and mk.type == 9  # TEXT_VIEW_FACING
@@ -394,7 +394,9 @@ def _online_student(bag, total_steps):
     from mirrorbot_student.codes import language_code, motor_code, vision_code_world
     from mirrorbot_student.models import SingleLayerStudent
 
-    model = SingleLayerStudent(config="paper", seed=5, total_steps=total_steps, backend="reference")
+    model = SingleLayerStudent(
+        config="paper", seed=5, total_steps=total_steps, backend="reference"
+    )
     parts, prev_action = {}, None
     for topic, msg in ((t, m) for t, _, m in bagio.read_messages(bag, set(bagio.STEP_TOPICS))):
         key = rosconv.stamp_to_ns(msg.header.stamp)
@@ -482,8 +484,10 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
     assert not (tmp_path / "x.npz").exists()
     # best asks for recovery demonstrations, which a recorded bag cannot hold: said, and the
     # weight file records what was done
-    r = subprocess.run(cmd + ["--bag", str(bag), "--config", "best", "--out", str(tmp_path / "b.npz")],
-                       capture_output=True, text=True, env={**os.environ})
+    r = subprocess.run(
+        cmd + ["--bag", str(bag), "--config", "best", "--out", str(tmp_path / "b.npz")],
+        capture_output=True, text=True, env={**os.environ}
+    )
     assert r.returncode == 0, r.stderr
     assert "recovery=0.1 of the best config does not apply" in r.stderr
     assert load_model(tmp_path / "b.npz").params["recovery"] == 0.0

@@ -1,6 +1,5 @@
 """Bags over real DDS (loopback): record, SIGKILL recovery, play, live system -> training."""
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -19,7 +19,9 @@ MIRRORBOT = Path(sys.executable).parent / "mirrorbot"
 
 # ---------------------------------------------------------------- layout
 def test_sizes_and_slices_partition_z():
-    assert (codes.VISION_SIZE, codes.MOTOR_SIZE, codes.LANGUAGE_SIZE, codes.INPUT_SIZE) == (96, 4, 80, 180)
+    assert (codes.VISION_SIZE, codes.MOTOR_SIZE, codes.LANGUAGE_SIZE, codes.INPUT_SIZE) == (
+        96, 4, 80, 180
+    )
     idx = np.arange(codes.INPUT_SIZE)
     parts = [idx[codes.VISION], idx[codes.MOTOR], idx[codes.LANGUAGE]]
     assert [len(p) for p in parts] == [96, 4, 80]
@@ -79,14 +81,18 @@ def test_vision_phi_is_circular():
 def test_vision_vectorised_matches_scalar_and_world_matches_perceived():
     rng = np.random.default_rng(2)
     n = 50
-    pose = np.stack([rng.uniform(-0.9, 0.9, n), rng.uniform(-0.9, 0.9, n), rng.uniform(-4, 4, n)], 1)
+    pose = np.stack(
+        [rng.uniform(-0.9, 0.9, n), rng.uniform(-0.9, 0.9, n), rng.uniform(-4, 4, n)], 1
+    )
     batch = codes.vision_code_world(pose)
     assert batch.shape == (n, 96)
     x, y, phi = frame.world_to_perceived(pose[:, 0], pose[:, 1], pose[:, 2])
     np.testing.assert_allclose(batch, codes.vision_code(x, y, phi), atol=1e-6)
     for i in range(n):
         np.testing.assert_allclose(batch[i], codes.vision_code_world(pose[i]), atol=1e-5)
-        np.testing.assert_allclose(batch[i], codes.vision_code(float(x[i]), float(y[i]), float(phi[i])), atol=1e-5)
+        np.testing.assert_allclose(
+            batch[i], codes.vision_code(float(x[i]), float(y[i]), float(phi[i])), atol=1e-5
+        )
     # the robot at the table, facing it: x unit 0, y centre, phi centre unit
     v = codes.vision_code_world((0.0, frame.LIMIT, math.pi / 2))
     assert np.argmax(v[codes.VISION_X]) == 0 and np.argmax(v[codes.VISION_PHI]) == 12
@@ -150,7 +156,9 @@ def _hamming(a, b):
 
 def test_similar_phonemes_have_similar_patterns():
     # voicing pairs differ in one feature; a consonant and a vowel in many
-    for u, v in [("p", "b"), ("t", "d"), ("k", "g"), ("f", "v"), ("s", "z"), ("ʃ", "ʒ"), ("tʃ", "dʒ")]:
+    for u, v in [
+        ("p", "b"), ("t", "d"), ("k", "g"), ("f", "v"), ("s", "z"), ("ʃ", "ʒ"), ("tʃ", "dʒ")
+    ]:
         assert _hamming(u, v) == 1
     assert _hamming("p", "b") < _hamming("p", "iː")
     assert _hamming("iː", "ɪ") < _hamming("iː", "k")
@@ -167,8 +175,10 @@ def test_similar_phonemes_have_similar_patterns():
 
 def test_shipped_table_matches_its_generator_when_panphon_is_available():
     pytest.importorskip("panphon")
-    r = subprocess.run([sys.executable, str(REPO / "scripts" / "make_phoneme_table.py"), "--check"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "make_phoneme_table.py"), "--check"],
+        capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 0, r.stdout + r.stderr
 
 
@@ -257,18 +267,25 @@ def test_decode_round_trip_and_confidence():
     nearer = 0.7 * codes.language_code("pick") + 0.3 * codes.language_code("lift")
     w2, c2 = codes.decode_word(nearer)
     assert w2 == "pick" and 0.0 < c2 < 1.0
-    assert codes.decode_word(0.9 * codes.language_code("pick") + 0.1 * codes.language_code("lift"))[1] > c2
+    assert (
+        codes.decode_word(0.9 * codes.language_code("pick") + 0.1 * codes.language_code("lift"))[1]
+        > c2
+    )
 
 
 def test_decode_batch_other_words_and_metrics():
-    acts = np.stack([codes.language_code("go"), codes.language_code("lift"), 0.3 * codes.language_code("pick")])
+    acts = np.stack(
+        [codes.language_code("go"), codes.language_code("lift"), 0.3 * codes.language_code("pick")]
+    )
     words, conf = codes.decode_word(acts)
     assert list(words) == ["go", "lift", "pick"] and conf.shape == (3,)
     assert np.all((conf >= 0) & (conf <= 1))
     # a scaled-down activation: cosine is scale-free, so it stays fully confident
     w, c = codes.decode_word(0.3 * codes.language_code("pick"), metric="cosine")
     assert w == "pick" and c == pytest.approx(1.0)
-    assert codes.decode_word(codes.language_code("stop"), words=("go", "stop", "turn")) == ("stop", 1.0)
+    assert codes.decode_word(codes.language_code("stop"), words=("go", "stop", "turn")) == (
+        "stop", 1.0
+    )
     # a single candidate competes with silence
     assert codes.decode_word(codes.language_code("go"), words=("go",)) == ("go", 1.0)
     assert codes.decode_word(np.zeros(80), words=("go",))[1] == 0.0
@@ -293,7 +310,9 @@ def test_decode_unknown_candidate_word():
 
 # ---------------------------------------------------------------- CLI
 def _run(*args):
-    return subprocess.run([str(MIRRORBOT), "code", *args], capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [str(MIRRORBOT), "code", *args], capture_output=True, text=True, timeout=60
+    )
 
 
 def test_cli_word_text_and_json():
@@ -336,14 +355,16 @@ def test_importing_codes_does_not_load_the_dictionary():
     code = ("import mirrorbot_student.codes as c, mirrorbot_student.phonemes as p; "
             "c.language_code('pick'); c.decode_word(c.language_code('go')); "
             "print(p._cmudict.cache_info().currsize)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=REPO)
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=REPO
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "0"
 
 
 def test_arpabet_mapping_rules():
     to = phonemes.arpabet_to_phonemes
-    assert to(["HH", "ER1", "IY0"], "hurry") == ["h", "ɜː", "r", "ɪ"]     # linking r, final IY0 -> ɪ
+    assert to(["HH", "ER1", "IY0"], "hurry") == ["h", "ɜː", "r", "ɪ"]  # linking r, final IY0 -> ɪ
     assert to(["B", "ER1", "D"], "bird") == ["b", "ɜː", "d"]             # no r before a consonant
     assert to(["F", "AA1", "DH", "ER0"], "father") == ["f", "ɑː", "ð", "ə"]
     assert to(["D", "AO1", "G"], "dog") == ["d", "ɒ", "g"]

@@ -23,7 +23,9 @@ def _junk():
 
 @pytest.mark.slow
 def test_colcon_build_installs_the_node_executables(tmp_path):
-    colcon = shutil.which("colcon", path=str(Path(sys.executable).parent)) or shutil.which("colcon")
+    colcon = shutil.which("colcon", path=str(Path(sys.executable).parent)) or shutil.which(
+        "colcon"
+    )
     if colcon is None:
         pytest.skip("colcon is not installed (pip install -e '.[test]')")
     for pkg in EXES:   # a broken setup.py fails colcon's package discovery obscurely

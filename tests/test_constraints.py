@@ -12,15 +12,24 @@ def test_doctests():
     assert doctest.testmod(constraints).failed == 0
 
 
-@pytest.mark.parametrize("rule,good,bad", [
-    (Rule("r", float, low=0, low_open=True), [1e-9, 3, 2.5, np.float32(0.1)], [0, -1, True, "1", float("nan"), None]),
-    (Rule("f", float, low=0, high=1, high_open=True), [0, 0.5], [1, 1.0, -0.1, float("inf")]),
-    (Rule("i", int, low=1), [1, 50, np.int64(3)], [0, 1.5, 2.0, False]),
-    (Rule("b", bool), [True, False, np.bool_(True)], [0, 1, "true", None]),
-    (Rule("s", str, choices=("a", "b")), ["a", "b"], ["c", None, 1]),
-    (Rule("g", int, low=1, shape=2), [(1, 2), [3, 4]], [(1,), (1, 2, 3), (0, 2), 5, (1.5, 2), "ab"]),
-    (Rule("n", float, low=0, allow_none=True), [None, 0, 2.0], [-1, "x"]),
-])
+@pytest.mark.parametrize(
+    "rule,good,bad",
+    [
+        (
+            Rule("r", float, low=0, low_open=True), [1e-9, 3, 2.5, np.float32(0.1)],
+            [0, -1, True, "1", float("nan"), None]
+        ),
+        (Rule("f", float, low=0, high=1, high_open=True), [0, 0.5], [1, 1.0, -0.1, float("inf")]),
+        (Rule("i", int, low=1), [1, 50, np.int64(3)], [0, 1.5, 2.0, False]),
+        (Rule("b", bool), [True, False, np.bool_(True)], [0, 1, "true", None]),
+        (Rule("s", str, choices=("a", "b")), ["a", "b"], ["c", None, 1]),
+        (
+            Rule("g", int, low=1, shape=2), [(1, 2), [3, 4]],
+            [(1,), (1, 2, 3), (0, 2), 5, (1.5, 2), "ab"]
+        ),
+        (Rule("n", float, low=0, allow_none=True), [None, 0, 2.0], [-1, "x"]),
+    ],
+)
 def test_rule_accepts_and_rejects(rule, good, bad):
     for v in good:
         assert rule.ok(v), v

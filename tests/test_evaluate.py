@@ -80,23 +80,44 @@ def test_cli_train_and_evaluate(tmp_path):
     env_cache = {"MIRRORBOT_CACHE": str(tmp_path)}
     import os
     env = dict(os.environ, **env_cache)
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "train", "--model", "single",
-                        "--steps", "3000", "--seed", "1", "--out", str(out), "--set", "grid_shape=[8,12]"],
-                       capture_output=True, text=True, env=env, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable, "-m", "mirrorbot_ros.cli", "train", "--model", "single", "--steps",
+            "3000", "--seed", "1", "--out", str(out), "--set", "grid_shape=[8,12]"
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["steps"] == 3000 and out.exists()
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(out),
-                        "--episodes", "2", "--seed", "3", "--json", "--no-ceiling"],
-                       capture_output=True, text=True, env=env, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(out),
+            "--episodes", "2", "--seed", "3", "--json", "--no-ceiling"
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     assert res["model"] == "single" and "confusion" in res["recognition"]
     assert res["inference_options"]["cycle_escape"] is False           # paper config
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(out),
-                        "--episodes", "1", "--seed", "3", "--json", "--no-ceiling",
-                        "--set", "cycle_escape=true", "--set", "winner_rule=reconstruction"],
-                       capture_output=True, text=True, env=env, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(out),
+            "--episodes", "1", "--seed", "3", "--json", "--no-ceiling", "--set",
+            "cycle_escape=true", "--set", "winner_rule=reconstruction"
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["inference_options"] == {
         "no_turn_reversal": False, "cycle_escape": True, "winner_rule": "reconstruction"}
@@ -108,6 +129,8 @@ def test_cli_train_and_evaluate(tmp_path):
         assert r.returncode == 2 and says in r.stderr, (bad_set, r.stderr)
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"garbage")
-    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(bad)],
-                       capture_output=True, text=True, env=env, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(bad)],
+        capture_output=True, text=True, env=env, timeout=120
+    )
     assert r.returncode == 2 and "bad.npz" in r.stderr

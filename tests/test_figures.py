@@ -28,7 +28,9 @@ def weights(tmp_path_factory):
     m = SingleLayerStudent(total_steps=STEPS, seed=0).fit((Z, changed))
     paths["single"] = m.save(d / "single.npz")
     # small areas keep the hierarchical read-outs fast; the figures follow the model's grids
-    h = HierarchicalStudent(total_steps=STEPS, seed=0, grid_shape=(12, 12), som_grid=(6, 6)).fit((Z, changed))
+    h = HierarchicalStudent(total_steps=STEPS, seed=0, grid_shape=(12, 12), som_grid=(6, 6)).fit(
+        (Z, changed)
+    )
     paths["hierarchical"] = h.save(d / "hier.npz")
     p = HMAreaStudent(total_steps=STEPS // 3, seed=0, grid_shape=(12, 12)).fit(demos)
     paths["hm-pick"] = p.save(d / "hm.npz")
@@ -38,8 +40,12 @@ def weights(tmp_path_factory):
 @pytest.fixture(scope="module")
 def rendered(weights, tmp_path_factory):
     out = tmp_path_factory.mktemp("figs")
-    entries = figures.load_entries([weights["single"], weights["hierarchical"], weights["hm-pick"]])
-    ctx = figures.Context(seed=3, episodes=4, curve_steps=1200, curve_points=2, words=("dock", "xqzzy"))
+    entries = figures.load_entries(
+        [weights["single"], weights["hierarchical"], weights["hm-pick"]]
+    )
+    ctx = figures.Context(
+        seed=3, episodes=4, curve_steps=1200, curve_points=2, words=("dock", "xqzzy")
+    )
     results = figures.render_figures(entries, str(out), ctx, progress=False)
     return out, entries, results
 
@@ -62,11 +68,13 @@ def test_every_figure_is_written(rendered):
     assert not skipped, [(r.name, r.skipped) for r in skipped]
     written = sorted(r.name for r in results if r.path)
     assert written == sorted(_expected_names([e.kind for e in entries]))
-    assert {"fig04_arena_trace", "fig06_phoneme_codes", "fig07_traces_single", "fig08_wtd_language_single",
-            "fig09_wtd_motor_single", "fig10a_hm_innervation_hierarchical",
-            "fig10b_som_receptive_fields_hierarchical", "fig11_observe_go_hierarchical",
-            "fig12_perform_go_hierarchical", "fig13_mirror_summed_single", "fig14_training_curve_single",
-            "fig15_confusion_single"} <= set(written)
+    assert {
+        "fig04_arena_trace", "fig06_phoneme_codes", "fig07_traces_single",
+        "fig08_wtd_language_single", "fig09_wtd_motor_single",
+        "fig10a_hm_innervation_hierarchical", "fig10b_som_receptive_fields_hierarchical",
+        "fig11_observe_go_hierarchical", "fig12_perform_go_hierarchical",
+        "fig13_mirror_summed_single", "fig14_training_curve_single", "fig15_confusion_single"
+    } <= set(written)
 
 
 def test_pngs_have_the_expected_size_and_are_not_blank(rendered):
@@ -120,7 +128,10 @@ def test_cli_single_model_skips_hierarchical_figures(weights, tmp_path, capsys):
     cap = capsys.readouterr()
     summary = [ln for ln in cap.out.splitlines() if ln.startswith("figures: wrote")]
     assert len(summary) == 1
-    for name in ("fig10a_hm_innervation", "fig10b_som_receptive_fields", "fig11_observe_go", "fig12_perform_go"):
+    for name in (
+        "fig10a_hm_innervation", "fig10b_som_receptive_fields", "fig11_observe_go",
+        "fig12_perform_go"
+    ):
         assert f"skipped {name}" in cap.err
         assert not list(out.glob(f"{name}*.png"))
     assert (out / "fig13_mirror_summed_single.png").exists()
@@ -129,13 +140,17 @@ def test_cli_single_model_skips_hierarchical_figures(weights, tmp_path, capsys):
 
 
 def test_cli_rejects_a_model_mismatch_and_missing_file(weights, tmp_path, capsys):
-    rc = figures.main(["--weights", str(weights["single"]), "--model", "hierarchical", "--out", str(tmp_path)])
+    rc = figures.main(
+        ["--weights", str(weights["single"]), "--model", "hierarchical", "--out", str(tmp_path)]
+    )
     assert rc == 2
     assert "holds a 'single' model" in capsys.readouterr().err
     rc = figures.main(["--weights", str(tmp_path / "nope.npz"), "--out", str(tmp_path)])
     assert rc == 2
     with pytest.raises(SystemExit):
-        figures.main(["--weights", str(weights["single"]), "--episodes", "0", "--out", str(tmp_path)])
+        figures.main(
+            ["--weights", str(weights["single"]), "--episodes", "0", "--out", str(tmp_path)]
+        )
 
 
 def test_training_curve_read_from_a_saved_curve_file(weights, tmp_path, monkeypatch):

@@ -22,6 +22,7 @@ except ImportError as exc:   # the set-up builds it; a missing build is a failur
 
 # ------------------------------------------------------------------ the generated types
 
+
 def test_perform_action_has_the_fields_and_constants():
     assert Perform.Goal.get_fields_and_field_types() == {"word": "string", "step_cap": "uint32"}
     assert Perform.Result.get_fields_and_field_types() == {
@@ -180,13 +181,18 @@ def test_perform_sends_feedback_and_result_across_processes(server, client):
     from action_msgs.msg import GoalStatus
 
     feedback = []
-    handle = client.wait(client.action.send_goal_async(
-        Perform.Goal(word="go", step_cap=3), feedback_callback=lambda m: feedback.append(m.feedback)))
+    handle = client.wait(
+        client.action.send_goal_async(
+            Perform.Goal(word="go", step_cap=3),
+            feedback_callback=lambda m: feedback.append(m.feedback)
+        )
+    )
     assert handle.accepted
     res = client.wait(handle.get_result_async())
     assert res.status == GoalStatus.STATUS_SUCCEEDED
-    assert (res.result.success, res.result.steps, res.result.collisions, res.result.end_reason) == (
-        True, 3, 1, "success")
+    assert (
+        res.result.success, res.result.steps, res.result.collisions, res.result.end_reason
+    ) == (True, 3, 1, "success")
     # the result is a service answer, the feedback a topic: let the last one land
     assert client.spin_until(lambda: len(feedback) >= 3, timeout=5), feedback
     assert [f.step for f in feedback] == [1, 2, 3]

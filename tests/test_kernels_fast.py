@@ -140,7 +140,7 @@ def _som_case(rng, stream, n):
     # SOM input = [language | HM activation]; an HM activation of a random HM area
     w_hm = (rng.random((1024, 100)) * 0.2).astype(np.float32)
     r = ref.transfer(stream[:n, :100] @ w_hm.T, 2.0, 64.0)
-    I = np.ascontiguousarray(np.hstack([stream[:n, 100:], r]), dtype=np.float32)
+    I = np.ascontiguousarray(np.hstack([stream[:n, 100:], r]), dtype=np.float32)  # noqa: E741
     w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
     alpha = np.full(n, 0.01, np.float32)
     sigma = (12.0 * (0.1 / 12.0) ** np.linspace(0, 1, n)).astype(np.float32)
@@ -163,7 +163,7 @@ def test_som_ties_and_corner():
     """Identical weight rows tie: the first unit wins; a corner winner's window is cut."""
     w = np.zeros((9, 4), np.float32)
     w[8] = 1.0                                   # the far corner matches the first input
-    I = np.ones((2, 4), np.float32)
+    I = np.ones((2, 4), np.float32)  # noqa: E741
     a, b = w.copy(), w.copy()
     kr = ref.train_som(a, I, [0.5, 0.5], [1.0, 1.0], (3, 3), 0.05)
     kf = fast.train_som(b, I, [0.5, 0.5], [1.0, 1.0], (3, 3), 0.05)

@@ -1,4 +1,5 @@
-"""The student models: shapes, schedules, determinism, persistence and a short real training run."""
+"""The student models: shapes, schedules, determinism, persistence, a short real training run."""
+
 import json
 import os
 
@@ -42,7 +43,9 @@ def test_paper_defaults_are_the_printed_ones():
     assert m.motor_boost == 5.0 and m.anneal_fraction == 0.25
     h = HierarchicalStudent()
     assert h.grid_shape == (32, 32) and h.beta == 2.0 and h.n == 64.0 and h.decay == 0.015
-    assert h.som_grid == (24, 24) and h.som_alpha == 0.01 and tuple(h.som_sigma) == (12.0, 0.1, 0.01)
+    assert (
+        h.som_grid == (24, 24) and h.som_alpha == 0.01 and tuple(h.som_sigma) == (12.0, 0.1, 0.01)
+    )
 
 
 def test_bad_hyperparameters_rejected():
@@ -98,7 +101,9 @@ def test_shapes_nonnegative_and_deterministic(cls, kw):
 
 def test_partial_fit_equals_fit_on_reference():
     Z, ch = synthetic(40)
-    a = SingleLayerStudent(seed=1, total_steps=40, backend="reference", **SMALL).fit((Z, ch), chunk=40)
+    a = SingleLayerStudent(seed=1, total_steps=40, backend="reference", **SMALL).fit(
+        (Z, ch), chunk=40
+    )
     b = SingleLayerStudent(seed=1, total_steps=40, backend="reference", **SMALL)
     for z, c in zip(Z, ch):
         b.partial_fit(z[:96], z[96:100], z[100:], c)
@@ -120,7 +125,9 @@ def test_eq2_sign_reading_sleep_learns(real_demos):
     test = Z[-2000:]
     err = {}
     for sign in ("corrected", "printed"):
-        m = SingleLayerStudent(eq2_sign=sign, seed=0, total_steps=28_000).fit((Z[:28_000], ch[:28_000]))
+        m = SingleLayerStudent(eq2_sign=sign, seed=0, total_steps=28_000).fit(
+            (Z[:28_000], ch[:28_000])
+        )
         k = np.argmax(test @ m.w_bu_.T, axis=1)
         err[sign] = float(((test - m._prototypes()[:, k].T) ** 2).sum(axis=1).mean())
     assert err["corrected"] * 1.8 < err["printed"], err
@@ -205,7 +212,7 @@ def test_no_turn_reversal_continues_the_previous_turn():
     m = np.array([0.1, 0.0, 0.2, 0.5], np.float32)          # strongest: turn left (3)
     assert Mo._choose(m, None, True) == 3
     assert Mo._choose(m, 2, False) == 3
-    assert Mo._choose(m, 2, True) == 2                      # would undo a right turn: keep turning right
+    assert Mo._choose(m, 2, True) == 2  # would undo a right turn: keep turning right
     assert Mo._choose(m, 0, True) == 3                      # after forward any action is free
     assert Mo._choose(np.array([0.9, 0, 0.2, 0.1]), 2, True) == 0
     mem = Mo.ActionMemory(no_turn_reversal=True)
@@ -257,8 +264,12 @@ def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):
     assert stats["best"][0] > 0.5 and 0 < stats["best"][1] < 50        # a few units fire
 
 
-# --------------------------------------------------------------------------- estimator API (issue 11)
-ALL = [(SingleLayerStudent, SMALL), (HierarchicalStudent, SMALL_H), (HMAreaStudent, dict(grid_shape=(6, 6)))]
+# --------------------------------------------------------------------------- estimator API (issue
+# 11)
+ALL = [
+    (SingleLayerStudent, SMALL), (HierarchicalStudent, SMALL_H),
+    (HMAreaStudent, dict(grid_shape=(6, 6)))
+]
 
 
 @pytest.mark.parametrize("cls", [SingleLayerStudent, HierarchicalStudent, HMAreaStudent])
@@ -286,7 +297,9 @@ def test_values_checked_when_training_starts_with_one_line_errors():
         m.fit((Z, ch))
     assert str(e.value) == ("SingleLayerStudent: eta=-1.0: expected a float > 0 "
                             "(Wake (top-down) rate eta of Eq. (1).)")
-    with pytest.raises(ValueError, match=r"HierarchicalStudent: som_grid=\(4, 0\): expected 2 ints >= 1"):
+    with pytest.raises(
+        ValueError, match=r"HierarchicalStudent: som_grid=\(4, 0\): expected 2 ints >= 1"
+    ):
         HierarchicalStudent(som_grid=(4, 0)).learn_block(Z, ch)
     with pytest.raises(ValueError, match="decay_mode='sideways'"):
         HMAreaStudent(decay_mode="sideways").partial_fit(Z[0, :96], Z[0, 96:100], Z[0, 100:])
@@ -408,7 +421,9 @@ def test_load_errors_are_one_plain_line(tmp_path):
     p = SingleLayerStudent(total_steps=50, **SMALL).fit((Z, ch)).save(tmp_path / "w.npz")
     cut = tmp_path / "cut.npz"
     cut.write_bytes(open(p, "rb").read()[:5000])
-    with pytest.raises(ValueError, match=r"cut.npz: not a readable MirrorBot weight file \(truncated") as e:
+    with pytest.raises(
+        ValueError, match=r"cut.npz: not a readable MirrorBot weight file \(truncated"
+    ) as e:
         load_model(cut)
     obj = tmp_path / "obj.npz"
     np.savez(obj, meta=np.array([{"a": 1}], dtype=object))

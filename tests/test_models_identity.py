@@ -36,7 +36,8 @@ def demos():
 
 def _learn_blocks(m, Z, ch, block):
     for s in range(0, len(Z), block):
-        m.learn_block(Z[s:s + block], ch[s:s + block])   # recorded with _ensure_init + _train_block
+        # recorded with _ensure_init + _train_block
+        m.learn_block(Z[s:s + block], ch[s:s + block])
     return m
 
 
@@ -60,17 +61,28 @@ SCENARIOS = {
     "single-best-blocks": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "blocks"),
     "hier-best-blocks": (Mo.HierarchicalStudent, dict(config="best", total_steps=1500), "blocks"),
     "hmpick-best-blocks": (Mo.HMAreaStudent, dict(config="best", total_steps=3000), "blocks"),
-    "single-small-partial": (Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL),
-                             "partial"),
-    "hier-small-partial": (Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H),
-                           "partial"),
-    "single-variants-fit": (Mo.SingleLayerStudent,
-                            dict(config="best", total_steps=2000, sigma_wake_start=2.0,
-                                 eq2_sign="printed", **SMALL), "fit"),
-    "hm-outside-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=2000, decay_mode="outside",
-                                              bu_norm=1.0, grid_shape=(8, 8)), "fit"),
-    "hier-short-fit": (Mo.HierarchicalStudent, dict(config="best", total_steps=3500, som_steps=None,
-                                                    **SMALL_H), "fit"),
+    "single-small-partial": (
+        Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL), "partial"
+    ),
+    "hier-small-partial": (
+        Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H), "partial"
+    ),
+    "single-variants-fit": (
+        Mo.SingleLayerStudent,
+        dict(config="best", total_steps=2000, sigma_wake_start=2.0, eq2_sign="printed", **SMALL),
+        "fit"
+    ),
+    "hm-outside-fit": (
+        Mo.HMAreaStudent,
+        dict(
+            config="paper", total_steps=2000, decay_mode="outside", bu_norm=1.0, grid_shape=(8, 8)
+        ),
+        "fit",
+    ),
+    "hier-short-fit": (
+        Mo.HierarchicalStudent, dict(config="best", total_steps=3500, som_steps=None, **SMALL_H),
+        "fit"
+    ),
 }
 
 EXPECTED = {

@@ -26,16 +26,30 @@ def _talk_and_listen(lab, listener_env=(None, None)):
     """Talker on host 0 (also on /mb_side), listeners on hosts 1 and 2; their parsed output."""
     talker = lab.popen(0, [sys.executable, NODES, "talker", "--side", "/mb_side"],
                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    listeners = [lab.popen(h, [sys.executable, NODES, "listener", "--count", "5", "--timeout", "20",
-                               "--look-for", "/mb_side"],
-                           env=e, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                 for h, e in zip((1, 2), listener_env)]
+    listeners = [
+        lab.popen(
+            h,
+            [
+                sys.executable, NODES, "listener", "--count", "5", "--timeout", "20", "--look-for",
+                "/mb_side"
+            ],
+            env=e,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for h, e in zip((1, 2), listener_env)
+    ]
     results = []
     for p in listeners:
         out, err = p.communicate(timeout=28)
         got = [line[4:] for line in out.splitlines() if line.startswith("GOT ")]
-        topics = next((json.loads(line[7:]) for line in out.splitlines() if line.startswith("TOPICS ")), None)
-        results.append({"rc": p.returncode, "got": got, "topics": topics, "out": out, "err": err[-2000:]})
+        topics = next(
+            (json.loads(line[7:]) for line in out.splitlines() if line.startswith("TOPICS ")), None
+        )
+        results.append(
+            {"rc": p.returncode, "got": got, "topics": topics, "out": out, "err": err[-2000:]}
+        )
     assert talker.poll() is None, f"talker died: {talker.stderr.read()[-2000:]}"
     return results
 
@@ -64,7 +78,9 @@ def test_discovery_server_across_hosts(tmp_path):
     with netns.Lab(3, "server", log_dir=tmp_path / "ros_log") as lab:
         assert lab.server_address == f"{lab.server.ip}:{netns.DS_PORT}"
         assert lab.env()["ROS_DISCOVERY_SERVER"] == lab.server_address
-        plain, sup = _talk_and_listen(lab, ({"ROS_SUPER_CLIENT": "FALSE"}, {"ROS_SUPER_CLIENT": "TRUE"}))
+        plain, sup = _talk_and_listen(
+            lab, ({"ROS_SUPER_CLIENT": "FALSE"}, {"ROS_SUPER_CLIENT": "TRUE"})
+        )
         for r in (plain, sup):
             assert r["rc"] == 0, r
             assert len(r["got"]) >= 5, r
@@ -119,8 +135,10 @@ def test_teardown_leaves_nothing():
 
 def _start_up(tmp_path):
     """`python tests/netns.py up 1` in the background; (process, lab id) once the lab is up."""
-    p = subprocess.Popen([sys.executable, str(HERE / "netns.py"), "up", "1"], stdout=subprocess.PIPE,
-                         text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, str(HERE / "netns.py"), "up", "1"], stdout=subprocess.PIPE, text=True,
+        start_new_session=True
+    )
     line = p.stdout.readline()
     assert line.startswith("lab "), line
     lab_id = line.split()[1].rstrip(":")
@@ -131,7 +149,7 @@ def _start_up(tmp_path):
 
 
 def test_sigterm_and_stale_cleanup(tmp_path):
-    """SIGTERM to an owner tears its lab down; a SIGKILLed owner's lab is removed by cleanup_stale()."""
+    """SIGTERM to an owner tears its lab down; cleanup_stale() removes a SIGKILLed owner's lab."""
     p, lab_id = _start_up(tmp_path)
     assert netns.list_namespaces(lab_id)
     os.kill(p.pid, signal.SIGTERM)
@@ -171,7 +189,9 @@ def test_localhost_range_stays_home_unless_static_peers(tmp_path):
             ea, eb = ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"} for _ in range(2))
             if peers:
                 ea["ROS_STATIC_PEERS"], eb["ROS_STATIC_PEERS"] = b.ip, a.ip
-            talker = lab.popen(a, [sys.executable, NODES, "talker"], env=ea, stdout=subprocess.DEVNULL)
+            talker = lab.popen(
+                a, [sys.executable, NODES, "talker"], env=ea, stdout=subprocess.DEVNULL
+            )
             r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=25)
             netns._stop(talker)
             assert r.returncode == expect, (peers, r.stdout[-1000:], r.stderr[-2000:])

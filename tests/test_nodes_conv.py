@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from mirrorbot_sim.frame import BACKWARD, FORWARD, LIMIT, STEP_LENGTH, TURN_DEG, TURN_LEFT, TURN_RIGHT
+from mirrorbot_sim.frame import (
+    BACKWARD, FORWARD, LIMIT, STEP_LENGTH, TURN_DEG, TURN_LEFT, TURN_RIGHT
+)
 from mirrorbot_ros import conv as rosconv
 
 
@@ -50,7 +52,9 @@ def test_bad_actions_are_rejected(action):
 def test_pose_round_trip_with_yaw_in_quaternion():
     rng = np.random.default_rng(0)
     for _ in range(50):
-        pose = (rng.uniform(-LIMIT, LIMIT), rng.uniform(-LIMIT, LIMIT), rng.uniform(-math.pi, math.pi))
+        pose = (
+            rng.uniform(-LIMIT, LIMIT), rng.uniform(-LIMIT, LIMIT), rng.uniform(-math.pi, math.pi)
+        )
         msg = rosconv.pose_to_msg(pose, rosconv.step_to_ns(7))
         assert msg.header.frame_id == "arena"
         q = msg.pose.orientation

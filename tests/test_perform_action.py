@@ -5,7 +5,6 @@ Separate processes (sim + student, lock-step), an ActionClient of the test's own
 import signal
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from tests.test_nodes import pick_start, probe, system, weights  # noqa: F401  (fixtures)
@@ -15,7 +14,7 @@ pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _send(probe, word, step_cap=0, timeout=60):
+def _send(probe, word, step_cap=0, timeout=60):  # noqa: F811
     """Send a Perform goal; (accepted, result, feedback list, final status)."""
     from rclpy.action import ActionClient
 
@@ -31,14 +30,14 @@ def _send(probe, word, step_cap=0, timeout=60):
     return client, handle, feedback
 
 
-def _result(probe, handle, timeout=60):
+def _result(probe, handle, timeout=60):  # noqa: F811
     fut = handle.get_result_async()
     assert probe.spin_until(fut.done, timeout)
     return fut.result().result, fut.result().status
 
 
-def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(system, probe,
-                                                                         weights):
+def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(  # noqa: F811
+        system, probe, weights):
     from action_msgs.msg import GoalStatus
     from geometry_msgs.msg import PoseStamped, TwistStamped
 
@@ -91,7 +90,7 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(system,
     assert system.alive("sim2", "student")
 
 
-def test_recognise_and_save_services(system, probe, weights, tmp_path):
+def test_recognise_and_save_services(system, probe, weights, tmp_path):  # noqa: F811
     from std_srvs.srv import Trigger
 
     from mirrorbot_interfaces.srv import Recognise

@@ -188,7 +188,9 @@ def test_sequencer_restarts_and_bad_options():
     list(seq.steps(500))
     gos = [e for e in seq.completed_ if e.word == "go"]
     lifts = {e.episode: e for e in seq.completed_ if e.word == "lift"}
-    assert any(g.start_pose != lifts[g.episode - 1].end_pose for g in gos if g.episode - 1 in lifts)
+    assert any(
+        g.start_pose != lifts[g.episode - 1].end_pose for g in gos if g.episode - 1 in lifts
+    )
     for bad in (dict(p_restart=2.0), dict(perturb=-0.1), dict(words=("go", "jump"))):
         with pytest.raises(ValueError):
             Sequencer(seed=0, **bad)
@@ -219,14 +221,18 @@ def test_perturbations_are_flagged_and_left_out_of_the_demonstrations():
     # The teacher's own steps are the same stream with the random steps removed.
     m = d["teacher"].sum()
     np.testing.assert_array_equal(teacher_steps["action"][:m], d["action"][d["teacher"]])
-    for p, a, w in zip(teacher_steps["pose"][:300], teacher_steps["action"], teacher_steps["word"]):
+    for p, a, w in zip(
+        teacher_steps["pose"][:300], teacher_steps["action"], teacher_steps["word"]
+    ):
         assert a == teacher_action(w, p)
 
 
 def test_loop_start_poses_follow_the_loop():
     starts = teacher_eval.loop_start_poses_all(20, seed=5)
     assert all(v.shape == (20, 3) for v in starts.values())
-    np.testing.assert_array_equal(teacher_eval.loop_start_poses("pick", 20, seed=5), starts["pick"])
+    np.testing.assert_array_equal(
+        teacher_eval.loop_start_poses("pick", 20, seed=5), starts["pick"]
+    )
     # Lift starts where pick ended: docked at the table (pick rarely fails).
     x, y, phi = world_to_perceived(*starts["lift"].T)
     assert docked(x, y, phi).mean() >= 0.9
@@ -240,7 +246,7 @@ def test_teacher_eval_json(capsys):
     assert teacher_eval.main(["--episodes", "15", "--seed", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == set(WORDS)
-    for word, row in out.items():
+    for word, row in out.items():  # noqa: B007
         assert 0.0 <= row["success_rate"] <= 1.0 and row["episodes"] == 15
         assert row["steps"] > 0 and row["ambiguity"] == 0.0
         assert row["states"] > 0

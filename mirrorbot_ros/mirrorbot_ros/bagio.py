@@ -744,8 +744,10 @@ def format_info(info):
         f"Storage id:        {info.storage}",
         f"ROS Distro:        {info.ros_distro}",
         f"Duration:          {_fmt_ns(info.duration_ns)}",
-        f"Start:             {start}.{info.start_ns % 10**9:09d} ({info.start_ns // 10**9}.{info.start_ns % 10**9:09d})",
-        f"End:               {end}.{info.end_ns % 10**9:09d} ({info.end_ns // 10**9}.{info.end_ns % 10**9:09d})",
+        f"Start:             {start}.{info.start_ns % 10**9:09d} "
+        f"({info.start_ns // 10**9}.{info.start_ns % 10**9:09d})",
+        f"End:               {end}.{info.end_ns % 10**9:09d} "
+        f"({info.end_ns // 10**9}.{info.end_ns % 10**9:09d})",
         f"Messages:          {info.message_count}",
         f"Compression:       {info.compression}",
         "Topic information: " + ("" if info.topics else "(none)"),

@@ -25,11 +25,16 @@ COMMANDS = {
     "bag-repair": ("mirrorbot_ros.bag_commands", "rewrite a bag cut short by a crash"),
     # core
     "teacher-eval": ("mirrorbot_teacher.teacher_eval", "evaluate the teacher's behaviours"),
-    "train-pick": ("mirrorbot_teacher.rl", "train the reinforcement-learned 'pick' docking policy"),
+    "train-pick": (
+        "mirrorbot_teacher.rl", "train the reinforcement-learned 'pick' docking policy"
+    ),
     "code": ("mirrorbot_student.code_command", "print the vision or language code"),
     "train": ("mirrorbot_ros.bag_commands", "train a student model (from the loop or a bag)"),
     "evaluate": ("mirrorbot_student.evaluate", "evaluate a trained student"),
-    "figures": ("mirrorbot_student.figures", "regenerate the paper's figures from trained weights"),
+    "experiment": ("mirrorbot_student.experiments", "run an experiment grid (synonyms) on Dask"),
+    "figures": (
+        "mirrorbot_student.figures", "regenerate the paper's figures from trained weights"
+    ),
 }
 
 

@@ -58,8 +58,9 @@ class Topic:
     type: str
     qos: str             # key of QOS
     publisher: str       # node (or tool) that publishes it
-    side: str            # 'teacher': recorded by default (the demonstrations); 'student';
-                         # 'loop': the loop's own bookkeeping (record it with --topics)
+    # side: 'teacher': recorded by default (the demonstrations); 'student';
+    # 'loop': the loop's own bookkeeping (record it with --topics)
+    side: str
     meaning: str
 
 

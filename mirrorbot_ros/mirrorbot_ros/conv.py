@@ -80,7 +80,11 @@ def action_to_values(action, rate_hz=DEFAULT_RATE_HZ):
     """
     if action is None:
         return 0.0, 0.0
-    if isinstance(action, bool) or not isinstance(action, int) and not hasattr(action, "__index__"):
+    if (
+        isinstance(action, bool)
+        or not isinstance(action, int)
+        and not hasattr(action, "__index__")
+    ):
         raise ValueError(f"action must be an integer 0..3 {ACTION_NAMES} or None, got {action!r}")
     action = int(action)
     if not 0 <= action < N_ACTIONS:

@@ -64,7 +64,9 @@ class PerformAction:
                              end_reason=str(result["end_reason"]))
         if result["end_reason"] == "canceled" and goal_handle.is_cancel_requested:
             goal_handle.canceled()
-        elif result["end_reason"].startswith(("new instruction", "mode change", "bad instruction")):
+        elif result["end_reason"].startswith(
+            ("new instruction", "mode change", "bad instruction")
+        ):
             goal_handle.abort()
         else:
             goal_handle.succeed()

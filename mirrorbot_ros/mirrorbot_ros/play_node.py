@@ -135,7 +135,7 @@ def main(argv=None):
             next_clock = wall0
             bag0 = None
             for topic, _, t_ns, raw in bagio.iter_raw(info.path, set(topics), start_ns=start_ns,
-                                                 stop_ns=stop_ns):
+                                                      stop_ns=stop_ns):
                 if bag0 is None:
                     bag0 = t_ns
                 due = wall0 + (t_ns - bag0) / 1e9 / args.rate

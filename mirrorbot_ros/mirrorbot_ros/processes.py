@@ -95,8 +95,10 @@ class NodeProcesses:
         log = open(self.logdir / f"{name}.log", "w")
         self.running.add(name)
         # own process group: a SIGINT reaches the node and anything it starts
-        self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                            start_new_session=True, cwd=self.cwd)
+        self.procs[name] = subprocess.Popen(
+            cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+            cwd=self.cwd
+        )
         log.close()
         return self.procs[name]
 

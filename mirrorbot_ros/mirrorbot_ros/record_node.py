@@ -49,12 +49,14 @@ def qos_from_rclpy(profile):
         except ValueError:
             return cls.UNKNOWN
 
-    return Qos(enum(QosHistory, profile.history), int(profile.depth),
-               enum(QosReliability, profile.reliability), enum(QosDurability, profile.durability),
-               QosTime(*_duration_pair(profile.deadline)), QosTime(*_duration_pair(profile.lifespan)),
-               enum(QosLiveliness, profile.liveliness),
-               QosTime(*_duration_pair(profile.liveliness_lease_duration)),
-               bool(profile.avoid_ros_namespace_conventions))
+    return Qos(
+        enum(QosHistory, profile.history), int(profile.depth),
+        enum(QosReliability, profile.reliability), enum(QosDurability, profile.durability),
+        QosTime(*_duration_pair(profile.deadline)), QosTime(*_duration_pair(profile.lifespan)),
+        enum(QosLiveliness, profile.liveliness),
+        QosTime(*_duration_pair(profile.liveliness_lease_duration)),
+        bool(profile.avoid_ros_namespace_conventions)
+    )
 
 
 #: Queue depth of every recording subscription.

@@ -110,7 +110,9 @@ def step_world(X, Y, theta, action):
 
 def docked(x, y, phi):
     """The target-reached test in the perceptual frame (vectorised)."""
-    return (np.asarray(x) <= DOCK_MAX_X) & (np.abs(y) <= DOCK_MAX_Y) & (np.abs(phi) <= DOCK_MAX_PHI)
+    return (
+        (np.asarray(x) <= DOCK_MAX_X) & (np.abs(y) <= DOCK_MAX_Y) & (np.abs(phi) <= DOCK_MAX_PHI)
+    )
 
 
 def random_pose(rng, margin=0.0):

@@ -39,7 +39,9 @@ _TYPE_NAMES = {bool: ("a bool", "bools"), int: ("an int", "ints"), float: ("a fl
 
 def _is_bool(v):
     """Python bool or NumPy's (``numpy.bool_``), without importing NumPy."""
-    return isinstance(v, bool) or (type(v).__module__ == "numpy" and type(v).__name__ in ("bool", "bool_"))
+    return isinstance(v, bool) or (
+        type(v).__module__ == "numpy" and type(v).__name__ in ("bool", "bool_")
+    )
 
 
 @dataclass(frozen=True)
@@ -79,7 +81,9 @@ class Rule:
 
     def __post_init__(self):
         if self.type not in _TYPE_NAMES:
-            raise TypeError(f"Rule {self.name!r}: type must be bool, int, float or str, got {self.type!r}")
+            raise TypeError(
+                f"Rule {self.name!r}: type must be bool, int, float or str, got {self.type!r}"
+            )
         if self.shape is not None and (not isinstance(self.shape, int) or self.shape < 1):
             raise TypeError(f"Rule {self.name!r}: shape must be a positive int or None")
 
@@ -140,7 +144,7 @@ class Rule:
         return all(self._element_ok(v) for v in value)
 
     def check(self, value, owner=""):
-        """Raise ``ValueError`` (one line: owner, parameter, value, what was expected) unless ok."""
+        """Raise ``ValueError`` (one line: owner, parameter, value, expected) unless ok."""
         if not self.ok(value):
             where = f"{owner}: " if owner else ""
             why = f" ({self.description})" if self.description else ""

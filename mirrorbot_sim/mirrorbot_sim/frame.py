@@ -87,7 +87,10 @@ def world_to_perceived(X, Y, theta):
 
 
 def perceived_to_world(x, y, phi):
-    """Perceptual ``(x, y, phi)`` -> world ``(X, Y, theta)`` (inverse of :func:`world_to_perceived`)."""
+    """Perceptual ``(x, y, phi)`` -> world ``(X, Y, theta)``.
+
+    The inverse of :func:`world_to_perceived`.
+    """
     X = np.asarray(y, dtype=float)
     Y = HALF - np.asarray(x, dtype=float)
     theta = np.radians(np.asarray(phi, dtype=float) + 90.0)

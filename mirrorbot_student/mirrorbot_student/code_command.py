@@ -33,7 +33,9 @@ def _parser():
     ap = argparse.ArgumentParser(prog="mirrorbot code", description=DESCRIPTION,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     what = ap.add_mutually_exclusive_group(required=True)
-    what.add_argument("--word", metavar="WORD", help="an English word of at most 4 phonemes, e.g. go, pick, lift")
+    what.add_argument(
+        "--word", metavar="WORD", help="an English word of at most 4 phonemes, e.g. go, pick, lift"
+    )
     what.add_argument("--pose", nargs=3, metavar=("X", "Y", "PHI"), help=POSE_HELP)
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     return ap
@@ -60,12 +62,14 @@ def _word(word, as_json):
                            "code": grid.tolist()})
     heads = [_SHORT.get(f, f) for f in features]
     width = max(len(h) for h in heads)
-    lines = [f"word: {word.strip().lower()}",
-             f"phonemes: /{' '.join(ph)}/   (CMU ARPAbet: {' '.join(pronunciation(word))})",
-             f"language code: {codes.N_SLOTS} phoneme slots x {codes.N_FEATURES} features "
-             f"(units {codes.LANGUAGE.start}..{codes.LANGUAGE.stop - 1} of z; 1 = feature present)",
-             "",
-             "slot phon " + " ".join(h.rjust(width) for h in heads)]
+    lines = [
+        f"word: {word.strip().lower()}",
+        f"phonemes: /{' '.join(ph)}/   (CMU ARPAbet: {' '.join(pronunciation(word))})",
+        f"language code: {codes.N_SLOTS} phoneme slots x {codes.N_FEATURES} features "
+        f"(units {codes.LANGUAGE.start}..{codes.LANGUAGE.stop - 1} of z; 1 = feature present)",
+        "",
+        "slot phon " + " ".join(h.rjust(width) for h in heads),
+    ]
     for s in range(codes.N_SLOTS):
         label = ph[s] if s < len(ph) else "-"
         lines.append(f"{s + 1:>4} {label:<4} " + " ".join(str(v).rjust(width) for v in grid[s]))
@@ -87,10 +91,17 @@ def _pose(values, as_json):
         return json.dumps({"frame": "perceptual", "x": x, "y": y, "phi": phi_w,
                            "sigma_units": codes.VISION_SIGMA, "peak_unit": peaks,
                            "code": [round(float(a), 6) for a in v]})
-    centres = {"x": (frame.X_CENTRES, "m"), "y": (frame.Y_CENTRES, "m"), "phi": (frame.PHI_CENTRES, "deg")}
-    lines = [f"pose (perceptual frame): x = {x:g} m from the front wall, y = {y:g} m "
-             f"({'right' if y > 0 else 'left' if y < 0 else 'centre'} of the table), phi = {phi_w:g} deg",
-             f"vision code: 96 units = x 36 | y 36 | phi 24, Gaussian width {codes.VISION_SIGMA:g} unit spacing", ""]
+    centres = {
+        "x": (frame.X_CENTRES, "m"), "y": (frame.Y_CENTRES, "m"), "phi": (frame.PHI_CENTRES, "deg")
+    }
+    lines = [
+        f"pose (perceptual frame): x = {x:g} m from the front wall, y = {y:g} m "
+        f"({'right' if y > 0 else 'left' if y < 0 else 'centre'} of the table), phi = {phi_w:g} "
+        "deg",
+        f"vision code: 96 units = x 36 | y 36 | phi 24, Gaussian width {codes.VISION_SIGMA:g} "
+        "unit spacing",
+        "",
+    ]
     for k, a in parts.items():
         c, unit = centres[k]
         lines.append(f"{k} ({a.size} units, centres {c[0]:g}..{c[-1]:g} {unit}), "
@@ -108,7 +119,9 @@ def main(argv=None):
     except SystemExit as e:  # argparse: --help (0) or a usage error (2, message already printed)
         return int(e.code or 0)
     try:
-        text = _word(args.word, args.json) if args.word is not None else _pose(args.pose, args.json)
+        text = (
+            _word(args.word, args.json) if args.word is not None else _pose(args.pose, args.json)
+        )
     except ValueError as e:  # includes UncodableWordError
         print(f"mirrorbot code: error: {e}", file=sys.stderr)
         return 2

@@ -87,7 +87,9 @@ def _as_float(name, v):
 def _check_range(name, a, lo, hi, what):
     if a.size and (a.min() < lo - _TOL or a.max() > hi + _TOL):
         bad = a.min() if a.min() < lo - _TOL else a.max()
-        raise ValueError(f"{name}={float(bad):g} is outside the arena: expected {what} in [{lo:g}, {hi:g}]")
+        raise ValueError(
+            f"{name}={float(bad):g} is outside the arena: expected {what} in [{lo:g}, {hi:g}]"
+        )
 
 
 _XC = frame.X_CENTRES.astype(np.float32)
@@ -136,15 +138,21 @@ def vision_code(x, y, phi, *, out=None):
         if not all(math.isfinite(v) for v in (x, y, phi)):
             raise ValueError(f"x, y, phi must be finite, got ({x}, {y}, {phi})")
         if not (_X_RANGE[0] - _TOL <= x <= _X_RANGE[1] + _TOL):
-            _check_range("x", np.asarray(x, float), *_X_RANGE, "the distance from the front wall (m)")
+            _check_range(
+                "x", np.asarray(x, float), *_X_RANGE, "the distance from the front wall (m)"
+            )
         if not (_Y_RANGE[0] - _TOL <= y <= _Y_RANGE[1] + _TOL):
-            _check_range("y", np.asarray(y, float), *_Y_RANGE, "the lateral offset from the table (m)")
+            _check_range(
+                "y", np.asarray(y, float), *_Y_RANGE, "the lateral offset from the table (m)"
+            )
         return _vision_scalar(x, y, phi)
     xa, ya, pa = _as_float("x", x), _as_float("y", y), _as_float("phi", phi)
     try:
         xa, ya, pa = np.broadcast_arrays(xa, ya, pa)
     except ValueError:
-        raise ValueError(f"x, y, phi must have the same shape, got {xa.shape}, {ya.shape}, {pa.shape}") from None
+        raise ValueError(
+            f"x, y, phi must have the same shape, got {xa.shape}, {ya.shape}, {pa.shape}"
+        ) from None
     _check_range("x", xa, *_X_RANGE, "the distance from the front wall (m)")
     _check_range("y", ya, *_Y_RANGE, "the lateral offset from the table (m)")
     if xa.ndim == 0:
@@ -153,7 +161,9 @@ def vision_code(x, y, phi, *, out=None):
     if out is None:
         out = np.empty((n, VISION_SIZE), dtype=np.float32)
     elif out.shape != (n, VISION_SIZE) or out.dtype != np.float32:
-        raise ValueError(f"out must be a float32 array of shape ({n}, 96), got {out.dtype} {out.shape}")
+        raise ValueError(
+            f"out must be a float32 array of shape ({n}, 96), got {out.dtype} {out.shape}"
+        )
     k = np.float32(-0.5 / VISION_SIGMA**2)
     for s in range(0, n, _CHUNK):
         e = min(n, s + _CHUNK)
@@ -161,7 +171,9 @@ def vision_code(x, y, phi, *, out=None):
         blk[:, VISION_X] = (xa[s:e, None].astype(np.float32) - _XC) / np.float32(_DX)
         blk[:, VISION_Y] = (ya[s:e, None].astype(np.float32) - _YC) / np.float32(_DY)
         # circular: the signed angular distance wraps into [-180, 180) (in float64: exact wrap)
-        blk[:, VISION_PHI] = ((pa[s:e, None] - frame.PHI_CENTRES + 180.0) % 360.0 - 180.0) / frame.TURN_DEG
+        blk[:, VISION_PHI] = (
+            (pa[s:e, None] - frame.PHI_CENTRES + 180.0) % 360.0 - 180.0
+        ) / frame.TURN_DEG
         blk *= blk
         blk *= k
         np.exp(blk, out=blk)
@@ -216,15 +228,26 @@ def motor_code(action):
     ndarray of float32, shape (4,) or (N, 4)
     """
     a = np.asarray(action)
-    if a.dtype == bool or not (np.issubdtype(a.dtype, np.integer) or (
-            np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a)) and np.all(a == np.round(a)))):
-        raise ValueError(f"action must be an integer 0..3 (forward, backward, turn right, turn left), got {action!r}")
+    if a.dtype == bool or not (
+        np.issubdtype(a.dtype, np.integer)
+        or (
+            np.issubdtype(a.dtype, np.floating)
+            and np.all(np.isfinite(a))
+            and np.all(a == np.round(a))
+        )
+    ):
+        raise ValueError(
+            "action must be an integer 0..3 (forward, backward, turn right, turn left), got "
+            f"{action!r}"
+        )
     if a.ndim > 1:
         raise ValueError(f"action must be a scalar or a 1-D array, got shape {a.shape}")
     a = a.astype(np.int64)
     if a.size and (a.min() < 0 or a.max() >= MOTOR_SIZE):
         bad = a.min() if a.min() < 0 else a.max()
-        raise ValueError(f"action must be in 0..3 (forward, backward, turn right, turn left), got {int(bad)}")
+        raise ValueError(
+            f"action must be in 0..3 (forward, backward, turn right, turn left), got {int(bad)}"
+        )
     return _EYE4[a].copy()
 
 

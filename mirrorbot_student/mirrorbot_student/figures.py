@@ -104,7 +104,10 @@ class Context:
     _cache: dict = field(default_factory=dict)
 
     def test_stream(self):
-        """Teacher loop steps of ``episodes`` episodes per word (evaluation seed): dict, Z, y, ep."""
+        """Teacher loop steps of ``episodes`` episodes per word (evaluation seed).
+
+        Returns dict, Z, y, ep.
+        """
         if "stream" not in self._cache:
             from .evaluate import _episode_ids, eval_stream
             from .models import WORDS, encode_demos
@@ -157,7 +160,9 @@ def _som_grid(model):
     return tuple(int(v) for v in model.params["som_grid"])
 
 
-def _imshow(ax, a, shape, title=None, cmap="Greys", vmin=None, vmax=None, colourbar=False, fig=None):
+def _imshow(
+    ax, a, shape, title=None, cmap="Greys", vmin=None, vmax=None, colourbar=False, fig=None
+):
     """Draw ``a`` reshaped to ``shape``, stretched from ``vmin`` (white) to ``vmax`` (dark).
 
     The stretch is done here rather than by matplotlib, which draws a map whose range is
@@ -171,8 +176,10 @@ def _imshow(ax, a, shape, title=None, cmap="Greys", vmin=None, vmax=None, colour
     img = np.full(shape, 0.5) if flat else np.clip((a - lo) / (hi - lo), 0.0, 1.0)
     im = ax.imshow(img, cmap=cmap, vmin=0.0, vmax=1.0, aspect="equal", origin="upper")
     if flat:
-        ax.text(shape[1] / 2 - 0.5, shape[0] / 2 - 0.5, f"uniform\n{hi:.3g}", ha="center", va="center",
-                fontsize=7, color="tab:red")
+        ax.text(
+            shape[1] / 2 - 0.5, shape[0] / 2 - 0.5, f"uniform\n{hi:.3g}", ha="center", va="center",
+            fontsize=7, color="tab:red"
+        )
     if title:
         ax.set_title(title)
     ax.set_xticks([])
@@ -208,9 +215,15 @@ def _draw_arena(ax, title=None):
     from matplotlib.patches import Rectangle
     from mirrorbot_sim.frame import HALF, LIMIT, TABLE_HALF_WIDTH, TARGET_XY
     ax.add_patch(Rectangle((-HALF, -HALF), 2 * HALF, 2 * HALF, fill=False, lw=3, ec="0.25"))
-    ax.add_patch(Rectangle((-LIMIT, -LIMIT), 2 * LIMIT, 2 * LIMIT, fill=False, lw=0.5, ec="0.7", ls=":"))
-    ax.add_patch(Rectangle((TARGET_XY[0] - TABLE_HALF_WIDTH, TARGET_XY[1] - 0.06), 2 * TABLE_HALF_WIDTH, 0.06,
-                           fc="tab:brown", ec="k", lw=0.8, zorder=3))
+    ax.add_patch(
+        Rectangle((-LIMIT, -LIMIT), 2 * LIMIT, 2 * LIMIT, fill=False, lw=0.5, ec="0.7", ls=":")
+    )
+    ax.add_patch(
+        Rectangle(
+            (TARGET_XY[0] - TABLE_HALF_WIDTH, TARGET_XY[1] - 0.06), 2 * TABLE_HALF_WIDTH, 0.06,
+            fc="tab:brown", ec="k", lw=0.8, zorder=3
+        )
+    )
     ax.text(TARGET_XY[0], TARGET_XY[1] - 0.09, "target (table)", ha="center", va="top", fontsize=7,
             color="tab:brown")
     ax.set_xlim(-HALF - 0.05, HALF + 0.05)
@@ -226,9 +239,13 @@ def _draw_robot(ax, pose, colour="k", alpha=1.0, z=4):
     from matplotlib.patches import Circle
     from mirrorbot_sim.frame import ROBOT_RADIUS
     X, Y, th = (float(v) for v in pose)
-    ax.add_patch(Circle((X, Y), ROBOT_RADIUS, fc="white", ec=colour, lw=1.2, alpha=alpha, zorder=z))
-    ax.plot([X, X + ROBOT_RADIUS * math.cos(th)], [Y, Y + ROBOT_RADIUS * math.sin(th)], color=colour,
-            lw=1.5, alpha=alpha, zorder=z + 1)
+    ax.add_patch(
+        Circle((X, Y), ROBOT_RADIUS, fc="white", ec=colour, lw=1.2, alpha=alpha, zorder=z)
+    )
+    ax.plot(
+        [X, X + ROBOT_RADIUS * math.cos(th)], [Y, Y + ROBOT_RADIUS * math.sin(th)], color=colour,
+        lw=1.5, alpha=alpha, zorder=z + 1
+    )
 
 
 def _draw_trace(ax, poses, colour, label=None, ls="-", alpha=1.0, arrows=True):
@@ -236,8 +253,10 @@ def _draw_trace(ax, poses, colour, label=None, ls="-", alpha=1.0, arrows=True):
     ax.plot(p[:, 0], p[:, 1], ls, color=colour, lw=1.2, alpha=alpha, label=label, zorder=2)
     if arrows and len(p):
         # heading ticks show the turns in place that a position trace hides
-        ax.quiver(p[:, 0], p[:, 1], np.cos(p[:, 2]), np.sin(p[:, 2]), color=colour, alpha=0.6 * alpha,
-                  scale=28, width=0.004, headwidth=3, zorder=2)
+        ax.quiver(
+            p[:, 0], p[:, 1], np.cos(p[:, 2]), np.sin(p[:, 2]), color=colour, alpha=0.6 * alpha,
+            scale=28, width=0.004, headwidth=3, zorder=2
+        )
 
 
 def _motor_maps(model):
@@ -256,8 +275,11 @@ def _hm_note(ctx, model):
     r = np.asarray(model.hm_activation(Z[:50, V], Z[:50, M]), np.float64)
     spread = float(np.mean(np.ptp(r, axis=1) / np.maximum(np.abs(r).max(axis=1), 1e-30)))
     if spread < 1e-3:
-        return (f" NOTE: this HM area is (nearly) uniform - all units respond alike (relative spread "
-                f"{spread:.1e}), so its maps carry no pattern; the model, not the drawing, is at fault.")
+        return (
+            " NOTE: this HM area is (nearly) uniform - all units respond alike (relative spread "
+            f"{spread:.1e}), so its maps carry no pattern; the model, not the drawing, is at "
+            "fault."
+        )
     return ""
 
 
@@ -267,8 +289,14 @@ def _rf_centres(model):
     cols = _grid(model)[1]
     k = np.argmax(maps, axis=1)
     # a field needs spread over the area: a uniform response marks no place
-    return [(int(i // cols), int(i % cols)) if np.ptp(maps[a]) > 1e-6 * max(np.abs(maps[a]).max(), 1e-30)
-            else None for a, i in enumerate(k)]
+    return [
+        (
+            (int(i // cols), int(i % cols))
+            if np.ptp(maps[a]) > 1e-6 * max(np.abs(maps[a]).max(), 1e-30)
+            else None
+        )
+        for a, i in enumerate(k)
+    ]
 
 
 def _circle(ax, rc, colour, radius=2.5):
@@ -308,16 +336,28 @@ def draw_fig04(ctx, entry, fig):
     X, Y, th = res.poses[-1]
     from mirrorbot_sim.frame import HALF, world_to_perceived
     x, y, phi = world_to_perceived(X, Y, th)
-    ax.annotate("", xy=(X, HALF), xytext=(X, Y), arrowprops=dict(arrowstyle="<->", color="0.4", lw=0.8))
-    ax.text(0.97, 0.03, f"final pose, perceptual frame:\nx = {float(x):.2f} m from the front wall\n"
-            f"y = {float(y):+.2f} m from the table\nphi = {float(phi):+.0f} deg (0 = facing the wall)",
-            transform=ax.transAxes, va="bottom", ha="right", fontsize=7, color="0.25",
-            bbox=dict(fc="white", ec="0.8", lw=0.5))
+    ax.annotate(
+        "", xy=(X, HALF), xytext=(X, Y), arrowprops=dict(arrowstyle="<->", color="0.4", lw=0.8)
+    )
+    ax.text(
+        0.97,
+        0.03,
+        f"final pose, perceptual frame:\nx = {float(x):.2f} m from the front wall\n"
+        f"y = {float(y):+.2f} m from the table\nphi = {float(phi):+.0f} deg (0 = facing the wall)",
+        transform=ax.transAxes,
+        va="bottom",
+        ha="right",
+        fontsize=7,
+        color="0.25",
+        bbox=dict(fc="white", ec="0.8", lw=0.5),
+    )
     ax.legend(loc="lower left", frameon=False)
     acts = " ".join("FBRL"[a] for a in res.actions)
-    return (f"The {who} performing 'go' for {res.steps} steps from a start pose of the teacher's loop "
-            f"(actions {acts}; F forward, B backward, R/L turn right/left); heading ticks on the trace. "
-            f"Wide grey: the teacher's ten steps from the same start.")
+    return (
+        f"The {who} performing 'go' for {res.steps} steps from a start pose of the teacher's loop "
+        f"(actions {acts}; F forward, B backward, R/L turn right/left); heading ticks on the "
+        "trace. Wide grey: the teacher's ten steps from the same start."
+    )
 
 
 def draw_fig06(ctx, entry, fig):
@@ -346,7 +386,8 @@ def draw_fig06(ctx, entry, fig):
     axes[-1].set_xticklabels(feats, rotation=90, fontsize=6)
     axes[-1].set_xlabel("phonetic feature (20 per phoneme slot)")
     axes[0].set_title("Language-area codes: 4 phoneme slots x 20 binary features (dark = 1)")
-    cap = f"Language codes of {', '.join(repr(w) for w in words)}: one row per phoneme slot, one column per feature."
+    cap = (f"Language codes of {', '.join(repr(w) for w in words)}: one row per phoneme slot, "
+           "one column per feature.")
     if notes:
         cap += " Not coded: " + "; ".join(notes)
     return cap
@@ -363,9 +404,17 @@ def draw_fig07(ctx, entry, fig):
             continue
         res = run_episode(w, ctx.start, _student_policy(entry.model))
         t = run_episode(w, ctx.start, teacher_action)
-        outcome = f"success in {res.steps} steps" if res.success else f"failed ({res.end_reason}, {res.steps} steps)"
+        outcome = (
+            f"success in {res.steps} steps"
+            if res.success
+            else f"failed ({res.end_reason}, {res.steps} steps)"
+        )
         n_act = np.bincount(res.actions, minlength=4)
-        _draw_arena(ax, f"'{w}': {outcome}\nforward {n_act[0]}, backward {n_act[1]}, turns {n_act[2] + n_act[3]}")
+        _draw_arena(
+            ax,
+            f"'{w}': {outcome}\nforward {n_act[0]}, backward {n_act[1]}, turns "
+            f"{n_act[2] + n_act[3]}"
+        )
         ax.plot(t.poses[:, 0], t.poses[:, 1], "-", color="0.6", lw=5, alpha=0.45, zorder=1,
                 label=f"teacher ({t.steps} steps)")
         _draw_trace(ax, res.poses, WORD_COLOURS[w], label=f"student ({entry.label})")
@@ -377,8 +426,12 @@ def draw_fig07(ctx, entry, fig):
         parts.append(f"'{w}' {'succeeded' if res.success else 'failed'} in {res.steps} steps "
                      f"(teacher {t.steps})")
     s = ctx.start
-    return (f"The trained {entry.label} student instructed with each word from the same start "
-            f"(X={s[0]:.2f}, Y={s[1]:.2f} m, theta={math.degrees(s[2]):.0f} deg): " + "; ".join(parts) + ".")
+    return (
+        f"The trained {entry.label} student instructed with each word from the same start "
+        f"(X={s[0]:.2f}, Y={s[1]:.2f} m, theta={math.degrees(s[2]):.0f} deg): "
+        + "; ".join(parts)
+        + "."
+    )
 
 
 def _select_language_units(w_lang):
@@ -424,11 +477,17 @@ def draw_fig08(ctx, entry, fig):
     sel = _select_language_units(np.asarray(w_lang, float))
     axes = fig.subplots(1, len(sel), squeeze=False)[0]
     for ax, (u, desc) in zip(axes, sel):
-        _imshow(ax, w_lang[u], shape, f"language unit {u} (slot {u // 20 + 1}, {feats[u % 20]})\n{desc}")
+        _imshow(
+            ax, w_lang[u], shape,
+            f"language unit {u} (slot {u // 20 + 1}, {feats[u % 20]})\n{desc}"
+        )
         _area_axes(ax, shape, area)
     what = "W^td" if entry.kind == "single" else "SOM weights"
-    return (f"{what} from the {area} ({shape[0]} x {shape[1]}) to four language units of the {entry.label} "
-            f"model (dark = strong): three units each active for one word only, one shared unit.")
+    return (
+        f"{what} from the {area} ({shape[0]} x {shape[1]}) to four language units of the "
+        f"{entry.label} model (dark = strong): three units each active for one word only, one "
+        "shared unit."
+    )
 
 
 def draw_fig09(ctx, entry, fig):
@@ -444,9 +503,12 @@ def draw_fig09(ctx, entry, fig):
         _area_axes(ax, shape, area)
     # how scattered each motor unit's field is: the share of units above half its maximum
     frac = [(w[a] > 0.5 * w[a].max()).mean() if w[a].max() > 0 else 0.0 for a in range(4)]
-    return (f"W^td from the {area} ({shape[0]} x {shape[1]}) to the four motor units of the {entry.label} "
-            f"model (dark = strong). Share of units above half of each unit's maximum: "
-            + ", ".join(f"{ACTION_NAMES[a]} {100 * f:.1f}%" for a, f in enumerate(frac)) + ".")
+    return (
+        f"W^td from the {area} ({shape[0]} x {shape[1]}) to the four motor units of the "
+        f"{entry.label} model (dark = strong). Share of units above half of each unit's maximum: "
+        + ", ".join(f"{ACTION_NAMES[a]} {100 * f:.1f}%" for a, f in enumerate(frac))
+        + "."
+    )
 
 
 def draw_fig10a(ctx, entry, fig):
@@ -454,7 +516,9 @@ def draw_fig10a(ctx, entry, fig):
     from .models import MOTOR_SIZE, VISION_SIZE
     m = entry.model
     shape = _grid(m)
-    motor_all = m.hm_activation(np.zeros((1, VISION_SIZE), np.float32), np.ones((1, MOTOR_SIZE), np.float32))[0]
+    motor_all = m.hm_activation(
+        np.zeros((1, VISION_SIZE), np.float32), np.ones((1, MOTOR_SIZE), np.float32)
+    )[0]
     vision_all = m.hm_activation(np.ones((1, VISION_SIZE), np.float32))[0]
     maps = _motor_maps(m)
     ax1, ax2 = fig.subplots(1, 2)
@@ -469,11 +533,18 @@ def draw_fig10a(ctx, entry, fig):
     ax1.set_xlabel("HM area (contours: half-maximum field of each motor unit)", fontsize=7)
     ax2.set_xlabel("HM area", fontsize=7)
     # overlap of the two innervations: correlation over the HM units
-    c = float(np.corrcoef(motor_all, vision_all)[0, 1]) if motor_all.std() > 0 and vision_all.std() > 0 else 0.0
-    return (f"Innervation of the {entry.label} HM area ({shape[0]} x {shape[1]}, sparse activation r^s): left "
-            f"from all four motor units, right from all vision units. Correlation of the two maps over the "
-            f"units: {c:+.2f} (negative = motor patches avoid the vision-dense regions, as in the paper)."
-            + _hm_note(ctx, m))
+    c = (
+        float(np.corrcoef(motor_all, vision_all)[0, 1])
+        if motor_all.std() > 0 and vision_all.std() > 0
+        else 0.0
+    )
+    return (
+        f"Innervation of the {entry.label} HM area ({shape[0]} x {shape[1]}, sparse activation "
+        "r^s): left from all four motor units, right from all vision units. Correlation of the "
+        f"two maps over the units: {c:+.2f} (negative = motor patches avoid the vision-dense "
+        "regions, as in the paper)."
+        + _hm_note(ctx, m)
+    )
 
 
 def _som_go_counts(ctx, m):
@@ -502,31 +573,46 @@ def draw_fig10b(ctx, entry, fig):
     axes = fig.subplots(1, width + 1, squeeze=False)[0]
     _imshow(axes[0], counts, sshape, "SOM wins during 'go'", cmap="Blues")
     from matplotlib.patches import Rectangle
-    axes[0].add_patch(Rectangle((pos[1] - 0.5, pos[0] - 0.5), width, 1, fill=False, ec="tab:red", lw=1.2))
+
+    axes[0].add_patch(
+        Rectangle((pos[1] - 0.5, pos[0] - 0.5), width, 1, fill=False, ec="tab:red", lw=1.2)
+    )
     _area_axes(axes[0], sshape, "SOM")
     maps = _motor_maps(m)
     for ax, k in zip(axes[1:], units):
         rf = m.w_som_[k, 80:]
-        _imshow(ax, rf, shape, f"SOM unit {k} (row {k // sshape[1]}, col {k % sshape[1]})\nwins {int(counts.flat[k])}x in 'go'")
+        _imshow(
+            ax, rf, shape,
+            f"SOM unit {k} (row {k // sshape[1]}, col {k % sshape[1]})\nwins "
+            f"{int(counts.flat[k])}x in 'go'"
+        )
         for a in (FORWARD, TURN_LEFT):
             mp = maps[a].reshape(shape)
             if mp.max() > 0:
                 ax.contour(mp, levels=[0.5 * mp.max()], colors=[MOTOR_COLOURS[a]], linewidths=0.9)
         _area_axes(ax, shape, "HM")
-    axes[1].plot([], [], color=MOTOR_COLOURS[FORWARD], label=f"'{ACTION_NAMES[FORWARD]}' motor field")
-    axes[1].plot([], [], color=MOTOR_COLOURS[TURN_LEFT], label=f"'{ACTION_NAMES[TURN_LEFT]}' motor field")
+    axes[1].plot(
+        [], [], color=MOTOR_COLOURS[FORWARD], label=f"'{ACTION_NAMES[FORWARD]}' motor field"
+    )
+    axes[1].plot(
+        [], [], color=MOTOR_COLOURS[TURN_LEFT], label=f"'{ACTION_NAMES[TURN_LEFT]}' motor field"
+    )
     axes[1].legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), ncol=2, frameon=False)
     # which motor field each RF binds: overlap of the RF with each motor unit's field
     binds = []
     has_field = [c is not None for c in _rf_centres(m)]
     for k in units:
         rf = np.asarray(m.w_som_[k, 80:], float)
-        ov = [(rf * np.clip(maps[a], 0, None)).sum() if has_field[a] else -np.inf for a in range(4)]
-        binds.append(ACTION_NAMES[int(np.argmax(ov))] if any(has_field) else "none (no motor field)")
-    return (f"Receptive fields on the HM area of four neighbouring SOM units (the row most often winning "
-            f"during observed 'go'), i.e. their weights from the HM area; contours: the 'forward' and "
-            f"'turn left' motor fields. Strongest motor overlap per unit: " + ", ".join(binds) + "."
-            + _hm_note(ctx, m))
+        ov = [
+            (rf * np.clip(maps[a], 0, None)).sum() if has_field[a] else -np.inf for a in range(4)
+        ]
+        binds.append(
+            ACTION_NAMES[int(np.argmax(ov))] if any(has_field) else "none (no motor field)"
+        )
+    return ("Receptive fields on the HM area of four neighbouring SOM units (the row most often "
+            "winning during observed 'go'), i.e. their weights from the HM area; contours: the "
+            "'forward' and 'turn left' motor fields. Strongest motor overlap per unit: "
+            + ", ".join(binds) + "." + _hm_note(ctx, m))
 
 
 def _sequence_axes(fig, n_rows, labels):
@@ -571,11 +657,14 @@ def draw_fig11(ctx, entry, fig):
         ok = words[t] == "go"
         axes[2, t].set_xlabel(f"'{words[t]}'", color="k" if ok else "tab:red", fontsize=8)
     n_ok = int(np.sum(np.asarray(words) == "go"))
-    return (f"Observing the teacher's 'go' for ten steps (no language input), {entry.label} model. Top: HM "
-            f"area from vision + motor, circle = receptive field of the teacher's active motor unit "
-            f"(colour per unit); middle: SOM winner (earlier winners faint); bottom: language area read "
-            f"through the winner's weights, word decoded below (red = wrong). Recognised 'go' at {n_ok}/10 steps. "
-            f"Each row on one grey scale." + _hm_note(ctx, m))
+    return (
+        f"Observing the teacher's 'go' for ten steps (no language input), {entry.label} model. "
+        "Top: HM area from vision + motor, circle = receptive field of the teacher's active motor "
+        "unit (colour per unit); middle: SOM winner (earlier winners faint); bottom: language "
+        "area read through the winner's weights, word decoded below (red = wrong). Recognised "
+        f"'go' at {n_ok}/10 steps. "
+        f"Each row on one grey scale." + _hm_note(ctx, m)
+    )
 
 
 def draw_fig12(ctx, entry, fig):
@@ -603,18 +692,24 @@ def draw_fig12(ctx, entry, fig):
                 axes[r, t].axis("off")
             continue
         a = int(res.actions[t])
-        _imshow(axes[0, t], hm_v[t], shape, f"t={t + 1}\n{ACTION_NAMES[a]}\n(teacher: {ACTION_NAMES[int(acts_t[t])]})",
-                vmin=lo, vmax=hi)
+        _imshow(
+            axes[0, t], hm_v[t], shape,
+            f"t={t + 1}\n{ACTION_NAMES[a]}\n(teacher: {ACTION_NAMES[int(acts_t[t])]})", vmin=lo,
+            vmax=hi
+        )
         _imshow(axes[1, t], _som_image(som[t], sshape, trail), sshape)
         trail += som[t]
         _imshow(axes[2, t], hm_s[t], shape, vmin=lo, vmax=hi)
         _circle(axes[2, t], centres[a], MOTOR_COLOURS[a], radius=max(1.5, shape[0] / 12))
     same = int(np.sum(res.actions[:n] == acts_t[:n]))
-    return (f"Performing 'go' from the start of Fig. 11 (no motor input), {entry.label} model. Top: HM area "
-            f"from vision alone; middle: SOM winner for language 'go' + that HM pattern; bottom: the "
-            f"winner's HM pattern that drives the motor units, circle = field of the performed action. "
-            f"The student's action equals the teacher's at {same}/{n} steps. Both HM rows on one grey scale."
-            + _hm_note(ctx, m))
+    return (
+        f"Performing 'go' from the start of Fig. 11 (no motor input), {entry.label} model. Top: "
+        "HM area from vision alone; middle: SOM winner for language 'go' + that HM pattern; "
+        "bottom: the winner's HM pattern that drives the motor units, circle = field of the "
+        f"performed action. The student's action equals the teacher's at {same}/{n} steps. Both "
+        "HM rows on one grey scale."
+        + _hm_note(ctx, m)
+    )
 
 
 def draw_fig13(ctx, entry, fig):
@@ -634,27 +729,42 @@ def draw_fig13(ctx, entry, fig):
         rec = m.recognise(Z[idx][:, V], Z[idx][:, M])
         pw, _ = decode_word(np.asarray(rec, float))
         good = idx[np.asarray(pw) == w]
-        obs = (np.asarray(m.hidden_activation(vision=Z[good][:, V], motor=Z[good][:, M]), float).sum(0)
-               if len(good) else np.zeros(shape[0] * shape[1]))
+        obs = (
+            np.asarray(m.hidden_activation(vision=Z[good][:, V], motor=Z[good][:, M]), float).sum(
+                0
+            )
+            if len(good)
+            else np.zeros(shape[0] * shape[1])
+        )
         perf = np.zeros_like(obs)
         steps = 0
         for e in eps_w:
             start = tuple(np.asarray(d["pose"])[np.nonzero(ep == e)[0][0]])
             res = run_episode(w, start, _student_policy(m))
-            v = np.asarray(vision_code_world(res.poses[:max(res.steps, 1)]), np.float32).reshape(-1, 96)
+            v = np.asarray(vision_code_world(res.poses[: max(res.steps, 1)]), np.float32).reshape(
+                -1, 96
+            )
             lang = np.repeat(np.asarray(language_code(w), np.float32)[None], len(v), axis=0)
             perf += np.asarray(m.hidden_activation(vision=v, language=lang), float).sum(0)
             steps += len(v)
         cos = float(obs @ perf / max(np.linalg.norm(obs) * np.linalg.norm(perf), 1e-12))
-        _imshow(axes[0, i], obs, shape, f"'{w}' predicted correctly ({len(good)}/{len(idx)} steps)")
-        _imshow(axes[1, i], perf, shape, f"'{w}' performed ({steps} steps); cosine to above {cos:.2f}")
+        _imshow(
+            axes[0, i], obs, shape, f"'{w}' predicted correctly ({len(good)}/{len(idx)} steps)"
+        )
+        _imshow(
+            axes[1, i], perf, shape, f"'{w}' performed ({steps} steps); cosine to above {cos:.2f}"
+        )
         notes.append(f"'{w}' {cos:.2f}")
     axes[0, 0].set_ylabel("a) recognising\n(vision + motor)")
     axes[1, 0].set_ylabel("b) performing\n(vision + word)")
-    return (f"Hidden activations of the {entry.label} model ({shape[0]} x {shape[1]}) summed over the steps of "
-            f"three episodes per word: a) while observing the teacher and recognising the word correctly, "
-            f"b) while performing the word from the same start states. Cosine similarity a-b: "
-            + ", ".join(notes) + ".")
+    return (
+        f"Hidden activations of the {entry.label} model ({shape[0]} x {shape[1]}) summed over the "
+        "steps of three episodes per word: a) while observing the teacher and recognising the "
+        "word correctly, b) while performing the word from the same start states. Cosine "
+        "similarity a-b: "
+        + ", ".join(notes)
+        + "."
+    )
 
 
 def _read_curve(path):
@@ -693,8 +803,12 @@ def training_curve(entry, ctx):
     m0 = entry.model
     params = {k: v for k, v in m0.params.items()}
     n = int(ctx.curve_steps) if ctx.curve_steps else min(int(m0.total_steps), CURVE_MAX_STEPS)
-    model = make_model(m0.MODEL, config=m0.config, seed=m0.seed, total_steps=n, backend=m0.backend, **params)
-    demos = demonstrations(n * (3 if m0.MODEL == "hm-pick" else 1), seed=DATA_SEED_OFFSET + int(m0.seed))
+    model = make_model(
+        m0.MODEL, config=m0.config, seed=m0.seed, total_steps=n, backend=m0.backend, **params
+    )
+    demos = demonstrations(
+        n * (3 if m0.MODEL == "hm-pick" else 1), seed=DATA_SEED_OFFSET + int(m0.seed)
+    )
     if m0.MODEL == "hm-pick":
         keep = np.asarray(demos["word"]).astype(str) == "pick"
         demos = {k: np.asarray(v)[keep][:n] for k, v in demos.items()}
@@ -709,7 +823,10 @@ def training_curve(entry, ctx):
     d, Zs, y, ep = ctx.test_stream()
     words = ("pick",) if m0.MODEL == "hm-pick" else WORDS
     eps_perf = max(3, ctx.episodes // 4)
-    out = {"steps": [], "success": {w: [] for w in words}, "source": "trained here", "stopped_early": False}
+    out = {
+        "steps": [], "success": {w: [] for w in words}, "source": "trained here",
+        "stopped_early": False
+    }
     if m0.MODEL != "hm-pick":
         out["recognition"] = []
     if m0.MODEL == "hierarchical":
@@ -754,10 +871,16 @@ def draw_fig14(ctx, entry, fig):
     if "recognition" in c and len(c["recognition"]):
         ax.plot(steps, c["recognition"], "o-", color="k", label="recognition (per step)")
     for w, v in c.get("success", {}).items():
-        ax.plot(steps[:len(v)], v, "s--", color=WORD_COLOURS.get(w, "0.5"), label=f"'{w}' success rate")
+        ax.plot(
+            steps[: len(v)], v, "s--", color=WORD_COLOURS.get(w, "0.5"),
+            label=f"'{w}' success rate"
+        )
     if "phase_boundary" in c:
         ax.axvspan(0, c["phase_boundary"], color="0.92", zorder=0)
-        ax.text(c["phase_boundary"] / 2, 1.02, "HM area learns\n(SOM untrained)", ha="center", fontsize=7)
+        ax.text(
+            c["phase_boundary"] / 2, 1.02, "HM area learns\n(SOM untrained)", ha="center",
+            fontsize=7
+        )
     ax.set_ylim(-0.02, 1.1)
     ax.set_xlim(0, max(steps.max() if len(steps) else 1, 1))
     ax.set_xlabel("training steps")
@@ -770,13 +893,19 @@ def draw_fig14(ctx, entry, fig):
     rec = f"recognition {c['recognition'][-1]:.2f}; " if c.get("recognition") else ""
     if c.get("source") == "trained here":
         phases = " (HM area, then SOM on the same stream)" if "phase_boundary" in c else ""
-        how = (f"a fresh copy with the same hyperparameters trained for {int(steps.max()) if len(steps) else 0} "
-               f"steps{phases}{note} (not the full run: the trainer saves no curve yet; a <weights>.curve.json "
-               f"beside the weights is used when present)")
+        how = (
+            "a fresh copy with the same hyperparameters trained for "
+            f"{int(steps.max()) if len(steps) else 0} steps{phases}{note} (not the full run: the "
+            "trainer saves no curve yet; a <weights>.curve.json beside the weights is used when "
+            "present)"
+        )
     else:
         how = f"read from {os.path.basename(os.path.splitext(entry.path)[0])}.curve.json"
-    return (f"Recognition and performance of the {entry.label} model against training steps, {how}; at the "
-            f"end: {rec}success {last} ({c.get('performance_episodes', '?')} episodes per word).")
+    return (
+        f"Recognition and performance of the {entry.label} model against training steps, {how}; "
+        f"at the end: {rec}success {last} ({c.get('performance_episodes', '?')} episodes per "
+        "word)."
+    )
 
 
 def draw_fig15(ctx, entry, fig):
@@ -785,14 +914,18 @@ def draw_fig15(ctx, entry, fig):
     d, Z, y, ep = ctx.test_stream()
     r = evaluate_recognition(entry.model, Z, y, ep)
     axes = fig.subplots(1, 2, squeeze=False)[0]
-    for ax, key, what in ((axes[0], "confusion", "per step"), (axes[1], "episode_confusion", "per episode")):
+    for ax, key, what in (
+        (axes[0], "confusion", "per step"), (axes[1], "episode_confusion", "per episode")
+    ):
         c = np.asarray(r[key], float)
         rows = c / np.maximum(c.sum(axis=1, keepdims=True), 1)
         ax.imshow(rows, cmap="Blues", vmin=0, vmax=1)
         for i in range(3):
             for j in range(3):
-                ax.text(j, i, f"{int(c[i, j])}\n{100 * rows[i, j]:.0f}%", ha="center", va="center", fontsize=7,
-                        color="white" if rows[i, j] > 0.6 else "k")
+                ax.text(
+                    j, i, f"{int(c[i, j])}\n{100 * rows[i, j]:.0f}%", ha="center", va="center",
+                    fontsize=7, color="white" if rows[i, j] > 0.6 else "k"
+                )
         ax.set_xticks(range(3))
         ax.set_xticklabels(WORDS)
         ax.set_yticks(range(3))
@@ -801,56 +934,135 @@ def draw_fig15(ctx, entry, fig):
         ax.set_ylabel("word the teacher performed")
         acc = r["step_accuracy"] if key == "confusion" else r["episode_accuracy"]
         ax.set_title(f"{what}: accuracy {acc:.3f}")
-    return (f"Recognition confusion of the {entry.label} model on a fresh test stream (seed {ctx.seed}, "
-            f"{r['n_steps']} steps, {r['n_episodes']} episodes); rows = true word, row-normalised. Step "
-            f"accuracy {r['step_accuracy']:.3f}, episode accuracy (mean language activation over the "
-            f"episode) {r['episode_accuracy']:.3f}.")
+    return (
+        f"Recognition confusion of the {entry.label} model on a fresh test stream (seed "
+        f"{ctx.seed}, {r['n_steps']} steps, {r['n_episodes']} episodes); rows = true word, "
+        f"row-normalised. Step accuracy {r['step_accuracy']:.3f}, episode accuracy (mean language "
+        f"activation over the episode) {r['episode_accuracy']:.3f}."
+    )
 
 
 PERFORMERS = ("single", "hierarchical")
 HM = ("hierarchical", "hm-pick")
 FIGURES = [
-    Figure("fig04_arena_trace", PERFORMERS, (5.5, 5.5), "Fig. 4: the arena and a trace of the learnt 'go'",
-           "Paper: the robot after ten steps of the learnt 'go', turning away from the wall. Ours: the same "
-           "picture from our student; the dashed teacher trace shows where the two differ.",
-           per_model=False, draw=draw_fig04),
-    Figure("fig06_phoneme_codes", (), (8.0, 4.5), "Fig. 6: phoneme codes of the words",
-           "Paper: CELEX features of 46 phonemes. Ours: 20 binary features derived from panphon (docs/codes.md), "
-           "so the patterns differ in detail but have the same 4 x 20 layout, trailing slots empty.",
-           per_model=False, draw=draw_fig06),
-    Figure("fig07_traces", PERFORMERS + ("hm-pick",), (13.5, 4.8), "Fig. 7: one start, three instructions",
-           "Paper: from the top middle facing up, 'go' wanders round the arena, 'pick' reaches the table then "
-           "alternates turns, 'lift' backs off and keeps turning. Ours: the same start and instructions; our "
-           "episodes stop at the teacher's success criteria.", draw=draw_fig07),
-    Figure("fig08_wtd_language", PERFORMERS, (14.0, 2.8), "Fig. 8: weights of selected language units",
-           "Paper: each word-specific unit draws on its own region of the hidden area, the shared unit on all "
-           "three. Compare how compact and separate our three regions are.", draw=draw_fig08),
-    Figure("fig09_wtd_motor", PERFORMERS + ("hm-pick",), (14.0, 2.8), "Fig. 9: weights of the four motor units",
-           "Paper: the motor units draw on scattered patches (language dominates the clustering). Ours: compare "
-           "the patchiness with Fig. 8.", draw=draw_fig09),
-    Figure("fig10a_hm_innervation", HM, (10.0, 4.8), "Fig. 10a: motor and vision innervation of the HM area",
-           "Paper: motor patches avoid the regions of dense vision innervation. The correlation in the caption "
-           "measures that for our weights.", draw=draw_fig10a),
-    Figure("fig10b_som_receptive_fields", ("hierarchical",), (15.0, 3.8),
-           "Fig. 10b: HM receptive fields of neighbouring SOM units active during 'go'",
-           "Paper: the left units bind the 'turn left' motor field with vision, the right one 'forward'. Ours: "
-           "the contours show which motor field each unit's RF covers.", draw=draw_fig10b),
-    Figure("fig11_observe_go", ("hierarchical",), (15.0, 5.2), "Fig. 11: activations while observing 'go'",
-           "Paper: HM/SOM patterns over ten steps of observed 'go', language correct except the last step. "
-           "Ours: the same rows; the caption counts the correct steps.", draw=draw_fig11),
-    Figure("fig12_perform_go", ("hierarchical",), (15.0, 5.6), "Fig. 12: activations while performing 'go'",
-           "Paper: HM from vision alone differs from the SOM-completed HM pattern at the motor RF; learner and "
-           "teacher agree for 4 steps. Ours: same rows, the caption gives our agreement.", draw=draw_fig12),
-    Figure("fig13_mirror_summed", ("single",), (14.0, 4.6),
-           "Fig. 13: hidden activations summed while recognising and while performing",
-           "Paper: similar regional patterns when observing and performing (mirror-neuron property). Ours: the "
-           "cosine per word quantifies the similarity.", draw=draw_fig13),
-    Figure("fig14_training_curve", PERFORMERS + ("hm-pick",), (7.0, 4.5),
-           "Beyond the paper: recognition and performance against training steps",
-           "Not in the paper (it reports no learning curves).", draw=draw_fig14),
-    Figure("fig15_confusion", PERFORMERS, (9.0, 4.0), "Beyond the paper: recognition confusion matrix",
-           "Not in the paper (it reports recognition qualitatively); Fig. 11's remark on 'go' vs 'pick' "
-           "ambiguity shows up here as off-diagonal mass.", draw=draw_fig15),
+    Figure(
+        "fig04_arena_trace",
+        PERFORMERS,
+        (5.5, 5.5),
+        "Fig. 4: the arena and a trace of the learnt 'go'",
+        "Paper: the robot after ten steps of the learnt 'go', turning away from the wall. Ours: "
+        "the same "
+        "picture from our student; the dashed teacher trace shows where the two differ.",
+        per_model=False,
+        draw=draw_fig04,
+    ),
+    Figure(
+        "fig06_phoneme_codes",
+        (),
+        (8.0, 4.5),
+        "Fig. 6: phoneme codes of the words",
+        "Paper: CELEX features of 46 phonemes. Ours: 20 binary features derived from panphon "
+        "(docs/codes.md), "
+        "so the patterns differ in detail but have the same 4 x 20 layout, trailing slots empty.",
+        per_model=False,
+        draw=draw_fig06,
+    ),
+    Figure(
+        "fig07_traces",
+        PERFORMERS + ("hm-pick",),
+        (13.5, 4.8),
+        "Fig. 7: one start, three instructions",
+        "Paper: from the top middle facing up, 'go' wanders round the arena, 'pick' reaches the "
+        "table then alternates turns, 'lift' backs off and keeps turning. Ours: the same start "
+        "and instructions; our "
+        "episodes stop at the teacher's success criteria.",
+        draw=draw_fig07,
+    ),
+    Figure(
+        "fig08_wtd_language",
+        PERFORMERS,
+        (14.0, 2.8),
+        "Fig. 8: weights of selected language units",
+        "Paper: each word-specific unit draws on its own region of the hidden area, the shared "
+        "unit on all "
+        "three. Compare how compact and separate our three regions are.",
+        draw=draw_fig08,
+    ),
+    Figure(
+        "fig09_wtd_motor",
+        PERFORMERS + ("hm-pick",),
+        (14.0, 2.8),
+        "Fig. 9: weights of the four motor units",
+        "Paper: the motor units draw on scattered patches (language dominates the clustering). "
+        "Ours: compare "
+        "the patchiness with Fig. 8.",
+        draw=draw_fig09,
+    ),
+    Figure(
+        "fig10a_hm_innervation",
+        HM,
+        (10.0, 4.8),
+        "Fig. 10a: motor and vision innervation of the HM area",
+        "Paper: motor patches avoid the regions of dense vision innervation. The correlation in "
+        "the caption "
+        "measures that for our weights.",
+        draw=draw_fig10a,
+    ),
+    Figure(
+        "fig10b_som_receptive_fields",
+        ("hierarchical",),
+        (15.0, 3.8),
+        "Fig. 10b: HM receptive fields of neighbouring SOM units active during 'go'",
+        "Paper: the left units bind the 'turn left' motor field with vision, the right one "
+        "'forward'. Ours: "
+        "the contours show which motor field each unit's RF covers.",
+        draw=draw_fig10b,
+    ),
+    Figure(
+        "fig11_observe_go",
+        ("hierarchical",),
+        (15.0, 5.2),
+        "Fig. 11: activations while observing 'go'",
+        "Paper: HM/SOM patterns over ten steps of observed 'go', language correct except the last "
+        "step. "
+        "Ours: the same rows; the caption counts the correct steps.",
+        draw=draw_fig11,
+    ),
+    Figure(
+        "fig12_perform_go",
+        ("hierarchical",),
+        (15.0, 5.6),
+        "Fig. 12: activations while performing 'go'",
+        "Paper: HM from vision alone differs from the SOM-completed HM pattern at the motor RF; "
+        "learner and "
+        "teacher agree for 4 steps. Ours: same rows, the caption gives our agreement.",
+        draw=draw_fig12,
+    ),
+    Figure(
+        "fig13_mirror_summed",
+        ("single",),
+        (14.0, 4.6),
+        "Fig. 13: hidden activations summed while recognising and while performing",
+        "Paper: similar regional patterns when observing and performing (mirror-neuron property). "
+        "Ours: the "
+        "cosine per word quantifies the similarity.",
+        draw=draw_fig13,
+    ),
+    Figure(
+        "fig14_training_curve", PERFORMERS + ("hm-pick",), (7.0, 4.5),
+        "Beyond the paper: recognition and performance against training steps",
+        "Not in the paper (it reports no learning curves).", draw=draw_fig14
+    ),
+    Figure(
+        "fig15_confusion",
+        PERFORMERS,
+        (9.0, 4.0),
+        "Beyond the paper: recognition confusion matrix",
+        "Not in the paper (it reports recognition qualitatively); Fig. 11's remark on 'go' vs "
+        "'pick' "
+        "ambiguity shows up here as off-diagonal mass.",
+        draw=draw_fig15,
+    ),
 ]
 
 
@@ -861,7 +1073,9 @@ def plan(entries, ctx=None):
     kinds = [e.kind for e in entries]
     for f in FIGURES:
         if f.stem == "fig14_training_curve" and ctx is not None and not ctx.curves:
-            skips.append(Rendered(name=f.stem, title=f.title, compare=f.compare, skipped="--no-curves"))
+            skips.append(
+                Rendered(name=f.stem, title=f.title, compare=f.compare, skipped="--no-curves")
+            )
             continue
         if not f.needs:
             tasks.append((f, None, f.stem))
@@ -908,7 +1122,10 @@ def render_figures(entries, out_dir, ctx=None, progress=True):
     if progress:
         try:
             from tqdm import tqdm
-            bar = tqdm(total=len(tasks), unit="fig", file=sys.stderr, desc="figures", dynamic_ncols=True)
+
+            bar = tqdm(
+                total=len(tasks), unit="fig", file=sys.stderr, desc="figures", dynamic_ncols=True
+            )
         except ImportError:
             bar = None
     for f, e, name in tasks:
@@ -921,14 +1138,22 @@ def render_figures(entries, out_dir, ctx=None, progress=True):
                 caption = f.draw(ctx, e, fig)
                 if f.stem not in ("fig14_training_curve", "fig04_arena_trace"):
                     fig.suptitle(f.title + (f" - {e.label} model" if e is not None else ""))
-                fig.subplots_adjust(left=0.08, right=0.97, bottom=0.14, top=0.84, wspace=0.35, hspace=0.45) \
-                    if f.stem not in ("fig04_arena_trace", "fig14_training_curve") else fig.subplots_adjust(
-                        left=0.13, right=0.96, bottom=0.11, top=0.92)
+                (
+                    fig.subplots_adjust(
+                        left=0.08, right=0.97, bottom=0.14, top=0.84, wspace=0.35, hspace=0.45
+                    )
+                    if f.stem not in ("fig04_arena_trace", "fig14_training_curve")
+                    else fig.subplots_adjust(left=0.13, right=0.96, bottom=0.11, top=0.92)
+                )
                 path = os.path.join(out_dir, name + ".png")
                 fig.savefig(path, dpi=DPI)
-                done.append(Rendered(name=name, title=f.title, path=path, caption=caption, compare=f.compare,
-                                     size_px=(int(round(f.size[0] * DPI)), int(round(f.size[1] * DPI))),
-                                     seconds=round(time.time() - t0, 2)))
+                done.append(
+                    Rendered(
+                        name=name, title=f.title, path=path, caption=caption, compare=f.compare,
+                        size_px=(int(round(f.size[0] * DPI)), int(round(f.size[1] * DPI))),
+                        seconds=round(time.time() - t0, 2)
+                    )
+                )
             except (ValueError, RuntimeError) as exc:
                 skips.append(Rendered(name=name, title=f.title, compare=f.compare,
                                       skipped=f"failed: {type(exc).__name__}: {exc}"))
@@ -945,13 +1170,19 @@ def render_figures(entries, out_dir, ctx=None, progress=True):
 def write_index(out_dir, done, skips, entries, ctx):
     """index.html: every PNG with its caption and the comparison with the paper."""
     esc = html.escape
-    rows = [f"<section><h2>{esc(r.title)}</h2><p><code>{esc(os.path.basename(r.path))}</code></p>"
-            f"<img src=\"{esc(os.path.basename(r.path))}\" alt=\"{esc(r.name)}\" style=\"max-width:100%\">"
-            f"<p>{esc(r.caption)}</p><p><b>Compared with the paper:</b> {esc(r.compare)}</p></section>"
-            for r in done]
+    rows = [
+        f"<section><h2>{esc(r.title)}</h2><p><code>{esc(os.path.basename(r.path))}</code></p><img "
+        f"src=\"{esc(os.path.basename(r.path))}\" alt=\"{esc(r.name)}\" "
+        f"style=\"max-width:100%\"><p>{esc(r.caption)}</p><p><b>Compared with the paper:</b> "
+        f"{esc(r.compare)}</p></section>"
+        for r in done
+    ]
     skipped = "".join(f"<li><code>{esc(r.name)}</code>: {esc(r.skipped)}</li>" for r in skips)
-    models = "".join(f"<li>{esc(e.label)}: <code>{esc(e.path)}</code> ({esc(e.model.config)} config, "
-                     f"{int(e.model.n_steps_seen_)} steps trained)</li>" for e in entries)
+    models = "".join(
+        f"<li>{esc(e.label)}: <code>{esc(e.path)}</code> ({esc(e.model.config)} config, "
+        f"{int(e.model.n_steps_seen_)} steps trained)</li>"
+        for e in entries
+    )
     text = ("<!doctype html><html><head><meta charset=\"utf-8\"><title>MirrorBot figures</title>"
             "<style>body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em}"
             "section{border-top:1px solid #ccc;margin-top:1.5em}</style></head><body>"
@@ -997,22 +1228,35 @@ def load_entries(paths, models=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot figures", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--weights", action="append", required=True,
-                    help="a .npz from 'mirrorbot train' (repeat for a single-layer and a hierarchical model)")
+    ap.add_argument(
+        "--weights", action="append", required=True,
+        help="a .npz from 'mirrorbot train' (repeat for a single-layer and a hierarchical model)"
+    )
     ap.add_argument("--model", action="append", choices=("single", "hierarchical", "hm-pick"),
                     help="expected model of each --weights file (checked against the file)")
     ap.add_argument("--words", nargs="+", default=[], help="more words for Fig. 6")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and start states (default 1)")
-    ap.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "THETA"),
-                    help=f"world start pose of Fig. 7 (m, m, rad; default {FIG7_START[0]} {FIG7_START[1]} "
-                         f"{FIG7_START[2]:.3f})")
+    ap.add_argument(
+        "--seed", type=int, default=1, help="seed of the test stream and start states (default 1)"
+    )
+    ap.add_argument(
+        "--start",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "THETA"),
+        help=f"world start pose of Fig. 7 (m, m, rad; default {FIG7_START[0]} {FIG7_START[1]} "
+        f"{FIG7_START[2]:.3f})",
+    )
     ap.add_argument("--episodes", type=int, default=20, help="test episodes per word (default 20)")
     ap.add_argument("--curve-steps", type=int, default=None,
                     help=f"training steps of the training-curve run (default: the model's own, "
                          f"at most {CURVE_MAX_STEPS})")
-    ap.add_argument("--curve-points", type=int, default=5, help="checkpoints on the training curve (default 5)")
-    ap.add_argument("--curve-seconds", type=float, default=180.0,
-                    help="time budget of each training curve; stops adding checkpoints after it (default 180)")
+    ap.add_argument(
+        "--curve-points", type=int, default=5, help="checkpoints on the training curve (default 5)"
+    )
+    ap.add_argument(
+        "--curve-seconds", type=float, default=180.0,
+        help="time budget of each training curve; stops adding checkpoints after it (default 180)"
+    )
     ap.add_argument("--no-curves", action="store_true", help="skip the training curves")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--out", required=True, help="output folder (created)")

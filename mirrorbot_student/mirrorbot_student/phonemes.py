@@ -70,7 +70,9 @@ class UncodableWordError(ValueError):
     """A word the language area cannot code (empty, not a word, unknown, or too long)."""
 
 
-_VOWELS = {"AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW", "OY", "UH", "UW"}
+_VOWELS = {
+    "AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW", "OY", "UH", "UW"
+}
 _CONSONANTS = {
     "B": "b", "CH": "tʃ", "D": "d", "DH": "ð", "F": "f", "G": "g", "HH": "h", "JH": "dʒ",
     "K": "k", "L": "l", "M": "m", "N": "n", "NG": "ŋ", "P": "p", "R": "r", "S": "s",
@@ -78,7 +80,9 @@ _CONSONANTS = {
 }
 #: vowels whose mapping does not depend on stress, spelling or context
 #: consonants after which AH0 L / AH0 N becomes syllabic /l̩/, /n̩/
-_OBSTRUENTS = {"B", "CH", "D", "DH", "F", "G", "JH", "K", "P", "S", "SH", "T", "TH", "V", "Z", "ZH"}
+_OBSTRUENTS = {
+    "B", "CH", "D", "DH", "F", "G", "JH", "K", "P", "S", "SH", "T", "TH", "V", "Z", "ZH"
+}
 _PLAIN_VOWELS = {"AE": "æ", "AW": "aʊ", "AY": "aɪ", "EH": "e", "EY": "eɪ", "IH": "ɪ",
                  "IY": "iː", "OW": "əʊ", "OY": "ɔɪ", "UH": "ʊ", "UW": "uː"}
 #: vowel + non-prevocalic R -> RP vowel (the R is dropped)
@@ -103,7 +107,9 @@ def feature_table():
         The ARPAbet source of each phoneme (descriptive).
     """
     text = (DATA_DIR / "phoneme_features.csv").read_text("utf-8")
-    rows = list(csv.reader(line for line in text.splitlines() if line and not line.startswith("#")))
+    rows = list(
+        csv.reader(line for line in text.splitlines() if line and not line.startswith("#"))
+    )
     header, body = rows[0], rows[1:]
     features = tuple(header[3:])
     patterns = np.array([[int(v) for v in r[3:]] for r in body], dtype=np.uint8)
@@ -141,7 +147,10 @@ def _cmudict():
 
 
 def normalise_word(word):
-    """Lower-case, stripped ``word``; raises :class:`UncodableWordError` if it is no English word form."""
+    """Lower-case, stripped ``word``.
+
+    Raises :class:`UncodableWordError` if it is no English word form.
+    """
     if not isinstance(word, str):
         raise UncodableWordError(f"word must be a string, got {type(word).__name__} {word!r}")
     w = word.strip().lower()
@@ -167,7 +176,9 @@ def pronunciation(word):
     if arpa is None:
         arpa = _cmudict().get(w)
     if arpa is None:
-        raise UncodableWordError(f"cannot code {word!r}: it is not in the CMU Pronouncing Dictionary")
+        raise UncodableWordError(
+            f"cannot code {word!r}: it is not in the CMU Pronouncing Dictionary"
+        )
     return arpa.split()
 
 
@@ -206,8 +217,14 @@ def arpabet_to_phonemes(arpabet, spelling=""):
                 out.append(_BEFORE_R[a])
                 i += 2
                 continue
-            if a == "AH" and s == "0" and nxt in ("L", "N") and i > 0 and base[i - 1] in _OBSTRUENTS \
-                    and (after is None or (i + 3 == n and after in ("Z", "S", "D"))):
+            if (
+                a == "AH"
+                and s == "0"
+                and nxt in ("L", "N")
+                and i > 0
+                and base[i - 1] in _OBSTRUENTS
+                and (after is None or (i + 3 == n and after in ("Z", "S", "D")))
+            ):
                 out.append("l̩" if nxt == "L" else "n̩")  # syllabic consonant ('bottle', 'button')
                 i += 2
                 continue

@@ -300,7 +300,11 @@ class EpisodeTracker:
         self.start_pose = validate_pose(self.start_pose, "start_pose")
         if self.cap is None:
             self.cap = STEP_CAP[self.word]
-        if isinstance(self.cap, bool) or not isinstance(self.cap, (int, np.integer)) or self.cap < 1:
+        if (
+            isinstance(self.cap, bool)
+            or not isinstance(self.cap, (int, np.integer))
+            or self.cap < 1
+        ):
             raise ValueError(f"cap must be a positive integer number of steps, got {self.cap!r}")
         self._state = coded_state(self.start_pose)
         # pick and lift may start with their goal already met (0-step episode).
@@ -389,10 +393,27 @@ def run_episode(word, start_pose, policy, cap=None):
 
 
 __all__ = [
-    "WORDS", "STEP_CAP", "GO_D_NEAR", "GO_D_ZONE", "GO_D_CLEAR", "LIFT_X", "LIFT_HEADING_TOL", "LIFT_SIDE_ON",
-    "check_word", "free_distance", "wall_distance", "centre_error_deg", "teacher_action",
-    "action_table", "coded_state", "load_pick_policy", "set_pick_policy", "EpisodeTracker",
-    "EpisodeResult", "run_episode", "TABLES",
+    "WORDS",
+    "STEP_CAP",
+    "GO_D_NEAR",
+    "GO_D_ZONE",
+    "GO_D_CLEAR",
+    "LIFT_X",
+    "LIFT_HEADING_TOL",
+    "LIFT_SIDE_ON",
+    "check_word",
+    "free_distance",
+    "wall_distance",
+    "centre_error_deg",
+    "teacher_action",
+    "action_table",
+    "coded_state",
+    "load_pick_policy",
+    "set_pick_policy",
+    "EpisodeTracker",
+    "EpisodeResult",
+    "run_episode",
+    "TABLES",
 ]
 
 

@@ -222,19 +222,26 @@ class PickQLearner:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(
-            path, policy=self.policy_, q=self.q_.reshape(N_X, N_Y, N_PHI, N_ACTIONS).astype(np.float16),
-            seed=self.seed, n_robots=self.n_robots, n_steps=self.n_steps, alpha=self.alpha,
-            gamma=self.gamma, step_cost=self.step_cost, collision_penalty=self.collision_penalty,
-            train_seconds=self.train_seconds_)
+            path, policy=self.policy_,
+            q=self.q_.reshape(N_X, N_Y, N_PHI, N_ACTIONS).astype(np.float16), seed=self.seed,
+            n_robots=self.n_robots, n_steps=self.n_steps, alpha=self.alpha, gamma=self.gamma,
+            step_cost=self.step_cost, collision_penalty=self.collision_penalty,
+            train_seconds=self.train_seconds_
+        )
         return path
 
 
 def main(argv=None):
-    """``mirrorbot train-pick [--seed S] [--out FILE] [--steps N] [--robots N] [--pool-size N]``."""
+    """Run ``mirrorbot train-pick``.
+
+    ``mirrorbot train-pick [--seed S] [--out FILE] [--steps N] [--robots N] [--pool-size N]``
+    """
     parser = argparse.ArgumentParser(prog="mirrorbot train-pick", description=(
         "Train the 'pick' docking policy by tabular Q-learning over the coded state."))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=str(PICK_Q_PATH), help="output .npz (default: shipped file)")
+    parser.add_argument(
+        "--out", default=str(PICK_Q_PATH), help="output .npz (default: shipped file)"
+    )
     parser.add_argument("--steps", type=int, default=PickQLearner().n_steps,
                         help="parallel training steps")
     parser.add_argument("--robots", type=int, default=PickQLearner().n_robots,
@@ -250,8 +257,10 @@ def main(argv=None):
         parser.error(str(exc))
     path = learner.save(args.out)
     last = learner.history_[-1]
-    print(f"saved {path} ({path.stat().st_size / 1024:.0f} KiB): greedy success "
-          f"{last['success']:.3f} on held-out loop starts, trained in {learner.train_seconds_:.1f} s")
+    print(
+        f"saved {path} ({path.stat().st_size / 1024:.0f} KiB): greedy success "
+        f"{last['success']:.3f} on held-out loop starts, trained in {learner.train_seconds_:.1f} s"
+    )
     return 0
 
 
