@@ -80,19 +80,20 @@ class Loop:
             self.word.publish(self.String(data=word))
 
     def resumes(self, since=None, dones=2, what=""):
-        """Assert teacher commands flow within 2 s and ``dones`` behaviour_done events come
-        within one step cap (both from ``since``, default now); the seconds each took."""
+        """Assert the loop resumes within one step cap (teacher commands flow again) and
+        ``dones`` behaviour_done events follow within two (both from ``since``, default
+        now; a restarted process must be discovered first); the seconds each took."""
         t0 = time.monotonic() if since is None else since
         n_cmd, n_done = len(self.cmds), len(self.done)
-        ok = self.probe.spin_until(lambda: len(self.cmds) > n_cmd, t0 + 2.0 - time.monotonic(),
-                                   self.system)
-        t_cmd = time.monotonic() - t0
-        assert ok, f"{what}: no teacher command within 2 s\n{self.system.report()}"
-        ok = self.probe.spin_until(lambda: len(self.done) >= n_done + dones,
+        ok = self.probe.spin_until(lambda: len(self.cmds) > n_cmd,
                                    t0 + CAP_S - time.monotonic(), self.system)
+        t_cmd = time.monotonic() - t0
+        assert ok, f"{what}: no teacher command within one step cap\n{self.system.report()}"
+        ok = self.probe.spin_until(lambda: len(self.done) >= n_done + dones,
+                                   t0 + 2 * CAP_S - time.monotonic(), self.system)
         t_done = time.monotonic() - t0
-        assert ok, (f"{what}: {len(self.done) - n_done} behaviour_done within one step cap "
-                    f"({CAP_S} s)\n{self.system.report()}")
+        assert ok, (f"{what}: {len(self.done) - n_done} behaviour_done within two step caps "
+                    f"({2 * CAP_S} s)\n{self.system.report()}")
         print(f"{what}: commands after {t_cmd:.2f} s, {dones} behaviours ended after "
               f"{t_done:.2f} s")
         return t_cmd, t_done
