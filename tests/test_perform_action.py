@@ -36,8 +36,8 @@ def _result(probe, handle, timeout=60):  # noqa: F811
     return fut.result().result, fut.result().status
 
 
-def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(  # noqa: F811
-        system, probe, weights):
+def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
+        system, probe, weights):  # noqa: F811
     from action_msgs.msg import GoalStatus
     from geometry_msgs.msg import PoseStamped, TwistStamped
 

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot bag-info DIR``, ``bag-repair DIR`` and ``train`` (which may read ``--bag DIR``).
 
 No rclpy: bags are read with rosbags/mcap.  ``train`` is the core trainer

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 / MCAP bags without ROS: write, read, inspect, repair, and load demonstrations.
 
 The bags are rosbag2 directories exactly as a ROS 2 Jazzy ``ros2 bag record -s mcap`` leaves
@@ -74,7 +76,7 @@ _TYPESTORE = None
 
 
 def typestore():
-    """The rosbags ROS 2 Jazzy typestore (loaded once)."""
+    """The rosbags ROS 2 Jazzy typestore, loaded once."""
     global _TYPESTORE
     if _TYPESTORE is None:
         from rosbags.typesys import Stores, get_typestore
@@ -110,8 +112,11 @@ def _interface_file(msgtype, ext):
 
 
 def installed_type_hash(msgtype):
-    """The RIHS01 hash the installed package ships for ``msgtype`` (its type description JSON,
-    ``share/<pkg>/msg/<Type>.json``, what rclpy/rmw announce on the graph), or None."""
+    """The RIHS01 hash the installed package ships for ``msgtype``, or None.
+
+    From its type description JSON, ``share/<pkg>/msg/<Type>.json``: what rclpy/rmw announce
+    on the graph.
+    """
     f = _interface_file(msgtype, "json")
     if f is None:
         return None
@@ -137,11 +142,11 @@ _DELIMITER = "=" * 80 + "\nMSG: "
 
 
 def installed_msgdef(msgtype):
-    """The schema text Jazzy's rosbag2 records for ``msgtype``, or None if a .msg is missing.
+    r"""The schema text Jazzy's rosbag2 records for ``msgtype``, or None if a .msg is missing.
 
     As ``rosbag2_cpp::LocalMessageDefinitionSource::get_full_text``: the installed ``.msg`` file
     as it is (comments included), then each dependency not seen yet, in sorted order and depth
-    first, after ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n"``.
+    first, after ``"\n" + "=" * 80 + "\nMSG: pkg/Type\n"``.
     """
     seen = set()
 
@@ -252,17 +257,21 @@ def _yaml_lines(node, indent):
 
 
 def to_yaml(node):
-    """YAML text of plain data in yaml-cpp's default block style, as rosbag2 emits it
-    (2-space indents, sequences indented under their key, ``~`` for null, ``""`` for an empty
-    string, no trailing newline)."""
+    """YAML text of plain data in yaml-cpp's default block style, as rosbag2 emits it.
+
+    2-space indents, sequences indented under their key, ``~`` for null, ``""`` for an empty
+    string, no trailing newline.
+    """
     if isinstance(node, (dict, list)) and node:
         return "\n".join(_yaml_lines(node, 0))
     return _yaml_scalar(node)
 
 
 def qos_yaml(profiles):
-    """Channel metadata ``offered_qos_profiles``: rosbag2's ``serialize_rclcpp_qos_vector``
-    (a YAML sequence of version-9 profiles) of a list of rosbags ``Qos``."""
+    """Channel metadata ``offered_qos_profiles`` of a list of rosbags ``Qos``.
+
+    As rosbag2's ``serialize_rclcpp_qos_vector``: a YAML sequence of version-9 profiles.
+    """
     from rosbags.rosbag2.metadata import dump_qos_v9
 
     return to_yaml([_qos_node(q) for q in dump_qos_v9(list(profiles))])

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The ``mirrorbot`` command: one entry point, one lazily imported module per sub-command.
 
 Each sub-command lives in its own module exposing ``main(argv) -> int``; only

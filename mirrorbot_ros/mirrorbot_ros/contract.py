@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The topic contract: every topic and service of the MirrorBot graph, in one table.
 
 Plain data (no rclpy, rosbags or mcap import), so the nodes (through

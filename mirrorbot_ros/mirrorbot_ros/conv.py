@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Message <-> array conversions shared by every node, the bag reader/writer and the tests.
 
 One module owns the mapping between the ROS messages of the topic contract

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The student's ``Perform`` action (``mirrorbot_interfaces/action/Perform``).
 
 A goal becomes a task of the node's :class:`~mirrorbot_student.online.PerformLoop`,

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot play``: publish a recorded MCAP rosbag2 directory (our ``ros2 bag play``).
 
 Messages go out raw (the recorded CDR bytes) on their topics, at their recorded log times

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Node processes and a probe node: what ``ros2 launch`` and ``ros2 topic`` do for us here.
 
 The PyPI Jazzy wheels have neither ``launch`` nor the ``ros2`` CLI, so the demo
@@ -184,8 +186,10 @@ class Probe:
         return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
 
     def spin_until(self, pred, timeout, system=None):
-        """Spin until ``pred()``; False on timeout, or at once if a process of ``system``
-        (a :class:`NodeProcesses`) died."""
+        """Spin until ``pred()``; False on timeout.
+
+        False at once, too, if a process of ``system`` (a :class:`NodeProcesses`) died.
+        """
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.02)
@@ -201,7 +205,8 @@ class Probe:
     def set_param(self, node_name, name, value, timeout=10.0):
         """Set one parameter of a running node; the ``SetParametersResult``.
 
-        Raises RuntimeError when the node's parameter service does not answer."""
+        Raises RuntimeError when the node's parameter service does not answer.
+        """
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
 

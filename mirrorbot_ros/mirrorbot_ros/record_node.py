@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot record``: record topics into an MCAP rosbag2 directory (our ``ros2 bag record``).
 
 Subscribes raw (the CDR bytes as they arrive, nothing re-serialised) to the chosen topics

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The simulated arena of the paper's Fig. 4 (ROS-free, Gymnasium-style).
 
 A square arena of side :data:`~mirrorbot_sim.frame.ARENA_SIZE` with walls on

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Declarative parameter constraints: one table of :class:`Rule` per owner, one :func:`check`.
 
 Used for the student models' hyperparameters (``models.py``) and meant for ROS node

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Arena geometry and the perceptual frame the student sees (paper section 5.2).
 
 Two frames are used:

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Command-line value parsing shared by ``mirrorbot train`` and ``mirrorbot evaluate``."""
 from __future__ import annotations
 

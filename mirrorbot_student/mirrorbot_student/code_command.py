@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot code``: print the student's language code of a word or vision code of a pose.
 
 Examples::

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The student's input codes: high-level vision, motor and language areas (paper section 5.2).
 
 One input vector ``z`` (180 units) per step, laid out as::

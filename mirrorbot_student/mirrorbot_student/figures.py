@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot figures``: the paper's figures (4, 6-13) regenerated from our own weights and runs.
 
     mirrorbot figures --weights FILE [--weights FILE ...] [--model NAME ...] [--words W ...]

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """English phonemes, their 20 phonetic features, and word pronunciations (paper section 5.2).
 
 Two data files ship in ``data/`` (no third-party package is imported at run time):

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The teacher's three behaviours and their success criteria (paper section 5).
 
 Every behaviour is a function of the **coded state** only: the nearest unit of
@@ -418,6 +420,8 @@ __all__ = [
 
 
 def fast_teacher_action(word, pose):
-    """:func:`teacher_action` for a validated world pose, without NumPy scalar overhead: the
-    same table look-up at the same coded state (``frame.fast_coded_state``)."""
+    """:func:`teacher_action` for a validated world pose, without NumPy scalar overhead.
+
+    The same table look-up at the same coded state (``frame.fast_coded_state``).
+    """
     return int(action_table(word)[fast_coded_state(*pose)])

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The instructor's sequencing, without ROS (the language node's logic).
 
 The instructor tells the teacher words (go -> pick -> lift -> go ...) and **follows what
@@ -111,9 +113,11 @@ class Instructor:
         return self.words[0]
 
     def timeout(self):
-        """Seconds without a report after which the told word is re-issued: the step cap of
-        the running behaviour at ``rate_hz`` plus ``margin``; only ``margin`` while the
-        teacher holds after an ended behaviour (a word it hears starts at once)."""
+        """Seconds without a report after which the told word is re-issued.
+
+        The step cap of the running behaviour at ``rate_hz`` plus ``margin``; only ``margin``
+        while the teacher holds after an ended behaviour (a word it hears starts at once).
+        """
         s = self.state or {}
         if s.get("state") == "ended":
             return self.margin

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The teacher's episode bookkeeping, without ROS (the teacher node's logic).
 
 :class:`Performer` turns words and poses into answers and status reports:

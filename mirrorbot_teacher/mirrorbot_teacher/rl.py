@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Tabular Q-learning of the 'pick' docking behaviour over the coded state.
 
 The paper's teacher docks at the table with "a reinforcement approach" (its

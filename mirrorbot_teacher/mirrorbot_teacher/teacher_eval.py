@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot teacher-eval``: how well the teacher performs each behaviour.
 
 Each behaviour is run (with :func:`~mirrorbot_teacher.behaviours.run_episode`,
