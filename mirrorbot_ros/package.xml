@@ -10,6 +10,7 @@
   <exec_depend>mirrorbot_sim</exec_depend>
   <exec_depend>mirrorbot_teacher</exec_depend>
   <exec_depend>mirrorbot_student</exec_depend>
+  <exec_depend>mirrorbot_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -19,12 +20,16 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- not in rosdep's base keys under these names: pip packages (see pyproject.toml) -->
+  <!-- python3-*-pip: not in rosdep's base keys under these names; pip packages (pyproject.toml) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

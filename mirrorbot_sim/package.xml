@@ -7,9 +7,10 @@
   <maintainer email="mirrorbot@example.com">MirrorBot developers</maintainer>
   <license>Apache-2.0</license>
 
-
   <exec_depend>python3-numpy</exec_depend>
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -10,6 +10,8 @@
   <exec_depend>mirrorbot_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
