@@ -14,6 +14,12 @@ One JSON object with
   from the same states (docs/models.md defines it), next to a mismatched baseline.
 
 All test data are drawn from ``--seed``, so each seed is a fresh, unseen test.
+
+With a ``vocabulary`` (``--vocabulary``, :mod:`mirrorbot_student.vocabulary`) the test stream
+says the vocabulary's words, recognition decodes to the nearest of *its* words and counts a
+step right when the word chosen names the true behaviour (rows and columns of the confusion
+matrices stay the behaviours), and every word is performed and judged by its behaviour's
+criteria (``performance`` is then keyed by word, each entry naming its ``behaviour``).
 """
 from __future__ import annotations
 
@@ -43,7 +49,7 @@ def _cache_dir():
     return d
 
 
-def eval_stream(episodes, seed):
+def eval_stream(episodes, seed, vocabulary=None):
     """Teacher loop demonstration steps holding ``episodes`` episodes of each word.
 
     Returns
@@ -53,9 +59,10 @@ def eval_stream(episodes, seed):
     from mirrorbot_teacher.sequencer import demonstrations
     n = int(episodes) * len(WORDS) * 40 + 200
     while True:
-        d = demonstrations(n, seed=seed)
+        d = demonstrations(n, seed=seed, **({} if vocabulary is None else
+                                            {"vocabulary": vocabulary}))
         ep = np.asarray(d["episode"])
-        words = np.asarray(d["word"]).astype(str)
+        words = np.asarray(d.get("behaviour", d["word"])).astype(str)
         # per word, the episode ids in order; stop after the N-th full episode of each
         starts = np.r_[0, np.nonzero(np.diff(ep))[0] + 1]
         ep_words = words[starts]
@@ -165,13 +172,17 @@ def _coded_keys(poses, actions):
 
 
 # --------------------------------------------------------------------------- parts
-def _decode_rows(acts):
+def _decode_rows(acts, vocabulary=None):
+    """Behaviour index of the nearest word (of the vocabulary's words when given)."""
     from .codes import decode_word
-    words, _ = decode_word(np.atleast_2d(np.asarray(acts, np.float64)), WORDS)
+    cands = WORDS if vocabulary is None else vocabulary.all_words
+    words, _ = decode_word(np.atleast_2d(np.asarray(acts, np.float64)), cands)
+    if vocabulary is not None:
+        words = vocabulary.behaviours_of(np.atleast_1d(words))
     return np.array([WORDS.index(str(w)) for w in np.atleast_1d(words)])
 
 
-def evaluate_recognition(model, Z, y, episode):
+def evaluate_recognition(model, Z, y, episode, vocabulary=None):
     """Step and episode recognition (language omitted).
 
     Returns
@@ -179,7 +190,7 @@ def evaluate_recognition(model, Z, y, episode):
     dict (step_accuracy, episode_accuracy, confusion, prefix accuracy by episode fraction)
     """
     acts = model.recognise(Z[:, V], Z[:, M])
-    pred = _decode_rows(acts)
+    pred = _decode_rows(acts, vocabulary)
     conf = np.zeros((3, 3), int)
     np.add.at(conf, (y, pred), 1)
     # per episode: language activation summed over the steps seen so far
@@ -189,13 +200,13 @@ def evaluate_recognition(model, Z, y, episode):
     summed /= np.bincount(episode, minlength=n_ep)[:, None]     # mean evidence, same scale as a step
     ep_true = np.zeros(n_ep, int)
     ep_true[episode] = y
-    ep_pred = _decode_rows(summed)
+    ep_pred = _decode_rows(summed, vocabulary)
     # the running answer after each step (how soon the episode is recognised)
     running = np.zeros_like(acts, dtype=np.float64)
     for e in range(n_ep):
         idx = np.nonzero(episode == e)[0]
         running[idx] = np.cumsum(acts[idx], axis=0) / np.arange(1, len(idx) + 1)[:, None]
-    run_pred = _decode_rows(running)
+    run_pred = _decode_rows(running, vocabulary)
     ep_conf = np.zeros((3, 3), int)
     np.add.at(ep_conf, (ep_true, ep_pred), 1)
     return {"step_accuracy": float((pred == y).mean()),
@@ -205,51 +216,69 @@ def evaluate_recognition(model, Z, y, episode):
             "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
 
 
-def student_policy(model):
+def student_policy(model, word=None):
     """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
 
     The policy perceives the world pose through the vision code and carries the model's
-    :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode)."""
+    :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
+    ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour)."""
     from .codes import vision_code_world
     memory = model.new_memory()
 
-    def policy(word, pose):
-        return model.act(np.asarray(vision_code_world(pose), np.float32), word, memory)
+    def policy(behaviour, pose):
+        return model.act(np.asarray(vision_code_world(pose), np.float32), word or behaviour,
+                         memory)
     return policy
 
 
-def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None):
+def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
+                         vocabulary=None):
     """Closed-loop success per word (student and teacher on the same start states) and the
     per-state action agreement on the teacher's own trajectory. ``bar`` (a tqdm bar or None)
-    advances by one per student episode."""
+    advances by one per student episode.  With a ``vocabulary`` each of a behaviour's words
+    is performed from that behaviour's start states and judged by its criteria."""
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses
     from .codes import language_code, vision_code_world
     out = {}
-    lcode = {w: np.asarray(language_code(w), np.float32) for w in WORDS}
+    said = WORDS if vocabulary is None else vocabulary.all_words
+    lcode = {w: np.asarray(language_code(w), np.float32) for w in said}
 
-    for i, w in enumerate(words):
+    for i, w, spoken in _performed(words, vocabulary):
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
         s_res = []
         for p in starts:
-            s_res.append(run_episode(w, p, student_policy(model)))
+            s_res.append(run_episode(w, p, student_policy(model, spoken)))
             if bar is not None:
                 bar.update(1)
         t_res = [run_episode(w, p, teacher_action) for p in starts]
-        out[w] = {"success_rate": float(np.mean([r.success for r in s_res])),
+        out[spoken or w] = {"success_rate": float(np.mean([r.success for r in s_res])),
                   "teacher_success_rate": float(np.mean([r.success for r in t_res])),
                   "mean_steps": float(np.mean([r.steps for r in s_res])),
                   "teacher_mean_steps": float(np.mean([r.steps for r in t_res])),
                   "collisions_per_episode": float(np.mean([r.collisions for r in s_res])),
                   "n_episodes": len(starts)}
+        if spoken is not None:
+            out[spoken]["behaviour"] = w
     word = np.asarray(demos["word"]).astype(str)
-    keep = np.isin(word, list(words))
+    keep = np.isin(np.asarray(demos.get("behaviour", word)).astype(str), list(words))
     lang = np.stack([lcode[w] for w in word[keep]]) if keep.any() else np.zeros((0, 80), np.float32)
     motor = model.perform(Z[keep][:, V], lang)
     agree = np.argmax(motor, axis=1) == np.asarray(demos["action"])[keep].astype(int)
     out["action_agreement"] = float(agree.mean())
-    out["action_agreement_by_word"] = {w: float(agree[word[keep] == w].mean()) for w in words}
+    by = words if vocabulary is None else [w for w in said if (word[keep] == w).any()]
+    out["action_agreement_by_word"] = {w: float(agree[word[keep] == w].mean()) for w in by}
     return out
+
+
+def _performed(words, vocabulary):
+    """(behaviour index, behaviour, word said or None) for each performance test."""
+    for i, w in enumerate(words):
+        if vocabulary is None:
+            yield i, w, None
+        else:
+            for spoken in vocabulary.words[w]:
+                yield i, w, spoken
 
 
 def evaluate_mirror(model, Z, word, seed):
@@ -282,28 +311,31 @@ def _progress_bar(total, enabled):
     return tqdm(total=total, unit="episode", file=sys.stderr, desc="evaluate", dynamic_ncols=True)
 
 
-def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
-    """All figures as one dict (see module docstring); ``progress`` shows a bar on stderr."""
+def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, vocabulary=None):
+    """All figures as one dict (see module docstring); ``progress`` shows a bar on stderr;
+    ``vocabulary``: the words naming the behaviours (``None``: go, pick, lift)."""
     t0 = time.time()
-    demos = eval_stream(episodes, seed)
+    demos = eval_stream(episodes, seed, vocabulary)
     Z, _ = encode_demos(demos)
-    y = np.array([WORDS.index(str(w)) for w in demos["word"]])
+    y = np.array([WORDS.index(str(w)) for w in demos.get("behaviour", demos["word"])])
     episode = _episode_ids(demos)
     res = {"model": model.MODEL, "config": model.config, "train_seed": model.seed,
            "inference_options": {k: model.params[k] for k in INFERENCE_OPTIONS if k in model.params},
            "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes}
+    if vocabulary is not None:
+        res["vocabulary"] = vocabulary.to_dict()
     if model.MODEL == "hm-pick":
-        keep = np.asarray(demos["word"]).astype(str) == "pick"
+        keep = np.asarray(demos.get("behaviour", demos["word"])).astype(str) == "pick"
         bar = _progress_bar(episodes, progress)
         res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, words=("pick",),
-                                                  bar=bar)
+                                                  bar=bar, vocabulary=vocabulary)
         hm_obs = model.hidden_activation(Z[keep][:, V], Z[keep][:, M])
         hm_perf = model.hidden_activation(Z[keep][:, V])
         cs = (hm_obs * hm_perf).sum(1) / np.maximum(
             np.linalg.norm(hm_obs, axis=1) * np.linalg.norm(hm_perf, axis=1), 1e-12)
         res["mirror"] = {"overlap": float(cs.mean())}
     else:
-        rec = evaluate_recognition(model, Z, y, episode)
+        rec = evaluate_recognition(model, Z, y, episode, vocabulary)
         if with_ceiling:
             keys = _coded_keys(demos["pose"], demos["action"])
             c = ceiling(Z, y, keys)
@@ -311,8 +343,10 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
             rec["ceiling"] = c
             rec["gap_to_ceiling"] = c["step_accuracy"] - rec["step_accuracy"]
         res["recognition"] = rec
-        bar = _progress_bar(episodes * len(WORDS), progress)
-        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, bar=bar)
+        n_said = len(WORDS) if vocabulary is None else len(vocabulary.all_words)
+        bar = _progress_bar(episodes * n_said, progress)
+        res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, bar=bar,
+                                                  vocabulary=vocabulary)
         res["mirror"] = evaluate_mirror(model, Z, np.asarray(demos["word"]).astype(str), seed)
     if bar is not None:
         bar.close()
@@ -328,7 +362,8 @@ def _summary(r):
                      f" episode {rc['episode_accuracy']:.3f}")
     p = r["performance"]
     parts.append("success " + " ".join(f"{w} {p[w]['success_rate']:.2f}/{p[w]['teacher_success_rate']:.2f}"
-                                       for w in WORDS if w in p))
+                                       for w in p
+                                       if isinstance(p[w], dict) and "success_rate" in p[w]))
     parts.append(f"agreement {p['action_agreement']:.3f}")
     parts.append(f"mirror {r['mirror']['overlap']:.3f}")
     return "; ".join(parts)
@@ -364,6 +399,8 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
     ap.add_argument("--out", help="also write the JSON to this file")
+    ap.add_argument("--vocabulary", metavar="SPEC|FILE.yaml",
+                    help="the words naming the behaviours (as mirrorbot train --vocabulary)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override an inference-time option of the loaded model (JSON value), "
@@ -379,11 +416,13 @@ def main(argv=None):
     try:
         model = load_model(args.weights)
         apply_inference_options(model, overrides)
+        from .vocabulary import Vocabulary
+        vocabulary = Vocabulary.parse(args.vocabulary) if args.vocabulary else None
     except (ValueError, FileNotFoundError) as exc:
         print(f"mirrorbot evaluate: {exc}", file=sys.stderr)
         return 2
     r = evaluate(model, episodes=args.episodes, seed=args.seed, with_ceiling=not args.no_ceiling,
-                 progress=not args.no_progress)
+                 progress=not args.no_progress, vocabulary=vocabulary)
     if args.out:
         with open(args.out, "w") as f:
             json.dump(r, f, indent=1)

@@ -2,7 +2,7 @@
 
     mirrorbot train --model {single,hierarchical,hm-pick} [--config {paper,best}]
                     [--steps N] [--seed S | --seeds 0-7] [--bag DIR] [--set KEY=VALUE ...]
-                    --out FILE
+                    [--vocabulary SPEC|FILE.yaml] --out FILE
 
 The training stream and the learner are those of :mod:`mirrorbot_student.training`.
 Progress (steps/s, ETA) goes to stderr; the weights are written atomically.
@@ -46,6 +46,10 @@ def main(argv=None, load_bag=None):
     ap.add_argument("--eval-episodes", type=int, default=None,
                     help="evaluate after training (default: 100 with --seeds, else off)")
     ap.add_argument("--eval-seed", type=int, default=1, help="evaluation seed (with --eval-episodes)")
+    ap.add_argument("--vocabulary", metavar="SPEC|FILE.yaml",
+                    help="the words naming the behaviours, e.g. "
+                         "'go=go,run;pick=pick,fetch;lift=lift,raise@random:0' or a YAML file "
+                         "(docs/synonyms.md); default: go, pick, lift")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--out", required=True, help="weights file (.npz)")
     args = ap.parse_args(argv)
@@ -56,6 +60,10 @@ def main(argv=None, load_bag=None):
     try:
         overrides = parse_overrides(args.set)
         seeds = parse_seeds(args.seeds) if args.seeds else None
+        vocabulary = None
+        if args.vocabulary:
+            from .vocabulary import Vocabulary
+            vocabulary = Vocabulary.parse(args.vocabulary)
     except ValueError as exc:
         ap.error(str(exc))
     if args.epochs < 1:
@@ -65,6 +73,8 @@ def main(argv=None, load_bag=None):
     common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
                   overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
                   epochs=args.epochs, load_bag=load_bag, block=args.block)
+    if vocabulary is not None:
+        common["vocabulary"] = vocabulary
     try:
         if seeds is None:
             s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,

@@ -27,7 +27,8 @@ from .online import StreamLearner, training_length
 DATA_SEED_OFFSET = 100_000
 
 
-def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, load_bag=None):
+def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, load_bag=None,
+                  vocabulary=None):
     """Demonstration dict for one student.
 
     For 'hm-pick' only the 'pick' steps are wanted, so the loop is run until ``steps``
@@ -35,6 +36,8 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
     order), so a short recording can still give the paper's ~500k training steps.
     ``load_bag(dir) -> demos`` reads a bag: bag I/O is on the ROS side of the boundary
     (``mirrorbot_ros.bagio.load_demonstrations``), which passes it in.
+    ``vocabulary`` (a :class:`~mirrorbot_student.vocabulary.Vocabulary`) names the behaviours
+    of the loop (``None``: by themselves, as always).
     """
     if bag is not None:
         if load_bag is None:
@@ -52,6 +55,8 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
         kwargs["perturb"] = float(recovery)
     if model_name == "hm-pick":
         kwargs["words"] = ("pick",)        # the HM area alone self-imitates 'pick' only
+    if vocabulary is not None:
+        kwargs["vocabulary"] = vocabulary
     data_seed = DATA_SEED_OFFSET + int(seed)
     try:
         return demonstrations(int(steps), seed=data_seed, **kwargs)
@@ -94,7 +99,7 @@ def _progress_bar(work, desc):
 def fit_model(model, demos, steps, bag, progress=True, block=None):
     """Train ``model`` on ``demos``; returns the number of stream steps of its HM/single phase."""
     if model.MODEL == "hm-pick":
-        w = np.asarray(demos["word"]).astype(str)
+        w = np.asarray(demos.get("behaviour", demos["word"])).astype(str)
         n_total = min(int(steps), int((w == "pick").sum()))
     else:
         n_total = min(int(steps), len(demos["pose"]))
@@ -129,15 +134,19 @@ def _write_json(obj, path):
 
 def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
               progress=True, evaluate_episodes=0, eval_seed=None, epochs=1, load_bag=None,
-              block=None):
-    """Train one student and save it; returns a summary dict."""
+              block=None, vocabulary=None):
+    """Train one student and save it; returns a summary dict.  ``vocabulary``: the words
+    naming the behaviours (see :mod:`mirrorbot_student.vocabulary`; ``None``: today's)."""
     model = make_model(model_name, config=config, seed=seed, total_steps=int(steps),
                        backend=backend, **dict(overrides or {}))
     t0 = time.time()
     if bag is not None:
         _no_recovery_from_bag(model, config)
+    if vocabulary is not None and bag is not None:
+        raise ValueError("--vocabulary goes with the teacher loop: a bag holds the words it "
+                         "recorded")
     demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs,
-                          load_bag)
+                          load_bag, vocabulary=vocabulary)
     t1 = time.time()
     n_total = fit_model(model, demos, steps, bag, progress, block)
     t2 = time.time()
@@ -146,10 +155,13 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
     summary = {"out": os.fspath(out), "model": model_name, "config": config, "seed": seed,
                "steps": n_total, "data_seconds": round(t1 - t0, 1),
                "train_seconds": round(t2 - t1, 1), "steps_per_s": round(work / max(t2 - t1, 1e-9))}
+    if vocabulary is not None:
+        summary["vocabulary"] = vocabulary.to_dict()
     if evaluate_episodes:
         from .evaluate import evaluate
+        kw = {} if vocabulary is None else {"vocabulary": vocabulary}
         r = evaluate(model, episodes=evaluate_episodes,
-                     seed=eval_seed if eval_seed is not None else 1)
+                     seed=eval_seed if eval_seed is not None else 1, **kw)
         jpath = os.path.splitext(os.fspath(out))[0] + ".json"
         _write_json(r, jpath)
         summary["evaluation"] = jpath

@@ -12,6 +12,13 @@ Options
     uniformly random pose with this probability (the very first cycle always
     starts from a random pose unless ``start_pose`` is given).  Widens the set of
     states the student sees.
+``vocabulary``
+    Which word names each behaviour (``mirrorbot_student.vocabulary.Vocabulary``: anything
+    with ``word_for(behaviour, episode, rng)``, ``rng(seed)`` and ``max_word_length``).  The
+    behaviours, their rules and their criteria stay go / pick / lift; only the word said
+    (``DemoStep.word``) changes.  Its draws come from a generator of its own, so the stream
+    of poses and actions is the same whatever the vocabulary.  ``None`` (the default): each
+    behaviour is named by itself, as before.
 ``perturb``
     Probability, per step, of injecting a uniformly random action instead of
     the teacher's.  Such a step is marked ``teacher=False`` (it is not a
@@ -54,7 +61,7 @@ class DemoStep:
     action : int
         Motor action (``FORWARD=0, BACKWARD=1, TURN_RIGHT=2, TURN_LEFT=3``).
     word : str
-        The behaviour being performed.
+        The word said for the behaviour (the behaviour itself without a vocabulary).
     episode : int
         Index of the behaviour episode in the stream (0, 1, ...).
     t : int
@@ -69,6 +76,7 @@ class DemoStep:
     episode: int
     t: int
     teacher: bool = True
+    behaviour: str | None = None
 
 
 @dataclass(frozen=True)
@@ -103,6 +111,8 @@ class Sequencer:
         with ``p_restart=1.0`` gives 'pick' alone from random poses (the paper's
         HM-area experiment).  After a full round of 0-step episodes (every goal
         already met) the robot is moved to a random pose.
+    vocabulary : Vocabulary, optional
+        The words naming the behaviours (module docstring); ``None``: the behaviours' names.
 
     Attributes
     ----------
@@ -112,7 +122,8 @@ class Sequencer:
         Episodes finished so far (includes 0-step episodes whose goal held at the start).
     """
 
-    def __init__(self, seed=None, p_restart=0.1, perturb=0.0, start_pose=None, words=WORDS):
+    def __init__(self, seed=None, p_restart=0.1, perturb=0.0, start_pose=None, words=WORDS,
+                 vocabulary=None):
         for name, p in (("p_restart", p_restart), ("perturb", perturb)):
             if not 0.0 <= float(p) <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
@@ -134,11 +145,18 @@ class Sequencer:
         self._tracker = None
         self._zero_run = 0
         self._tables = {w: action_table(w) for w in set(words)}
+        self.vocabulary = vocabulary
+        self._said = None
+        if vocabulary is not None:
+            self.vocab_rng_ = vocabulary.rng(seed)
+            self._said_count = {w: 0 for w in words}
 
     def _start_next_episode(self):
         self._word_index = (self._word_index + 1) % len(self.words)
         word = self.words[self._word_index]
-        restart = self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart
+        restart = (
+            self._word_index == 0 and self._episode >= 0 and self.rng_.random() < self.p_restart
+        )
         # A loop without 'go' (e.g. words=('pick',)) would otherwise repeat 0-step episodes
         # at the goal for ever: after a whole round of them, restart at a random pose.
         if restart or self._zero_run >= len(self.words):
@@ -146,6 +164,9 @@ class Sequencer:
             self._zero_run = 0
         self._episode += 1
         self._tracker = EpisodeTracker(word, self.pose_)
+        if self.vocabulary is not None:
+            self._said = self.vocabulary.word_for(word, self._said_count[word], self.vocab_rng_)
+            self._said_count[word] += 1
         self._state = fast_coded_state(*self.pose_)
         if self._tracker.done:  # goal already met at the start (0 steps)
             self._zero_run += 1
@@ -182,8 +203,8 @@ class Sequencer:
         events = Events(collision=collided, target_reached=fast_docked(X, Y, th))
         if tr.update(self.pose_, events, state=self._state):
             self._record()
-        return DemoStep(pose=pose, action=action, word=tr.word, episode=self._episode, t=t,
-                        teacher=teacher)
+        return DemoStep(pose=pose, action=action, word=self._said or tr.word,
+                        episode=self._episode, t=t, teacher=teacher, behaviour=tr.word)
 
     def steps(self, n):
         """Yield the next ``n`` steps of the loop (perturbation steps included)."""
@@ -205,7 +226,8 @@ def demonstrations(n_steps, seed=None, include_perturbations=False, **options):
     include_perturbations : bool
         Also return the injected random steps (marked ``teacher=False``).
     **options
-        Passed to :class:`Sequencer` (``p_restart``, ``perturb``, ``start_pose``).
+        Passed to :class:`Sequencer` (``p_restart``, ``perturb``, ``start_pose``,
+        ``words``, ``vocabulary``).
 
     Returns
     -------
@@ -214,7 +236,8 @@ def demonstrations(n_steps, seed=None, include_perturbations=False, **options):
         ``episode`` (n,) int; ``t`` (n,) int step within the episode;
         ``teacher`` (n,) bool; ``motor_changed`` (n,) bool: the teacher's action
         differs from that of its previous teacher step in the stream
-        (False for the first step).
+        (False for the first step).  With a ``vocabulary`` also ``behaviour`` (n,) str
+        (``word`` then holds the word said).
     """
     if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
         raise ValueError(f"n_steps must be a non-negative integer, got {n_steps!r}")
@@ -225,19 +248,29 @@ def demonstrations(n_steps, seed=None, include_perturbations=False, **options):
     episode = np.empty(n, dtype=np.int64)
     t = np.empty(n, dtype=np.int64)
     teacher = np.empty(n, dtype=bool)
-    word = np.empty(n, dtype="<U4")
+    vocabulary = options.get("vocabulary")
+    width = 4 if vocabulary is None else max(4, int(vocabulary.max_word_length))
+    word = np.empty(n, dtype=f"<U{width}")
+    behaviour = np.empty(n, dtype="<U4") if vocabulary is not None else None
     i = 0
     while i < n:
         s = seq.step()
         if not s.teacher and not include_perturbations:
             continue
         pose[i] = s.pose
-        action[i], episode[i], t[i], teacher[i], word[i] = s.action, s.episode, s.t, s.teacher, s.word
+        action[i], episode[i], t[i], teacher[i], word[i] = (
+            s.action, s.episode, s.t, s.teacher, s.word
+        )
+        if behaviour is not None:
+            behaviour[i] = s.behaviour
         i += 1
     motor_changed = np.zeros(n, dtype=bool)
     # Compare each teacher step with the previous teacher step (perturbations skipped).
     idx = np.flatnonzero(teacher)
     if len(idx) > 1:
         motor_changed[idx[1:]] = action[idx[1:]] != action[idx[:-1]]
-    return {"pose": pose, "action": action, "word": word, "episode": episode, "t": t,
-            "teacher": teacher, "motor_changed": motor_changed}
+    out = {"pose": pose, "action": action, "word": word, "episode": episode, "t": t,
+           "teacher": teacher, "motor_changed": motor_changed}
+    if behaviour is not None:
+        out["behaviour"] = behaviour
+    return out
