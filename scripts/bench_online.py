@@ -108,6 +108,7 @@ def main(argv=None):
     subprocess.run(cmd, env=env, check=True)
     a, b = load_model(online), load_model(offline)
     identical = all(np.array_equal(getattr(a, k), getattr(b, k)) for k in a.ARRAYS)
+    same_stream = a.training_.get("stream_sha1") == b.training_.get("stream_sha1")
     ev = {name: evaluate(m, episodes=args.episodes, seed=args.eval_seed)
           for name, m in (("online", a), ("offline", b))}
     heads = {k: _headline(v) for k, v in ev.items()}
@@ -115,7 +116,8 @@ def main(argv=None):
     out = {"model": args.model, "config": args.config, "steps": args.steps,
            "som_steps": args.som_steps if args.model == "hierarchical" else 0,
            "seed": args.seed, "eval_seed": args.eval_seed, "episodes": args.episodes,
-           "identical_weights": identical, "max_figure_difference": diff,
+           "identical_weights": identical, "same_stream": same_stream,
+           "max_figure_difference": diff,
            "online_steps_per_s": round(a.n_steps_seen_ / seconds, 1),
            "headline": heads, "evaluation": ev}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -92,6 +92,7 @@ def test_online_student_equals_offline_student_on_the_recording(system, tmp_path
                                                  []), timeout=300)
     assert res.returncode == 0, res.stderr
     a, b = load_model(online), load_model(offline)
+    assert a.training_["stream_sha1"] == b.training_["stream_sha1"]   # the same steps
     assert a.n_steps_seen_ == b.n_steps_seen_ == total + extra.get("som_steps", 0)
     for name in a.ARRAYS:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name

@@ -12,6 +12,7 @@ blocks.
 """
 from __future__ import annotations
 
+import hashlib
 from collections import Counter, OrderedDict, deque
 from dataclasses import dataclass
 
@@ -146,9 +147,17 @@ class StreamLearner:
                                    np.array([r[3] for r in self._raw]))
             self._raw = []
         n, self._n = self._n, 0
-        self.model.learn_block(self._Z[:n].copy(), self._changed[:n].copy())
+        Z, changed = self._Z[:n].copy(), self._changed[:n].copy()
+        self.model.learn_block(Z, changed)
         self.learned = int(self.model.n_steps_seen_)
-        self.model.training_["prev_action"] = self._prev_action
+        info = self.model.training_
+        info["prev_action"] = self._prev_action
+        # a digest of every learned step, so two students can tell whether they saw the same
+        # stream (and a difference of weights is then one of arithmetic, not of data)
+        h = hashlib.sha1(bytes.fromhex(info.get("stream_sha1", "")))
+        h.update(Z.tobytes())
+        h.update(changed.tobytes())
+        info["stream_sha1"] = h.hexdigest()
 
 
 @dataclass(frozen=True)
