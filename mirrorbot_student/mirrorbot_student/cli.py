@@ -30,6 +30,7 @@ COMMANDS = {
     "train": ("mirrorbot_student.train_command", "train a student model"),
     "evaluate": ("mirrorbot_student.evaluate", "evaluate a trained student"),
     "figures": ("mirrorbot_student.figures", "regenerate the paper's figures from trained weights"),
+    "analyse": ("mirrorbot_student.analysis", "the paper's phenomena as numbers, with shuffled baselines"),
 }
 
 

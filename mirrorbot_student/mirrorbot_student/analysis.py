@@ -1,0 +1,807 @@
+"""``mirrorbot analyse``: the paper's phenomena (sections 6-8, Figs. 8, 10-13) as numbers.
+
+    mirrorbot analyse --weights FILE [--episodes N] [--seed S] [--shuffles K] [--json] [--out F]
+    mirrorbot analyse --summarise A.json B.json ...     (mean +- spread over seeds, markdown)
+
+Each metric turns one sentence of the paper into a number, next to a baseline in which the
+structure the sentence is about is destroyed (grid positions shuffled, pairings shuffled or
+the observe/perform labels exchanged; ``K`` shuffles from a seeded
+``np.random.default_rng``), and a verdict:
+
+* ``confirmed`` -- the number is beyond the baseline's 95 % range in the direction the paper
+  states (and meets the extra condition named in the metric's docstring);
+* ``refuted`` -- it is not;
+* ``not measurable`` -- the model has no such structure to measure (a reason is given: e.g.
+  the single-layer model has no HM area, 'hm-pick' has no language, a uniform HM area
+  carries no pattern).
+
+Every metric returns a dict ``{claim, definition, value, baseline, verdict, reason,
+details}``; ``baseline`` is ``{mean, lo, hi, n, p, what}`` (``lo``/``hi`` the 2.5 / 97.5 %
+quantiles over the shuffles, ``p`` = (1 + #shuffles at least as extreme) / (1 + n), a
+one-sided p-value-like fraction) or ``None`` where no shuffle applies.
+
+Thresholds, stated once: a unit is **active** at a step when its activation is at least half
+of the largest activation on the area at that step (half maximum); a motor unit's **field** is
+the set of HM units whose response to that motor unit alone is at least half its maximum (the
+contours of Fig. 10a); **connected** means 8-neighbour connected on the grid.
+
+The test data are ``evaluate.eval_stream(episodes, seed)`` (a teacher loop the student never
+trained on). Mirror overlap is :func:`mirrorbot_student.evaluate.evaluate_mirror`, reused
+unchanged. The module imports no ROS (NumPy only).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from .models import L, LANGUAGE_SIZE, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
+
+#: Verdict strings.
+CONFIRMED, REFUTED, NOT_MEASURABLE = "confirmed", "refuted", "not measurable"
+#: Width (grid units) of the Gaussian that smooths a word's winning mass into a region.
+REGION_SIGMA = 2.0
+#: The paper's share of canonical (non-mirror, motor-only) neurons in F5 (section 8).
+PAPER_CANONICAL_SHARE = 1.0 / 3.0
+#: |value - 1/3| allowed for the canonical share to count as the paper's "one third".
+CANONICAL_TOLERANCE = 0.1
+#: A pattern whose spread (max - min) is below this fraction of its maximum is "uniform".
+UNIFORM_SPREAD = 1e-3
+#: Fixed offsets of each metric's random stream (so a metric's shuffles do not depend on
+#: which other metrics ran before it).
+_RNG_OFFSET = {"word_regions": 11, "mirror": 12, "innervation": 13, "motor_field": 14,
+               "canonical": 15}
+#: Mirror-overlap shuffles are capped (each recomputes cosines over the whole stream).
+MIRROR_MAX_SHUFFLES = 100
+
+
+# --------------------------------------------------------------------------- helpers
+def grid_shape_of(model, area="hidden"):
+    """(rows, cols) of the model's hidden/HM area (``area="hidden"``) or SOM area."""
+    key = "som_grid" if area == "som" else "grid_shape"
+    return tuple(int(v) for v in model.params[key])
+
+
+def baseline_summary(samples, observed, tail):
+    """Mean, 95 % range and a one-sided p-value-like fraction of shuffled statistics.
+
+    Parameters
+    ----------
+    samples : array (n,) -- the statistic under ``n`` shuffles (NaNs dropped).
+    observed : float -- the statistic on the real data.
+    tail : {"greater", "less"} -- the direction the paper's claim predicts.
+
+    Returns
+    -------
+    dict ``mean, lo, hi`` (2.5 / 97.5 % quantiles), ``n``, ``p`` = (1 + #{shuffles at least
+    as extreme as observed}) / (1 + n).
+    """
+    s = np.asarray(samples, np.float64)
+    s = s[np.isfinite(s)]
+    if len(s) == 0 or not np.isfinite(observed):
+        return {"mean": None, "lo": None, "hi": None, "n": int(len(s)), "p": None}
+    extreme = np.sum(s >= observed) if tail == "greater" else np.sum(s <= observed)
+    return {"mean": float(s.mean()), "lo": float(np.quantile(s, 0.025)),
+            "hi": float(np.quantile(s, 0.975)), "n": int(len(s)),
+            "p": float((1 + extreme) / (1 + len(s)))}
+
+
+def beyond(value, base, tail):
+    """True if ``value`` lies beyond the baseline's 95 % range in direction ``tail``."""
+    if base is None or base.get("lo") is None or value is None or not np.isfinite(value):
+        return False
+    return value > base["hi"] if tail == "greater" else value < base["lo"]
+
+
+def active_mask(acts):
+    """Half-maximum activity: ``acts[t, j] >= 0.5 * max_k acts[t, k]`` (and the max > 0).
+
+    Parameters
+    ----------
+    acts : array (T, K)
+
+    Returns
+    -------
+    bool array (T, K)
+    """
+    a = np.asarray(acts, np.float64)
+    mx = a.max(axis=1, keepdims=True)
+    return (a >= 0.5 * mx) & (mx > 0)
+
+
+def is_uniform(acts):
+    """True if every row of ``acts`` (T, K) is flat: spread < UNIFORM_SPREAD x its maximum."""
+    a = np.asarray(acts, np.float64)
+    if a.ndim == 1:
+        a = a[None]
+    spread = np.ptp(a, axis=1) / np.maximum(np.abs(a).max(axis=1), 1e-30)
+    return bool(np.all(spread < UNIFORM_SPREAD))
+
+
+def components(mask, shape):
+    """Labels of the 8-connected components of a boolean grid mask.
+
+    Parameters
+    ----------
+    mask : bool array (K,) or (rows, cols), K = rows * cols (row-major)
+    shape : (rows, cols)
+
+    Returns
+    -------
+    labels : int array (K,) -- 0 outside the mask, 1..n for the components
+    n : int
+    """
+    rows, cols = shape
+    m = np.asarray(mask, bool).reshape(rows, cols)
+    lab = np.zeros((rows, cols), np.int64)
+    n = 0
+    for r0, c0 in zip(*np.nonzero(m)):
+        if lab[r0, c0]:
+            continue
+        n += 1
+        lab[r0, c0] = n
+        stack = [(r0, c0)]
+        while stack:
+            r, c = stack.pop()
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    rr, cc = r + dr, c + dc
+                    if 0 <= rr < rows and 0 <= cc < cols and m[rr, cc] and not lab[rr, cc]:
+                        lab[rr, cc] = n
+                        stack.append((rr, cc))
+    return lab.reshape(-1), n
+
+
+def neighbour_mean(x, shape):
+    """Mean of ``x`` over each unit's 8 grid neighbours (the unit itself excluded).
+
+    Parameters
+    ----------
+    x : array (K,) ; shape : (rows, cols)
+
+    Returns
+    -------
+    array (K,) -- edge and corner units average over the neighbours they have.
+    """
+    rows, cols = shape
+    g = np.pad(np.asarray(x, np.float64).reshape(rows, cols), 1)
+    ones = np.pad(np.ones((rows, cols)), 1)
+    s = np.zeros((rows, cols))
+    n = np.zeros((rows, cols))
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr == 0 and dc == 0:
+                continue
+            s += g[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+            n += ones[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+    return (s / n).reshape(-1)
+
+
+def _corr(a, b):
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    if a.std() < 1e-12 or b.std() < 1e-12:
+        return float("nan")
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def _result(claim, definition, value, baseline, verdict, reason, **details):
+    return {"claim": claim, "definition": definition,
+            "value": None if value is None or not np.isfinite(value) else float(value),
+            "baseline": baseline, "verdict": verdict, "reason": reason, "details": details}
+
+
+def _not_measurable(claim, definition, reason, **details):
+    return _result(claim, definition, None, None, NOT_MEASURABLE, reason, **details)
+
+
+def stream_data(episodes, seed):
+    """The evaluation stream: ``Z (T, 180) float32, words (T,) str, actions (T,) int``."""
+    from .evaluate import eval_stream
+    from .models import encode_demos
+    d = eval_stream(episodes, seed)
+    Z, _ = encode_demos(d)
+    return Z, np.asarray(d["word"]).astype(str), np.asarray(d["action"]).astype(int)
+
+
+# --------------------------------------------------------------------------- word regions
+def region_statistics(mass, shape, sigma=REGION_SIGMA):
+    """Topography of word regions from the words' winning mass on a grid.
+
+    Parameters
+    ----------
+    mass : array (W, K) -- row w: how often each unit wins for word w, normalised to sum 1.
+    shape : (rows, cols), rows * cols = K.
+    sigma : float -- width (grid units) of the Gaussian smoothing, no wrap-around.
+
+    Returns
+    -------
+    index : float
+        Topography index, mean over words of m_w(C_w) - |C_w| / K: S_w = G_sigma m_w (the
+        smoothed mass), R_w = {k: S_w(k) >= max S_w / 2} (half maximum), C_w = the
+        8-connected component of R_w holding the most of m_w; the index is the share of the
+        word's wins inside that one contiguous region minus the region's share of the area
+        (what wins spread evenly would put there). 0 = no concentration, -> 1 = all of a
+        word's wins in one small patch (a word owning a third of the area: at most 2/3).
+    overlap : float
+        Mean over word pairs of the histogram intersection sum_k min(S~_w(k), S~_v(k)) of the
+        smoothed, renormalised maps (0 = disjoint regions, 1 = the same region).
+    per_word : list of dict -- each word's ``index``, ``mass_share`` m_w(C_w),
+        ``area_share`` |C_w| / K.
+    """
+    m = np.asarray(mass, np.float64)
+    K = m.shape[1]
+    G = envelope_matrix(shape, sigma, 0.0).astype(np.float64)      # (K, K) symmetric
+    S = m @ G
+    per = []
+    for w in range(len(m)):
+        if S[w].max() <= 0:
+            per.append({"index": float("nan"), "mass_share": float("nan"), "area_share": float("nan")})
+            continue
+        lab, n = components(S[w] >= 0.5 * S[w].max(), shape)
+        sums = np.bincount(lab, weights=m[w], minlength=n + 1)[1:]
+        c = int(np.argmax(sums)) + 1
+        ms, ar = float(sums[c - 1]), float(np.mean(lab == c))
+        per.append({"index": ms - ar, "mass_share": ms, "area_share": ar})
+    Sn = S / np.maximum(S.sum(axis=1, keepdims=True), 1e-300)
+    ov = [float(np.minimum(Sn[i], Sn[j]).sum()) for i in range(len(m)) for j in range(i + 1, len(m))]
+    index = float(np.nanmean([p["index"] for p in per]))
+    return index, (float(np.mean(ov)) if ov else float("nan")), per
+
+
+def word_winners(model, Z):
+    """The winning unit of each step for the full training input (vision + motor + language).
+
+    Single layer: the centre of the hidden envelope (``hidden_activation`` with all three
+    modalities), on the 16 x 48 hidden area. Hierarchical: the SOM winner
+    ``argmin_k ||w_som_k - [language * som_language_weight, r^s(vision, motor)]||`` (the
+    SOM's training winner; the public ``hidden_activation`` omits language when motor is
+    given), on the 24 x 24 SOM area.
+
+    Returns
+    -------
+    winners : int array (T,) ; shape : (rows, cols) ; area : str
+    """
+    if model.MODEL == "single":
+        r = model.hidden_activation(vision=Z[:, V], motor=Z[:, M], language=Z[:, L])
+        return np.argmax(r, axis=1), grid_shape_of(model), "hidden area"
+    hm = np.asarray(model.hm_activation(Z[:, V], Z[:, M]), np.float32)
+    lw = float(model.params["som_language_weight"])
+    inp = np.concatenate([Z[:, L] * lw, hm], axis=1)
+    W = np.asarray(model.w_som_, np.float32)
+    d = -2.0 * inp @ W.T + (W ** 2).sum(axis=1)[None, :]
+    return np.argmin(d, axis=1), grid_shape_of(model, "som"), "SOM area"
+
+
+def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
+    """Section 6 / Fig. 8: "the three behaviours are represented at three separate regions".
+
+    Parameters
+    ----------
+    model : a trained student ; Z : array (T, 180) ; words : array (T,) str
+    rng : np.random.Generator ; n_shuffles : int ; sigma : float (see region_statistics)
+
+    Definition
+    ----------
+    m_w(k) = share of word w's test steps won by unit k (:func:`word_winners`); topography
+    index and overlap as in :func:`region_statistics`. Baseline: the same statistics after a random
+    permutation of the grid positions (one permutation for all words, so units shared by
+    words stay shared), ``n_shuffles`` times. Verdict ``confirmed`` iff the index is above
+    the baseline's 97.5 % quantile AND the overlap below its 2.5 % quantile. ``value`` is the
+    topography index; the overlap and its baseline are in ``details``.
+    """
+    claim = "each word is represented in its own contiguous region (Fig. 8)"
+    definition = (f"topography index: share of a word's winning mass (full input) in its main 8-connected "
+                  f"half-maximum region of the mass smoothed by a Gaussian (sigma {sigma} grid units) minus "
+                  f"that region's share of the area, mean over words; overlap: histogram intersection of the smoothed maps, mean over "
+                  f"word pairs; baseline: grid positions permuted")
+    if model.MODEL == "hm-pick":
+        return _not_measurable(claim, definition, "the 'hm-pick' HM area has no language input: no word regions")
+    present = [w for w in WORDS if np.any(words == w)]
+    if len(present) < 2:
+        return _not_measurable(claim, definition, f"the test stream holds only {present}")
+    win, shape, area = word_winners(model, Z)
+    K = shape[0] * shape[1]
+    mass = np.stack([np.bincount(win[words == w], minlength=K) for w in present]).astype(np.float64)
+    mass /= mass.sum(axis=1, keepdims=True)
+    cont, ov, per = region_statistics(mass, shape, sigma)
+    sc, so = [], []
+    for _ in range(n_shuffles):
+        p = rng.permutation(K)
+        c, o, _ = region_statistics(mass[:, p], shape, sigma)
+        sc.append(c)
+        so.append(o)
+    bc = baseline_summary(sc, cont, "greater")
+    bo = baseline_summary(so, ov, "less")
+    bc["what"] = bo["what"] = f"grid positions of the {area} permuted ({n_shuffles}x)"
+    ok = beyond(cont, bc, "greater") and beyond(ov, bo, "less")
+    reason = (f"topography index {cont:.3f} vs shuffled {bc['mean']:.3f} [{bc['lo']:.3f}, {bc['hi']:.3f}]; "
+              f"overlap {ov:.3f} vs shuffled {bo['mean']:.3f} [{bo['lo']:.3f}, {bo['hi']:.3f}]")
+    return _result(claim, definition, cont, bc, CONFIRMED if ok else REFUTED, reason,
+                   area=area, grid=list(shape), overlap=ov, overlap_baseline=bo,
+                   per_word=dict(zip(present, per)),
+                   distinct_winners_per_word={w: int(np.count_nonzero(mass[i])) for i, w in enumerate(present)})
+
+
+# --------------------------------------------------------------------------- mirror overlap
+class _CachedActivations:
+    """Wraps a model so repeated ``hidden_activation`` calls on the same input are computed
+    once (``evaluate_mirror`` is called again per shuffle seed; only its permutation changes)."""
+
+    def __init__(self, model):
+        self._model = model
+        self._cache = {}
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+    def hidden_activation(self, **kw):
+        key = tuple(sorted((k, None if v is None else (np.asarray(v).shape, np.asarray(v).tobytes()))
+                           for k, v in kw.items()))
+        key = hash(key)
+        if key not in self._cache:
+            self._cache[key] = np.asarray(self._model.hidden_activation(**kw), np.float64)
+        return self._cache[key]
+
+
+def mirror(model, Z, words, rng, n_shuffles=MIRROR_MAX_SHUFFLES):
+    """Fig. 13 / section 8: similar activation while observing and while performing.
+
+    Definition
+    ----------
+    ``evaluate.evaluate_mirror`` unchanged: the mean cosine between the hidden (single) / HM
+    (hierarchical) activation from vision + the teacher's motor and the one from vision + the
+    word (hierarchical: the SOM winner's HM pattern), in the same states. Baseline: the same
+    function's mismatched value (states permuted) for ``min(n_shuffles, 100)`` seeds drawn
+    from ``rng``. Verdict ``confirmed`` iff the overlap is above the baseline's 97.5 %
+    quantile; ``not measurable`` if the activation is the same for every state (uniform) or
+    the model has no language ('hm-pick').
+    """
+    from .evaluate import evaluate_mirror
+    claim = "observing and performing a behaviour activate similar units (mirror neurons, Fig. 13)"
+    definition = ("evaluate.evaluate_mirror: mean cosine(hidden | vision+motor, hidden | vision+word) over "
+                  "the same test states; baseline: its mismatched value, states permuted")
+    if model.MODEL == "hm-pick":
+        return _not_measurable(claim, definition, "the 'hm-pick' HM area has no language input to perform from "
+                               "(mirrorbot evaluate reports its with- vs without-motor overlap)")
+    cm = _CachedActivations(model)
+    seeds = rng.integers(0, 2 ** 31, min(int(n_shuffles), MIRROR_MAX_SHUFFLES))
+    first = evaluate_mirror(cm, Z, words, int(seeds[0]))
+    value = first["overlap"]
+    samples = [first["mismatched_baseline"]] + [evaluate_mirror(cm, Z, words, int(s))["mismatched_baseline"]
+                                                 for s in seeds[1:]]
+    base = baseline_summary(samples, value, "greater")
+    base["what"] = f"evaluate_mirror's mismatched baseline (states permuted), {len(samples)} seeds"
+    obs = cm.hidden_activation(vision=Z[:, V], motor=Z[:, M])
+    if is_uniform(obs) or (base["lo"] is not None and base["lo"] > 1 - 1e-6):
+        return _result(claim, definition, value, base, NOT_MEASURABLE,
+                       "the hidden activation is the same for every state: overlap 1 carries no pattern")
+    ok = beyond(value, base, "greater")
+    return _result(claim, definition, value, base, CONFIRMED if ok else REFUTED,
+                   f"overlap {value:.3f} vs mismatched {base['mean']:.3f} [{base['lo']:.3f}, {base['hi']:.3f}]")
+
+
+# --------------------------------------------------------------------------- innervation
+def innervation_statistics(a, b, shape):
+    """Unit- and area-level association of motor (a) and vision (b) innervation.
+
+    Parameters
+    ----------
+    a, b : arrays (K,) -- per hidden unit, motor and vision receptive-field strength.
+    shape : (rows, cols)
+
+    Returns
+    -------
+    r_unit : float -- Pearson corr_j(a_j, b_j).
+    r_area : float -- Pearson corr_j(a_j, nb(b)_j), nb = mean over the 8 grid neighbours
+        (unit j excluded): does a motor-strong unit sit among vision-weak units?
+    """
+    return _corr(a, b), _corr(a, neighbour_mean(b, shape))
+
+
+def innervation(model, rng, n_shuffles=200):
+    """Fig. 10a: "patches of motor innervation avoid areas of high-density sensory innervation".
+
+    Definition
+    ----------
+    For each HM unit j: motor strength a_j = ||W^bu[j, motor]||, vision strength
+    b_j = ||W^bu[j, vision]|| (Euclidean norms of the bottom-up weight row's parts, the
+    unit's incoming innervation). ``value`` = r_area of :func:`innervation_statistics`
+    (motor strength vs the neighbours' vision strength). Baseline: the grid positions of the
+    units permuted, each unit keeping its own (a_j, b_j) pair (so a trade-off within one unit,
+    e.g. from W^bu rows normalised to unit length, is kept and only the spatial arrangement is
+    destroyed). Verdict ``confirmed`` iff r_area < 0 and below the baseline's 2.5 % quantile.
+    ``details`` also hold r_unit with a pairing-shuffle baseline (b permuted against a), the
+    same two numbers from W^td (columns' motor/vision parts) and the correlation of the two
+    Fig. 10a maps (HM activation with all motor units at 1 vs all vision units at 1).
+    Single layer: ``not measurable`` (numbers in details): the claim is about the HM area; a
+    single-layer unit is a normalised prototype of a whole input (a vision bump, one motor
+    unit, a word), not a mixture of sensory and motor innervation.
+    """
+    claim = "motor innervation patches avoid areas of dense vision innervation on the HM area (Fig. 10a)"
+    definition = ("corr over HM units of ||W^bu[j, motor]|| with the mean ||W^bu[i, vision]|| of j's 8 grid "
+                  "neighbours; baseline: unit positions permuted (each unit keeps its pair)")
+    shape = grid_shape_of(model)
+    wbu = np.asarray(model.w_bu_, np.float64)
+    a, b = np.linalg.norm(wbu[:, M], axis=1), np.linalg.norm(wbu[:, V], axis=1)
+    r_unit, r_area = innervation_statistics(a, b, shape)
+    wtd = np.asarray(model.w_td_, np.float64)
+    td_unit, td_area = innervation_statistics(np.linalg.norm(wtd[M], axis=0), np.linalg.norm(wtd[V], axis=0), shape)
+    details = {"r_unit": r_unit, "wtd_r_unit": td_unit, "wtd_r_area": td_area,
+               "mean_motor_strength": float(a.mean()), "mean_vision_strength": float(b.mean()),
+               "bu_row_norm_spread": float(np.ptp(np.linalg.norm(wbu, axis=1)))}
+    if model.MODEL == "single":
+        return _result(claim, definition, None, None, NOT_MEASURABLE,
+                       "the single-layer model has no HM area: each hidden unit is a unit-length prototype "
+                       "of a whole input (vision + motor + word), so motor and vision innervation are not "
+                       "separate features competing for units", r_area=r_area, **details)
+    motor_all = np.asarray(model.hm_activation(np.zeros((1, VISION_SIZE), np.float32),
+                                               np.ones((1, MOTOR_SIZE), np.float32))[0], np.float64)
+    vision_all = np.asarray(model.hm_activation(np.ones((1, VISION_SIZE), np.float32))[0], np.float64)
+    details["fig10a_map_correlation"] = _corr(motor_all, vision_all)
+    if not (np.isfinite(r_area) and np.isfinite(r_unit)):
+        return _result(claim, definition, None, None, NOT_MEASURABLE,
+                       "motor or vision innervation is the same for every HM unit (no spread over the "
+                       "area): the HM area did not learn distinct features", **details)
+    K = len(a)
+    sa = []
+    su = []
+    for _ in range(n_shuffles):
+        p = rng.permutation(K)
+        sa.append(innervation_statistics(a[p], b[p], shape)[1])
+        su.append(_corr(a, b[rng.permutation(K)]))
+    base = baseline_summary(sa, r_area, "less")
+    base["what"] = f"HM unit positions permuted, pairs kept ({n_shuffles}x)"
+    bu = baseline_summary(su, r_unit, "less")
+    bu["what"] = f"vision strengths permuted against motor strengths ({n_shuffles}x)"
+    details["r_unit_baseline"] = bu
+    ok = r_area < 0 and beyond(r_area, base, "less")
+    return _result(claim, definition, r_area, base, CONFIRMED if ok else REFUTED,
+                   f"area-level r {r_area:+.3f} vs shuffled {base['mean']:+.3f} [{base['lo']:+.3f}, "
+                   f"{base['hi']:+.3f}]; unit-level r {r_unit:+.3f} (pairing-shuffle range "
+                   f"[{bu['lo']:+.3f}, {bu['hi']:+.3f}])", **details)
+
+
+# --------------------------------------------------------------------------- motor field
+def motor_fields(model):
+    """Half-maximum field of each motor unit on the HM area.
+
+    The response to motor unit a alone: ``hm_activation(vision 0, motor e_a) -
+    hm_activation(vision 0, motor 0)`` (the maps whose contours Fig. 10a draws); the field is
+    where it is at least half its maximum.
+
+    Returns
+    -------
+    fields : bool array (4, K) ; has_field : bool array (4,) (False: a flat response)
+    """
+    zero_v = np.zeros((MOTOR_SIZE, VISION_SIZE), np.float32)
+    maps = np.asarray(model.hm_activation(zero_v, np.eye(MOTOR_SIZE, dtype=np.float32)), np.float64)
+    maps = maps - np.asarray(model.hm_activation(zero_v[:1], np.zeros((1, MOTOR_SIZE), np.float32)), np.float64)
+    mx = maps.max(axis=1, keepdims=True)
+    spread = np.ptp(maps, axis=1)
+    has = (mx[:, 0] > 0) & (spread > UNIFORM_SPREAD * np.maximum(np.abs(maps).max(axis=1), 1e-30))
+    return (maps >= 0.5 * mx) & has[:, None], has
+
+
+def field_share(delta, fields, actions):
+    """Pooled share of |delta| inside the active motor unit's field.
+
+    Parameters
+    ----------
+    delta : array (T, K) -- |HM_observe - HM_perform| per step.
+    fields : bool array (4, K) ; actions : int array (T,) -- the teacher's motor unit.
+
+    Returns
+    -------
+    share : float -- sum_t sum_{j in F(a_t)} delta_tj / sum_t sum_j delta_tj
+    area : float -- mean_t |F(a_t)| / K
+    """
+    F = fields[actions]
+    tot = delta.sum()
+    return (float((delta * F).sum() / tot) if tot > 0 else float("nan")), float(F.mean())
+
+
+def motor_field_localisation(model, Z, words, actions, rng, n_shuffles=200):
+    """Figs. 11/12, section 7: "differences in HM activation during recognition and
+    performance are localised at the RF site of the active motor unit".
+
+    Definition
+    ----------
+    delta_t = |r^s(vision_t, motor_t) - r^s(vision_t)| (recognition vs the first performance
+    step, HM from vision alone -- the paper's explanation of the difference), per HM unit.
+    ``value`` = :func:`field_share` of delta with the teacher's active motor unit's
+    half-maximum field (:func:`motor_fields`), beside ``details.field_area_share`` (the
+    field's share of the area: the value a difference spread evenly would give). Baseline:
+    the share after permuting the HM grid positions of delta (one permutation for all
+    steps). Verdict ``confirmed`` iff the share is above the baseline's 97.5 % quantile.
+    ``details.som_step`` gives the same for the second performance step (the SOM winner's HM
+    pattern, hierarchical only). Single layer: ``not measurable`` (no HM area and no motor
+    field; a different winner moves the whole envelope).
+    """
+    claim = "observe-vs-perform differences on the HM area sit at the active motor unit's field (Figs. 11/12)"
+    definition = ("share of |r^s(vision+motor) - r^s(vision)| inside the teacher's active motor unit's "
+                  "half-maximum field (pooled over steps), beside the field's share of the area; "
+                  "baseline: HM positions permuted")
+    if model.MODEL == "single":
+        return _not_measurable(claim, definition, "the single-layer model has no HM area or motor fields: its "
+                               "code is one winner, a difference is a jump of the whole envelope")
+    fields, has = motor_fields(model)
+    used = np.unique(actions)
+    if not np.all(has[used]):
+        return _not_measurable(claim, definition, "motor unit(s) " + str([int(a) for a in used if not has[a]])
+                               + " have no field on the HM area (flat response): the HM area is uniform")
+    obs = np.asarray(model.hm_activation(Z[:, V], Z[:, M]), np.float64)
+    delta = np.abs(obs - np.asarray(model.hm_activation(Z[:, V]), np.float64))
+    share, area = field_share(delta, fields, actions)
+    K = delta.shape[1]
+    samples = [field_share(delta[:, rng.permutation(K)], fields, actions)[0] for _ in range(n_shuffles)]
+    base = baseline_summary(samples, share, "greater")
+    base["what"] = f"HM grid positions of the difference permuted ({n_shuffles}x)"
+    details = {"field_area_share": area, "mean_abs_difference": float(delta.mean()),
+               "field_sizes": [int(f.sum()) for f in fields]}
+    if model.MODEL == "hierarchical":
+        from .codes import language_code
+        lang = np.stack([np.asarray(language_code(w), np.float32) for w in words])
+        d2 = np.abs(obs - np.asarray(model.hidden_activation(vision=Z[:, V], language=lang), np.float64))
+        s2, _ = field_share(d2, fields, actions)
+        b2 = baseline_summary([field_share(d2[:, rng.permutation(K)], fields, actions)[0]
+                               for _ in range(n_shuffles)], s2, "greater")
+        details["som_step"] = {"share": s2, "baseline": b2, "mean_abs_difference": float(d2.mean()),
+                               "definition": "the same with r^s(vision) replaced by the SOM winner's HM "
+                                             "pattern (performance step 2, Fig. 12 bottom row)"}
+    ok = beyond(share, base, "greater")
+    return _result(claim, definition, share, base, CONFIRMED if ok else REFUTED,
+                   f"{100 * share:.1f} % of |dHM| inside a field covering {100 * area:.1f} % of the area "
+                   f"(shuffled {100 * base['mean']:.1f} % [{100 * base['lo']:.1f}, {100 * base['hi']:.1f}])",
+                   **details)
+
+
+# --------------------------------------------------------------------------- canonical units
+def canonical_fraction(obs_active, perf_active):
+    """Units active in performance but never in observation, as a share of the units used.
+
+    Parameters
+    ----------
+    obs_active, perf_active : bool arrays (T, K) -- half-maximum activity per step.
+
+    Returns
+    -------
+    fraction : float -- |P \\ O| / |P u O|, P (O) = units active in >= 1 performance
+        (observation) step.
+    counts : dict -- sizes of P only, O only, both, neither.
+    """
+    P, O = perf_active.any(axis=0), obs_active.any(axis=0)
+    used = int((P | O).sum())
+    counts = {"perform_only": int((P & ~O).sum()), "observe_only": int((O & ~P).sum()),
+              "both": int((P & O).sum()), "neither": int((~P & ~O).sum())}
+    return (counts["perform_only"] / used if used else float("nan")), counts
+
+
+def _observe_perform(model, Z, words):
+    """Hidden (HM) activations while observing and while performing, (T, K) each."""
+    if model.MODEL == "hm-pick":
+        return (np.asarray(model.hm_activation(Z[:, V], Z[:, M]), np.float64),
+                np.asarray(model.hm_activation(Z[:, V]), np.float64))
+    from .codes import language_code
+    lang = np.stack([np.asarray(language_code(w), np.float32) for w in words])
+    return (np.asarray(model.hidden_activation(vision=Z[:, V], motor=Z[:, M]), np.float64),
+            np.asarray(model.hidden_activation(vision=Z[:, V], language=lang), np.float64))
+
+
+def canonical_units(model, Z, words, rng, n_shuffles=200, acts=None):
+    """Section 8: canonical (non-mirror) motor neurons "make up one third of F5 neurons".
+
+    Definition
+    ----------
+    Observation = vision + the teacher's motor (language omitted); performance = vision +
+    the word (hierarchical: the SOM winner's HM pattern; 'hm-pick': vision alone). A unit is
+    active at a step at half maximum (:func:`active_mask`); ``value`` =
+    :func:`canonical_fraction` (units active in >= 1 performance step and in no observation
+    step, over the units active in either). Baseline: for each state the observe/perform
+    labels swapped with probability 1/2 (the two conditions made exchangeable),
+    ``n_shuffles`` times. Verdict ``confirmed`` iff the value is above the baseline's 97.5 %
+    quantile AND within ``CANONICAL_TOLERANCE`` (0.1) of the paper's 1/3.
+    ``details.motor_field_union_share`` (HM models): the share of HM units inside any motor
+    unit's half-maximum field -- the paper's own identification of the canonical units ("the
+    units in these regions", section 8); in the model, observation includes the teacher's
+    motor input, so those units are driven while observing too.
+    """
+    claim = "about one third of the units are motor-only (active in performance, not in observation; section 8)"
+    definition = ("|units active (>= half max) in some performance step but in no observation step| / "
+                  "|units active in either|; baseline: observe/perform swapped per state at random")
+    obs, perf = acts if acts is not None else _observe_perform(model, Z, words)
+    if is_uniform(obs) and is_uniform(perf):
+        return _not_measurable(claim, definition, "the activation is uniform over the area in both conditions: "
+                               "every unit is 'active', no unit is specific")
+    Ao, Ap = active_mask(obs), active_mask(perf)
+    value, counts = canonical_fraction(Ao, Ap)
+    samples = []
+    for _ in range(n_shuffles):
+        swap = rng.random(len(Ao)) < 0.5
+        so = np.where(swap[:, None], Ap, Ao)
+        sp = np.where(swap[:, None], Ao, Ap)
+        samples.append(canonical_fraction(so, sp)[0])
+    base = baseline_summary(samples, value, "greater")
+    base["what"] = f"observe/perform labels swapped per state with probability 1/2 ({n_shuffles}x)"
+    details = {"paper": PAPER_CANONICAL_SHARE, "counts": counts, "n_units": int(obs.shape[1])}
+    if model.MODEL != "single":
+        # the paper's own identification (section 8): the units in the motor units' fields
+        fields, has = motor_fields(model)
+        details["motor_field_union_share"] = float(fields[has].any(axis=0).mean()) if has.any() else None
+    ok = beyond(value, base, "greater") and abs(value - PAPER_CANONICAL_SHARE) <= CANONICAL_TOLERANCE
+    return _result(claim, definition, value, base, CONFIRMED if ok else REFUTED,
+                   f"{value:.3f} of the used units are performance-only (paper: 1/3); exchangeable "
+                   f"baseline {base['mean']:.3f} [{base['lo']:.3f}, {base['hi']:.3f}]", **details)
+
+
+# --------------------------------------------------------------------------- distributed vs localist
+def active_per_step(acts, shape):
+    """Mean active units (half maximum) and mean 8-connected components of them per step.
+
+    Parameters
+    ----------
+    acts : array (T, K) ; shape : (rows, cols)
+
+    Returns
+    -------
+    dict ``active_mean``, ``active_median``, ``components_mean``, ``single_component_share``.
+    """
+    A = active_mask(acts)
+    comps = np.array([components(row, shape)[1] for row in A])
+    n = A.sum(axis=1)
+    return {"active_mean": float(n.mean()), "active_median": float(np.median(n)),
+            "components_mean": float(comps.mean()), "single_component_share": float(np.mean(comps == 1))}
+
+
+def distributed_code(model, Z, words, acts=None):
+    """Section 8: "for the single layer model a single unit is active at a specific time-step,
+    for the hierarchical model multiple units are active".
+
+    Definition
+    ----------
+    Active units per step (half maximum, :func:`active_per_step`) on the hidden area
+    (single) or HM area (hierarchical, 'hm-pick'), while observing and while performing.
+    ``value`` = mean active units per observation step. No shuffle applies (``baseline``
+    None). Verdict, single layer: ``confirmed`` iff every step's active set is one
+    8-connected patch (one winner's envelope: a smoothed localist code). HM area:
+    ``confirmed`` iff the median number of active units per step is >= 2 in both conditions
+    and the code is not uniform (a uniform area is ``not measurable``: all units "active").
+    The SOM area of the hierarchical model is localist by construction (one winner).
+    """
+    claim = ("single layer: one unit (one envelope) active per step; hierarchical HM area: several units "
+             "active (distributed)")
+    definition = "active (>= half the step's max) units per step; 8-connected patches of them"
+    obs, perf = acts if acts is not None else _observe_perform(model, Z, words)
+    shape = grid_shape_of(model)
+    so, sp = active_per_step(obs, shape), active_per_step(perf, shape)
+    details = {"area": "hidden area" if model.MODEL == "single" else "HM area", "observe": so, "perform": sp}
+    if model.MODEL == "single":
+        ok = so["single_component_share"] == 1.0 and sp["single_component_share"] == 1.0
+        return _result(claim, definition, so["active_mean"], None, CONFIRMED if ok else REFUTED,
+                       f"{so['active_mean']:.2f} active units per step in one patch at "
+                       f"{100 * so['single_component_share']:.0f} % of the observation steps", **details)
+    if is_uniform(obs):
+        return _result(claim, definition, so["active_mean"], None, NOT_MEASURABLE,
+                       "the HM activation is uniform: every unit is at its maximum, no code to count", **details)
+    ok = so["active_median"] >= 2 and sp["active_median"] >= 2
+    return _result(claim, definition, so["active_mean"], None, CONFIRMED if ok else REFUTED,
+                   f"{so['active_mean']:.1f} (observe) / {sp['active_mean']:.1f} (perform) active HM units per "
+                   f"step in {so['components_mean']:.1f} / {sp['components_mean']:.1f} patches", **details)
+
+
+# --------------------------------------------------------------------------- all
+METRICS = ("word_regions", "mirror", "innervation", "motor_field", "canonical", "distributed")
+
+
+def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
+    """All metrics for one model as one dict (see the module docstring).
+
+    Parameters
+    ----------
+    model : a trained student ; episodes, seed : the test stream (``evaluate.eval_stream``)
+    n_shuffles : int ; data : optional ``(Z, words, actions)`` instead of the stream.
+    """
+    Z, words, actions = data if data is not None else stream_data(episodes, seed)
+
+    def rng(name):
+        return np.random.default_rng([int(seed), _RNG_OFFSET[name]])
+    acts = _observe_perform(model, Z, words)
+    out = {"model": model.MODEL, "config": model.config, "train_seed": model.seed,
+           "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes,
+           "n_test_steps": int(len(Z)), "n_shuffles": n_shuffles}
+    out["word_regions"] = word_regions(model, Z, words, rng("word_regions"), n_shuffles)
+    out["mirror"] = mirror(model, Z, words, rng("mirror"), n_shuffles)
+    out["innervation"] = innervation(model, rng("innervation"), n_shuffles)
+    out["motor_field"] = motor_field_localisation(model, Z, words, actions, rng("motor_field"), n_shuffles)
+    out["canonical"] = canonical_units(model, Z, words, rng("canonical"), n_shuffles, acts=acts)
+    out["distributed"] = distributed_code(model, Z, words, acts=acts)
+    return out
+
+
+def _fmt(x, nd=3):
+    return "—" if x is None else f"{x:.{nd}f}"
+
+
+def summarise(results):
+    """Markdown rows (one per metric and model/config) with mean +- spread over the results.
+
+    Parameters
+    ----------
+    results : list of dicts from :func:`analyse` (several seeds of several models/configs).
+
+    Returns
+    -------
+    str -- a markdown table: claim | model/config | value mean +- (max - min)/2 [n] |
+    baseline mean [lo, hi] (mean over seeds) | verdicts.
+    """
+    groups = {}
+    for r in results:
+        groups.setdefault((r["model"], r["config"]), []).append(r)
+    lines = ["| metric | model / config | value (mean ± half-range, n seeds) | shuffled baseline mean "
+             "[2.5 %, 97.5 %] (mean over seeds) | verdicts |", "|---|---|---|---|---|"]
+    for name in METRICS:
+        for (model, config), rs in groups.items():
+            ms = [r[name] for r in rs]
+            vals = [m["value"] for m in ms if m["value"] is not None]
+            v = (f"{np.mean(vals):.3f} ± {(max(vals) - min(vals)) / 2:.3f} ({len(vals)})" if vals else "—")
+            bs = [m["baseline"] for m in ms if m["baseline"] and m["baseline"].get("mean") is not None]
+            b = (f"{np.mean([x['mean'] for x in bs]):.3f} [{np.mean([x['lo'] for x in bs]):.3f}, "
+                 f"{np.mean([x['hi'] for x in bs]):.3f}]" if bs else "—")
+            verdicts = {}
+            for m in ms:
+                verdicts[m["verdict"]] = verdicts.get(m["verdict"], 0) + 1
+            vt = ", ".join(f"{k} {n}/{len(ms)}" for k, n in verdicts.items())
+            lines.append(f"| {name} | {model} / {config} | {v} | {b} | {vt} |")
+    return "\n".join(lines)
+
+
+def _summary_line(r):
+    parts = [f"{r['model']}/{r['config']} seed {r['train_seed']}"]
+    for name in METRICS:
+        m = r[name]
+        parts.append(f"{name} {_fmt(m['value'])} ({m['verdict']})")
+    return "; ".join(parts)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="mirrorbot analyse", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--weights", help="a .npz written by 'mirrorbot train'")
+    ap.add_argument("--episodes", type=int, default=20, help="test episodes per word (default 20)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and the shuffles (default 1)")
+    ap.add_argument("--shuffles", type=int, default=200, help="shuffles per baseline (default 200; "
+                    f"mirror overlap at most {MIRROR_MAX_SHUFFLES})")
+    ap.add_argument("--json", action="store_true", help="print the full JSON object")
+    ap.add_argument("--out", help="also write the JSON to this file")
+    ap.add_argument("--summarise", nargs="+", metavar="JSON",
+                    help="instead: a markdown table over several 'analyse --out' files")
+    args = ap.parse_args(argv)
+    if args.summarise:
+        rs = []
+        for p in args.summarise:
+            with open(p) as f:
+                rs.append(json.load(f))
+        print(summarise(rs))
+        return 0
+    if not args.weights:
+        ap.error("--weights is required (or --summarise)")
+    if args.episodes <= 0 or args.shuffles <= 0:
+        ap.error("--episodes and --shuffles must be positive")
+    from .models import load_model
+    try:
+        model = load_model(args.weights)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"mirrorbot analyse: {exc}", file=sys.stderr)
+        return 2
+    r = analyse(model, episodes=args.episodes, seed=args.seed, n_shuffles=args.shuffles)
+    r["weights"] = args.weights
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(r, f, indent=1)
+    if args.json:
+        print(json.dumps(r, indent=1))
+        print(_summary_line(r), file=sys.stderr)
+    else:
+        print(_summary_line(r))
+    return 0
