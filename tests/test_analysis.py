@@ -316,3 +316,22 @@ def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
     assert an.main(["--summarise"] + outs) == 0
     table = capsys.readouterr().out
     assert "| word_regions | single / best |" in table and "| distributed | hierarchical / best |" in table
+
+
+def test_annotate_figures_writes_numbers_beside_the_figure(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    src = tmp_path / "fig13_mirror_summed_single.png"
+    plt.imsave(src, np.zeros((40, 60)), cmap="Greys")
+    metric = {"value": 0.8, "baseline": {"mean": 0.1, "lo": 0.05, "hi": 0.15, "p": 0.01}, "verdict": "confirmed",
+              "reason": "x"}
+    r = {"model": "single", "config": "paper", "eval_seed": 1, "episodes": 2, "n_shuffles": 5,
+         "mirror": metric, "distributed": dict(metric, baseline=None), "canonical": dict(metric, value=None)}
+    out = an.annotate_figures(r, str(tmp_path))
+    assert [os.path.basename(p) for p in out] == ["fig13_mirror_summed_single_numbers.png"]
+    img = plt.imread(out[0])
+    assert img.shape[1] == 60 and img.shape[0] > 40        # same width, a text band below
+    lines = an.annotation_lines(r, ("mirror", "distributed"))
+    assert "mirror: 0.800 (shuffled 0.100 [0.050, 0.150], p 0.010) -> confirmed" == lines[0]
+    assert "no shuffle" in lines[1]

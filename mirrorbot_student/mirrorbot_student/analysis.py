@@ -1,6 +1,7 @@
 """``mirrorbot analyse``: the paper's phenomena (sections 6-8, Figs. 8, 10-13) as numbers.
 
     mirrorbot analyse --weights FILE [--episodes N] [--seed S] [--shuffles K] [--json] [--out F]
+    mirrorbot analyse --weights FILE --annotate FIGDIR  (numbers beside 'mirrorbot figures' PNGs)
     mirrorbot analyse --summarise A.json B.json ...     (mean +- spread over seeds, markdown)
 
 Each metric turns one sentence of the paper into a number, next to a baseline in which the
@@ -757,6 +758,47 @@ def summarise(results):
     return "\n".join(lines)
 
 
+#: Which metrics are shown beside which figure (file stem without the model label).
+FIGURE_METRICS = {"fig08_wtd_language": ("word_regions",),
+                  "fig10a_hm_innervation": ("innervation", "canonical"),
+                  "fig11_observe_go": ("motor_field", "distributed"),
+                  "fig12_perform_go": ("motor_field", "mirror"),
+                  "fig13_mirror_summed": ("mirror", "distributed", "canonical")}
+
+
+def annotation_lines(result, metrics):
+    """One text line per metric: ``name: value (baseline mean [lo, hi], p) -> verdict``."""
+    out = []
+    for name in metrics:
+        m = result[name]
+        b = m["baseline"]
+        base = (f"shuffled {b['mean']:.3f} [{b['lo']:.3f}, {b['hi']:.3f}], p {b['p']:.3f}"
+                if b and b.get("mean") is not None else "no shuffle")
+        out.append(f"{name}: {_fmt(m['value'])} ({base}) -> {m['verdict']}"
+                   + ("" if m["value"] is not None else f" ({m['reason'][:90]})"))
+    out.append(f"[mirrorbot analyse: {result['model']}/{result['config']}, eval seed {result['eval_seed']}, "
+               f"{result['episodes']} episodes/word, {result['n_shuffles']} shuffles]")
+    return out
+
+
+def annotate_figures(result, fig_dir):
+    """Write ``<figure>_numbers.png`` beside each of ``fig_dir``'s figures of this model.
+
+    Returns
+    -------
+    list of written paths.
+    """
+    import os
+    from .figures import annotate_png
+    written = []
+    for stem, metrics in FIGURE_METRICS.items():
+        path = os.path.join(fig_dir, f"{stem}_{result['model']}.png")
+        if os.path.exists(path):
+            written.append(annotate_png(path, annotation_lines(result, metrics),
+                                        path[:-4] + "_numbers.png"))
+    return written
+
+
 def _summary_line(r):
     parts = [f"{r['model']}/{r['config']} seed {r['train_seed']}"]
     for name in METRICS:
@@ -774,6 +816,9 @@ def main(argv=None):
                     f"mirror overlap at most {MIRROR_MAX_SHUFFLES})")
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--out", help="also write the JSON to this file")
+    ap.add_argument("--annotate", metavar="DIR",
+                    help="also write <figure>_numbers.png beside this model's figures in DIR "
+                         "(a 'mirrorbot figures --out' directory)")
     ap.add_argument("--summarise", nargs="+", metavar="JSON",
                     help="instead: a markdown table over several 'analyse --out' files")
     args = ap.parse_args(argv)
@@ -799,6 +844,9 @@ def main(argv=None):
     if args.out:
         with open(args.out, "w") as f:
             json.dump(r, f, indent=1)
+    if args.annotate:
+        for p in annotate_figures(r, args.annotate):
+            print(f"wrote {p}", file=sys.stderr)
     if args.json:
         print(json.dumps(r, indent=1))
         print(_summary_line(r), file=sys.stderr)

@@ -966,6 +966,30 @@ def write_index(out_dir, done, skips, entries, ctx):
     os.replace(tmp, os.path.join(out_dir, "index.html"))
 
 
+def annotate_png(path, lines, out):
+    """A copy of the PNG ``path`` with ``lines`` of text in a band below it, written to ``out``.
+
+    Used by ``mirrorbot analyse --annotate`` to show each measured number beside its figure;
+    the original PNG is left as it is. Returns ``out``.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    img = plt.imread(path)
+    h, w = img.shape[:2]
+    band = 16 * len(lines) + 10
+    with plt.rc_context(STYLE):
+        fig = plt.figure(figsize=(w / DPI, (h + band) / DPI), dpi=DPI)
+        ax = fig.add_axes((0, band / (h + band), 1, h / (h + band)))
+        ax.imshow(img)
+        ax.axis("off")
+        fig.text(0.01, (band - 5) / (h + band), "\n".join(lines), fontsize=8, va="top", ha="left",
+                 family="monospace", linespacing=1.4)
+        fig.savefig(out, dpi=DPI)
+        plt.close(fig)
+    return out
+
+
 def load_entries(paths, models=None):
     """Load the weight files; check each against ``--model`` when given.
 
