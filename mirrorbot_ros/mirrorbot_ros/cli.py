@@ -33,6 +33,8 @@ COMMANDS = {
     "code": ("mirrorbot_student.code_command", "print the vision or language code"),
     "train": ("mirrorbot_ros.bag_commands", "train a student model (from the loop or a bag)"),
     "evaluate": ("mirrorbot_student.evaluate", "evaluate a trained student"),
+    "analyse": ("mirrorbot_student.analysis",
+                "the paper's phenomena as numbers, with shuffled baselines"),
     "experiment": ("mirrorbot_student.experiments", "run an experiment grid (synonyms) on Dask"),
     "figures": (
         "mirrorbot_student.figures", "regenerate the paper's figures from trained weights"
