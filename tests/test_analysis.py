@@ -299,7 +299,7 @@ def test_mirror_reuses_evaluate_and_confirms_state_driven_code():
 
 # --------------------------------------------------------------------------- whole run
 def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
-    from mirrorbot_student.cli import COMMANDS
+    from mirrorbot_ros.cli import COMMANDS
     from mirrorbot_student.models import load_model
     assert COMMANDS["analyse"][0] == "mirrorbot_student.analysis"
     outs = []
