@@ -1,4 +1,4 @@
-"""ament_python build of mirrorbot_ros (colcon build in ros2_ws/; pip users install the root pyproject)."""
+"""ament_python build of mirrorbot_ros (colcon build in ros2_ws/; pip: the root pyproject)."""
 from glob import glob
 
 from setuptools import setup

@@ -1,4 +1,4 @@
-"""ament_python build of mirrorbot_sim (colcon build in ros2_ws/; pip users install the root pyproject)."""
+"""ament_python build of mirrorbot_sim (colcon build in ros2_ws/; pip: the root pyproject)."""
 from setuptools import setup
 
 package_name = 'mirrorbot_sim'
@@ -16,6 +16,7 @@ setup(
     zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
-    description='MirrorBot arena simulator: the square arena with the table, robot poses, clock and markers.',
+    description=('MirrorBot arena (ROS-free): the square arena with the table, the '
+                 'perceptual frame, the motion model and docking.'),
     license='Apache-2.0',
 )

@@ -1,4 +1,4 @@
-"""ament_python build of mirrorbot_student (colcon build in ros2_ws/; pip users install the root pyproject)."""
+"""ament_python build of mirrorbot_student (colcon build in ros2_ws/; pip: the root pyproject)."""
 from setuptools import setup
 
 package_name = 'mirrorbot_student'
@@ -16,6 +16,7 @@ setup(
     zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
-    description='MirrorBot student: multimodal codes, the Helmholtz-machine associator and HM+SOM models, bags, figures.',
+    description=('MirrorBot student (ROS-free): multimodal codes, the Helmholtz-machine '
+                 'associator and HM+SOM models, online/offline learning, evaluation, figures.'),
     license='Apache-2.0',
 )

@@ -1,4 +1,4 @@
-"""ament_python build of mirrorbot_teacher (colcon build in ros2_ws/; pip users install the root pyproject)."""
+"""ament_python build of mirrorbot_teacher (colcon build in ros2_ws/; pip: the root pyproject)."""
 from setuptools import setup
 
 package_name = 'mirrorbot_teacher'
@@ -16,6 +16,7 @@ setup(
     zip_safe=False,
     maintainer='MirrorBot developers',
     maintainer_email='mirrorbot@example.com',
-    description='MirrorBot teacher: the go, pick (reinforcement-learned docking) and lift behaviours, and the language instructor.',
+    description=('MirrorBot teacher (ROS-free): the go, pick (reinforcement-learned docking) '
+                 'and lift behaviours, the loop and the instructor.'),
     license='Apache-2.0',
 )

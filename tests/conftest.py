@@ -1,6 +1,7 @@
 """Shared test fixtures: a ROS environment of our own for every test run."""
 import os
 import random
+from pathlib import Path
 
 import pytest
 
@@ -27,3 +28,42 @@ def ros_env(tmp_path):
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+# ---------------------------------------------------------------- DDS system tests
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def system(ros_env, tmp_path):
+    from mirrorbot_ros.processes import NodeProcesses
+
+    env = dict(ros_env)
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
+    s = NodeProcesses(env, tmp_path, cwd=tmp_path)
+    yield s
+    s.stop_all()
+
+
+@pytest.fixture
+def probe(ros_env):
+    from mirrorbot_ros.processes import Probe
+
+    p = Probe(ros_env["ROS_DOMAIN_ID"])
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="session")
+def weights(tmp_path_factory):
+    """Trained single-layer weights: the shipped ones, else a small model trained here."""
+    shipped = ROOT / "bags" / "weights" / "single.npz"
+    if shipped.exists():
+        return shipped
+    from mirrorbot_student.models import make_model
+    from mirrorbot_teacher.sequencer import demonstrations
+
+    path = tmp_path_factory.mktemp("weights") / "single.npz"
+    make_model("single", config="best", total_steps=30_000, seed=0).fit(
+        demonstrations(30_000, seed=0)).save(path)
+    return path

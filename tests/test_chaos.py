@@ -79,10 +79,11 @@ def test_sigkill_each_node_with_respawn_the_loop_resumes(ros_env, tmp_path):
             assert name in pids, (name, pids)
             before = _saved_steps(out)
             os.kill(pids[name], signal.SIGKILL)
-            _wait(lambda: _node_pids(script.pid).get(name) not in (None, pids[name]), 30,
+            old = pids[name]
+            _wait(lambda n=name, o=old: _node_pids(script.pid).get(n) not in (None, o), 30,
                   f"{name} respawned", log)
             # the loop resumes: the student learns on (a save at least 2000 steps later)
-            _wait(lambda: _saved_steps(out) >= before + 2000, 90,
+            _wait(lambda b=before: _saved_steps(out) >= b + 2000, 90,
                   f"the loop resumed after {name} was killed", log)
             assert script.poll() is None, log()
         text = (tmp_path / "logs" / "student.log").read_text()

@@ -9,7 +9,6 @@ import time
 
 import pytest
 
-from tests.test_nodes import probe, system, weights  # noqa: F401  (fixtures)
 
 pytestmark = pytest.mark.ros
 SECONDS = float(os.environ.get("MIRRORBOT_FLOOD_SECONDS", "5"))
@@ -35,8 +34,8 @@ def test_flood_of_bad_messages_is_throttled_counted_and_bounded(system, probe, w
     system.wait_log("student", "student ready", 120)
     instr = probe.publisher(String, "/student/instruction")
     pose = probe.publisher(PoseStamped, "/teacher/pose")
-    assert probe.spin_until(lambda: instr.get_subscription_count() and pose.get_subscription_count(),
-                            30)
+    assert probe.spin_until(
+        lambda: instr.get_subscription_count() and pose.get_subscription_count(), 30)
     probe.spin_for(1.0)
     pid = system.procs["student"].pid
     rss0 = _rss_mb(pid)

@@ -21,41 +21,6 @@ WORDS = ("go", "pick", "lift")
 
 
 # ---------------------------------------------------------------- helpers
-@pytest.fixture
-def system(ros_env, tmp_path):
-    from mirrorbot_ros.processes import NodeProcesses
-
-    env = dict(ros_env)
-    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
-    s = NodeProcesses(env, tmp_path, cwd=tmp_path)
-    yield s
-    s.stop_all()
-
-
-@pytest.fixture
-def probe(ros_env):
-    from mirrorbot_ros.processes import Probe
-
-    p = Probe(ros_env["ROS_DOMAIN_ID"])
-    yield p
-    p.close()
-
-
-@pytest.fixture(scope="session")
-def weights(tmp_path_factory):
-    """Trained single-layer weights: the shipped ones, else a small model trained here."""
-    shipped = ROOT / "bags" / "weights" / "single.npz"
-    if shipped.exists():
-        return shipped
-    from mirrorbot_student.models import make_model
-    from mirrorbot_teacher.sequencer import demonstrations
-
-    path = tmp_path_factory.mktemp("weights") / "single.npz"
-    make_model("single", config="best", total_steps=30_000, seed=0).fit(
-        demonstrations(30_000, seed=0)).save(path)
-    return path
-
-
 def offline_step_accuracy(model, steps):
     """The offline recognition score of `mirrorbot evaluate` on the given teacher steps."""
     from mirrorbot_student.codes import motor_code, vision_code_world
@@ -125,8 +90,8 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     # The teacher moves once told a word: first make sure the probe hears every step and every
     # episode end (volatile topics), so that teacher and student episodes pair one to one.
     subs = {sub.topic_name: sub for sub in probe.node.subscriptions}
-    watched = ("/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour", "/teacher/behaviour_done",
-               "/student/recognition", "/student/recognised_behaviour")
+    watched = ("/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour",
+               "/teacher/behaviour_done", "/student/recognition", "/student/recognised_behaviour")
     assert probe.spin_until(lambda: all(subs[t].get_publisher_count() > 0 for t in watched), 60,
                             system), system.report()
     probe.spin_for(1.0)
@@ -252,7 +217,7 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
     def saved_steps():
         try:
             return load_model(out).n_steps_seen_
-        except (FileNotFoundError, ValueError, OSError, KeyError):
+        except (ValueError, OSError, KeyError):   # (FileNotFoundError is an OSError)
             return 0
 
     assert probe.spin_until(lambda: saved_steps() >= 1000, 120, system), system.report()

@@ -19,17 +19,6 @@ pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture
-def system(ros_env, tmp_path):
-    from mirrorbot_ros.processes import NodeProcesses
-
-    env = dict(ros_env)
-    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
-    s = NodeProcesses(env, tmp_path, cwd=tmp_path)
-    yield s
-    s.stop_all()
-
-
 def _spawn(cmd, env, log):
     with open(log, "w") as f:
         return subprocess.Popen(cmd, env=env, cwd=log.parent, start_new_session=True, stdout=f,

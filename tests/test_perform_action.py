@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_nodes import pick_start, probe, system, weights  # noqa: F401  (fixtures)
+from tests.test_nodes import pick_start
 
 pytestmark = pytest.mark.ros
 

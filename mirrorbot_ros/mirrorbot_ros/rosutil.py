@@ -26,6 +26,7 @@ from rclpy.qos import (
 
 from mirrorbot_ros.contract import QOS, TOPICS
 
+
 # ---------------------------------------------------------------- QoS profiles
 def qos_profile(spec):
     """The rclpy ``QoSProfile`` of a :class:`mirrorbot_ros.contract.QosSpec`."""
@@ -118,7 +119,8 @@ def check_choice(param, value):
                              f"of {list(param.choices)}")
     elif param.choices and value not in param.choices:
         raise ValueError(
-            f"parameter {param.name}={value!r} is not valid: expected one of {list(param.choices)}")
+            f"parameter {param.name}={value!r} is not valid: expected one of "
+            f"{list(param.choices)}")
     if param.low is not None:
         bad = value is None or isinstance(value, (str, bool)) or (
             value <= param.low if param.low_open else value < param.low)
@@ -450,8 +452,8 @@ def user_args(argv):
     try:
         return remove_ros_args(argv)
     except rclpy._rclpy_pybind11.RCLInvalidROSArgsError as exc:
-        text = re.sub(r",? at /\S+:\d+", "", str(exc)).replace("Failed to parse ROS arguments: ",
-                                                                "")
+        text = re.sub(r",? at /\S+:\d+", "", str(exc))
+        text = text.replace("Failed to parse ROS arguments: ", "")
         raise ValueError(f"bad ROS arguments: {text} (expected --ros-args -p NAME:=VALUE or "
                          "--params-file FILE with a YAML mapping node: ros__parameters: ...)"
                          ) from None

@@ -52,7 +52,9 @@ from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
     EVENT_QOS, STEP_QOS, VIEW_QOS, Param, check_choice, declare_params, request_stop, run_node,
 )
-from mirrorbot_student.codes import WORDS, decode_word, language_code, motor_code, vision_code_world
+from mirrorbot_student.codes import (
+    WORDS, decode_word, language_code, motor_code, vision_code_world,
+)
 from mirrorbot_student.models import load_model, make_model
 from mirrorbot_student.online import (
     BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,

@@ -103,7 +103,8 @@ class StreamLearner:
         return min(end, self.total)
 
     def add(self, pose, action, word):
-        """Take one demonstration step (world pose, action 0..3, word); True if a block was learned.
+        """Take one demonstration step (world pose, action 0..3, word); True if a block was
+        learned.
 
         Steps past :attr:`total` are ignored.  The motor-change flag (5x wake rate) compares
         with the previous step of the stream, as ``sequencer.demonstrations`` does.
@@ -120,7 +121,7 @@ class StreamLearner:
         return False
 
     def add_encoded(self, Z, motor_changed, progress=None):
-        """Learn an already encoded stream ``Z (n, 180)``, ``motor_changed (n,)`` (offline path)."""
+        """Learn an encoded stream ``Z (n, 180)``, ``motor_changed (n,)`` (the offline path)."""
         Z = np.asarray(Z, np.float32)
         changed = np.asarray(motor_changed, bool)
         i = 0

@@ -45,7 +45,8 @@ def main(argv=None, load_bag=None):
                          "'block' parameter: equal values give equal weights)")
     ap.add_argument("--eval-episodes", type=int, default=None,
                     help="evaluate after training (default: 100 with --seeds, else off)")
-    ap.add_argument("--eval-seed", type=int, default=1, help="evaluation seed (with --eval-episodes)")
+    ap.add_argument("--eval-seed", type=int, default=1,
+                    help="evaluation seed (with --eval-episodes)")
     ap.add_argument("--vocabulary", metavar="SPEC|FILE.yaml",
                     help="the words naming the behaviours, e.g. "
                          "'go=go,run;pick=pick,fetch;lift=lift,raise@random:0' or a YAML file "

@@ -61,7 +61,8 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
     try:
         return demonstrations(int(steps), seed=data_seed, **kwargs)
     except TypeError as exc:
-        raise ValueError(f"the teacher's sequencer does not accept {sorted(kwargs)}: {exc}") from None
+        raise ValueError(f"the teacher's sequencer does not accept {sorted(kwargs)}: "
+                         f"{exc}") from None
 
 
 def learn_stream(model, Z, changed, progress=None, block=None):

@@ -38,7 +38,6 @@ one-element arrays.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +48,7 @@ from mirrorbot_sim.arena import (
 from mirrorbot_sim.frame import fast_coded_state
 
 from .behaviours import WORDS, EpisodeTracker, action_table
+
 
 @dataclass(frozen=True)
 class DemoStep:
