@@ -9,7 +9,10 @@ One JSON object with
 * ``performance``: closed-loop success of the student performing each word from the
   start states the teacher meets in its loop, judged by the teacher's own criteria
   (``behaviours.run_episode``), the teacher's rate on the same states, and the
-  per-state action agreement with the teacher;
+  per-state action agreement with the teacher; per word also the success without any
+  collision and the student's steps against the teacher's (``steps_ratio``);
+* ``performance_network_only``: the same block with the controller memories
+  (``no_turn_reversal``, ``cycle_escape``) off -- the network alone, the headline figure;
 * ``mirror``: overlap of hidden activations while observing and while performing
   from the same states (docs/models.md defines it), next to a mismatched baseline.
 
@@ -241,7 +244,7 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None)
                   "mean_steps": float(np.mean([r.steps for r in s_res])),
                   "teacher_mean_steps": float(np.mean([r.steps for r in t_res])),
                   "collisions_per_episode": float(np.mean([r.collisions for r in s_res])),
-                  "n_episodes": len(starts)}
+                  "n_episodes": len(starts), **_episode_quality(s_res, t_res)}
     word = np.asarray(demos["word"]).astype(str)
     keep = np.isin(word, list(words))
     lang = np.stack([lcode[w] for w in word[keep]]) if keep.any() else np.zeros((0, 80), np.float32)
@@ -250,6 +253,39 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None)
     out["action_agreement"] = float(agree.mean())
     out["action_agreement_by_word"] = {w: float(agree[word[keep] == w].mean()) for w in words}
     return out
+
+
+def _episode_quality(s_res, t_res):
+    """Success without any collision, and the student's steps against the teacher's from
+    the same starts: over all episodes (mean over mean) and paired over the episodes both
+    completed (mean of the per-episode ratios)."""
+    paired = [s.steps / t.steps for s, t in zip(s_res, t_res) if s.success and t.success and t.steps > 0]
+    t_mean = float(np.mean([r.steps for r in t_res]))
+    return {"success_without_collision_rate": float(np.mean([r.success and r.collisions == 0
+                                                             for r in s_res])),
+            "steps_ratio": float(np.mean([r.steps for r in s_res]) / t_mean) if t_mean > 0 else float("nan"),
+            "steps_ratio_successful": float(np.mean(paired)) if paired else float("nan")}
+
+
+#: The controller memories (``models.ActionMemory``): switched off for the network-only figures.
+MEMORY_OPTIONS = ("no_turn_reversal", "cycle_escape")
+
+
+def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WORDS, bar=None,
+                                      with_memory=None):
+    """:func:`evaluate_performance` with the controller memories off: what the network alone
+    does (the strongest motor unit at every step).  ``with_memory``, the figures with the
+    model's own options, is returned as is when the model has no memory option on."""
+    on = {k: model.params[k] for k in MEMORY_OPTIONS if model.params.get(k)}
+    if not on and with_memory is not None:
+        return json.loads(json.dumps(with_memory))          # the same controller: a copy
+    saved = {k: model.params[k] for k in on}
+    try:
+        for k in on:
+            model.params[k] = False
+        return evaluate_performance(model, demos, Z, episodes, seed, words=words, bar=bar)
+    finally:
+        model.params.update(saved)
 
 
 def evaluate_mirror(model, Z, word, seed):
@@ -297,6 +333,8 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
         bar = _progress_bar(episodes, progress)
         res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, words=("pick",),
                                                   bar=bar)
+        res["performance_network_only"] = evaluate_performance_network_only(
+            model, demos, Z, episodes, seed, words=("pick",), with_memory=res["performance"])
         hm_obs = model.hidden_activation(Z[keep][:, V], Z[keep][:, M])
         hm_perf = model.hidden_activation(Z[keep][:, V])
         cs = (hm_obs * hm_perf).sum(1) / np.maximum(
@@ -313,6 +351,8 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False):
         res["recognition"] = rec
         bar = _progress_bar(episodes * len(WORDS), progress)
         res["performance"] = evaluate_performance(model, demos, Z, episodes, seed, bar=bar)
+        res["performance_network_only"] = evaluate_performance_network_only(
+            model, demos, Z, episodes, seed, with_memory=res["performance"])
         res["mirror"] = evaluate_mirror(model, Z, np.asarray(demos["word"]).astype(str), seed)
     if bar is not None:
         bar.close()
@@ -326,9 +366,13 @@ def _summary(r):
         rc = r["recognition"]
         parts.append(f"rec step {rc['step_accuracy']:.3f} (ceiling {rc.get('ceiling_step_accuracy', float('nan')):.3f})"
                      f" episode {rc['episode_accuracy']:.3f}")
-    p = r["performance"]
-    parts.append("success " + " ".join(f"{w} {p[w]['success_rate']:.2f}/{p[w]['teacher_success_rate']:.2f}"
-                                       for w in WORDS if w in p))
+    p = r.get("performance_network_only", r["performance"])
+    parts.append("network-only success " + " ".join(
+        f"{w} {p[w]['success_rate']:.2f}/{p[w]['teacher_success_rate']:.2f}" for w in WORDS if w in p))
+    if p is not r["performance"] and p != r["performance"]:
+        q = r["performance"]
+        parts.append("with controller memory " + " ".join(
+            f"{w} {q[w]['success_rate']:.2f}" for w in WORDS if w in q))
     parts.append(f"agreement {p['action_agreement']:.3f}")
     parts.append(f"mirror {r['mirror']['overlap']:.3f}")
     return "; ".join(parts)

@@ -21,7 +21,7 @@ import numpy as np
 
 __all__ = [
     "grid_coords", "grid_d2", "envelope", "blob", "transfer", "winner",
-    "winner_masked", "train_single", "train_hm", "train_som",
+    "winner_masked", "train_single", "train_hm", "train_som", "EQ2_RULES",
 ]
 
 
@@ -161,7 +161,15 @@ def train_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape,
     return wake_w, sleep_w
 
 
-def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep):
+#: Readings of Eq. (2) in the HM area (``train_hm``'s ``eq2_rule``): "toward" moves W^bu
+#: rows toward the dream, ``eps * (r~ (z_r - w) - decay w)`` (the sign-corrected printed
+#: rule); "delta" is the standard wake-sleep delta rule, the recognition weights learn to
+#: reproduce the dream's hidden code, ``eps * ((r_r - r~) z_r - decay w)``.
+EQ2_RULES = ("toward", "delta")
+
+
+def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
+             eq2_rule="toward"):
     """Wake-sleep training of the hierarchical model's HM area (Fig. 5b), T steps.
 
     Same rules as :func:`train_single` but with the sparse transfer function in
@@ -182,6 +190,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Weight-decay coefficient (0.015 in the paper).
     sigma_sleep : float
         Width of the sleep blob.
+    eq2_rule : "toward" or "delta"
+        Reading of Eq. (2), see :data:`EQ2_RULES`.
 
     Returns
     -------
@@ -189,6 +199,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Mean wake activation ``r_s`` of each step (a sparseness trace).
     """
     H, D, T = _check_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
+    if eq2_rule not in EQ2_RULES:
+        raise ValueError(f"eq2_rule must be one of {EQ2_RULES}, got {eq2_rule!r}")
     mean_rs = np.empty(T, dtype=np.float64)
     dec = np.float32(decay)
     for t in range(T):
@@ -197,9 +209,13 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         z_rec = w_td @ r_s
         w_td += np.float32(eta[t]) * (np.outer(z - z_rec, r_s) - dec * w_td)   # Eq. (1) + decay
         np.maximum(w_td, 0, out=w_td)
-        z_r = w_td @ blob(grid_shape, sleep_centre[t], sigma_sleep)
+        r_r = blob(grid_shape, sleep_centre[t], sigma_sleep)
+        z_r = w_td @ r_r
         r_t = transfer(w_bu @ z_r, beta, n)
-        w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - dec * w_bu)  # Eq. (2) + decay
+        if eq2_rule == "delta":      # wake-sleep delta rule: W^bu reproduces the dream's code
+            w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - dec * w_bu)  # Eq. (2) + decay
+        else:
+            w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - dec * w_bu)  # Eq. (2) + decay
         np.maximum(w_bu, 0, out=w_bu)
         mean_rs[t] = float(r_s.mean())
     return mean_rs

@@ -575,7 +575,9 @@ def _transfer_vec(x, out, ebuf, ibuf, fbuf, beta, lnn):
 
 
 def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
-               beta, n, decay, sigma_sleep, mean_rs):
+               beta, n, decay, sigma_sleep, mean_rs, delta):
+    # delta: Eq. (2) as the wake-sleep delta rule eps ((r_r - r~) z_r - decay w), else
+    # the "toward" reading eps (r~ (z_r - w) - decay w)  (kernels.EQ2_RULES)
     H, D = w_bu.shape
     T = Z.shape[0]
     if T == 0:
@@ -593,6 +595,7 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     fbuf = ibuf.view(np.float32)
     zr = np.zeros(D, np.float32)
     bidx = np.empty(H, np.int64)
+    rr = np.zeros(H, np.float32)             # the sleep blob r_r as a vector (delta rule)
     for i in range(D):
         zi = Z[0, i]
         if zi != 0:
@@ -630,15 +633,32 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         ep = np.float32(eps[t])
         tn = t + 1 if t + 1 < T else t
         x[:] = 0
-        for i in range(D):
-            zi = zr[i]
-            zn = Z[tn, i]
+        if delta:
+            for q in range(nb):
+                rr[bidx[q]] = np.float32(1.0)
             for j in range(H):
-                wv = wT[i, j]
-                v = wv + ep * (rt[j] * (zi - wv) - dec * wv)        # Eq. (2)
-                v = v if v >= tiny else np.float32(0.0)
-                wT[i, j] = v
-                x[j] += zn * v
+                rt[j] = rr[j] - rt[j]                               # r_r - r~
+            for i in range(D):
+                zi = zr[i]
+                zn = Z[tn, i]
+                for j in range(H):
+                    wv = wT[i, j]
+                    v = wv + ep * (rt[j] * zi - dec * wv)           # Eq. (2), delta rule
+                    v = v if v >= tiny else np.float32(0.0)
+                    wT[i, j] = v
+                    x[j] += zn * v
+            for q in range(nb):
+                rr[bidx[q]] = np.float32(0.0)
+        else:
+            for i in range(D):
+                zi = zr[i]
+                zn = Z[tn, i]
+                for j in range(H):
+                    wv = wT[i, j]
+                    v = wv + ep * (rt[j] * (zi - wv) - dec * wv)    # Eq. (2)
+                    v = v if v >= tiny else np.float32(0.0)
+                    wT[i, j] = v
+                    x[j] += zn * v
     w_bu[:, :] = wT.T
 
 
@@ -957,7 +977,8 @@ def _aligned_zeros(shape, align=64):
     return buf[off:off + n].reshape(shape)
 
 
-def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep):
+def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
+             eq2_rule="toward"):
     """Wake-sleep training of the HM area (Fig. 5b), T steps (fast).
 
     Same contract as :func:`mirrorbot_student.kernels.train_hm`: transfer
@@ -977,12 +998,16 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     decay : float
         Weight-decay coefficient (0.015 in the paper).
     sigma_sleep : float
+    eq2_rule : "toward" or "delta"
+        Reading of Eq. (2) (``kernels.EQ2_RULES``).
 
     Returns
     -------
     ndarray float64, shape (T,)
         Mean wake activation ``r_s`` of each step.
     """
+    if eq2_rule not in ("toward", "delta"):
+        raise ValueError(f"eq2_rule must be 'toward' or 'delta', got {eq2_rule!r}")
     Z, eta, eps, sc, rows, cols, T = _common(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
     beta = float(beta)
     if not math.isfinite(beta):
@@ -994,7 +1019,7 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     ss = _positive("sigma_sleep", sigma_sleep)
     mean_rs = np.empty(T, np.float64)
     _compiled("_hm_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, beta, n, decay, ss,
-                            mean_rs)
+                            mean_rs, eq2_rule == "delta")
     return mean_rs
 
 

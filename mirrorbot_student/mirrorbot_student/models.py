@@ -160,7 +160,7 @@ def decode_word(activation80):
 
 #: The string-valued hyperparameters and the values each may take.
 CHOICES = {"eq2_sign": ("corrected", "printed"), "winner_rule": ("dot", "reconstruction"),
-           "decay_mode": ("inside", "outside")}
+           "decay_mode": ("inside", "outside"), "eq2_rule": _ref_kernels.EQ2_RULES}
 
 
 def check_choice(name, value):
@@ -619,9 +619,10 @@ class HMAreaStudent(_StudentBase):
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
                  recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
-                 no_turn_reversal=False, cycle_escape=False)
+                 no_turn_reversal=False, cycle_escape=False, eq2_rule="toward",
+                 init_bu_from_data=False, init_td_from_data=False)
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
-                cycle_escape=True, recovery=0.2)
+                cycle_escape=True, recovery=0.2, eq2_rule="toward", sigma_sleep=1.0)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     HM_D = VISION_SIZE + MOTOR_SIZE
 
@@ -643,8 +644,29 @@ class HMAreaStudent(_StudentBase):
     def _hm_weights(self):
         return self._weights_vector()[: self.HM_D]
 
+    def _init_hm_from_data(self, Zhm):
+        """Data initialisation of the HM area (options ``init_bu_from_data`` /
+        ``init_td_from_data``), once, before the first step: every unit starts tuned to one
+        random training input [vision, motor] (W^bu row = it at unit length, W^td column = it).
+        With tiny uniform weights all units start identical and receive identical updates."""
+        p = self.params
+        if self.n_steps_seen_ or getattr(self, "_hm_data_init_done", False) or len(Zhm) == 0 \
+                or not (p["init_bu_from_data"] or p["init_td_from_data"]):
+            return
+        H = self.n_hidden
+        pick = self.rng_.choice(len(Zhm), H, replace=len(Zhm) < H)
+        X = np.asarray(Zhm[pick, : self.HM_D], np.float32) * self._hm_weights()[None, :]
+        if p["init_bu_from_data"]:
+            self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
+            if p["bu_norm"] is not None:
+                self._renorm_bu()
+        if p["init_td_from_data"]:
+            self.w_td_[:] = X.T
+        self._hm_data_init_done = True
+
     def _train_hm_block(self, Zhm, changed):
         p = self.params
+        self._init_hm_from_data(Zhm)
         T = len(Zhm)
         t0 = self.n_steps_seen_
         total = self._hm_total()
@@ -661,7 +683,7 @@ class HMAreaStudent(_StudentBase):
         Zw = np.ascontiguousarray(Zhm * self._hm_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
-                float(decay), float(p["sigma_sleep"]))
+                float(decay), float(p["sigma_sleep"]), p["eq2_rule"])
         if p["bu_norm"] is None and p["target_activity"] is None:
             out = self._kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:
@@ -715,6 +737,10 @@ class HMAreaStudent(_StudentBase):
 
     def _hm_total(self):
         return self.total_steps
+
+    def _fit_encoded(self, Z, changed, progress, chunk):
+        self._init_hm_from_data(Z[:, : self.HM_D])       # from the whole stream, not one chunk
+        super()._fit_encoded(Z, changed, progress, chunk)
 
     def _train_block(self, Z, changed):
         return self._train_hm_block(Z[:, : self.HM_D], changed)
@@ -782,7 +808,11 @@ class HierarchicalStudent(HMAreaStudent):
     MODEL = "hierarchical"
     PAPER = dict(HMAreaStudent.PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
-                 som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
+                 som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=True,
+                 # the faithful reading that learns (issue 16, docs/models.md): Eq. (2) as the
+                 # standard wake-sleep delta rule with a sleep blob wide enough (sigma 2 = 21
+                 # units); the SOM winner ignores the omitted modality (Euclidean 'omitted')
+                 eq2_rule="delta", sigma_sleep=2.0)
     BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
 
@@ -840,6 +870,7 @@ class HierarchicalStudent(HMAreaStudent):
         Z, changed = self._encoded(demos, n_steps)
         self._ensure_init()
         n_hm = min(len(Z), max(0, self.total_steps - self.n_steps_seen_))
+        self._init_hm_from_data(Z[:n_hm, : self.HM_D])
         for s in range(0, n_hm, chunk):
             e = min(s + chunk, n_hm)
             self._train_hm_block(Z[s:e, : self.HM_D], changed[s:e])
