@@ -69,6 +69,14 @@ def test_evaluate_json_has_every_figure(tiny_weights, tmp_path, monkeypatch):
         assert 0 <= r["performance"][w]["success_rate"] <= 1
         assert r["performance"][w]["teacher_success_rate"] >= 0.75
     assert 0 <= r["performance"]["action_agreement"] <= 1
+    # network-only figures (controller memories off) beside the ones with the memories
+    net = r["performance_network_only"]
+    assert set(net) == set(r["performance"]) and set(net["go"]) == set(r["performance"]["go"])
+    for w in WORDS:
+        for p in (net, r["performance"]):
+            assert 0 <= p[w]["success_without_collision_rate"] <= p[w]["success_rate"]
+            assert p[w]["steps_ratio"] > 0
+    assert net["action_agreement"] == r["performance"]["action_agreement"]
     assert r["mirror"]["overlap"] > r["mirror"]["mismatched_baseline"]
     # the ceiling is cached: a second call reads the file
     assert list(tmp_path.glob("ceiling_*.json"))
@@ -111,3 +119,28 @@ def test_cli_train_and_evaluate(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mirrorbot_student.cli", "evaluate", "--weights", str(bad)],
                        capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 2 and "bad.npz" in r.stderr
+
+
+def test_network_only_block_switches_the_memories_off(tiny_weights):
+    from mirrorbot_student.models import load_model
+    from mirrorbot_student.models import encode_demos
+    m = load_model(tiny_weights)
+    assert m.params["cycle_escape"] and m.params["no_turn_reversal"]          # best config
+    demos = E.eval_stream(2, 5)
+    Z, _ = encode_demos(demos)
+    seen = []
+    real = m.new_memory
+
+    def spy():
+        mem = real()
+        seen.append((mem.cycle_escape, mem.no_turn_reversal))
+        return mem
+    m.new_memory = spy
+    net = E.evaluate_performance_network_only(m, demos, Z, 2, 5)
+    assert seen and all(s == (False, False) for s in seen)
+    assert m.params["cycle_escape"] and m.params["no_turn_reversal"]          # restored
+    # with the memories off already, the block is a copy of the given figures
+    E.apply_inference_options(m, {"cycle_escape": False, "no_turn_reversal": False})
+    seen.clear()
+    again = E.evaluate_performance_network_only(m, demos, Z, 2, 5, with_memory=net)
+    assert again == net and again is not net and not seen

@@ -116,6 +116,32 @@ def test_train_hm_by_hand():
     assert m[0] == pytest.approx(r_s.mean(), rel=1e-5)
 
 
+def test_train_hm_delta_rule_by_hand():
+    """eq2_rule='delta': the wake-sleep delta rule, W^bu learns to reproduce the dream's code,
+    Delta w^bu_ji = eps ((r^r_j - r~_j) z^r_i - decay w^bu_ji)."""
+    gs = (1, 2)
+    w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
+    w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
+    z = np.array([[1.0, 0.0]], np.float32)
+    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
+    bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
+    r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
+    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * td), 0)
+    r_r = np.array([1.0, 0.0])                  # blob at centre 0, sigma 0.5: only unit 0
+    z_r = td @ r_r
+    r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
+    bu = np.maximum(bu + eps * (np.outer(r_r - r_t, z_r) - decay * bu), 0)
+    K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
+               beta, n, decay, 0.5, eq2_rule="delta")
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    # the blob's unit gains weight toward the dream, the other loses it
+    assert w_bu[0, 1] > 0 and w_bu[1, 1] < 1.0
+    with pytest.raises(ValueError, match="eq2_rule"):
+        K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
+                   beta, n, decay, 0.5, eq2_rule="printed")
+
+
 def test_train_som_by_hand():
     gs = (1, 3)
     w = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]], np.float32)

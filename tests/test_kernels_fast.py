@@ -136,6 +136,32 @@ def test_hm_matches_reference(stream):
     assert np.abs(b[1] - w_td).max() > 1e-4
 
 
+@pytest.mark.parametrize("sigma_sleep,init", [(2.0, 0.3), (1.0, 0.01), (3.0, 0.3)])
+def test_hm_delta_rule_matches_reference(stream, sigma_sleep, init):
+    """eq2_rule='delta' (the wake-sleep delta rule) agrees with the reference."""
+    rng = np.random.default_rng(4)
+    Z = np.ascontiguousarray(stream[:, :100])
+    H, D = 1024, 100
+    w_bu = (rng.random((H, D)) * init).astype(np.float32)
+    w_td = (rng.random((D, H)) * 0.05).astype(np.float32)
+    eta = np.full(T, 0.001, np.float32)
+    eta[rng.random(T) < 0.1] *= 5
+    eps = np.full(T, 0.01, np.float32)
+    c = rng.integers(0, H, T).astype(np.int64)
+    c[:4] = (0, H - 1, 31, H - 32)                       # corner blobs
+    a = (w_bu.copy(), w_td.copy())
+    b = (w_bu.copy(), w_td.copy())
+    mr = ref.train_hm(*a, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta")
+    mf = fast.train_hm(*b, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta")
+    np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
+    np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
+    np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)
+    assert np.abs(b[0] - w_bu).max() > 1e-3             # W^bu did learn
+    with pytest.raises(ValueError, match="eq2_rule"):
+        fast.train_hm(*b, Z[:2], eta[:2], eps[:2], c[:2], (32, 32), 2.0, 64.0, 0.015, 1.0,
+                      eq2_rule="sideways")
+
+
 def _som_case(rng, stream, n):
     # SOM input = [language | HM activation]; an HM activation of a random HM area
     w_hm = (rng.random((1024, 100)) * 0.2).astype(np.float32)

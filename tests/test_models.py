@@ -256,3 +256,35 @@ def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):
         stats[config] = (r.max(axis=1).mean(), (r > 0.5).sum(axis=1).mean())
     assert stats["paper"][0] < 0.1 and stats["paper"][1] == 0          # nothing fires
     assert stats["best"][0] > 0.5 and 0 < stats["best"][1] < 50        # a few units fire
+
+
+def test_delta_rule_breaks_the_symmetric_collapse(real_demos):
+    """From tiny uniform weights every HM unit starts alike; with Eq. (2) read as moving W^bu
+    toward the dream they stay alike (all near the floor 1/(1+n) for every input), with the
+    wake-sleep delta rule (the hierarchical paper reading) they specialise."""
+    Z, ch = real_demos
+    peak = {}
+    n = 50_000
+    Z2, ch2 = np.concatenate([Z, Z]), np.concatenate([ch, ch])
+    for rule, sigma in (("toward", 1.0), ("delta", 2.0)):
+        m = HMAreaStudent(seed=0, total_steps=n, eq2_rule=rule, sigma_sleep=sigma).fit(
+            (Z2[:n], ch2[:n]))
+        r = m.hm_activation(Z[-2000:, :96], Z[-2000:, 96:100])
+        peak[rule] = float(r.max(axis=1).mean())
+    # toward: every unit near 1/(1+n) for every input; delta: some units stand out
+    assert peak["toward"] < 0.05 and peak["delta"] > 0.12, peak
+    assert HierarchicalStudent().eq2_rule == "delta" and HierarchicalStudent(config="best").eq2_rule == "toward"
+
+
+def test_hm_data_initialisation(real_demos):
+    Z, ch = real_demos
+    m = HMAreaStudent(seed=0, total_steps=1000, init_bu_from_data=True, init_td_from_data=True,
+                      grid_shape=(8, 8))
+    m._ensure_init()
+    m._init_hm_from_data(Z[:5000, :100])
+    np.testing.assert_allclose(np.linalg.norm(m.w_bu_, axis=1), 1.0, rtol=1e-5)
+    # every W^td column is one of the inputs, its W^bu row the same at unit length
+    j = 5
+    col = m.w_td_[:, j]
+    assert np.min(np.abs(Z[:5000, :100] - col[None]).sum(axis=1)) < 1e-5
+    np.testing.assert_allclose(m.w_bu_[j], col / np.linalg.norm(col), rtol=1e-5)
