@@ -258,13 +258,13 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None)
 def _episode_quality(s_res, t_res):
     """Success without any collision, and the student's steps against the teacher's from
     the same starts: over all episodes (mean over mean) and paired over the episodes both
-    completed (mean of the per-episode ratios)."""
+    completed (mean of the per-episode ratios; None when there are none)."""
     paired = [s.steps / t.steps for s, t in zip(s_res, t_res) if s.success and t.success and t.steps > 0]
     t_mean = float(np.mean([r.steps for r in t_res]))
     return {"success_without_collision_rate": float(np.mean([r.success and r.collisions == 0
                                                              for r in s_res])),
-            "steps_ratio": float(np.mean([r.steps for r in s_res]) / t_mean) if t_mean > 0 else float("nan"),
-            "steps_ratio_successful": float(np.mean(paired)) if paired else float("nan")}
+            "steps_ratio": float(np.mean([r.steps for r in s_res]) / t_mean) if t_mean > 0 else None,
+            "steps_ratio_successful": float(np.mean(paired)) if paired else None}
 
 
 #: The controller memories (``models.ActionMemory``): switched off for the network-only figures.
@@ -369,7 +369,7 @@ def _summary(r):
     p = r.get("performance_network_only", r["performance"])
     parts.append("network-only success " + " ".join(
         f"{w} {p[w]['success_rate']:.2f}/{p[w]['teacher_success_rate']:.2f}" for w in WORDS if w in p))
-    if p is not r["performance"] and p != r["performance"]:
+    if any(p[w]["success_rate"] != r["performance"][w]["success_rate"] for w in WORDS if w in p):
         q = r["performance"]
         parts.append("with controller memory " + " ".join(
             f"{w} {q[w]['success_rate']:.2f}" for w in WORDS if w in q))
