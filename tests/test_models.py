@@ -438,3 +438,22 @@ def test_docstring_examples():
     import doctest
     res = doctest.testmod(Mo, optionflags=doctest.ELLIPSIS)
     assert res.failed == 0 and res.attempted >= 12
+
+
+def test_delta_rule_breaks_the_symmetric_collapse(real_demos):
+    """From tiny uniform weights every HM unit starts alike; with Eq. (2) read as moving W^bu
+    toward the dream they stay alike (all near the floor 1/(1+n) for every input), with the
+    wake-sleep delta rule (the hierarchical paper reading) they specialise."""
+    Z, ch = real_demos
+    peak = {}
+    n = 50_000
+    Z2, ch2 = np.concatenate([Z, Z]), np.concatenate([ch, ch])
+    for rule, sigma in (("toward", 1.0), ("delta", 2.0)):
+        m = HMAreaStudent(seed=0, total_steps=n, eq2_rule=rule, sigma_sleep=sigma).fit(
+            (Z2[:n], ch2[:n]))
+        r = m.hm_activation(Z[-2000:, :96], Z[-2000:, 96:100])
+        peak[rule] = float(r.max(axis=1).mean())
+    # toward: every unit near 1/(1+n) for every input; delta: some units stand out
+    assert peak["toward"] < 0.05 and peak["delta"] > 0.12, peak
+    assert HierarchicalStudent().eq2_rule == "delta"
+    assert HierarchicalStudent(config="best").eq2_rule == "toward"

@@ -88,7 +88,9 @@ SCENARIOS = {
 EXPECTED = {
     'hier-best-blocks': '0a02a00aaa7df4c5481a75b6',
     'hier-best-fit': 'c15988fa0001274bdf2bdaec',
-    'hier-paper-fit': '4d026acbff5c55fa3bf25e1a',
+    # re-recorded on purpose (issue 16): the hierarchical paper config reads Eq. (2) as the
+    # wake-sleep delta rule with a sleep blob of sigma 2 and masks the omitted modality
+    'hier-paper-fit': '92df40967e84dd470f507950',
     'hier-short-fit': '49e7b8d7712be4afac3d5800',
     'hier-small-partial': 'c926aae5a29ae251dc73a6d6',
     'hm-outside-fit': 'eb7248c2e2d9f73cfce1fd0b',

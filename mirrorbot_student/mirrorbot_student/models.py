@@ -226,6 +226,10 @@ RULES = rule_table((
     Rule("norm_every", int, low=1, description="Chunk length (steps) of bu_norm and target_activity."),
     Rule("target_activity", float, low=0, high=1, low_open=True, high_open=True, allow_none=True,
          description="Adapt the HM n per chunk so the mean activity is this (None: fixed n)."),
+    Rule("eq2_rule", str, choices=_ref_kernels.EQ2_RULES,
+         description="HM reading of Eq. (2): 'toward' moves W^bu rows toward the dream z^r "
+                     "(r~ (z^r - w)); 'delta' is the wake-sleep delta rule (r^r - r~) z^r, the "
+                     "recognition weights learn to reproduce the dream's hidden code."),
     Rule("som_grid", int, low=1, shape=2, description="SOM area rows, cols (section 5.2)."),
     Rule("som_alpha", float, low=0, high=1, low_open=True, description="SOM rate alpha (5.3)."),
     Rule("som_sigma", float, low=0, low_open=True, shape=3,
@@ -926,7 +930,7 @@ class HMArea:
     D = VISION_SIZE + MOTOR_SIZE
     PARAMS = ("grid_shape", "eta", "eps", "motor_boost", "anneal_fraction", "beta", "n", "decay",
               "decay_mode", "sigma_sleep", "init_bu", "init_td", "eq2_sign", "modality_weights",
-              "bu_norm", "norm_every", "target_activity")
+              "bu_norm", "norm_every", "target_activity", "eq2_rule")
 
     def __init__(self, params):
         self.params = params
@@ -975,7 +979,7 @@ class HMArea:
         Zw = np.ascontiguousarray(Zhm * self.input_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
-                float(decay), float(p["sigma_sleep"]))
+                float(decay), float(p["sigma_sleep"]), p["eq2_rule"])
         if p["bu_norm"] is None and p["target_activity"] is None:
             out = kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:
@@ -1210,9 +1214,9 @@ class HMAreaStudent(_HMOwner, _StudentBase):
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
                  recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
-                 no_turn_reversal=False, cycle_escape=False)
+                 no_turn_reversal=False, cycle_escape=False, eq2_rule="toward")
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
-                cycle_escape=True, recovery=0.2)
+                cycle_escape=True, recovery=0.2, eq2_rule="toward", sigma_sleep=1.0)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
@@ -1223,7 +1227,8 @@ class HMAreaStudent(_HMOwner, _StudentBase):
                  sigma_sleep=CONFIG_DEFAULT, init_bu=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT,
                  eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
-                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
+                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
+                 eq2_rule=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1310,7 +1315,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     MODEL = "hierarchical"
     PAPER = dict(HMAreaStudent.PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
-                 som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=False)
+                 som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=True,
+                 # the faithful reading that learns (issue 16, docs/models.md): Eq. (2) as the
+                 # standard wake-sleep delta rule with a sleep blob wide enough (sigma 2 = 21
+                 # units); the SOM winner ignores the omitted modality (Euclidean 'omitted')
+                 eq2_rule="delta", sigma_sleep=2.0)
     BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
@@ -1325,7 +1334,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
-                 som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT, som_sigma=CONFIG_DEFAULT,
+                 eq2_rule=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT, som_sigma=CONFIG_DEFAULT,
                  som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
                  som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT, **unknown):
