@@ -56,7 +56,7 @@ def run_live(args, work, env):
             time.sleep(0.2)
         system.start("sim", lockstep=True, seed=args.seed + 1000, log_every=10.0)
         system.start("teacher")
-        system.wait_log("teacher", "teacher ready", 120)
+        system.wait_log("teacher", " ready; words", 120)
         time.sleep(2.0)   # every writer has matched the recorder and the student
         t0 = time.monotonic()
         system.start("language", seed=args.seed + 1000)

@@ -64,7 +64,7 @@ def test_online_student_equals_offline_student_on_the_recording(system, tmp_path
         # The teacher demonstrates once it is told a word: by then the sim's and the
         # teacher's writers have discovered the recorder and the student, so both get every
         # step from the first (a volatile reader matched late misses what came before).
-        system.wait_log("teacher", "teacher ready", 60)
+        system.wait_log("teacher", " ready; words", 60)
         time.sleep(2.0)
         system.start("language", seed=4)
         assert _wait_exit(system, "student", 240) == 0
