@@ -50,7 +50,14 @@ class Loop:
         self.probe, self.system = probe, system
         self.cmds = probe.listen(TwistStamped, "/teacher/cmd_vel")
         self.done = probe.listen(String, "/teacher/behaviour_done")
-        self._status = probe.listen(String, "/teacher/status")
+        # every report, in order: the contract's latched profile keeps only the newest (depth
+        # 1), so a probe that spins late would lose the reports between two spins
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self._status = probe.listen(String, "/teacher/status", QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._seen = 0              # reports before this index were matched by wait_status
         self.word = probe.publisher(String, "/teacher/word")
         self.String = String
 
@@ -60,20 +67,24 @@ class Loop:
         s.start("teacher", rate_hz=RATE, **(teacher or {}))
         s.start("language", rate_hz=RATE, seed=1, p_restart=0.3, **(language or {}))
         assert self.probe.spin_until(lambda: len(self.done) >= 2, 60, s), s.report()
+        self._seen = len(self._status)
 
     def statuses(self):
         return [json.loads(m.data) for m in self._status]
 
     def wait_status(self, pred, timeout):
-        """Spin until a status report satisfying ``pred`` arrives (after now); that report."""
-        n = len(self._status)
+        """Spin until a status report satisfying ``pred`` arrives after the one the previous
+        call matched (or after ``start``; reports taken in the same spin are not skipped);
+        that report."""
+        n = self._seen
 
         def seen():
-            return next((s for s in map(json.loads, (m.data for m in self._status[n:]))
-                         if pred(s)), None)
+            return next((i for i in range(n, len(self._status))
+                         if pred(json.loads(self._status[i].data))), None)
         assert self.probe.spin_until(lambda: seen() is not None, timeout, self.system), (
-            self.statuses()[-5:], self.system.report())
-        return seen()
+            self.statuses()[n:][-8:], self.system.report())
+        self._seen = seen() + 1
+        return json.loads(self._status[self._seen - 1].data)
 
     def tell(self, word, times=1):
         for _ in range(times):
@@ -126,7 +137,9 @@ def test_duplicated_and_stale_words_do_not_stall_the_loop(system, probe):
     pick = loop.wait_status(running("pick"), 20)
     t0 = time.monotonic()
     loop.tell("pick", times=3)                        # duplicates of the running word: ignored
-    end = loop.wait_status(lambda s: s["state"] == "ended", CAP_S)
+    # pick started before t0 and ends by its cap at the latest: 100 steps of a sim that may
+    # step slower than 20 Hz under load
+    end = loop.wait_status(lambda s: s["state"] == "ended", 2 * CAP_S)
     assert (end["episode"], end["word"]) == (pick["episode"], "pick")   # not restarted
     assert "interrupted" not in system.log("teacher")
     loop.resumes(since=t0, what="duplicated word")
@@ -153,7 +166,9 @@ def test_language_node_killed_and_restarted_the_loop_resumes(system, probe):
     # the restarted instructor followed the teacher: the cycle order holds across it
     words = [s["word"] for s in loop.statuses() if s["state"] == "running"]
     cycle = ["go", "pick", "lift"]
-    assert all(cycle[(cycle.index(a) + 1) % 3] == b for a, b in zip(words, words[1:])), words
+    assert all(cycle[(cycle.index(a) + 1) % 3] == b for a, b in zip(words, words[1:])), (
+        words, [(s["episode"], s["word"], s["state"]) for s in loop.statuses()],
+        system.log("language2"))
 
 
 def test_teacher_killed_mid_behaviour_and_restarted_the_loop_resumes(system, probe):
