@@ -64,6 +64,28 @@ def test_restarted_teacher_and_restarted_instructor_resume_at_once():
     assert tells(alone.tick(0.5)) == [] and tells(alone.tick(1.0)) == ["go"]
 
 
+def test_a_restarted_instructor_waits_for_a_known_teachers_late_report():
+    """The race seen under load: the restarted instructor heard the teacher's latched report
+    (holding after 'pick') only after start_wait and had told 'go' blind: pick -> go."""
+    ins = Instructor(p_restart=0.0, rate_hz=20.0, margin=2.0, start_wait=1.0, now=0.0)
+    assert tells(ins.tick(0.5, teacher_known=False)) == []
+    for t in (1.0, 1.5, 6.9):                          # known: no blind word before timeout()
+        assert tells(ins.tick(t, teacher_known=True)) == [], t
+    assert tells(ins.on_status(st("ended", 5, "pick"), 7.0)) == ["lift"]   # the cycle holds
+    # a known teacher whose report never comes: words[0] after the watchdog's timeout
+    lost = Instructor(rate_hz=20.0, margin=2.0, start_wait=1.0, now=0.0)
+    assert lost.timeout() == pytest.approx(max(STEP_CAP.values()) / 20.0 + 2.0)
+    assert tells(lost.tick(6.9, teacher_known=True)) == []
+    assert tells(lost.tick(7.1, teacher_known=True)) == ["go"]
+    # a teacher that reported 'running' first: followed; its word re-issued if the end
+    # report is lost (the teacher ignores the copy while it still performs it)
+    mid = Instructor(p_restart=0.0, rate_hz=10.0, margin=2.0, start_wait=1.0, now=0.0)
+    mid.on_status(st("running", 5, "pick", cap=100), 0.2)
+    assert tells(mid.tick(12.1)) == []
+    assert tells(mid.tick(12.3)) == ["pick"]
+    assert tells(mid.on_status(st("ended", 5, "pick"), 12.5)) == ["lift"]
+
+
 def test_timeout_reissues_the_word_after_the_step_cap_plus_margin():
     ins = Instructor(p_restart=0.0, rate_hz=10.0, margin=2.0)
     ins.on_status(st("idle", 0), 0.0)

@@ -45,8 +45,9 @@ PARAMS = (
           "this rate plus margin", read_only=True, low=0.0, low_open=True),
     Param("margin", 2.0, "seconds added to the step cap before the word is re-issued (alone: "
           "while the teacher holds after a behaviour)", low=0.0),
-    Param("start_wait", 1.0, "seconds to wait for the teacher's status before telling the "
-          "first word", read_only=True, low=0.0),
+    Param("start_wait", 3.0, "seconds to wait for the teacher's status before telling the "
+          "first word while no teacher is known (one that is known is waited for the "
+          "re-issue timeout)", read_only=True, low=0.0),
 )
 
 
@@ -56,9 +57,7 @@ class LanguageNode(Node):
     def __init__(self):
         super().__init__("language")
         p = declare_params(self, PARAMS)
-        self.instructor = Instructor(p["words"], p["p_restart"], p["seed"], p["episodes"],
-                                     p["rate_hz"], p["margin"], p["start_wait"],
-                                     now=time.monotonic())
+        self.instructor = None
         self.reset_timeout = float(p["reset_timeout"])
         self.reset_timer = None
         self.health = Health(self)        # /diagnostics; warnings per cause with a count
@@ -66,8 +65,12 @@ class LanguageNode(Node):
         self.word_pub = self.create_publisher(String, "/teacher/word", LATCHED_QOS)
         self.create_subscription(String, "/teacher/status", self.on_status, LATCHED_QOS)
         self.reset_client = self.create_client(Trigger, "/sim/reset_teacher")
+        # start_wait counts from here: the status subscription exists and can be matched
+        self.instructor = Instructor(p["words"], p["p_restart"], p["seed"], p["episodes"],
+                                     p["rate_hz"], p["margin"], p["start_wait"],
+                                     now=time.monotonic())
         self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply, self._check))
-        steady_timer(self, 0.1, lambda: self.act(self.instructor.tick(time.monotonic())))
+        steady_timer(self, 0.1, self.on_tick)
         self.get_logger().info(f"instructing the loop {' -> '.join(self.instructor.words)}")
 
     @staticmethod
@@ -85,6 +88,14 @@ class LanguageNode(Node):
             ins.episodes = int(value)
         elif name == "reset_timeout":
             self.reset_timeout = float(value)
+
+    def on_tick(self):
+        ins = self.instructor
+        # only before the first report: whether a teacher is in the graph (its latched report
+        # is on the way, so no word is told blind)
+        known = ins.told is None and ins.teacher is None and \
+            self.count_publishers("/teacher/status") > 0
+        self.act(ins.tick(time.monotonic(), teacher_known=known))
 
     def on_status(self, msg):
         try:

@@ -17,8 +17,14 @@ state ``idle`` | ``running`` | ``ended``) decide the next word.  The rules:
   *its* word.
 * ``idle`` (a teacher just started, e.g. restarted): tell the current word again
   (``words[0]`` if nothing was told yet).
-* No report at all within ``start_wait`` s of start: tell ``words[0]`` (a teacher that
-  starts later hears it, latched).
+* No report at all: wait for one.  A teacher that runs has a latched report, so a
+  (restarted) instructor hears its state as soon as discovery matched them -- under load
+  that took up to a second here; telling ``words[0]`` before would break the cycle (a
+  teacher holding after 'pick' would be told 'go').  So ``words[0]`` is told blind only
+  ``start_wait`` s after start when no teacher is known (``teacher_known``: the node
+  passes whether a ``/teacher/status`` publisher is in the graph; a teacher that starts
+  later hears the word, latched, and reports ``idle`` anyway), and the watchdog's
+  ``timeout()`` after start when one is known but its report never came (lost).
 * **Timeout**: no new report for the step cap of the behaviour under way (the teacher's
   reported ``cap``, else ``STEP_CAP``) at ``rate_hz``, plus ``margin`` s, since the last
   word or report (only ``margin`` s when the teacher holds after an ended behaviour: a
@@ -79,11 +85,12 @@ class Instructor:
     rate_hz, margin : float
         The timeout is ``cap / rate_hz + margin`` seconds.
     start_wait : float
-        Seconds to wait for a first teacher report before telling ``words[0]``.
+        Seconds to wait for a first teacher report before telling ``words[0]`` when no
+        teacher is known (``tick(teacher_known=False)``).
     """
 
     def __init__(self, words=("go", "pick", "lift"), p_restart=0.1, seed=0, episodes=0,
-                 rate_hz=10.0, margin=2.0, start_wait=1.0, now=0.0):
+                 rate_hz=10.0, margin=2.0, start_wait=3.0, now=0.0):
         self.set_words(words)
         self.p_restart, self.episodes = float(p_restart), int(episodes)
         self.rate_hz, self.margin, self.start_wait = float(rate_hz), float(margin), \
@@ -149,7 +156,10 @@ class Instructor:
         if s["state"] == "idle":
             return out + self._tell(self.told or self.words[0], "teacher idle", now)
         if s["state"] == "running":
-            if self.told is not None and s["word"] != self.told:
+            if self.told is None:
+                self.told = s["word"]   # a fresh instructor meets a behaviour: adopt it (the
+                return out              # watchdog re-issues it if its end report is lost)
+            if s["word"] != self.told:
                 out.append(Note("word_from_elsewhere", f"the teacher performs {s['word']!r} "
                                 f"(episode {s['episode']}), not the {self.told!r} told: a word "
                                 "from elsewhere, accepted; the loop goes on after it"))
@@ -178,12 +188,16 @@ class Instructor:
                                   "going on without reset")]
         return out + self._tell(self.told, "after the reset", now)
 
-    def tick(self, now):
-        """The watchdog (call it often); the actions to take."""
+    def tick(self, now, teacher_known=False):
+        """The watchdog (call it often); the actions to take.
+
+        ``teacher_known``: a teacher's status publisher is known (its report is on the way).
+        """
         if self.stopped or self.waiting_reset:
             return []
         if self.told is None:
-            if self.teacher is None and now - self.started_at >= self.start_wait:
+            wait = self.timeout() if teacher_known else self.start_wait
+            if now - self.started_at >= wait:
                 return self._tell(self.words[0], "no teacher report yet", now)
             return []
         quiet = now - self.progress_at
