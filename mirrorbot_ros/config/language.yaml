@@ -9,4 +9,4 @@ language:
     episodes: 0              # stop after this many behaviours; 0 = forever
     rate_hz: 10.0            # read-only; the sim's rate: the re-issue timeout is the step cap at this rate ...
     margin: 2.0              # ... plus this many seconds (alone while the teacher holds)
-    start_wait: 1.0          # read-only; seconds to wait for the teacher's status before the first word
+    start_wait: 3.0          # read-only; seconds to wait for the teacher's status before the first word
