@@ -12,6 +12,7 @@ import glob
 import json
 import sys
 
+
 def _net(r):
     """The network-only performance block (older files: the only block there is)."""
     return r.get("performance_network_only", r["performance"])
@@ -21,12 +22,14 @@ ROWS = [
     ("step recognition", lambda r: r["recognition"]["step_accuracy"]),
     ("k-NN ceiling", lambda r: r["recognition"]["ceiling_step_accuracy"]),
     ("episode recognition", lambda r: r["recognition"]["episode_accuracy"]),
-    *[(f"network-only success {w}", lambda r, w=w: _net(r)[w]["success_rate"]) for w in ("go", "pick", "lift")],
+    *[(f"network-only success {w}", lambda r, w=w: _net(r)[w]["success_rate"])
+      for w in ("go", "pick", "lift")],
     *[(f"  without collision {w}", lambda r, w=w: _net(r)[w]["success_without_collision_rate"])
       for w in ("go", "pick", "lift")],
     *[(f"  collisions/episode {w}", lambda r, w=w: _net(r)[w]["collisions_per_episode"])
       for w in ("go", "pick", "lift")],
-    *[(f"  steps / teacher's {w}", lambda r, w=w: _net(r)[w]["steps_ratio"]) for w in ("go", "pick", "lift")],
+    *[(f"  steps / teacher's {w}", lambda r, w=w: _net(r)[w]["steps_ratio"])
+      for w in ("go", "pick", "lift")],
     *[(f"success with controller memory {w}", lambda r, w=w: r["performance"][w]["success_rate"])
       for w in ("go", "pick", "lift")],
     ("action agreement", lambda r: r["performance"]["action_agreement"]),

@@ -151,8 +151,12 @@ def test_hm_delta_rule_matches_reference(stream, sigma_sleep, init):
     c[:4] = (0, H - 1, 31, H - 32)                       # corner blobs
     a = (w_bu.copy(), w_td.copy())
     b = (w_bu.copy(), w_td.copy())
-    mr = ref.train_hm(*a, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta")
-    mf = fast.train_hm(*b, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta")
+    mr = ref.train_hm(
+        *a, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta"
+    )
+    mf = fast.train_hm(
+        *b, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta"
+    )
     np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
     np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
     np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)

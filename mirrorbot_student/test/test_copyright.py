@@ -17,6 +17,7 @@ HEADER = re.compile(r'# Copyright 20\d\d(-20\d\d)? MirrorBot developers\n'
 #: Files other work is editing right now: they get the header once it lands (remove them here).
 EXCLUDE = {
     'mirrorbot_student/__init__.py',
+    'mirrorbot_student/analysis.py',
     'mirrorbot_student/evaluate.py',
     'mirrorbot_student/experiments.py',
     'mirrorbot_student/kernels.py',

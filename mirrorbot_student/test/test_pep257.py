@@ -18,6 +18,7 @@ IGNORE = ['D100', 'D101', 'D102', 'D103', 'D104', 'D105', 'D106', 'D107', 'D203'
           'D401', 'D403', 'D404', 'D413', 'D416', 'D417']
 #: Files other work is editing right now: checked again once it lands (remove them here).
 EXCLUDE = {
+    'mirrorbot_student/analysis.py',
     'mirrorbot_student/evaluate.py',
     'mirrorbot_student/experiments.py',
     'mirrorbot_student/kernels_fast.py',
