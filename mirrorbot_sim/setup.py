@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """ament_python build of mirrorbot_sim (colcon build in ros2_ws/; pip: the root pyproject)."""
 from setuptools import setup
 

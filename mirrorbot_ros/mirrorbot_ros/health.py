@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """What every node counts and reports: messages taken, dropped by cause, on ``/diagnostics``.
 
 ``Health(node)`` counts messages taken per topic, logs warnings through

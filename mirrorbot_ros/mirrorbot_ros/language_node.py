@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The ``language`` node: the instructor that tells the teacher what to do.
 
 Messages in, :class:`mirrorbot_teacher.instructor.Instructor` (which word when: it

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """What every MirrorBot node shares: the named QoS profiles, parameter declaration, main().
 
 The QoS profiles are the rclpy form of the topic contract

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot say WORD``: tell the student what to perform.
 
 Publishes one ``std_msgs/String`` on ``/student/instruction``, what

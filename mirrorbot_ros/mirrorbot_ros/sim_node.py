@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The ``sim`` node: the arena with a teacher robot and a student robot.
 
 Messages in, :class:`mirrorbot_sim.stepper.Stepper` (when to step: timer or lock-step,

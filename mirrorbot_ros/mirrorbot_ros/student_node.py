@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The ``student`` node: learns from, recognises and imitates the teacher through the topics.
 
 Messages in, calls of the ROS-free logic of :mod:`mirrorbot_student.online` out

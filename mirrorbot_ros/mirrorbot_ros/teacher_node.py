@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The ``teacher`` node: performs the behaviour it is told, one step per pose.
 
 Messages in, :class:`mirrorbot_teacher.performer.Performer` (the episode bookkeeping

@@ -16,15 +16,6 @@ HEADER = re.compile(r'# Copyright 20\d\d(-20\d\d)? MirrorBot developers\n'
                     r'# SPDX-License-Identifier: Apache-2\.0\n')
 #: Files other work is editing right now: they get the header once it lands (remove them here).
 EXCLUDE = {
-    'mirrorbot_ros/__init__.py',
-    'mirrorbot_ros/health.py',
-    'mirrorbot_ros/language_node.py',
-    'mirrorbot_ros/rosutil.py',
-    'mirrorbot_ros/say.py',
-    'mirrorbot_ros/sim_node.py',
-    'mirrorbot_ros/student_node.py',
-    'mirrorbot_ros/teacher_node.py',
-    'setup.py',
 }
 
 

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """When the sim steps: the timer and lock-step rules, without ROS (the sim node's logic).
 
 :class:`Stepper` holds step ``k`` (whose poses are out) and the robots' answers, and

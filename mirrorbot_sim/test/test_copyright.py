@@ -16,9 +16,6 @@ HEADER = re.compile(r'# Copyright 20\d\d(-20\d\d)? MirrorBot developers\n'
                     r'# SPDX-License-Identifier: Apache-2\.0\n')
 #: Files other work is editing right now: they get the header once it lands (remove them here).
 EXCLUDE = {
-    'mirrorbot_sim/__init__.py',
-    'mirrorbot_sim/stepper.py',
-    'setup.py',
 }
 
 

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot evaluate``: the honest numbers behind the paper's pictures.
 
 One JSON object with

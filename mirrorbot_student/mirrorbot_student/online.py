@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The student node's logic, without ROS: pairing, online learning, episode answers, performing.
 
 The student node (:mod:`mirrorbot_ros.student_node`) only turns messages into calls

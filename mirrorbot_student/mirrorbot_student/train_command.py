@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot train``: train a student from the teacher loop (or a recorded bag).
 
     mirrorbot train --model {single,hierarchical,hm-pick} [--config {paper,best}]
@@ -51,6 +53,11 @@ def main(argv=None, load_bag=None):
                     help="the words naming the behaviours, e.g. "
                          "'go=go,run;pick=pick,fetch;lift=lift,raise@random:0' or a YAML file "
                          "(docs/synonyms.md); default: go, pick, lift")
+    ap.add_argument("--dask", action="store_true",
+                    help="with --seeds: run the students as Dask tasks on a LocalCluster (the "
+                         "engine of 'mirrorbot experiment'; needs the 'experiments' extra)")
+    ap.add_argument("--scheduler", metavar="ADDRESS",
+                    help="with --seeds: run them on the Dask cluster at ADDRESS instead")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--out", required=True, help="weights file (.npz)")
     args = ap.parse_args(argv)
@@ -88,7 +95,13 @@ def main(argv=None, load_bag=None):
         jobs = [dict(common, seed=s, out=args.out.format(seed=s), progress=False,
                      evaluate_episodes=episodes) for s in seeds]
         workers = min(len(jobs), os.cpu_count() or 1)
-        if workers == 1:
+        if args.dask or args.scheduler:
+            from .experiments import map_tasks
+            results = []
+            for r in map_tasks(_worker, jobs, args.scheduler, workers):
+                print(f"trained {r['out']} in {r['train_seconds']} s", file=sys.stderr)
+                results.append(r)
+        elif workers == 1:
             results = [train_one(**j) for j in jobs]
         else:
             import multiprocessing as mp

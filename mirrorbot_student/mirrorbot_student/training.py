@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Offline training: the demonstration stream of one student, learned by the online learner.
 
 The stream is the teacher's loop (``sequencer.demonstrations``) with a data seed derived

@@ -16,18 +16,12 @@ HEADER = re.compile(r'# Copyright 20\d\d(-20\d\d)? MirrorBot developers\n'
                     r'# SPDX-License-Identifier: Apache-2\.0\n')
 #: Files other work is editing right now: they get the header once it lands (remove them here).
 EXCLUDE = {
-    'mirrorbot_student/__init__.py',
     'mirrorbot_student/analysis.py',
-    'mirrorbot_student/evaluate.py',
     'mirrorbot_student/experiments.py',
     'mirrorbot_student/kernels.py',
     'mirrorbot_student/kernels_fast.py',
     'mirrorbot_student/models.py',
-    'mirrorbot_student/online.py',
-    'mirrorbot_student/train_command.py',
-    'mirrorbot_student/training.py',
     'mirrorbot_student/vocabulary.py',
-    'setup.py',
 }
 
 

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The teacher's loop: go -> pick -> lift -> go ... as a stream of demonstration steps.
 
 As in the paper (section 5), the teacher performs its behaviours one after
