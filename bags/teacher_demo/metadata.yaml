@@ -13,7 +13,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles:
           - history: keep_last
-            depth: 100
+            depth: 1000
             reliability: reliable
             durability: volatile
             deadline:
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles:
           - history: keep_last
-            depth: 100
+            depth: 1000
             reliability: reliable
             durability: volatile
             deadline:
@@ -79,7 +79,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles:
           - history: keep_last
-            depth: 100
+            depth: 1000
             reliability: reliable
             durability: volatile
             deadline:
