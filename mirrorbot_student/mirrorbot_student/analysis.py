@@ -38,7 +38,7 @@ import sys
 
 import numpy as np
 
-from .models import L, LANGUAGE_SIZE, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
+from .models import L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
 
 #: Verdict strings.
 CONFIRMED, REFUTED, NOT_MEASURABLE = "confirmed", "refuted", "not measurable"
@@ -233,13 +233,13 @@ def region_statistics(mass, shape, sigma=REGION_SIGMA):
         ``area_share`` |C_w| / K.
     """
     m = np.asarray(mass, np.float64)
-    K = m.shape[1]
     G = envelope_matrix(shape, sigma, 0.0).astype(np.float64)      # (K, K) symmetric
     S = m @ G
     per = []
     for w in range(len(m)):
         if S[w].max() <= 0:
-            per.append({"index": float("nan"), "mass_share": float("nan"), "area_share": float("nan")})
+            per.append({"index": float("nan"), "mass_share": float("nan"),
+                        "area_share": float("nan")})
             continue
         lab, n = components(S[w] >= 0.5 * S[w].max(), shape)
         sums = np.bincount(lab, weights=m[w], minlength=n + 1)[1:]
@@ -247,7 +247,8 @@ def region_statistics(mass, shape, sigma=REGION_SIGMA):
         ms, ar = float(sums[c - 1]), float(np.mean(lab == c))
         per.append({"index": ms - ar, "mass_share": ms, "area_share": ar})
     Sn = S / np.maximum(S.sum(axis=1, keepdims=True), 1e-300)
-    ov = [float(np.minimum(Sn[i], Sn[j]).sum()) for i in range(len(m)) for j in range(i + 1, len(m))]
+    ov = [float(np.minimum(Sn[i], Sn[j]).sum())
+          for i in range(len(m)) for j in range(i + 1, len(m))]
     index = float(np.nanmean([p["index"] for p in per]))
     return index, (float(np.mean(ov)) if ov else float("nan")), per
 
@@ -294,18 +295,21 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
     topography index; the overlap and its baseline are in ``details``.
     """
     claim = "each word is represented in its own contiguous region (Fig. 8)"
-    definition = (f"topography index: share of a word's winning mass (full input) in its main 8-connected "
-                  f"half-maximum region of the mass smoothed by a Gaussian (sigma {sigma} grid units) minus "
-                  f"that region's share of the area, mean over words; overlap: histogram intersection of the smoothed maps, mean over "
+    definition = (f"topography index: share of a word's winning mass (full input) in its main "
+                  f"8-connected half-maximum region of the mass smoothed by a Gaussian (sigma "
+                  f"{sigma} grid units) minus that region's share of the area, mean over words; "
+                  f"overlap: histogram intersection of the smoothed maps, mean over "
                   f"word pairs; baseline: grid positions permuted")
     if model.MODEL == "hm-pick":
-        return _not_measurable(claim, definition, "the 'hm-pick' HM area has no language input: no word regions")
+        return _not_measurable(claim, definition,
+                               "the 'hm-pick' HM area has no language input: no word regions")
     present = [w for w in WORDS if np.any(words == w)]
     if len(present) < 2:
         return _not_measurable(claim, definition, f"the test stream holds only {present}")
     win, shape, area = word_winners(model, Z)
     K = shape[0] * shape[1]
-    mass = np.stack([np.bincount(win[words == w], minlength=K) for w in present]).astype(np.float64)
+    mass = np.stack([np.bincount(win[words == w], minlength=K)
+                     for w in present]).astype(np.float64)
     mass /= mass.sum(axis=1, keepdims=True)
     cont, ov, per = region_statistics(mass, shape, sigma)
     sc, so = [], []
@@ -318,12 +322,14 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
     bo = baseline_summary(so, ov, "less")
     bc["what"] = bo["what"] = f"grid positions of the {area} permuted ({n_shuffles}x)"
     ok = beyond(cont, bc, "greater") and beyond(ov, bo, "less")
-    reason = (f"topography index {cont:.3f} vs shuffled {bc['mean']:.3f} [{bc['lo']:.3f}, {bc['hi']:.3f}]; "
+    reason = (f"topography index {cont:.3f} vs shuffled {bc['mean']:.3f} "
+              f"[{bc['lo']:.3f}, {bc['hi']:.3f}]; "
               f"overlap {ov:.3f} vs shuffled {bo['mean']:.3f} [{bo['lo']:.3f}, {bo['hi']:.3f}]")
     return _result(claim, definition, cont, bc, CONFIRMED if ok else REFUTED, reason,
                    area=area, grid=list(shape), overlap=ov, overlap_baseline=bo,
                    per_word=dict(zip(present, per)),
-                   distinct_winners_per_word={w: int(np.count_nonzero(mass[i])) for i, w in enumerate(present)})
+                   distinct_winners_per_word={w: int(np.count_nonzero(mass[i]))
+                                              for i, w in enumerate(present)})
 
 
 # --------------------------------------------------------------------------- mirror overlap
@@ -339,7 +345,8 @@ class _CachedActivations:
         return getattr(self._model, name)
 
     def hidden_activation(self, **kw):
-        key = tuple(sorted((k, None if v is None else (np.asarray(v).shape, np.asarray(v).tobytes()))
+        key = tuple(sorted((k, None if v is None
+                            else (np.asarray(v).shape, np.asarray(v).tobytes()))
                            for k, v in kw.items()))
         key = hash(key)
         if key not in self._cache:
@@ -362,26 +369,30 @@ def mirror(model, Z, words, rng, n_shuffles=MIRROR_MAX_SHUFFLES):
     """
     from .evaluate import evaluate_mirror
     claim = "observing and performing a behaviour activate similar units (mirror neurons, Fig. 13)"
-    definition = ("evaluate.evaluate_mirror: mean cosine(hidden | vision+motor, hidden | vision+word) over "
+    definition = ("evaluate.evaluate_mirror: mean cosine(hidden | vision+motor, "
+                  "hidden | vision+word) over "
                   "the same test states; baseline: its mismatched value, states permuted")
     if model.MODEL == "hm-pick":
-        return _not_measurable(claim, definition, "the 'hm-pick' HM area has no language input to perform from "
+        return _not_measurable(claim, definition,
+                               "the 'hm-pick' HM area has no language input to perform from "
                                "(mirrorbot evaluate reports its with- vs without-motor overlap)")
     cm = _CachedActivations(model)
     seeds = rng.integers(0, 2 ** 31, min(int(n_shuffles), MIRROR_MAX_SHUFFLES))
     first = evaluate_mirror(cm, Z, words, int(seeds[0]))
     value = first["overlap"]
-    samples = [first["mismatched_baseline"]] + [evaluate_mirror(cm, Z, words, int(s))["mismatched_baseline"]
-                                                 for s in seeds[1:]]
+    samples = [first["mismatched_baseline"]] + [
+        evaluate_mirror(cm, Z, words, int(s))["mismatched_baseline"] for s in seeds[1:]]
     base = baseline_summary(samples, value, "greater")
     base["what"] = f"evaluate_mirror's mismatched baseline (states permuted), {len(samples)} seeds"
     obs = cm.hidden_activation(vision=Z[:, V], motor=Z[:, M])
     if is_uniform(obs) or (base["lo"] is not None and base["lo"] > 1 - 1e-6):
         return _result(claim, definition, value, base, NOT_MEASURABLE,
-                       "the hidden activation is the same for every state: overlap 1 carries no pattern")
+                       "the hidden activation is the same for every state: "
+                       "overlap 1 carries no pattern")
     ok = beyond(value, base, "greater")
     return _result(claim, definition, value, base, CONFIRMED if ok else REFUTED,
-                   f"overlap {value:.3f} vs mismatched {base['mean']:.3f} [{base['lo']:.3f}, {base['hi']:.3f}]")
+                   f"overlap {value:.3f} vs mismatched {base['mean']:.3f} "
+                   f"[{base['lo']:.3f}, {base['hi']:.3f}]")
 
 
 # --------------------------------------------------------------------------- innervation
@@ -421,31 +432,38 @@ def innervation(model, rng, n_shuffles=200):
     single-layer unit is a normalised prototype of a whole input (a vision bump, one motor
     unit, a word), not a mixture of sensory and motor innervation.
     """
-    claim = "motor innervation patches avoid areas of dense vision innervation on the HM area (Fig. 10a)"
-    definition = ("corr over HM units of ||W^bu[j, motor]|| with the mean ||W^bu[i, vision]|| of j's 8 grid "
-                  "neighbours; baseline: unit positions permuted (each unit keeps its pair)")
+    claim = ("motor innervation patches avoid areas of dense vision innervation on the HM area "
+             "(Fig. 10a)")
+    definition = ("corr over HM units of ||W^bu[j, motor]|| with the mean ||W^bu[i, vision]|| of "
+                  "j's 8 grid neighbours; baseline: unit positions permuted "
+                  "(each unit keeps its pair)")
     shape = grid_shape_of(model)
     wbu = np.asarray(model.w_bu_, np.float64)
     a, b = np.linalg.norm(wbu[:, M], axis=1), np.linalg.norm(wbu[:, V], axis=1)
     r_unit, r_area = innervation_statistics(a, b, shape)
     wtd = np.asarray(model.w_td_, np.float64)
-    td_unit, td_area = innervation_statistics(np.linalg.norm(wtd[M], axis=0), np.linalg.norm(wtd[V], axis=0), shape)
+    td_unit, td_area = innervation_statistics(np.linalg.norm(wtd[M], axis=0),
+                                              np.linalg.norm(wtd[V], axis=0), shape)
     details = {"r_unit": r_unit, "wtd_r_unit": td_unit, "wtd_r_area": td_area,
                "mean_motor_strength": float(a.mean()), "mean_vision_strength": float(b.mean()),
                "bu_row_norm_spread": float(np.ptp(np.linalg.norm(wbu, axis=1)))}
     if model.MODEL == "single":
         return _result(claim, definition, None, None, NOT_MEASURABLE,
-                       "the single-layer model has no HM area: each hidden unit is a unit-length prototype "
-                       "of a whole input (vision + motor + word), so motor and vision innervation are not "
-                       "separate features competing for units", r_area=r_area, **details)
+                       "the single-layer model has no HM area: each hidden unit is a unit-length "
+                       "prototype of a whole input (vision + motor + word), so motor and vision "
+                       "innervation are not separate features competing for units",
+                       r_area=r_area, **details)
     motor_all = np.asarray(model.hm_activation(np.zeros((1, VISION_SIZE), np.float32),
-                                               np.ones((1, MOTOR_SIZE), np.float32))[0], np.float64)
-    vision_all = np.asarray(model.hm_activation(np.ones((1, VISION_SIZE), np.float32))[0], np.float64)
+                                               np.ones((1, MOTOR_SIZE), np.float32))[0],
+                           np.float64)
+    vision_all = np.asarray(model.hm_activation(np.ones((1, VISION_SIZE), np.float32))[0],
+                            np.float64)
     details["fig10a_map_correlation"] = _corr(motor_all, vision_all)
     if not (np.isfinite(r_area) and np.isfinite(r_unit)):
         return _result(claim, definition, None, None, NOT_MEASURABLE,
-                       "motor or vision innervation is the same for every HM unit (no spread over the "
-                       "area): the HM area did not learn distinct features", **details)
+                       "motor or vision innervation is the same for every HM unit "
+                       "(no spread over the area): the HM area did not learn distinct features",
+                       **details)
     K = len(a)
     sa = []
     su = []
@@ -460,9 +478,9 @@ def innervation(model, rng, n_shuffles=200):
     details["r_unit_baseline"] = bu
     ok = r_area < 0 and beyond(r_area, base, "less")
     return _result(claim, definition, r_area, base, CONFIRMED if ok else REFUTED,
-                   f"area-level r {r_area:+.3f} vs shuffled {base['mean']:+.3f} [{base['lo']:+.3f}, "
-                   f"{base['hi']:+.3f}]; unit-level r {r_unit:+.3f} (pairing-shuffle range "
-                   f"[{bu['lo']:+.3f}, {bu['hi']:+.3f}])", **details)
+                   f"area-level r {r_area:+.3f} vs shuffled {base['mean']:+.3f} "
+                   f"[{base['lo']:+.3f}, {base['hi']:+.3f}]; unit-level r {r_unit:+.3f} "
+                   f"(pairing-shuffle range [{bu['lo']:+.3f}, {bu['hi']:+.3f}])", **details)
 
 
 # --------------------------------------------------------------------------- motor field
@@ -478,8 +496,11 @@ def motor_fields(model):
     fields : bool array (4, K) ; has_field : bool array (4,) (False: a flat response)
     """
     zero_v = np.zeros((MOTOR_SIZE, VISION_SIZE), np.float32)
-    maps = np.asarray(model.hm_activation(zero_v, np.eye(MOTOR_SIZE, dtype=np.float32)), np.float64)
-    maps = maps - np.asarray(model.hm_activation(zero_v[:1], np.zeros((1, MOTOR_SIZE), np.float32)), np.float64)
+    maps = np.asarray(model.hm_activation(zero_v, np.eye(MOTOR_SIZE, dtype=np.float32)),
+                      np.float64)
+    maps = maps - np.asarray(model.hm_activation(zero_v[:1],
+                                                 np.zeros((1, MOTOR_SIZE), np.float32)),
+                             np.float64)
     mx = maps.max(axis=1, keepdims=True)
     spread = np.ptp(maps, axis=1)
     has = (mx[:, 0] > 0) & (spread > UNIFORM_SPREAD * np.maximum(np.abs(maps).max(axis=1), 1e-30))
@@ -521,23 +542,28 @@ def motor_field_localisation(model, Z, words, actions, rng, n_shuffles=200):
     pattern, hierarchical only). Single layer: ``not measurable`` (no HM area and no motor
     field; a different winner moves the whole envelope).
     """
-    claim = "observe-vs-perform differences on the HM area sit at the active motor unit's field (Figs. 11/12)"
-    definition = ("share of |r^s(vision+motor) - r^s(vision)| inside the teacher's active motor unit's "
-                  "half-maximum field (pooled over steps), beside the field's share of the area; "
-                  "baseline: HM positions permuted")
+    claim = ("observe-vs-perform differences on the HM area sit at the active motor unit's field "
+             "(Figs. 11/12)")
+    definition = ("share of |r^s(vision+motor) - r^s(vision)| inside the teacher's active motor "
+                  "unit's half-maximum field (pooled over steps), beside the field's share of "
+                  "the area; baseline: HM positions permuted")
     if model.MODEL == "single":
-        return _not_measurable(claim, definition, "the single-layer model has no HM area or motor fields: its "
+        return _not_measurable(claim, definition,
+                               "the single-layer model has no HM area or motor fields: its "
                                "code is one winner, a difference is a jump of the whole envelope")
     fields, has = motor_fields(model)
     used = np.unique(actions)
     if not np.all(has[used]):
-        return _not_measurable(claim, definition, "motor unit(s) " + str([int(a) for a in used if not has[a]])
-                               + " have no field on the HM area (flat response): the HM area is uniform")
+        return _not_measurable(claim, definition,
+                               "motor unit(s) " + str([int(a) for a in used if not has[a]])
+                               + " have no field on the HM area (flat response): "
+                                 "the HM area is uniform")
     obs = np.asarray(model.hm_activation(Z[:, V], Z[:, M]), np.float64)
     delta = np.abs(obs - np.asarray(model.hm_activation(Z[:, V]), np.float64))
     share, area = field_share(delta, fields, actions)
     K = delta.shape[1]
-    samples = [field_share(delta[:, rng.permutation(K)], fields, actions)[0] for _ in range(n_shuffles)]
+    samples = [field_share(delta[:, rng.permutation(K)], fields, actions)[0]
+               for _ in range(n_shuffles)]
     base = baseline_summary(samples, share, "greater")
     base["what"] = f"HM grid positions of the difference permuted ({n_shuffles}x)"
     details = {"field_area_share": area, "mean_abs_difference": float(delta.mean()),
@@ -545,17 +571,21 @@ def motor_field_localisation(model, Z, words, actions, rng, n_shuffles=200):
     if model.MODEL == "hierarchical":
         from .codes import language_code
         lang = np.stack([np.asarray(language_code(w), np.float32) for w in words])
-        d2 = np.abs(obs - np.asarray(model.hidden_activation(vision=Z[:, V], language=lang), np.float64))
+        d2 = np.abs(obs - np.asarray(model.hidden_activation(vision=Z[:, V], language=lang),
+                                     np.float64))
         s2, _ = field_share(d2, fields, actions)
         b2 = baseline_summary([field_share(d2[:, rng.permutation(K)], fields, actions)[0]
                                for _ in range(n_shuffles)], s2, "greater")
-        details["som_step"] = {"share": s2, "baseline": b2, "mean_abs_difference": float(d2.mean()),
-                               "definition": "the same with r^s(vision) replaced by the SOM winner's HM "
-                                             "pattern (performance step 2, Fig. 12 bottom row)"}
+        details["som_step"] = {"share": s2, "baseline": b2,
+                               "mean_abs_difference": float(d2.mean()),
+                               "definition": "the same with r^s(vision) replaced by the SOM "
+                                             "winner's HM pattern (performance step 2, "
+                                             "Fig. 12 bottom row)"}
     ok = beyond(share, base, "greater")
     return _result(claim, definition, share, base, CONFIRMED if ok else REFUTED,
-                   f"{100 * share:.1f} % of |dHM| inside a field covering {100 * area:.1f} % of the area "
-                   f"(shuffled {100 * base['mean']:.1f} % [{100 * base['lo']:.1f}, {100 * base['hi']:.1f}])",
+                   f"{100 * share:.1f} % of |dHM| inside a field covering {100 * area:.1f} % of "
+                   f"the area (shuffled {100 * base['mean']:.1f} % "
+                   f"[{100 * base['lo']:.1f}, {100 * base['hi']:.1f}])",
                    **details)
 
 
@@ -573,10 +603,10 @@ def canonical_fraction(obs_active, perf_active):
         (observation) step.
     counts : dict -- sizes of P only, O only, both, neither.
     """
-    P, O = perf_active.any(axis=0), obs_active.any(axis=0)
-    used = int((P | O).sum())
-    counts = {"perform_only": int((P & ~O).sum()), "observe_only": int((O & ~P).sum()),
-              "both": int((P & O).sum()), "neither": int((~P & ~O).sum())}
+    perf, obs = perf_active.any(axis=0), obs_active.any(axis=0)
+    used = int((perf | obs).sum())
+    counts = {"perform_only": int((perf & ~obs).sum()), "observe_only": int((obs & ~perf).sum()),
+              "both": int((perf & obs).sum()), "neither": int((~perf & ~obs).sum())}
     return (counts["perform_only"] / used if used else float("nan")), counts
 
 
@@ -609,12 +639,15 @@ def canonical_units(model, Z, words, rng, n_shuffles=200, acts=None):
     units in these regions", section 8); in the model, observation includes the teacher's
     motor input, so those units are driven while observing too.
     """
-    claim = "about one third of the units are motor-only (active in performance, not in observation; section 8)"
-    definition = ("|units active (>= half max) in some performance step but in no observation step| / "
-                  "|units active in either|; baseline: observe/perform swapped per state at random")
+    claim = ("about one third of the units are motor-only (active in performance, not in "
+             "observation; section 8)")
+    definition = ("|units active (>= half max) in some performance step but in no observation "
+                  "step| / |units active in either|; baseline: observe/perform swapped per state "
+                  "at random")
     obs, perf = acts if acts is not None else _observe_perform(model, Z, words)
     if is_uniform(obs) and is_uniform(perf):
-        return _not_measurable(claim, definition, "the activation is uniform over the area in both conditions: "
+        return _not_measurable(claim, definition,
+                               "the activation is uniform over the area in both conditions: "
                                "every unit is 'active', no unit is specific")
     Ao, Ap = active_mask(obs), active_mask(perf)
     value, counts = canonical_fraction(Ao, Ap)
@@ -630,14 +663,17 @@ def canonical_units(model, Z, words, rng, n_shuffles=200, acts=None):
     if model.MODEL != "single":
         # the paper's own identification (section 8): the units in the motor units' fields
         fields, has = motor_fields(model)
-        details["motor_field_union_share"] = float(fields[has].any(axis=0).mean()) if has.any() else None
-    ok = beyond(value, base, "greater") and abs(value - PAPER_CANONICAL_SHARE) <= CANONICAL_TOLERANCE
+        details["motor_field_union_share"] = (float(fields[has].any(axis=0).mean())
+                                              if has.any() else None)
+    ok = (beyond(value, base, "greater")
+          and abs(value - PAPER_CANONICAL_SHARE) <= CANONICAL_TOLERANCE)
     return _result(claim, definition, value, base, CONFIRMED if ok else REFUTED,
-                   f"{value:.3f} of the used units are performance-only (paper: 1/3); exchangeable "
-                   f"baseline {base['mean']:.3f} [{base['lo']:.3f}, {base['hi']:.3f}]", **details)
+                   f"{value:.3f} of the used units are performance-only (paper: 1/3); "
+                   f"exchangeable baseline {base['mean']:.3f} "
+                   f"[{base['lo']:.3f}, {base['hi']:.3f}]", **details)
 
 
-# --------------------------------------------------------------------------- distributed vs localist
+# ------------------------------------------------------------------------- distributed vs localist
 def active_per_step(acts, shape):
     """Mean active units (half maximum) and mean 8-connected components of them per step.
 
@@ -653,7 +689,8 @@ def active_per_step(acts, shape):
     comps = np.array([components(row, shape)[1] for row in A])
     n = A.sum(axis=1)
     return {"active_mean": float(n.mean()), "active_median": float(np.median(n)),
-            "components_mean": float(comps.mean()), "single_component_share": float(np.mean(comps == 1))}
+            "components_mean": float(comps.mean()),
+            "single_component_share": float(np.mean(comps == 1))}
 
 
 def distributed_code(model, Z, words, acts=None):
@@ -671,25 +708,29 @@ def distributed_code(model, Z, words, acts=None):
     and the code is not uniform (a uniform area is ``not measurable``: all units "active").
     The SOM area of the hierarchical model is localist by construction (one winner).
     """
-    claim = ("single layer: one unit (one envelope) active per step; hierarchical HM area: several units "
-             "active (distributed)")
+    claim = ("single layer: one unit (one envelope) active per step; hierarchical HM area: "
+             "several units active (distributed)")
     definition = "active (>= half the step's max) units per step; 8-connected patches of them"
     obs, perf = acts if acts is not None else _observe_perform(model, Z, words)
     shape = grid_shape_of(model)
     so, sp = active_per_step(obs, shape), active_per_step(perf, shape)
-    details = {"area": "hidden area" if model.MODEL == "single" else "HM area", "observe": so, "perform": sp}
+    details = {"area": "hidden area" if model.MODEL == "single" else "HM area",
+               "observe": so, "perform": sp}
     if model.MODEL == "single":
         ok = so["single_component_share"] == 1.0 and sp["single_component_share"] == 1.0
         return _result(claim, definition, so["active_mean"], None, CONFIRMED if ok else REFUTED,
                        f"{so['active_mean']:.2f} active units per step in one patch at "
-                       f"{100 * so['single_component_share']:.0f} % of the observation steps", **details)
+                       f"{100 * so['single_component_share']:.0f} % of the observation steps",
+                       **details)
     if is_uniform(obs):
         return _result(claim, definition, so["active_mean"], None, NOT_MEASURABLE,
-                       "the HM activation is uniform: every unit is at its maximum, no code to count", **details)
+                       "the HM activation is uniform: every unit is at its maximum, "
+                       "no code to count", **details)
     ok = so["active_median"] >= 2 and sp["active_median"] >= 2
     return _result(claim, definition, so["active_mean"], None, CONFIRMED if ok else REFUTED,
-                   f"{so['active_mean']:.1f} (observe) / {sp['active_mean']:.1f} (perform) active HM units per "
-                   f"step in {so['components_mean']:.1f} / {sp['components_mean']:.1f} patches", **details)
+                   f"{so['active_mean']:.1f} (observe) / {sp['active_mean']:.1f} (perform) "
+                   f"active HM units per step in {so['components_mean']:.1f} / "
+                   f"{sp['components_mean']:.1f} patches", **details)
 
 
 # --------------------------------------------------------------------------- all
@@ -715,7 +756,8 @@ def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
     out["word_regions"] = word_regions(model, Z, words, rng("word_regions"), n_shuffles)
     out["mirror"] = mirror(model, Z, words, rng("mirror"), n_shuffles)
     out["innervation"] = innervation(model, rng("innervation"), n_shuffles)
-    out["motor_field"] = motor_field_localisation(model, Z, words, actions, rng("motor_field"), n_shuffles)
+    out["motor_field"] = motor_field_localisation(model, Z, words, actions, rng("motor_field"),
+                                                  n_shuffles)
     out["canonical"] = canonical_units(model, Z, words, rng("canonical"), n_shuffles, acts=acts)
     out["distributed"] = distributed_code(model, Z, words, acts=acts)
     return out
@@ -740,14 +782,17 @@ def summarise(results):
     groups = {}
     for r in results:
         groups.setdefault((r["model"], r["config"]), []).append(r)
-    lines = ["| metric | model / config | value (mean ± half-range, n seeds) | shuffled baseline mean "
-             "[2.5 %, 97.5 %] (mean over seeds) | verdicts |", "|---|---|---|---|---|"]
+    lines = ["| metric | model / config | value (mean ± half-range, n seeds) | "
+             "shuffled baseline mean [2.5 %, 97.5 %] (mean over seeds) | verdicts |",
+             "|---|---|---|---|---|"]
     for name in METRICS:
         for (model, config), rs in groups.items():
             ms = [r[name] for r in rs]
             vals = [m["value"] for m in ms if m["value"] is not None]
-            v = (f"{np.mean(vals):.3f} ± {(max(vals) - min(vals)) / 2:.3f} ({len(vals)})" if vals else "—")
-            bs = [m["baseline"] for m in ms if m["baseline"] and m["baseline"].get("mean") is not None]
+            v = (f"{np.mean(vals):.3f} ± {(max(vals) - min(vals)) / 2:.3f} ({len(vals)})"
+                 if vals else "—")
+            bs = [m["baseline"] for m in ms
+                  if m["baseline"] and m["baseline"].get("mean") is not None]
             b = (f"{np.mean([x['mean'] for x in bs]):.3f} [{np.mean([x['lo'] for x in bs]):.3f}, "
                  f"{np.mean([x['hi'] for x in bs]):.3f}]" if bs else "—")
             verdicts = {}
@@ -776,7 +821,8 @@ def annotation_lines(result, metrics):
                 if b and b.get("mean") is not None else "no shuffle")
         out.append(f"{name}: {_fmt(m['value'])} ({base}) -> {m['verdict']}"
                    + ("" if m["value"] is not None else f" ({m['reason'][:90]})"))
-    out.append(f"[mirrorbot analyse: {result['model']}/{result['config']}, eval seed {result['eval_seed']}, "
+    out.append(f"[mirrorbot analyse: {result['model']}/{result['config']}, "
+               f"eval seed {result['eval_seed']}, "
                f"{result['episodes']} episodes/word, {result['n_shuffles']} shuffles]")
     return out
 
@@ -811,8 +857,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot analyse", description=__doc__.split("\n\n")[0])
     ap.add_argument("--weights", help="a .npz written by 'mirrorbot train'")
     ap.add_argument("--episodes", type=int, default=20, help="test episodes per word (default 20)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and the shuffles (default 1)")
-    ap.add_argument("--shuffles", type=int, default=200, help="shuffles per baseline (default 200; "
+    ap.add_argument("--seed", type=int, default=1,
+                    help="seed of the test stream and the shuffles (default 1)")
+    ap.add_argument("--shuffles", type=int, default=200,
+                    help="shuffles per baseline (default 200; "
                     f"mirror overlap at most {MIRROR_MAX_SHUFFLES})")
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--out", help="also write the JSON to this file")

@@ -215,13 +215,14 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         if eq2_rule == "delta":      # wake-sleep delta rule: W^bu reproduces the dream's code
             w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - dec * w_bu)  # Eq. (2) + decay
         else:
-            w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - dec * w_bu)  # Eq. (2) + decay
+            # Eq. (2) + decay
+            w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - dec * w_bu)
         np.maximum(w_bu, 0, out=w_bu)
         mean_rs[t] = float(r_s.mean())
     return mean_rs
 
 
-def train_som(w, I, alpha, sigma, grid_shape, trunc):
+def train_som(w, inputs, alpha, sigma, grid_shape, trunc):
     """Kohonen SOM training (the hierarchical model's upper area), T steps.
 
     ``k' = argmin_k ||w_k - i||``; ``T_k = exp(-d2(k, k') / (2 sigma^2))``, 0 where
@@ -231,8 +232,8 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc):
     ----------
     w : ndarray float32, shape (K, D)
         SOM weights, updated in place.
-    I : ndarray float32, shape (T, D)
-        Inputs [language | HM activation].
+    inputs : ndarray float32, shape (T, D)
+        Inputs I = [language | HM activation].
     alpha, sigma : ndarray, shape (T,)
         Per-step learning rate and neighbourhood width.
     grid_shape : (rows, cols)
@@ -244,9 +245,9 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc):
         The winner of each step.
     """
     K, D = w.shape
-    if I.ndim != 2 or I.shape[1] != D:
-        raise ValueError(f"I must have shape (T, {D}), got {I.shape}")
-    T = I.shape[0]
+    if inputs.ndim != 2 or inputs.shape[1] != D:
+        raise ValueError(f"I must have shape (T, {D}), got {inputs.shape}")
+    T = inputs.shape[0]
     if np.shape(alpha) != (T,) or np.shape(sigma) != (T,):
         raise ValueError(f"alpha and sigma must have shape ({T},), got "
                          f"{np.shape(alpha)} and {np.shape(sigma)}")
@@ -254,7 +255,7 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc):
         raise ValueError(f"grid_shape {tuple(grid_shape)} does not hold {K} SOM units")
     out = np.empty(T, dtype=np.int64)
     for t in range(T):
-        i = I[t]
+        i = inputs[t]
         k = int(np.argmin(((w - i[None, :]) ** 2).sum(axis=1)))
         g = envelope(grid_shape, k, sigma[t], trunc)
         act = np.nonzero(g > 0)[0]

@@ -285,9 +285,9 @@ def _div_exact(u, d, r):
     The correction makes it the IEEE quotient (it matched ``np.float32`` division bit
     for bit on 4.5e7 random quotients; in theory it can miss by 1 ulp in rare cases)
     at three FMA-unit operations instead of a division (measured ~0.6 us/step faster
-    than dividing: the divider is not fully pipelined).  A plain ``u * r`` is *not* good enough: its bias near
-    ``d = 1`` drifts the rows (8e-6 from the reference after 3,000 steps).  Compiled
-    without ``reassoc``, which would cancel the correction."""
+    than dividing: the divider is not fully pipelined).  A plain ``u * r`` is *not* good
+    enough: its bias near ``d = 1`` drifts the rows (8e-6 from the reference after 3,000
+    steps).  Compiled without ``reassoc``, which would cancel the correction."""
     q = u * r
     e = u - q * d
     return q + e * r
@@ -666,9 +666,9 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
 # SOM (Fig. 5b, upper layer)
 # ---------------------------------------------------------------------------
 
-def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exact):
+def _som_kernel(w, inputs, alpha, sigma, rows, cols, trunc, prune, split, out, n_exact):
     K, D = w.shape
-    T = I.shape[0]
+    T = inputs.shape[0]
     tiny = np.float32(TINY)
     dist = np.empty(K, np.float32)           # exact squared distance to I[t] where done[k]
     done = np.zeros(K, np.bool_)
@@ -679,11 +679,11 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
     lb2 = np.zeros(K, np.float64)
     win = np.empty(K, np.int64)
     gv = np.empty(K, np.float32)
-    x = I[0].copy()                           # 1-D copies of I[t] and I[t+1] (vectorise)
-    xn = I[0].copy()
+    x = inputs[0].copy()                      # 1-D copies of I[t] and I[t+1] (vectorise)
+    xn = inputs[0].copy()
     for t in range(T):
         for i in range(D):
-            x[i] = I[t, i]
+            x[i] = inputs[t, i]
         # winner = argmin ||w_k - i||, first index on ties.  Rows whose distance the
         # previous update already computed are exact; a row whose bound lb1^2 + lb2^2
         # exceeds the best distance so far cannot win and is skipped (triangle
@@ -726,7 +726,7 @@ def _som_kernel(w, I, alpha, sigma, rows, cols, trunc, prune, split, out, n_exac
         a = np.float32(alpha[t])
         if t + 1 < T:
             for i in range(D):
-                xn[i] = I[t + 1, i]
+                xn[i] = inputs[t + 1, i]
             if prune:
                 # an unmoved row is at most |I[t+1] - I[t]| (per part) further away
                 s1 = 0.0
@@ -1023,7 +1023,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     return mean_rs
 
 
-def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, split=80, return_work=False):
+def train_som(w, inputs, alpha, sigma, grid_shape, trunc, prune=True, split=80,
+              return_work=False):
     """Kohonen SOM training, T steps (fast).
 
     Same contract as :func:`mirrorbot_student.kernels.train_som`:
@@ -1035,7 +1036,8 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, split=80, retur
     ----------
     w : ndarray float32, shape (K, D), C-contiguous
         SOM weights, updated in place.
-    I : ndarray float32, shape (T, D)
+    inputs : ndarray float32, shape (T, D)
+        The contract's ``I``.
     alpha, sigma : ndarray, shape (T,)
     grid_shape : (rows, cols)
     trunc : float in [0, 1)
@@ -1056,8 +1058,8 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, split=80, retur
     """
     _weights("w", w)
     K, D = w.shape
-    I = _inputs("I", I, D)
-    T = I.shape[0]
+    inputs = _inputs("I", inputs, D)
+    T = inputs.shape[0]
     alpha = _per_step("alpha", alpha, T, np.float64)
     sigma = _per_step("sigma", sigma, T, np.float64)
     if T and not (sigma.min() > 0):
@@ -1067,5 +1069,6 @@ def train_som(w, I, alpha, sigma, grid_shape, trunc, prune=True, split=80, retur
     out = np.empty(T, np.int64)
     work = np.empty(T, np.int64)
     split = min(max(int(split), 0), D)
-    _compiled("_som_kernel")(w, I, alpha, sigma, rows, cols, tr, bool(prune), split, out, work)
+    _compiled("_som_kernel")(w, inputs, alpha, sigma, rows, cols, tr, bool(prune), split, out,
+                             work)
     return (out, work) if return_work else out

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import tempfile
 from collections.abc import MutableMapping
@@ -70,7 +69,8 @@ def get_kernels(backend):
             return kernels_fast
         except ImportError as exc:
             if backend == "fast":
-                raise ValueError(f"backend='fast' requested but kernels_fast is unavailable: {exc}")
+                raise ValueError(
+                    f"backend='fast' requested but kernels_fast is unavailable: {exc}")
             return _ref_kernels
     raise ValueError(f"backend must be 'auto', 'reference' or 'fast', got {backend!r}")
 
@@ -92,7 +92,8 @@ def rate_schedule(start, n, total, base, anneal_fraction):
 
 
 def envelope_matrix(grid_shape, sigma, trunc):
-    """All winner envelopes at once: column ``k`` is ``kernels.envelope(grid, k)``, shape (H, H)."""
+    """All winner envelopes at once: column ``k`` is ``kernels.envelope(grid, k)``, shape
+    (H, H)."""
     r, c = _ref_kernels.grid_coords(grid_shape)
     d2 = (r[:, None] - r[None, :]) ** 2 + (c[:, None] - c[None, :]) ** 2
     g = np.exp(-d2 / (2.0 * float(sigma) ** 2))
@@ -168,6 +169,7 @@ def decode_word(activation80):
     from .codes import decode_word as _dw
     return _dw(np.asarray(activation80, dtype=float))
 
+
 # --------------------------------------------------------------------------- hyperparameter rules
 #: Every hyperparameter of every model, declared once (see ``mirrorbot_sim.constraints``).
 #: A class's ``CONSTRAINTS`` are the rules of its own names.  They are checked when the
@@ -179,14 +181,17 @@ RULES = rule_table((
     Rule("config", str, choices=("paper", "best"),
          description="Which default set the other hyperparameters take: PAPER (every printed "
                      "rule and value) or PAPER updated by BEST (docs/models.md)."),
-    Rule("seed", int, low=0, allow_none=True, description="Seed of the model's own generator rng_."),
+    Rule("seed", int, low=0, allow_none=True,
+         description="Seed of the model's own generator rng_."),
     Rule("total_steps", int, low=1,
          description="Training length the rate schedule refers to (the HM area's, hierarchical)."),
     Rule("backend", str, choices=("auto", "reference", "fast"),
          description="Kernels: NumPy reference or Numba fast ('auto': fast when available)."),
-    Rule("grid_shape", int, low=1, shape=2, description="Hidden (HM) area rows, cols (section 5.2)."),
+    Rule("grid_shape", int, low=1, shape=2,
+         description="Hidden (HM) area rows, cols (section 5.2)."),
     Rule("eta", float, low=0, low_open=True, description="Wake (top-down) rate eta of Eq. (1)."),
-    Rule("eps", float, low=0, low_open=True, description="Sleep (bottom-up) rate epsilon of Eq. (2)."),
+    Rule("eps", float, low=0, low_open=True,
+         description="Sleep (bottom-up) rate epsilon of Eq. (2)."),
     Rule("motor_boost", float, low=0, description="Factor of eta at a step where the teacher's "
                                                   "motor unit changed (section 5.3)."),
     Rule("anneal_fraction", float, low=0, high=1,
@@ -194,11 +199,13 @@ RULES = rule_table((
     Rule("sigma_wake", float, low=0, low_open=True,
          description="Width (grid units) of the wake / sleep winner envelope r^c (not printed)."),
     Rule("sigma_sleep", float, low=0, low_open=True,
-         description="Width of the Gaussian under which the sleep blob r^r is binary (not printed)."),
+         description="Width of the Gaussian under which the sleep blob r^r is binary "
+                     "(not printed)."),
     Rule("trunc", float, low=0, high=1, high_open=True,
          description="Envelope window: r^c is set to 0 below it (docs/performance.md)."),
     Rule("eq2_sign", str, choices=("corrected", "printed"),
-         description="'corrected': eps r~ (z^r - w); 'printed': Eq. (2) as printed, eps (w - z^r) r~."),
+         description="'corrected': eps r~ (z^r - w); "
+                     "'printed': Eq. (2) as printed, eps (w - z^r) r~."),
     Rule("init_td", float, low=0, description="W^td starts uniform in [0, init_td)."),
     Rule("init_bu", float, low=0, description="HM W^bu starts uniform in [0, init_bu)."),
     Rule("modality_weights", float, low=0, low_open=True, shape=3,
@@ -213,17 +220,21 @@ RULES = rule_table((
                      "(recovery demonstrations; used by the trainer)."),
     Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
                                              "(fit only)."),
-    Rule("no_turn_reversal", bool, description="Controller: continue a turn rather than undo it."),
-    Rule("cycle_escape", bool, description="Controller: at a revisited state try an untried action."),
+    Rule("no_turn_reversal", bool,
+         description="Controller: continue a turn rather than undo it."),
+    Rule("cycle_escape", bool,
+         description="Controller: at a revisited state try an untried action."),
     Rule("beta", float, low=0, low_open=True,
-         description="Slope beta of the HM transfer r^s = e^(beta r^l) / (e^(beta r^l) + n) (5.3)."),
+         description="Slope beta of the HM transfer "
+                     "r^s = e^(beta r^l) / (e^(beta r^l) + n) (5.3)."),
     Rule("n", float, low=0, low_open=True, description="Sparseness n of the HM transfer (5.3)."),
     Rule("decay", float, low=0, description="HM weight decay added to Eqs. (1) and (2) (5.3)."),
     Rule("decay_mode", str, choices=("inside", "outside"),
          description="Decay inside the rate product, eta (... - decay w), or outside it."),
     Rule("bu_norm", float, low=0, low_open=True, allow_none=True,
          description="Rescale HM W^bu rows to this length every norm_every steps (None: off)."),
-    Rule("norm_every", int, low=1, description="Chunk length (steps) of bu_norm and target_activity."),
+    Rule("norm_every", int, low=1,
+         description="Chunk length (steps) of bu_norm and target_activity."),
     Rule("target_activity", float, low=0, high=1, low_open=True, high_open=True, allow_none=True,
          description="Adapt the HM n per chunk so the mean activity is this (None: fixed n)."),
     Rule("eq2_rule", str, choices=_ref_kernels.EQ2_RULES,
@@ -427,7 +438,8 @@ class _StudentBase:
 
     def _set_hyperparameters(self, given):
         """``__init__``'s work: ``given`` is its ``locals()``.  Resolves CONFIG_DEFAULT from
-        PAPER / BEST, checks ``config`` and the names (the values are checked on initialisation)."""
+        PAPER / BEST, checks ``config`` and the names (the values are checked on
+        initialisation)."""
         given = {k: v for k, v in given.items() if k not in ("self", "__class__")}
         unknown = given.pop("unknown", {})
         owner = type(self).__name__
@@ -451,7 +463,8 @@ class _StudentBase:
     def get_params(self, deep=True):
         """All hyperparameters (``config``, ``seed``, ``total_steps``, ``backend`` and the
         PAPER names) as a JSON-serialisable dict; ``type(self)(**get_params())`` is a copy."""
-        return {**{k: getattr(self, k) for k in COMMON}, **{k: getattr(self, k) for k in self.PAPER}}
+        return {**{k: getattr(self, k) for k in COMMON},
+                **{k: getattr(self, k) for k in self.PAPER}}
 
     @property
     def params(self):
@@ -470,7 +483,8 @@ class _StudentBase:
                 raise ValueError(f"{owner}: config only chooses the defaults at construction; "
                                  f"make a new model (make_model(name, config=..., **overrides))")
             if k not in COMMON and k not in self.PAPER:
-                raise ValueError(f"unknown hyperparameter {k!r} for {owner}; known: {sorted(self.PAPER)}")
+                raise ValueError(f"unknown hyperparameter {k!r} for {owner}; "
+                                 f"known: {sorted(self.PAPER)}")
             v = RULES[k].normalise(v)
             RULES[k].check(v, owner)
             setattr(self, k, v)
@@ -502,7 +516,8 @@ class _StudentBase:
 
     def _check_fitted(self):
         if not hasattr(self, "n_steps_seen_"):
-            raise ValueError(f"this {type(self).__name__} is not trained yet: call fit or partial_fit")
+            raise ValueError(
+                f"this {type(self).__name__} is not trained yet: call fit or partial_fit")
         if not hasattr(self, "_kernels"):
             self._kernels = get_kernels(self.backend)
 
@@ -736,9 +751,9 @@ class SingleLayerStudent(_StudentBase):
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, init_from_data=False, no_turn_reversal=False, cycle_escape=False)
-    BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0), init_from_data=True,
-                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
-                cycle_escape=True)
+    BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
+                init_from_data=True, sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1,
+                no_turn_reversal=True, cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
@@ -827,7 +842,8 @@ class SingleLayerStudent(_StudentBase):
         return self._proto
 
     def _winners(self, z, mask):
-        """Winner units for inputs z (N, D) (weighted; omitted parts zero); mask (D,) 1 = present."""
+        """Winner units for inputs z (N, D) (weighted; omitted parts zero); mask (D,) 1 =
+        present."""
         if self.params["winner_rule"] == "dot":
             return np.argmax(z @ self.w_bu_.T, axis=1)
         P = self._prototypes()                              # (D, H)
@@ -845,7 +861,8 @@ class SingleLayerStudent(_StudentBase):
     def _input(self, vision=None, motor=None, language=None, n=None):
         z = np.zeros((n, INPUT_SIZE), dtype=np.float32)
         mask = np.zeros(INPUT_SIZE, dtype=np.float32)
-        for part, sl, size, name in ((vision, V, VISION_SIZE, "vision"), (motor, M, MOTOR_SIZE, "motor"),
+        for part, sl, size, name in ((vision, V, VISION_SIZE, "vision"),
+                                     (motor, M, MOTOR_SIZE, "motor"),
                                      (language, L, LANGUAGE_SIZE, "language")):
             if part is not None:
                 part = _check_vec(name, part, size, True)
@@ -882,7 +899,8 @@ class SingleLayerStudent(_StudentBase):
         z, mask = self._input(vision, motor, language, n=n)
         self._check_fitted()
         k = self._winners(z, mask)
-        G = envelope_matrix(self.params["grid_shape"], self.params["sigma_wake"], self.params["trunc"])
+        G = envelope_matrix(self.params["grid_shape"], self.params["sigma_wake"],
+                            self.params["trunc"])
         return G[:, k].T
 
     def sleep_consistency(self, n=500, seed=0):
@@ -898,6 +916,7 @@ class SingleLayerStudent(_StudentBase):
             k = int(np.argmax(self.w_bu_ @ z_r))
             hits += (k // cols - c // cols) ** 2 + (k % cols - c % cols) ** 2 <= 2
         return hits / n
+
 
 # --------------------------------------------------------------------------- areas
 class HMArea:
@@ -1035,7 +1054,8 @@ class HMArea:
 
     def _renorm_bu(self):
         norms = np.linalg.norm(self.w_bu_, axis=1, keepdims=True)
-        np.divide(self.w_bu_ * np.float32(self.params["bu_norm"]), norms, out=self.w_bu_, where=norms > 0)
+        np.divide(self.w_bu_ * np.float32(self.params["bu_norm"]), norms, out=self.w_bu_,
+                  where=norms > 0)
 
     def activation(self, vision, motor=None):
         """Sparse activation r^s (N, H) of checked float32 vision (N, 96) (+ motor (N, 4);
@@ -1101,18 +1121,20 @@ class SOMArea:
 
     def input(self, language, r_hm):
         lw = float(self.params["som_language_weight"])
-        return np.concatenate([np.asarray(language, np.float32) * lw, r_hm], axis=1).astype(np.float32)
+        return np.concatenate([np.asarray(language, np.float32) * lw, r_hm],
+                              axis=1).astype(np.float32)
 
     def learn(self, language, r_hm, t0, total, kernels):
         """The SOM rule for the steps ``t0 ..`` of a ``total``-step SOM schedule."""
-        I = self.input(language, r_hm)
-        alpha, sigma = self.schedule(t0, len(I), total)
-        kernels.train_som(self.w_som_, I, alpha, sigma, tuple(int(v) for v in self.params["som_grid"]),
+        inputs = self.input(language, r_hm)
+        alpha, sigma = self.schedule(t0, len(inputs), total)
+        kernels.train_som(self.w_som_, inputs, alpha, sigma,
+                          tuple(int(v) for v in self.params["som_grid"]),
                           float(self.params["som_trunc"]))
 
     def winner(self, language, r_hm, present):
         """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}."""
-        I = self.input(language, r_hm)
+        inputs = self.input(language, r_hm)
         W = self.w_som_
         if self.params["som_mask_omitted"] and present != "both":
             mask = np.zeros(W.shape[1], np.float32)
@@ -1121,8 +1143,8 @@ class SOMArea:
             else:
                 mask[:LANGUAGE_SIZE] = 1
             W = W * mask[None, :]
-            I = I * mask[None, :]
-        d = -2.0 * I @ W.T + (W ** 2).sum(axis=1)[None, :]
+            inputs = inputs * mask[None, :]
+        d = -2.0 * inputs @ W.T + (W ** 2).sum(axis=1)[None, :]
         return np.argmin(d, axis=1)
 
     def language(self, k):
@@ -1212,9 +1234,10 @@ class HMAreaStudent(_HMOwner, _StudentBase):
     MODEL = "hm-pick"
     PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
-                 init_bu=0.01, init_td=0.01, eq2_sign="corrected", modality_weights=(1.0, 1.0, 1.0),
-                 recovery=0.0, bu_norm=None, norm_every=50, target_activity=None,
-                 no_turn_reversal=False, cycle_escape=False, eq2_rule="toward")
+                 init_bu=0.01, init_td=0.01, eq2_sign="corrected",
+                 modality_weights=(1.0, 1.0, 1.0), recovery=0.0, bu_norm=None, norm_every=50,
+                 target_activity=None, no_turn_reversal=False, cycle_escape=False,
+                 eq2_rule="toward")
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
                 cycle_escape=True, recovery=0.2, eq2_rule="toward", sigma_sleep=1.0)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
@@ -1334,7 +1357,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
-                 eq2_rule=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT, som_sigma=CONFIG_DEFAULT,
+                 eq2_rule=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT,
+                 som_sigma=CONFIG_DEFAULT,
                  som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
                  som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT, **unknown):
@@ -1437,7 +1461,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return out
 
 
-MODELS = {"single": SingleLayerStudent, "hierarchical": HierarchicalStudent, "hm-pick": HMAreaStudent}
+MODELS = {"single": SingleLayerStudent, "hierarchical": HierarchicalStudent,
+          "hm-pick": HMAreaStudent}
 
 
 def make_model(name, **kwargs):
@@ -1497,7 +1522,8 @@ def load_model(path):
         raise ValueError(f"{path}: written by code version {meta.get('code_version')!r}, "
                          f"this code reads version {CODE_VERSION}")
     if meta.get("input_layout") != INPUT_LAYOUT:
-        raise ValueError(f"{path}: input layout {meta.get('input_layout')} differs from {INPUT_LAYOUT}")
+        raise ValueError(
+            f"{path}: input layout {meta.get('input_layout')} differs from {INPUT_LAYOUT}")
     cls = MODELS[model]
     missing = [k for k in cls.ARRAYS if k not in data]
     if missing:
