@@ -1,7 +1,6 @@
 # Copyright 2026 MirrorBot developers
 # SPDX-License-Identifier: Apache-2.0
-"""``mirrorbot experiment synonyms``: does winner-take-all coding need twice the units for
-synonyms (section 5.1, issue 17)?
+"""``mirrorbot experiment synonyms``: the units winner coding needs for synonyms (issue 17).
 
     mirrorbot experiment synonyms --out DIR [--json] [--steps 500000] [--seeds 0-2]
         [--sizes 192,384,...] [--models single,hierarchical] [--configs auto|paper,best]
@@ -41,6 +40,7 @@ figure is ``DIR/synonyms.png``.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -153,8 +153,11 @@ def _write_json(obj, path):
 
 # --------------------------------------------------------------------------- one cell
 def winning_units(model, Z):
-    """Distinct winning units of the winner-coding layer on the stream ``Z`` (all modalities
-    present, as in training): the single layer's hidden winners, the hierarchical SOM's."""
+    """Distinct winning units of the winner-coding layer on the stream ``Z``.
+
+    All modalities are present, as in training; the single layer's hidden winners, the
+    hierarchical model's SOM winners.
+    """
     from .codes import LANGUAGE, MOTOR, VISION
     if model.MODEL == "single":
         z, mask = model._input(Z[:, VISION], Z[:, MOTOR], Z[:, LANGUAGE], n=len(Z))
@@ -166,8 +169,11 @@ def winning_units(model, Z):
 
 
 def synonym_agreement(model, demos, Z, vocabulary):
-    """Per behaviour with two or more words: the fraction of its test states in which every
-    word of it makes the network choose the same action (``None`` without synonyms)."""
+    """Synonym agreement: the same action for every word of a behaviour in the same state.
+
+    Per behaviour with two or more words, the fraction of its test states in which all its
+    words make the network choose the same action; ``None`` without synonyms.
+    """
     from .codes import VISION, language_code
     if vocabulary is None:
         return None
@@ -230,7 +236,8 @@ def evaluate_cell(model, cell, vocabulary):
 def run_cell(cell, out=None, save_weights=True, backend="auto"):
     """Train and evaluate one cell; returns its result dict (a Dask task: no shared state).
 
-    The weights go to ``out/weights/<cell>.npz`` when ``out`` and ``save_weights``."""
+    The weights go to ``out/weights/<cell>.npz`` when ``out`` and ``save_weights``.
+    """
     from .models import make_model
     from .training import fit_model, training_data
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -267,6 +274,26 @@ def _client(scheduler, workers):
     return Client(cluster), cluster
 
 
+def map_tasks(fn, jobs, scheduler=None, workers=2):
+    """Yield ``fn(job)`` for every job, as its Dask task finishes.
+
+    The engine of the grid, also used by ``mirrorbot train --seeds --dask``: a LocalCluster
+    of ``workers`` single-threaded processes unless ``scheduler`` (an address) is given.
+    """
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")        # inherited by the local worker processes
+    from dask.distributed import as_completed
+    client, cluster = _client(scheduler, min(int(workers), max(len(jobs), 1)))
+    try:
+        futures = [client.submit(fn, j, pure=False) for j in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def run_grid(cells, out, scheduler=None, workers=2, save_weights=True, log=sys.stderr):
     """Run the cells not finished in ``out`` as Dask tasks; returns (ran, skipped) counts."""
     os.makedirs(os.path.join(out, "cells"), exist_ok=True)
@@ -276,45 +303,40 @@ def run_grid(cells, out, scheduler=None, workers=2, save_weights=True, log=sys.s
           file=log, flush=True)
     if not todo:
         return 0, skipped
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")        # inherited by the local worker processes
-    from dask.distributed import as_completed
-    client, cluster = _client(scheduler, workers)
-    try:
-        futures = [client.submit(run_cell, c, os.path.abspath(out), save_weights,
-                                 key=f"cell-{cell_id(c)}", pure=False) for c in todo]
-        done = 0
-        for fut in as_completed(futures):
-            r = fut.result()
-            _write_json(r, cell_path(out, r["cell"]))
-            done += 1
-            print(f"experiment: [{done}/{len(todo)}] {r['id']}: rec "
-                  f"{r['recognition']['step_accuracy']:.3f}, success "
-                  f"{r['success_network_only_mean']:.2f}, {r['winning_units']} winners "
-                  f"({r['train_seconds']} + {r['eval_seconds']} s)", file=log, flush=True)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    task = functools.partial(run_cell, out=os.path.abspath(out), save_weights=save_weights)
+    for done, r in enumerate(map_tasks(task, todo, scheduler, workers), 1):
+        _write_json(r, cell_path(out, r["cell"]))
+        print(f"experiment: [{done}/{len(todo)}] {r['id']}: rec "
+              f"{r['recognition']['step_accuracy']:.3f}, success "
+              f"{r['success_network_only_mean']:.2f}, {r['winning_units']} winners "
+              f"({r['train_seconds']} + {r['eval_seconds']} s)", file=log, flush=True)
     return len(todo), skipped
 
 
 # --------------------------------------------------------------------------- the summary
 def score_of(r):
-    """The figure R is computed on: mean of step recognition and network-only success."""
+    """Mean of step recognition and network-only success (reported, not R's metric)."""
     return 0.5 * (r["recognition"]["step_accuracy"] + r["success_network_only_mean"])
 
 
 METRICS = {
-    "score": score_of,
-    "recognition": lambda r: r["recognition"]["step_accuracy"],
     "success": lambda r: r["success_network_only_mean"],
+    "recognition": lambda r: r["recognition"]["step_accuracy"],
+    "score": score_of,
 }
+#: The metric R (and the verdict) is computed on: network-only success, the figure in which a
+#: word is an *input* the winner must account for.  Recognition (vision + motor in, word out)
+#: sits at >= 0.97 from the smallest size on, so 90 % of its asymptote -- and of the blended
+#: ``score`` -- is reached below the grid (censored); both are reported in ``R_by_metric``.
+R_METRIC = "success"
 
 
 def units_needed(units, values, level=LEVEL):
-    """Units at which the curve first reaches ``level`` x its asymptote (its best mean value),
-    linearly interpolated in log2(units); ``censored`` when the smallest size already does."""
+    """Units at which the curve first reaches ``level`` x its asymptote.
+
+    The asymptote is the curve's best mean value; linear interpolation in log2(units);
+    ``censored`` when the smallest size already reaches it.
+    """
     units = np.asarray(units, float)
     v = np.asarray(values, float)
     thr = level * float(np.max(v))
@@ -434,7 +456,7 @@ def summarise(results, rng_seed=0):
             d = {"R_by_metric": {}}
             for name, fn in METRICS.items():
                 d["R_by_metric"][name] = ratio(results, model, config, fn, rng)
-            main = d["R_by_metric"]["score"] or {}
+            main = d["R_by_metric"][R_METRIC] or {}
             d.update({"R": main.get("R"), "R_ci": main.get("R_ci"),
                       "units_needed": main.get("units_needed"),
                       "censored": main.get("censored", {}), "asymptote": main.get("asymptote")})
@@ -458,8 +480,9 @@ def summarise(results, rng_seed=0):
             "n_cells": len(results),
             "definition": {
                 "R": "units needed to reach 90 % of the asymptote (the curve's best seed-mean "
-                     "value) with synonyms / without, interpolated in log2(units); on the score "
-                     "= mean of step recognition and network-only success over the words",
+                     "value) with synonyms / without, interpolated in log2(units); on "
+                     "network-only closed-loop success, mean over the condition's words "
+                     "(R_by_metric: also on step recognition and on their mean)",
                 "R_ci": f"2.5-97.5 percentiles over {N_BOOT} bootstrap resamples of the seeds",
                 "winning_units": "distinct winners on the test stream, all modalities present",
             },
@@ -469,8 +492,10 @@ def summarise(results, rng_seed=0):
 
 # --------------------------------------------------------------------------- the figure
 def figure(summary, path):
-    """Accuracy, success and winning units against log2(units), one curve per model x
-    condition (seed mean; bars: min-max over seeds)."""
+    """Draw accuracy, success and winning units against log2(units).
+
+    One curve per model x condition (seed mean; bars: min-max over seeds).
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -518,7 +543,7 @@ def _ints(text, what):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot experiment",
-                                 description=__doc__.split("\n\n")[0])
+                                 description=__doc__.split("\n\n")[0].split("\n")[0])
     ap.add_argument("name", choices=("synonyms",), help="the experiment")
     ap.add_argument("--out", required=True, help="directory: cells/, weights/, summary, figure")
     ap.add_argument("--json", action="store_true", help="print the summary JSON")

@@ -145,7 +145,8 @@ class Vocabulary:
 
         A behaviour left out keeps its own name as its only word (``'go=go,run'`` is
         go: [go, run], pick: [pick], lift: [lift]).  ``rule``/``seed`` given here win
-        over the suffix."""
+        over the suffix.
+        """
         if isinstance(spec, Vocabulary):
             return spec
         if not isinstance(spec, str) or not spec.strip():
@@ -178,8 +179,10 @@ class Vocabulary:
 
     @classmethod
     def from_dict(cls, d):
-        """From ``{'words': {behaviour: [words]}, 'rule': ..., 'seed': ...}`` (also the plain
-        mapping ``{behaviour: [words]}``); the inverse of :meth:`to_dict`."""
+        """From ``{'words': {behaviour: [words]}, 'rule': ..., 'seed': ...}``.
+
+        Also the plain mapping ``{behaviour: [words]}``; the inverse of :meth:`to_dict`.
+        """
         if not isinstance(d, dict):
             raise VocabularyError(f"vocabulary: expected a mapping, got {type(d).__name__}")
         if "words" not in d:
@@ -226,7 +229,7 @@ class Vocabulary:
                 "seed": self.seed}
 
     def spec(self):
-        """The spec string of this vocabulary (``from_spec(v.spec()) == v``)."""
+        """Return the spec string of this vocabulary: ``from_spec`` of it gives it back."""
         s = ";".join(f"{b}={','.join(ws)}" for b, ws in self.words.items())
         if self.rule != "fixed" or self.seed is not None:
             s += f"@{self.rule}" + ("" if self.seed is None else f":{self.seed}")
@@ -264,8 +267,11 @@ class Vocabulary:
             .astype(str).reshape(w.shape)
 
     def rng(self, stream_seed=None):
-        """The generator of the ``random`` rule for a stream seeded ``stream_seed``: kept
-        apart from the stream's own generator, so the words never change the trajectory."""
+        """The generator of the ``random`` rule for a stream seeded ``stream_seed``.
+
+        It is kept apart from the stream's own generator, so the words never change the
+        trajectory.
+        """
         if stream_seed is None and self.seed is None:
             return np.random.default_rng()
         key = [int(self.seed or 0), 17]
@@ -277,7 +283,8 @@ class Vocabulary:
         """The word said for the ``episode``-th episode (0, 1, ...) of ``behaviour``.
 
         ``rng`` (from :meth:`rng`) is needed by the ``random`` rule only, and drawn from only
-        when the behaviour has more than one word."""
+        when the behaviour has more than one word.
+        """
         try:
             ws = self.words[behaviour]
         except KeyError:
@@ -292,8 +299,11 @@ class Vocabulary:
         return ws[int(rng.integers(len(ws)))]
 
     def code_distances(self):
-        """Euclidean distances between the words' 80-unit phoneme codes: ``within`` (the
-        pairs naming the same behaviour) and ``between`` (pairs naming different ones)."""
+        """Euclidean distances between the words' 80-unit phoneme codes.
+
+        ``within``: the pairs naming the same behaviour; ``between``: pairs naming different
+        ones; ``phonemes``: each word's phonemes.
+        """
         codes = _codes()
         c = {w: np.asarray(codes.language_code(w), np.float64) for w in self.all_words}
         within, between = {}, {}
