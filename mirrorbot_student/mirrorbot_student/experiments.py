@@ -294,8 +294,9 @@ def map_tasks(fn, jobs, scheduler=None, workers=2):
             cluster.close()
 
 
-def run_grid(cells, out, scheduler=None, workers=2, save_weights=True, log=sys.stderr):
+def run_grid(cells, out, scheduler=None, workers=2, save_weights=True, log=None):
     """Run the cells not finished in ``out`` as Dask tasks; returns (ran, skipped) counts."""
+    log = sys.stderr if log is None else log
     os.makedirs(os.path.join(out, "cells"), exist_ok=True)
     todo = [c for c in cells if load_cell(out, c) is None]
     skipped = len(cells) - len(todo)
