@@ -243,7 +243,10 @@ def test_canonical_units_one_third_confirmed_identical_refuted():
     same = an.canonical_units(m, None, None, rng(9), n_shuffles=100, acts=(obs, obs.copy()))
     assert same["value"] == 0.0 and same["verdict"] == an.REFUTED
     flat = np.ones((T, K))
-    assert an.canonical_units(m, None, None, rng(), 5, acts=(flat, flat))["verdict"] == an.NOT_MEASURABLE
+    assert (
+        an.canonical_units(m, None, None, rng(), 5, acts=(flat, flat))["verdict"]
+        == an.NOT_MEASURABLE
+    )
 
 
 # --------------------------------------------------------------------------- distributed
@@ -294,7 +297,9 @@ def test_mirror_reuses_evaluate_and_confirms_state_driven_code():
     res = an.mirror(FakeMirror(), Z, words, rng(10), n_shuffles=20)
     assert res["value"] == pytest.approx(1.0)
     assert res["verdict"] == an.CONFIRMED and res["baseline"]["n"] == 20
-    assert an.mirror(FakeMirror(uniform=True), Z, words, rng(10), 5)["verdict"] == an.NOT_MEASURABLE
+    assert (
+        an.mirror(FakeMirror(uniform=True), Z, words, rng(10), 5)["verdict"] == an.NOT_MEASURABLE
+    )
 
 
 # --------------------------------------------------------------------------- whole run
@@ -315,7 +320,10 @@ def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
         outs.append(str(p))
     assert an.main(["--summarise"] + outs) == 0
     table = capsys.readouterr().out
-    assert "| word_regions | single / best |" in table and "| distributed | hierarchical / best |" in table
+    assert (
+        "| word_regions | single / best |" in table
+        and "| distributed | hierarchical / best |" in table
+    )
 
 
 def test_annotate_figures_writes_numbers_beside_the_figure(tmp_path):
@@ -324,10 +332,22 @@ def test_annotate_figures_writes_numbers_beside_the_figure(tmp_path):
     import matplotlib.pyplot as plt
     src = tmp_path / "fig13_mirror_summed_single.png"
     plt.imsave(src, np.zeros((40, 60)), cmap="Greys")
-    metric = {"value": 0.8, "baseline": {"mean": 0.1, "lo": 0.05, "hi": 0.15, "p": 0.01}, "verdict": "confirmed",
-              "reason": "x"}
-    r = {"model": "single", "config": "paper", "eval_seed": 1, "episodes": 2, "n_shuffles": 5,
-         "mirror": metric, "distributed": dict(metric, baseline=None), "canonical": dict(metric, value=None)}
+    metric = {
+        "value": 0.8,
+        "baseline": {"mean": 0.1, "lo": 0.05, "hi": 0.15, "p": 0.01},
+        "verdict": "confirmed",
+        "reason": "x",
+    }
+    r = {
+        "model": "single",
+        "config": "paper",
+        "eval_seed": 1,
+        "episodes": 2,
+        "n_shuffles": 5,
+        "mirror": metric,
+        "distributed": dict(metric, baseline=None),
+        "canonical": dict(metric, value=None),
+    }
     out = an.annotate_figures(r, str(tmp_path))
     assert [os.path.basename(p) for p in out] == ["fig13_mirror_summed_single_numbers.png"]
     img = plt.imread(out[0])

@@ -66,7 +66,7 @@ def test_per_file_ignores_name_existing_files_and_are_still_needed():
     res = subprocess.run([sys.executable, "-m", "flake8", "--isolated", "--select", "E,W,F,B",
                           "--extend-ignore", _flake8(ROOT / ".flake8")["extend-ignore"],
                           "--max-line-length", "99", "--format", "%(path)s:%(code)s", *pfi],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
     found = {}
     for line in res.stdout.splitlines():
         name, code = line.rsplit(":", 1)

@@ -125,10 +125,11 @@ class SimNode(Node):
             steady_timer(self, self.stepper.timeout / 2, self.on_watchdog)
         steady_timer(self, 1.0 / self.rate_hz, self.on_tick)
         self.publish_step()
+        mode = "lock-step" if self.stepper.lockstep else f"timer {self.rate_hz:g} Hz"
         self.get_logger().info(
-            f"arena ready: {'lock-step' if self.stepper.lockstep else f'timer {self.rate_hz:g} Hz'}"
-            f", teacher at {fmt(self.arenas['teacher'].pose_)}, "
-            f"student at {fmt(self.arenas['student'].pose_)}")
+            f"arena ready: {mode}, teacher at {fmt(self.arenas['teacher'].pose_)}, "
+            f"student at {fmt(self.arenas['student'].pose_)}"
+        )
 
     # ------------------------------------------------------------ publishing
     def publish_step(self):

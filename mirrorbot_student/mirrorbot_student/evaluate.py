@@ -38,7 +38,7 @@ import time
 import numpy as np
 
 from .models import (LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS,
-                     encode_demos, load_model, V, M, L)
+                     encode_demos, load_model, V, M)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
 CEILING_TRAIN_STEPS = 120_000
@@ -49,7 +49,9 @@ CEILING_K = (1, 5, 15, 45)
 
 
 def _cache_dir():
-    d = os.environ.get("MIRRORBOT_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "mirrorbot"))
+    d = os.environ.get(
+        "MIRRORBOT_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "mirrorbot")
+    )
     os.makedirs(d, exist_ok=True)
     return d
 
@@ -158,7 +160,9 @@ def ceiling(test_Z, test_y, test_key, n_train=CEILING_TRAIN_STEPS):
     table = {}
     for kk, y in zip(tr_key, tr_y):
         table.setdefault(kk, np.zeros(3, int))[y] += 1
-    hits = [int(np.argmax(table[kk]) == y) if kk in table else 0 for kk, y in zip(test_key, test_y)]
+    hits = [
+        int(np.argmax(table[kk]) == y) if kk in table else 0 for kk, y in zip(test_key, test_y)
+    ]
     out = {"step_accuracy": max(by_k.values()), "by_k": by_k, "n_train": n_train,
            "lookup_accuracy": float(np.mean(hits))}
     tmp = path + f".tmp{os.getpid()}"
@@ -202,7 +206,7 @@ def evaluate_recognition(model, Z, y, episode, vocabulary=None):
     n_ep = int(episode.max()) + 1
     summed = np.zeros((n_ep, LANGUAGE_SIZE))
     np.add.at(summed, episode, acts)
-    summed /= np.bincount(episode, minlength=n_ep)[:, None]     # mean evidence, same scale as a step
+    summed /= np.bincount(episode, minlength=n_ep)[:, None]  # mean evidence, same scale as a step
     ep_true = np.zeros(n_ep, int)
     ep_true[episode] = y
     ep_pred = _decode_rows(summed, vocabulary)
@@ -244,7 +248,7 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
     is performed from that behaviour's start states and judged by its criteria."""
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses
-    from .codes import language_code, vision_code_world
+    from .codes import language_code
     out = {}
     said = WORDS if vocabulary is None else vocabulary.all_words
     lcode = {w: np.asarray(language_code(w), np.float32) for w in said}
@@ -257,17 +261,22 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
             if bar is not None:
                 bar.update(1)
         t_res = [run_episode(w, p, teacher_action) for p in starts]
-        out[spoken or w] = {"success_rate": float(np.mean([r.success for r in s_res])),
-                  "teacher_success_rate": float(np.mean([r.success for r in t_res])),
-                  "mean_steps": float(np.mean([r.steps for r in s_res])),
-                  "teacher_mean_steps": float(np.mean([r.steps for r in t_res])),
-                  "collisions_per_episode": float(np.mean([r.collisions for r in s_res])),
-                  "n_episodes": len(starts), **_episode_quality(s_res, t_res)}
+        out[spoken or w] = {
+            "success_rate": float(np.mean([r.success for r in s_res])),
+            "teacher_success_rate": float(np.mean([r.success for r in t_res])),
+            "mean_steps": float(np.mean([r.steps for r in s_res])),
+            "teacher_mean_steps": float(np.mean([r.steps for r in t_res])),
+            "collisions_per_episode": float(np.mean([r.collisions for r in s_res])),
+            "n_episodes": len(starts),
+            **_episode_quality(s_res, t_res),
+        }
         if spoken is not None:
             out[spoken]["behaviour"] = w
     word = np.asarray(demos["word"]).astype(str)
     keep = np.isin(np.asarray(demos.get("behaviour", word)).astype(str), list(words))
-    lang = np.stack([lcode[w] for w in word[keep]]) if keep.any() else np.zeros((0, 80), np.float32)
+    lang = (
+        np.stack([lcode[w] for w in word[keep]]) if keep.any() else np.zeros((0, 80), np.float32)
+    )
     motor = model.perform(Z[keep][:, V], lang)
     agree = np.argmax(motor, axis=1) == np.asarray(demos["action"])[keep].astype(int)
     out["action_agreement"] = float(agree.mean())
@@ -360,9 +369,15 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, voc
     Z, _ = encode_demos(demos)
     y = np.array([WORDS.index(str(w)) for w in demos.get("behaviour", demos["word"])])
     episode = _episode_ids(demos)
-    res = {"model": model.MODEL, "config": model.config, "train_seed": model.seed,
-           "inference_options": {k: model.params[k] for k in INFERENCE_OPTIONS if k in model.params},
-           "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes}
+    res = {
+        "model": model.MODEL,
+        "config": model.config,
+        "train_seed": model.seed,
+        "inference_options": {k: model.params[k] for k in INFERENCE_OPTIONS if k in model.params},
+        "n_steps_trained": int(model.n_steps_seen_),
+        "eval_seed": seed,
+        "episodes": episodes,
+    }
     if vocabulary is not None:
         res["vocabulary"] = vocabulary.to_dict()
     if model.MODEL == "hm-pick":
@@ -405,7 +420,8 @@ def _summary(r):
     parts = [f"{r['model']}/{r['config']}"]
     if "recognition" in r:
         rc = r["recognition"]
-        parts.append(f"rec step {rc['step_accuracy']:.3f} (ceiling {rc.get('ceiling_step_accuracy', float('nan')):.3f})"
+        ceil = rc.get("ceiling_step_accuracy", float("nan"))
+        parts.append(f"rec step {rc['step_accuracy']:.3f} (ceiling {ceil:.3f})"
                      f" episode {rc['episode_accuracy']:.3f}")
     p = r.get("performance_network_only", r["performance"])
     said = [w for w in p if isinstance(p[w], dict) and "success_rate" in p[w]]
@@ -433,7 +449,9 @@ def apply_inference_options(model, overrides):
                              f"({', '.join(INFERENCE_OPTIONS)}); retrain to change {k!r}")
         if k not in model.params:
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
-        if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(v, bool):
+        if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(
+            v, bool
+        ):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
         try:
             model.set_params(**{k: v})          # checked against models.RULES
@@ -445,7 +463,9 @@ def apply_inference_options(model, overrides):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--weights", required=True, help="a .npz written by 'mirrorbot train'")
-    ap.add_argument("--episodes", type=int, default=100, help="test episodes per word (default 100)")
+    ap.add_argument(
+        "--episodes", type=int, default=100, help="test episodes per word (default 100)"
+    )
     ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and start states")
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
