@@ -175,3 +175,9 @@ def test_every_topic_and_service_a_node_creates_is_in_the_contract(node):
     assert topics <= set(contract.TOPIC), topics - set(contract.TOPIC)
     services = _created_names(path, "create_service")
     assert services <= set(contract.SERVICE), services - set(contract.SERVICE)
+
+
+def test_design_md_holds_the_contract_table_of_the_code():
+    from mirrorbot_ros import contract
+
+    assert contract.markdown() in (ROOT / "docs" / "DESIGN.md").read_text()

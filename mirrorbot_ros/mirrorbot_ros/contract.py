@@ -148,3 +148,22 @@ def qos_of(topic):
     except KeyError:
         raise KeyError(f"{topic!r} is not a topic of the contract "
                        f"(mirrorbot_ros.contract.TOPICS)") from None
+
+
+def markdown():
+    """The contract as the markdown table of docs/DESIGN.md (a test keeps the two equal)."""
+    rows = ["| topic | type | QoS | publisher | meaning |", "|---|---|---|---|---|"]
+    for t in TOPICS:
+        q = QOS[t.qos]
+        rows.append(f"| `{t.name}` | {t.type} | {t.qos}: {q.reliability}, {q.durability}, "
+                    f"depth {q.depth} | {t.publisher} | {t.meaning} |")
+    rows += ["", "| service / action | type | server | meaning |", "|---|---|---|---|"]
+    for s in SERVICES:
+        rows.append(f"| `{s.name}` | {s.type} | {s.server} | {s.meaning} |")
+    for name, (typ, server, meaning) in ACTIONS.items():
+        rows.append(f"| `{name}` (action) | {typ} | {server} | {meaning} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(markdown())
