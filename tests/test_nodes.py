@@ -156,8 +156,29 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
         instr.publish(String(data="xyzzy"))                 # unknown (and not in perform mode)
         bad_word.publish(String(data="dance"))              # unknown behaviour for the teacher
         probe.spin_for(0.1)
-    assert probe.spin_until(lambda: len(recog) > n_before + 100, 30)
+    assert probe.spin_until(lambda: len(recog) > n_before + 300, 60)
     assert system.alive("sim", "teacher", "language", "student")
+    # after the burst, live recognition is back within 0.05 of offline on the very same steps
+    probe.spin_for(0.5)
+
+    def valid(msgs, decode):
+        out = []
+        for m in msgs:
+            try:
+                decode(m)
+            except ValueError:      # the burst's own bad messages, heard by the probe too
+                continue
+            out.append(m)
+        return out
+
+    steps = teacher_steps(valid(t_poses, rosconv.pose_from_msg),
+                          valid(t_cmds, rosconv.twist_to_action), t_words)
+    after = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog[n_before + 50:]}
+    keys = [k for k in steps if k in after]
+    assert len(keys) >= 200, len(keys)
+    live_after = float(np.mean([after[k] == steps[k][2] for k in keys]))
+    same_after, _ = offline_step_accuracy(model, [steps[k] for k in keys])
+    assert abs(live_after - same_after) <= 0.05, (live_after, same_after)
     assert "dropped" in system.log("teacher") and "dropped" in system.log("student")
     assert "stays" in system.log("sim")
 
