@@ -22,24 +22,6 @@ RATE = 20.0
 CAP_S = 100 / RATE          # one step cap: STEP_CAP['pick'] = 100 steps at 20 Hz
 
 
-@pytest.fixture
-def system(ros_env, tmp_path):
-    from mirrorbot_ros.processes import NodeProcesses
-
-    s = NodeProcesses(dict(ros_env), tmp_path, cwd=tmp_path)
-    yield s
-    s.stop_all()
-
-
-@pytest.fixture
-def probe(ros_env):
-    from mirrorbot_ros.processes import Probe
-
-    p = Probe(ros_env["ROS_DOMAIN_ID"])
-    yield p
-    p.close()
-
-
 class Loop:
     """What the probe hears of the loop: teacher commands, behaviour_done, status reports."""
 

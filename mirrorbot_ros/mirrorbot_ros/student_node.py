@@ -62,6 +62,8 @@ from mirrorbot_student.online import (
     BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,
 )
 
+#: What ``_decoded`` returns for a message that does not decode (None is a valid stop).
+BAD = object()
 PROG = "mirrorbot student"
 SUMMARY = "The student: learns from the live teacher, recognises its behaviours, performs words."
 MODES = ("train", "recognise", "perform", "auto")
@@ -183,8 +185,10 @@ class StudentNode(Node):
         return out
 
     def warm_up(self):
-        """Compile / load the Numba kernels before joining the lock-step loop (else the
-        first learned block would stall the whole system while Numba compiles)."""
+        """Compile / load the Numba kernels before joining the lock-step loop.
+
+        Else the first learned block would stall the whole system while Numba compiles.
+        """
         from mirrorbot_student import kernels_fast
 
         if getattr(self.model, "backend", "auto") != "reference" and not getattr(
@@ -247,23 +251,25 @@ class StudentNode(Node):
         elif self.recognising():
             self.recognise(step)
 
-    def on_teacher_pose(self, msg):
-        self.health.took("/teacher/pose")
+    def _decoded(self, topic, msg, decode, cause):
+        """``decode(msg)``, or ``BAD`` after counting and (throttled) warning of it."""
+        self.health.took(topic)
         try:
-            pose = conv.pose_from_msg(msg)
+            return decode(msg)
         except ValueError as exc:
-            self.health.dropped("bad teacher pose", f"/teacher/pose dropped: {exc}")
-            return
-        self._put("pose", conv.stamp_to_ns(msg.header.stamp), pose)
+            self.health.dropped(cause, f"{topic} dropped: {exc}")
+            return BAD
+
+    def on_teacher_pose(self, msg):
+        pose = self._decoded("/teacher/pose", msg, conv.pose_from_msg, "bad teacher pose")
+        if pose is not BAD:
+            self._put("pose", conv.stamp_to_ns(msg.header.stamp), pose)
 
     def on_teacher_cmd(self, msg):
-        self.health.took("/teacher/cmd_vel")
-        try:
-            action = conv.twist_to_action(msg)
-        except ValueError as exc:
-            self.health.dropped("bad teacher twist", f"/teacher/cmd_vel dropped: {exc}")
-            return
-        self._put("cmd", conv.stamp_to_ns(msg.header.stamp), action)
+        action = self._decoded("/teacher/cmd_vel", msg, conv.twist_to_action,
+                               "bad teacher twist")
+        if action is not BAD:     # None (a stop) is no demonstration, but pairs its stamp
+            self._put("cmd", conv.stamp_to_ns(msg.header.stamp), action)
 
     def on_teacher_word(self, msg):
         self.health.took("/teacher/behaviour")
@@ -414,12 +420,9 @@ class StudentNode(Node):
             self.done_pub.publish(String(data=json.dumps(result)))
 
     def on_my_pose(self, msg):
-        self.health.took("/student/pose")
         stamp = msg.header.stamp
-        try:
-            pose = conv.pose_from_msg(msg)
-        except ValueError as exc:
-            self.health.dropped("bad student pose", f"/student/pose dropped: {exc}")
+        pose = self._decoded("/student/pose", msg, conv.pose_from_msg, "bad student pose")
+        if pose is BAD:
             return
         action, results = self.perform.on_pose(conv.stamp_to_ns(stamp), pose)
         self._publish_results(results)
