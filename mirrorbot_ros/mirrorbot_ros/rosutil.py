@@ -54,8 +54,10 @@ TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}
 # ---------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class Param:
-    """One ROS parameter of a node: name, default, description (shown by ``--help``), and
-    its constraints (``choices``, a lower bound), checked at start-up and on every change."""
+    """One ROS parameter of a node: name, default, description (shown by ``--help``).
+
+    Its constraints (``choices``, a lower bound) are checked at start-up and on every change.
+    """
 
     name: str
     default: Any
@@ -137,11 +139,13 @@ def check_choice(param, value):
 
 
 def param_callback(params, apply, check=None):
-    """An ``add_on_set_parameters_callback`` callback: every value is checked against its
-    :class:`Param` constraints first, and by ``check(name, value)`` if given (a ValueError
-    refuses the whole set with its text as the reason; all or none are applied), then
-    ``apply(name, value)`` runs for each.  Read-only parameters never get here: rclpy
-    refuses them ("Trying to set a read-only parameter")."""
+    """An ``add_on_set_parameters_callback`` callback: check every value, then apply each.
+
+    Every value is checked against its :class:`Param` constraints first, and by
+    ``check(name, value)`` if given (a ValueError refuses the whole set with its text as the
+    reason; all or none are applied), then ``apply(name, value)`` runs for each.  Read-only
+    parameters never get here: rclpy refuses them ("Trying to set a read-only parameter").
+    """
     from rcl_interfaces.msg import SetParametersResult
 
     specs = {p.name: p for p in params}
@@ -163,9 +167,11 @@ def param_callback(params, apply, check=None):
 
 
 def steady_timer(node, period, callback):
-    """A timer on the steady clock: it runs whatever the node's clock does (with
-    ``use_sim_time`` a timer on the node's clock stalls while /clock does; the sim, whose
-    steps *make* the clock, would never step again)."""
+    """A timer on the steady clock: it runs whatever the node's clock does.
+
+    With ``use_sim_time`` a timer on the node's clock stalls while /clock does; the sim, whose
+    steps *make* the clock, would never step again.
+    """
     from rclpy.clock import Clock, ClockType
 
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -324,8 +330,10 @@ class LeanExecutor:
                     f"callback failed: {exc!r}\n{traceback.format_exc()}")
 
     def _rebuild(self, key, subs, timers, services, clients, waitables, ctx):
-        """Entities changed: hold the new handles (entering a handle keeps it valid while it
-        sits in the wait set) for as long as they stay, and size the wait set for them."""
+        """Entities changed: hold the new handles while they stay, and size the wait set for them.
+
+        Entering a handle keeps it valid while it sits in the wait set.
+        """
         import contextlib
 
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -445,8 +453,11 @@ def init_with_stop_flag():
 
 
 def user_args(argv):
-    """``argv`` without the ROS arguments; ``ValueError`` with one clear line when the ROS
-    arguments themselves are bad (an unreadable ``--params-file``, a malformed ``-p``)."""
+    """``argv`` without the ROS arguments.
+
+    Raises ``ValueError`` with one clear line when the ROS arguments themselves are bad (an
+    unreadable ``--params-file``, a malformed ``-p``).
+    """
     import re
 
     from rclpy.utilities import remove_ros_args

@@ -134,8 +134,10 @@ class Stepper:
         return ("republish", [r for r in need if r not in self.answers])
 
     def moved(self, robot):
-        """``robot`` was teleported: the actions to step with at once (a fresh stamp, so no
-        answer to its old pose is applied to the new one), or None in timer mode."""
+        """``robot`` was teleported: the actions to step with at once, or None in timer mode.
+
+        The actions get a fresh stamp, so no answer to its old pose is applied to the new one.
+        """
         self.latest.pop(robot, None)
         if not self.lockstep:
             return None

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """``mirrorbot analyse``: the paper's phenomena (sections 6-8, Figs. 8, 10-13) as numbers.
 
     mirrorbot analyse --weights FILE [--episodes N] [--seed S] [--shuffles K] [--json] [--out F]
@@ -334,8 +336,10 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
 
 # --------------------------------------------------------------------------- mirror overlap
 class _CachedActivations:
-    """Wraps a model so repeated ``hidden_activation`` calls on the same input are computed
-    once (``evaluate_mirror`` is called again per shuffle seed; only its permutation changes)."""
+    """Wraps a model so repeated ``hidden_activation`` calls on the same input are computed once.
+
+    ``evaluate_mirror`` is called again per shuffle seed; only its permutation changes.
+    """
 
     def __init__(self, model):
         self._model = model
@@ -526,8 +530,10 @@ def field_share(delta, fields, actions):
 
 
 def motor_field_localisation(model, Z, words, actions, rng, n_shuffles=200):
-    """Figs. 11/12, section 7: "differences in HM activation during recognition and
-    performance are localised at the RF site of the active motor unit".
+    """Figs. 11/12, section 7: recognition/performance HM differences lie at the motor RF.
+
+    The paper: "differences in HM activation during recognition and performance are localised
+    at the RF site of the active motor unit".
 
     Definition
     ----------
@@ -591,7 +597,7 @@ def motor_field_localisation(model, Z, words, actions, rng, n_shuffles=200):
 
 # --------------------------------------------------------------------------- canonical units
 def canonical_fraction(obs_active, perf_active):
-    """Units active in performance but never in observation, as a share of the units used.
+    r"""Units active in performance but never in observation, as a share of the units used.
 
     Parameters
     ----------
@@ -599,7 +605,7 @@ def canonical_fraction(obs_active, perf_active):
 
     Returns
     -------
-    fraction : float -- |P \\ O| / |P u O|, P (O) = units active in >= 1 performance
+    fraction : float -- |P \ O| / |P u O|, P (O) = units active in >= 1 performance
         (observation) step.
     counts : dict -- sizes of P only, O only, both, neither.
     """
@@ -694,7 +700,9 @@ def active_per_step(acts, shape):
 
 
 def distributed_code(model, Z, words, acts=None):
-    """Section 8: "for the single layer model a single unit is active at a specific time-step,
+    """Section 8: one unit active per step in the single layer model, several in the hierarchical.
+
+    The paper: "for the single layer model a single unit is active at a specific time-step,
     for the hierarchical model multiple units are active".
 
     Definition

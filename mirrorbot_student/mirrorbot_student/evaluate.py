@@ -230,7 +230,8 @@ def student_policy(model, word=None):
 
     The policy perceives the world pose through the vision code and carries the model's
     :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
-    ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour)."""
+    ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour).
+    """
     from .codes import vision_code_world
     memory = model.new_memory()
 
@@ -242,10 +243,13 @@ def student_policy(model, word=None):
 
 def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
                          vocabulary=None):
-    """Closed-loop success per word (student and teacher on the same start states) and the
-    per-state action agreement on the teacher's own trajectory. ``bar`` (a tqdm bar or None)
-    advances by one per student episode.  With a ``vocabulary`` each of a behaviour's words
-    is performed from that behaviour's start states and judged by its criteria."""
+    """Closed-loop success per word and the per-state action agreement with the teacher.
+
+    Student and teacher are run on the same start states; the agreement is measured on the
+    teacher's own trajectory. ``bar`` (a tqdm bar or None) advances by one per student
+    episode.  With a ``vocabulary`` each of a behaviour's words is performed from that
+    behaviour's start states and judged by its criteria.
+    """
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses
     from .codes import language_code
@@ -296,9 +300,11 @@ def _performed(words, vocabulary):
 
 
 def _episode_quality(s_res, t_res):
-    """Success without any collision, and the student's steps against the teacher's from
-    the same starts: over all episodes (mean over mean) and paired over the episodes both
-    completed (mean of the per-episode ratios; None when there are none)."""
+    """Success without any collision, and the student's steps against the teacher's.
+
+    Steps are compared from the same starts: over all episodes (mean over mean) and paired
+    over the episodes both completed (mean of the per-episode ratios; None when there are none).
+    """
     paired = [s.steps / t.steps for s, t in zip(s_res, t_res)
               if s.success and t.success and t.steps > 0]
     t_mean = float(np.mean([r.steps for r in t_res]))
@@ -315,9 +321,11 @@ MEMORY_OPTIONS = ("no_turn_reversal", "cycle_escape")
 
 def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WORDS, bar=None,
                                       with_memory=None, vocabulary=None):
-    """:func:`evaluate_performance` with the controller memories off: what the network alone
-    does (the strongest motor unit at every step).  ``with_memory``, the figures with the
-    model's own options, is returned as is when the model has no memory option on."""
+    """:func:`evaluate_performance` with the controller memories off: what the network alone does.
+
+    The action is the strongest motor unit at every step.  ``with_memory``, the figures with
+    the model's own options, is returned as is when the model has no memory option on.
+    """
     on = {k: model.params[k] for k in MEMORY_OPTIONS if model.params.get(k)}
     if not on and with_memory is not None:
         return json.loads(json.dumps(with_memory))          # the same controller: a copy
@@ -332,9 +340,12 @@ def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WOR
 
 
 def evaluate_mirror(model, Z, word, seed):
-    """Mirror overlap: mean cosine similarity between the hidden activation while observing
+    """Mirror overlap: hidden activation while observing vs while performing, and a baseline.
+
+    The overlap is the mean cosine similarity between the hidden activation while observing
     (vision + the teacher's motor, language omitted) and while performing (vision + word,
-    motor omitted) in the same states; baseline: the same with the states shuffled."""
+    motor omitted) in the same states; baseline: the same with the states shuffled.
+    """
     from .codes import language_code
     lang = np.stack([np.asarray(language_code(w), np.float32) for w in word])
     obs = np.asarray(model.hidden_activation(vision=Z[:, V], motor=Z[:, M]), np.float64)
@@ -362,8 +373,11 @@ def _progress_bar(total, enabled):
 
 
 def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, vocabulary=None):
-    """All figures as one dict (see module docstring); ``progress`` shows a bar on stderr;
-    ``vocabulary``: the words naming the behaviours (``None``: go, pick, lift)."""
+    """All figures as one dict (see module docstring).
+
+    ``progress`` shows a bar on stderr; ``vocabulary``: the words naming the behaviours
+    (``None``: go, pick, lift).
+    """
     t0 = time.time()
     demos = eval_stream(episodes, seed, vocabulary)
     Z, _ = encode_demos(demos)

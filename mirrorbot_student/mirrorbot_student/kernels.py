@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Reference (plain NumPy) step-batch kernels of the student's learning rules.
 
 These implement, one training step after another, the wake-sleep rules of the

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """Fast (Numba) step-batch kernels, same signatures and semantics as ``kernels.py``.
 
 The reference kernels in :mod:`mirrorbot_student.kernels` implement the paper's
@@ -177,7 +179,8 @@ def _argmax_vec(x):
     """First index of the maximum of ``x`` (as ``np.argmax`` for finite ``x``).
 
     The maximum is found in 8 independent lanes (no loop-carried compare chain),
-    then its first occurrence; any miss (NaN) falls back to the plain scan."""
+    then its first occurrence; any miss (NaN) falls back to the plain scan.
+    """
     n = x.shape[0]
     n8 = n - n % 8
     m0 = x[0]
@@ -223,7 +226,8 @@ def _argmax_vec(x):
 def _blob_table(rows, cols, sigma):
     """``B[dr, dc]``: True where the sleep blob (Gaussian >= 0.5) covers offset (dr, dc).
 
-    Same arithmetic as :func:`_blob_units`; returns the table and its radius."""
+    Same arithmetic as :func:`_blob_units`; returns the table and its radius.
+    """
     inv = 1.0 / (2.0 * sigma * sigma)
     rad = int(math.floor(math.sqrt(2.0 * sigma * sigma * math.log(2.0)) + 1e-9)) + 1
     B = np.zeros((rows, cols), np.bool_)
@@ -262,7 +266,8 @@ def _table_window_box(k, rows, cols, G, rr, rc, idx, val):
     """Units with a non-zero envelope around ``k`` (from table ``G``) and their values.
 
     Visits only the box of offsets (+-rr, +-rc) of :func:`_table_radii` (the envelope
-    decreases with each offset), in increasing unit order; returns the count."""
+    decreases with each offset), in increasing unit order; returns the count.
+    """
     kr = k // cols
     kc = k % cols
     c0 = max(kc - rc, 0)
@@ -287,7 +292,8 @@ def _div_exact(u, d, r):
     at three FMA-unit operations instead of a division (measured ~0.6 us/step faster
     than dividing: the divider is not fully pipelined).  A plain ``u * r`` is *not* good
     enough: its bias near ``d = 1`` drifts the rows (8e-6 from the reference after 3,000
-    steps).  Compiled without ``reassoc``, which would cancel the correction."""
+    steps).  Compiled without ``reassoc``, which would cancel the correction.
+    """
     q = u * r
     e = u - q * d
     return q + e * r

@@ -1,3 +1,5 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
 """The student's two models (paper sections 5.1-5.3) and the 'hm-pick' HM area alone.
 
 * :class:`SingleLayerStudent` -- the single-layer associator of Fig. 5a: one
@@ -76,8 +78,9 @@ def get_kernels(backend):
 
 
 def rate_schedule(start, n, total, base, anneal_fraction):
-    """Per-step factor of the learning rates: 1, then linearly to 0 over the last
-    ``anneal_fraction`` of ``total`` steps (section 5.3).
+    """Per-step factor of the learning rates: 1, then linearly to 0 at the end (section 5.3).
+
+    The factor falls over the last ``anneal_fraction`` of ``total`` steps.
 
     Returns
     -------
@@ -92,8 +95,10 @@ def rate_schedule(start, n, total, base, anneal_fraction):
 
 
 def envelope_matrix(grid_shape, sigma, trunc):
-    """All winner envelopes at once: column ``k`` is ``kernels.envelope(grid, k)``, shape
-    (H, H)."""
+    """All winner envelopes at once, shape (H, H).
+
+    Column ``k`` is ``kernels.envelope(grid, k)``.
+    """
     r, c = _ref_kernels.grid_coords(grid_shape)
     d2 = (r[:, None] - r[None, :]) ** 2 + (c[:, None] - c[None, :]) ** 2
     g = np.exp(-d2 / (2.0 * float(sigma) ** 2))
@@ -318,8 +323,11 @@ def _document(cls):
 
 
 class _ParamsView(MutableMapping):
-    """``model.params``: the hyperparameters (all but config, seed, total_steps, backend) as a
-    live mapping over the model's attributes; assignment goes through ``set_params``."""
+    """``model.params``: the hyperparameters as a live mapping over the model's attributes.
+
+    All hyperparameters but config, seed, total_steps, backend; assignment goes through
+    ``set_params``.
+    """
 
     __slots__ = ("_owner",)
 
@@ -398,8 +406,10 @@ class ActionMemory:
 
 
 def _execute(motor, vision, memory):
-    """The action executed for motor activations (4,): the strongest unit, or the
-    :class:`ActionMemory`'s choice when there is one."""
+    """The action executed for motor activations (4,).
+
+    The strongest unit, or the :class:`ActionMemory`'s choice when there is one.
+    """
     return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
 
 
@@ -437,9 +447,11 @@ class _StudentBase:
     CONSTRAINTS = ()      # rules of COMMON + PAPER (RULES)
 
     def _set_hyperparameters(self, given):
-        """``__init__``'s work: ``given`` is its ``locals()``.  Resolves CONFIG_DEFAULT from
-        PAPER / BEST, checks ``config`` and the names (the values are checked on
-        initialisation)."""
+        """``__init__``'s work: ``given`` is its ``locals()``.
+
+        Resolves CONFIG_DEFAULT from PAPER / BEST, checks ``config`` and the names (the values are
+        checked on initialisation).
+        """
         given = {k: v for k, v in given.items() if k not in ("self", "__class__")}
         unknown = given.pop("unknown", {})
         owner = type(self).__name__
@@ -461,8 +473,11 @@ class _StudentBase:
 
     # -- hyperparameters -------------------------------------------------------
     def get_params(self, deep=True):
-        """All hyperparameters (``config``, ``seed``, ``total_steps``, ``backend`` and the
-        PAPER names) as a JSON-serialisable dict; ``type(self)(**get_params())`` is a copy."""
+        """All hyperparameters as a JSON-serialisable dict.
+
+        ``config``, ``seed``, ``total_steps``, ``backend`` and the PAPER names;
+        ``type(self)(**get_params())`` is a copy.
+        """
         return {**{k: getattr(self, k) for k in COMMON},
                 **{k: getattr(self, k) for k in self.PAPER}}
 
@@ -472,11 +487,13 @@ class _StudentBase:
         return _ParamsView(self)
 
     def set_params(self, **params):
-        """Change hyperparameters (validated now); ``config`` only chooses defaults at
-        construction and cannot be changed.  Returns self.
+        """Change hyperparameters (validated now); returns self.
+
+        ``config`` only chooses defaults at construction and cannot be changed.
 
         Changing one that shapes the learned arrays (``grid_shape``, ``som_grid``) after
-        initialisation leaves arrays of the old shape: make a new model instead."""
+        initialisation leaves arrays of the old shape: make a new model instead.
+        """
         owner = type(self).__name__
         for k, v in params.items():
             if k == "config":
@@ -580,8 +597,9 @@ class _StudentBase:
         return self.learn_block(z[None, :], np.array([bool(motor_changed)]))
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
-        """Learn from a whole demonstration dataset (one pass, in order, ``learn_block``
-        per ``chunk`` steps).
+        """Learn from a whole demonstration dataset (one pass, in order).
+
+        Runs ``learn_block`` per ``chunk`` steps.
 
         Parameters
         ----------
@@ -631,7 +649,8 @@ class _StudentBase:
 
         ``memory`` (from :meth:`new_memory`, one per episode) applies the controller options
         ``no_turn_reversal`` and ``cycle_escape`` (an action history; the paper notes history
-        would disambiguate, section 7); without it the choice is memoryless."""
+        would disambiguate, section 7); without it the choice is memoryless.
+        """
         from .codes import language_code
         lang = np.asarray(language_code(word), dtype=np.float32)
         v = _check_vec("vision", vision, VISION_SIZE, False)
@@ -654,7 +673,8 @@ class _StudentBase:
         in the same blocks ends bit-identical to one trained straight through.  Atomic: the
         file is written to a temporary file in the same directory, flushed and fsynced,
         renamed over ``path`` and the directory fsynced; if anything fails the previous
-        ``path`` is left as it was.  Returns ``path``."""
+        ``path`` is left as it was.  Returns ``path``.
+        """
         self._check_fitted()
         arrays = {k: np.ascontiguousarray(getattr(self, k)) for k in self.ARRAYS}
         meta = self._meta()
@@ -842,8 +862,10 @@ class SingleLayerStudent(_StudentBase):
         return self._proto
 
     def _winners(self, z, mask):
-        """Winner units for inputs z (N, D) (weighted; omitted parts zero); mask (D,) 1 =
-        present."""
+        """Winner units for inputs z (N, D) (weighted; omitted parts zero).
+
+        mask (D,): 1 = present.
+        """
         if self.params["winner_rule"] == "dot":
             return np.argmax(z @ self.w_bu_.T, axis=1)
         P = self._prototypes()                              # (D, H)
@@ -904,8 +926,11 @@ class SingleLayerStudent(_StudentBase):
         return G[:, k].T
 
     def sleep_consistency(self, n=500, seed=0):
-        """Fraction of random sleep blobs whose generated input W^bu maps back within one unit
-        of the blob centre (how well W^bu recognises what W^td generates; Eq. 2 sign check)."""
+        """Fraction of random sleep blobs whose generated input W^bu maps back near the centre.
+
+        Near is within one unit of the blob centre: how well W^bu recognises what W^td generates
+        (Eq. 2 sign check).
+        """
         self._check_fitted()
         rng = np.random.default_rng(seed)
         gs = tuple(int(v) for v in self.params["grid_shape"])
@@ -1045,8 +1070,10 @@ class HMArea:
         return 0.5 * (lo + hi)
 
     def _adapt_n(self, Zw, fresh):
-        """Lateral inhibition as an adaptive sparseness n (smoothed over chunks; the very
-        first chunk of training, ``fresh``, sets it outright)."""
+        """Lateral inhibition as an adaptive sparseness n (smoothed over chunks).
+
+        The very first chunk of training, ``fresh``, sets it outright.
+        """
         log_n = self._solve_log_n(Zw)
         if not fresh:
             log_n = 0.9 * np.log(self.hm_n_[0]) + 0.1 * log_n
@@ -1058,8 +1085,10 @@ class HMArea:
                   where=norms > 0)
 
     def activation(self, vision, motor=None):
-        """Sparse activation r^s (N, H) of checked float32 vision (N, 96) (+ motor (N, 4);
-        zeros and the motor-omitted sparseness when None)."""
+        """Sparse activation r^s (N, H) of checked float32 vision (N, 96) (+ motor (N, 4)).
+
+        With motor None: zeros and the motor-omitted sparseness.
+        """
         z = np.zeros((len(vision), self.D), dtype=np.float32)
         z[:, V] = vision
         if motor is not None:
@@ -1370,8 +1399,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
 
     @property
     def som_total_steps(self):
-        """SOM training steps: ``min(som_steps, total_steps)`` (short runs keep the whole
-        sigma schedule)."""
+        """SOM training steps: ``min(som_steps, total_steps)``.
+
+        Short runs keep the whole sigma schedule.
+        """
         s = self.params["som_steps"]
         return self.total_steps if s is None else min(int(s), int(self.total_steps))
 
@@ -1433,8 +1464,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return self.som_area_.language(k)
 
     def perform(self, vision, language):
-        """Section 7: HM from vision alone -> SOM winner from language + HM -> HM pattern from
-        the winner's weights -> motor through W^td.  (N, 96), (N, 80) -> (N, 4)."""
+        """Section 7: motor from vision and language, through HM, the SOM winner and W^td.
+
+        HM from vision alone -> SOM winner from language + HM -> HM pattern from the winner's
+        weights -> motor through W^td.  (N, 96), (N, 80) -> (N, 4).
+        """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         language = _check_vec("language", language, LANGUAGE_SIZE, True)
@@ -1443,8 +1477,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return self.hm_area_.motor(self.som_area_.hm_pattern(k))
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
-        """HM activation (observation: from vision + motor; performance: the SOM winner's HM
-        pattern when language is given and motor is not), or the SOM winner one-hot."""
+        """HM activation, or the SOM winner one-hot.
+
+        HM activation in observation is from vision + motor; in performance it is the SOM
+        winner's HM pattern when language is given and motor is not.
+        """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         if language is not None and motor is None:

@@ -105,8 +105,9 @@ class StreamLearner:
         return min(end, self.total)
 
     def add(self, pose, action, word):
-        """Take one demonstration step (world pose, action 0..3, word); True if a block was
-        learned.
+        """Take one demonstration step (world pose, action 0..3, word).
+
+        Returns True if a block was learned.
 
         Steps past :attr:`total` are ignored.  The motor-change flag (5x wake rate) compares
         with the previous step of the stream, as ``sequencer.demonstrations`` does.
@@ -331,9 +332,10 @@ class PerformLoop:
         self._acted = False       # self.last is an action of the running task
 
     def instruct(self, word, words, cap=None):
-        """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap); returns the
-        results of what it interrupted.  The new behaviour's id is ``self.next_id - 1``;
-        every result carries the ``task`` id it ends.
+        """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap).
+
+        Returns the results of what it interrupted.  The new behaviour's id is
+        ``self.next_id - 1``; every result carries the ``task`` id it ends.
 
         Raises ``ValueError`` (the robot is stopped first) for a word outside ``words`` or
         without a phoneme code, or if the model is untrained.

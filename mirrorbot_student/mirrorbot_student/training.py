@@ -81,8 +81,10 @@ def learn_stream(model, Z, changed, progress=None, block=None):
 
 
 def _no_recovery_from_bag(model, config):
-    """A bag holds the demonstrations it recorded: no perturbed states can be added, and
-    the weight file must not claim they were."""
+    """A bag holds the demonstrations it recorded: no perturbed states can be added.
+
+    The weight file must not claim they were.
+    """
     if model.params.get("recovery", 0.0):
         print(f"mirrorbot train: --bag: recovery={model.params['recovery']} of the {config} "
               "config does not apply (the bag's demonstrations are used as recorded); saved as "
@@ -138,8 +140,11 @@ def _write_json(obj, path):
 def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, backend="auto",
               progress=True, evaluate_episodes=0, eval_seed=None, epochs=1, load_bag=None,
               block=None, vocabulary=None):
-    """Train one student and save it; returns a summary dict.  ``vocabulary``: the words
-    naming the behaviours (see :mod:`mirrorbot_student.vocabulary`; ``None``: today's)."""
+    """Train one student and save it; returns a summary dict.
+
+    ``vocabulary``: the words naming the behaviours (see :mod:`mirrorbot_student.vocabulary`;
+    ``None``: today's).
+    """
     model = make_model(model_name, config=config, seed=seed, total_steps=int(steps),
                        backend=backend, **dict(overrides or {}))
     t0 = time.time()

@@ -15,14 +15,7 @@ PKG = Path(__file__).resolve().parents[1]
 HEADER = re.compile(r'# Copyright 20\d\d(-20\d\d)? MirrorBot developers\n'
                     r'# SPDX-License-Identifier: Apache-2\.0\n')
 #: Files other work is editing right now: they get the header once it lands (remove them here).
-EXCLUDE = {
-    'mirrorbot_student/analysis.py',
-    'mirrorbot_student/experiments.py',
-    'mirrorbot_student/kernels.py',
-    'mirrorbot_student/kernels_fast.py',
-    'mirrorbot_student/models.py',
-    'mirrorbot_student/vocabulary.py',
-}
+EXCLUDE = set()
 
 
 @pytest.mark.linter

@@ -17,16 +17,7 @@ PKG = Path(__file__).resolve().parents[1]
 IGNORE = ['D100', 'D101', 'D102', 'D103', 'D104', 'D105', 'D106', 'D107', 'D203', 'D213',
           'D401', 'D403', 'D404', 'D413', 'D416', 'D417']
 #: Files other work is editing right now: checked again once it lands (remove them here).
-EXCLUDE = {
-    'mirrorbot_student/analysis.py',
-    'mirrorbot_student/evaluate.py',
-    'mirrorbot_student/experiments.py',
-    'mirrorbot_student/kernels_fast.py',
-    'mirrorbot_student/models.py',
-    'mirrorbot_student/online.py',
-    'mirrorbot_student/training.py',
-    'mirrorbot_student/vocabulary.py',
-}
+EXCLUDE = set()
 
 
 @pytest.mark.linter
