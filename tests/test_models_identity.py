@@ -159,7 +159,9 @@ def _answers(m, Z):
 
 
 EXPECTED_FILES = {
-    'single.npz': 'c2884f6f3164e765ebbb33cd',
+    # re-recorded on purpose: single.npz retrained by the one learner (units drawn from the
+    # first 5000 steps), the command of docs/bags.md
+    'single.npz': '58242ec0166b7060060b3467',
     'hierarchical.npz': '013452f37d984bf302e4dc20',
 }
 
