@@ -57,8 +57,9 @@ def test_flood_of_bad_messages_is_throttled_counted_and_bounded(system, probe, w
     probe.spin_for(2.5)                                  # two more diagnostics
     assert system.alive("student")
     warns = [x for x in system.log("student").splitlines() if "[WARN]" in x]
-    # one line per cause per 2 s, with the running count; never one per message
-    assert len(warns) <= 2 * (SECONDS / 2 + 2), len(warns)
+    # at most one line per cause per second (rosutil.CauseLog), with the running count; never
+    # one per message (two causes here)
+    assert len(warns) <= 2 * (SECONDS + 2), len(warns)
     assert any("so far]" in w for w in warns)                 # the running count
     values = {kv.key: kv.value for kv in diags[-1].status[0].values}
     # Queues are bounded (keep-last): what a flood brings in faster than the node takes it is
