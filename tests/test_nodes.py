@@ -145,6 +145,11 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     tw = {t: probe.publisher(TwistStamped, t) for t in ("/teacher/cmd_vel", "/student/cmd_vel")}
     instr = probe.publisher(String, "/student/instruction")
     bad_word = probe.publisher(String, "/teacher/word")
+    marker = probe.publisher(Marker, "/teacher/behaviour")
+    done = probe.publisher(String, "/teacher/behaviour_done")
+    status = probe.publisher(String, "/teacher/status")
+    bad_marker = rosconv.behaviour_marker("dance", rosconv.step_to_ns(10 ** 9), (0.0, 0.0, 0.0))
+    stale_marker = rosconv.behaviour_marker("go", rosconv.step_to_ns(1), (0.0, 0.0, 0.0))
     probe.spin_for(1.0)                                     # let discovery match them
     n_before = len(recog)
     for _ in range(3):
@@ -155,6 +160,10 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
             p.publish(garbage)
         instr.publish(String(data="xyzzy"))                 # unknown (and not in perform mode)
         bad_word.publish(String(data="dance"))              # unknown behaviour for the teacher
+        marker.publish(bad_marker)                          # unknown word, a far-future stamp
+        marker.publish(stale_marker)                        # a valid word with a stale stamp
+        done.publish(String(data="x" * 100_000))            # a huge, meaningless end report
+        status.publish(String(data="{not json"))            # a status that does not parse
         probe.spin_for(0.1)
     assert probe.spin_until(lambda: len(recog) > n_before + 300, 60)
     assert system.alive("sim", "teacher", "language", "student")
