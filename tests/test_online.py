@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_student.models import load_model, make_model
 from mirrorbot_student.online import (
-    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, training_length,
+    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,
 )
 from mirrorbot_teacher.sequencer import demonstrations
 
@@ -32,14 +32,14 @@ def test_steps_one_by_one_equal_the_offline_stream(demos, name, config, total, e
     online = make_model(name, config=config, seed=2, total_steps=total,
                         **extra)
     learner = StreamLearner(online, block=700)
-    for step in _steps(demos, 0, training_length(online)):
+    for step in _steps(demos, 0, online.n_training_steps):
         learner.add(*step)
     learner.flush()
     offline = make_model(name, config=config, seed=2, total_steps=total,
                          **extra)
-    Z, changed = encode_demos(demos, training_length(offline))
+    Z, changed = encode_demos(demos, offline.n_training_steps)
     StreamLearner(offline, block=700).add_encoded(Z, changed).flush()
-    assert online.n_steps_seen_ == offline.n_steps_seen_ == training_length(online)
+    assert online.n_steps_seen_ == offline.n_steps_seen_ == online.n_training_steps
     for a, b in zip(_arrays(online), _arrays(offline)):
         assert np.array_equal(a, b)
 

@@ -40,7 +40,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
@@ -52,7 +51,7 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, STEP_QOS, VIEW_QOS, Param, check_choice, declare_params, request_stop, run_node,
+    EVENT_QOS, STEP_QOS, VIEW_QOS, Param, declare_params, param_callback, request_stop, run_node,
 )
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
@@ -130,7 +129,7 @@ class StudentNode(Node):
             self.warm_up()
         self.health = Health(self, self._counters)
         self._make_interfaces()
-        self.add_on_set_parameters_callback(self.on_params)
+        self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply))
         self.get_logger().info(
             f"student ready: mode {self.mode}, {type(self.model).__name__}, "
             f"{self.learner.learned}/{self.learner.total} steps learned")
@@ -205,18 +204,6 @@ class StudentNode(Node):
 
     def fitted(self):
         return hasattr(self.model, "n_steps_seen_")
-
-    def on_params(self, params):
-        for prm in params:
-            spec = next((q for q in PARAMS if q.name == prm.name), None)
-            try:
-                if spec is not None:
-                    check_choice(spec, prm.value)
-            except ValueError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        for prm in params:
-            self._apply(prm.name, prm.value)
-        return SetParametersResult(successful=True)
 
     def _apply(self, name, value):
         if name == "mode" and value != self.mode:

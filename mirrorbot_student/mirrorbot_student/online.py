@@ -34,11 +34,6 @@ BLOCK = 1000
 INIT_BLOCK = 5000
 
 
-def training_length(model):
-    """Steps after which ``model`` has learned all it will (HM + SOM steps for hierarchical)."""
-    return int(model.n_training_steps)
-
-
 class StreamLearner:
     """Feeds a model a stream of demonstration steps in fixed blocks (online and offline).
 
@@ -57,18 +52,19 @@ class StreamLearner:
     learned : int
         Steps the model has learned (buffered steps not counted).
     total : int
-        Steps after which learning ends (:func:`training_length`).
+        Steps after which learning ends (``model.n_training_steps``: HM + SOM steps for the
+        hierarchical model).
     """
 
     def __init__(self, model, block=BLOCK, init_block=None):
+        data_init = bool(getattr(model, "params", {}).get("init_from_data"))
         if init_block is None:
-            data_init = getattr(model, "params", {}).get("init_from_data")
             init_block = max(int(block), INIT_BLOCK) if data_init else block
         if int(block) < 1 or int(init_block) < 1:
             raise ValueError(f"block and init_block must be >= 1, got {block}, {init_block}")
         self.model = model
         self.block, self.init_block = int(block), int(init_block)
-        self.total = training_length(model)
+        self.total = int(model.n_training_steps)
         self.learned = int(getattr(model, "n_steps_seen_", 0))
         size = max(self.block, self.init_block)
         self._Z = np.empty((size, INPUT_SIZE), np.float32)
@@ -81,7 +77,7 @@ class StreamLearner:
         # the model, so a student restarted from its save goes on exactly
         self._prev_action = getattr(model, "training_", {}).get("prev_action")
         info = dict(getattr(model, "training_", {}), block=self.block, init_block=self.init_block)
-        if getattr(model, "params", {}).get("init_from_data"):
+        if data_init:
             info["init_from_data"] = f"units drawn from the stream's first {self.init_block} steps"
         model.training_ = info
 

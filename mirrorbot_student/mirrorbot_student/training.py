@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from .models import encode_demos, make_model
-from .online import StreamLearner, training_length
+from .online import StreamLearner
 
 #: Training data seed = DATA_SEED_OFFSET + training seed (evaluation uses small seeds).
 DATA_SEED_OFFSET = 100_000
@@ -110,7 +110,7 @@ def fit_model(model, demos, steps, bag, progress=True, block=None):
         n_total = min(int(steps), len(demos["pose"]))
     if bag is not None and n_total < int(steps):
         model.total_steps = n_total   # a bag holds what it holds: the schedule follows the data
-    bar = _progress_bar(training_length(model), f"{model.MODEL}/{model.config} seed "
+    bar = _progress_bar(model.n_training_steps, f"{model.MODEL}/{model.config} seed "
                         f"{model.seed}") if progress else None
     if model.MODEL == "hm-pick":
         # the HM area alone learns 'pick' steps only (offline only; see docs/ros.md)
@@ -118,7 +118,7 @@ def fit_model(model, demos, steps, bag, progress=True, block=None):
     else:
         # the stream as far as the model learns (a recording of a live run holds the SOM
         # phase's steps after the HM phase's); read again from its start if it is shorter
-        Z, changed = encode_demos(demos, min(len(demos["pose"]), training_length(model)))
+        Z, changed = encode_demos(demos, min(len(demos["pose"]), model.n_training_steps))
         done = {"n": 0}
 
         def tick(learned):
