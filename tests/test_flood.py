@@ -70,6 +70,11 @@ def test_flood_of_bad_messages_is_throttled_counted_and_bounded(system, probe, w
     assert int(values["dropped/instruction not performed"]) == int(
         values["taken/student/instruction"]) > 0
     assert values["mode"] == "recognise"
+    # the matched endpoints: the probe's two writers, and the probe hears the reports
+    assert int(values["publishers/teacher/pose"]) == int(values["publishers/student/instruction"]) \
+        == 1
+    assert int(values["publishers/teacher/cmd_vel"]) == 0         # nobody publishes it here
+    assert "subscribers/diagnostics" not in values and "subscribers/rosout" not in values
     assert rss1 - rss0 < 50, (rss0, rss1)
     print(f"flood {SECONDS:g} s: {sent} x 2 messages sent, {taken} poses taken, {len(warns)} "
           f"warning lines, RSS {rss0:.0f} -> {rss1:.0f} MB")

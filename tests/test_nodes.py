@@ -94,7 +94,14 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
                "/teacher/behaviour_done", "/student/recognition", "/student/recognised_behaviour")
     assert probe.spin_until(lambda: all(subs[t].get_publisher_count() > 0 for t in watched), 60,
                             system), system.report()
-    probe.spin_for(1.0)
+    # ... and that the student hears them too (its readers and the writers matched)
+    probe.wait_matched({
+        "sim": {"subscribers/teacher/pose": 3},                   # teacher, student, probe
+        "teacher": {"subscribers/teacher/cmd_vel": 3, "subscribers/teacher/behaviour": 2},
+        "student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
+                    "publishers/teacher/behaviour": 1, "publishers/teacher/behaviour_done": 1,
+                    "subscribers/student/recognised_behaviour": 1}})
+    probe.spin_for(0.5)
     system.start("language", seed=3)
 
     # 1. recognition of the live teacher

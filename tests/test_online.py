@@ -130,7 +130,9 @@ def test_perform_loop_answers_every_pose_and_ends_by_the_teachers_criteria():
     arena.reset(pose=start)
     while not results:
         action, results = loop.on_pose(k, pose)
+        assert not loop.repeated
         assert loop.on_pose(k, pose) == (action, [])          # a repeated pose: same answer
+        assert loop.repeated                                  # ... reported once by the node
         if action is not None:
             pose, _ = arena.step(action)
         k += 1

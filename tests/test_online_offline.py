@@ -18,6 +18,16 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Before the teacher demonstrates: every step topic's writer matched to the student and the
+#: recorder (and the sim / the teacher), and the student's readers matched to the writers.
+STEP_ENDPOINTS = {
+    "sim": {"subscribers/teacher/pose": 3},                       # teacher, student, recorder
+    "teacher": {"subscribers/teacher/cmd_vel": 3,                 # sim, student, recorder
+                "subscribers/teacher/behaviour": 2},              # student, recorder
+    "student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
+                "publishers/teacher/behaviour": 1},
+}
+
 
 def _spawn(cmd, env, log):
     with open(log, "w") as f:
@@ -44,8 +54,8 @@ def _wait_exit(system, name, timeout):
     ("single", "best", 6000, {}),                       # data init from the first 5000 steps
     ("hierarchical", "best", 1500, {"som_steps": 1500}),  # HM phase, then the SOM phase live
 ])
-def test_online_student_equals_offline_student_on_the_recording(system, tmp_path, model, config,
-                                                                total, extra):
+def test_online_student_equals_offline_student_on_the_recording(system, probe, tmp_path, model,
+                                                                config, total, extra):
     from mirrorbot_ros.processes import CLI
     from mirrorbot_student.models import load_model
 
@@ -61,11 +71,12 @@ def test_online_student_equals_offline_student_on_the_recording(system, tmp_path
         _wait_text(tmp_path / "record.log", "recording /teacher/behaviour ", recorder, 60)
         system.start("sim", lockstep=True, seed=4, log_every=0.0)
         system.start("teacher")
-        # The teacher demonstrates once it is told a word: by then the sim's and the
-        # teacher's writers have discovered the recorder and the student, so both get every
-        # step from the first (a volatile reader matched late misses what came before).
+        # The teacher demonstrates once it is told a word, and it is told only when the
+        # sim's and the teacher's writers and the student's readers report each other
+        # matched (a volatile reader matched late misses what came before; a fixed sleep
+        # was not enough on a loaded machine).
         system.wait_log("teacher", " ready; words", 60)
-        time.sleep(2.0)
+        probe.wait_matched(STEP_ENDPOINTS)
         system.start("language", seed=4)
         assert _wait_exit(system, "student", 240) == 0
         assert "training complete" in system.log("student")

@@ -7,7 +7,10 @@
 count, so a flood writes a handful of lines, not one per message), and publishes a
 ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` once a second on a steady (wall)
 clock, so it keeps reporting when sim time stalls.  Values: ``taken/<topic path>``,
-``dropped/<cause>`` (every CauseLog cause), plus whatever ``extra()`` returns.
+``dropped/<cause>`` (every CauseLog cause), ``subscribers/<topic>`` and ``publishers/<topic>``
+(the DDS endpoints matched to each of the node's publishers and subscriptions: whether a
+message published now reaches its readers, which the graph alone cannot tell), plus
+whatever ``extra()`` returns.
 """
 from __future__ import annotations
 
@@ -16,6 +19,10 @@ from collections import Counter
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from mirrorbot_ros.rosutil import EVENT_QOS, CauseLog, steady_timer
+
+
+#: Topics every node has (rclpy's own, and this report itself): not worth a value.
+UNREPORTED = ("/rosout", "/parameter_events", "/diagnostics")
 
 
 class Health:
@@ -35,8 +42,20 @@ class Health:
         """Count a dropped message of ``cause``; warn (throttled per cause) with the count."""
         return self.log.warn(cause, text)
 
+    def matched(self):
+        """``{"subscribers<topic>": n, "publishers<topic>": n}`` of the node's own endpoints."""
+        values = {}
+        for pub in self.node.publishers:
+            if pub.topic_name not in UNREPORTED:
+                values[f"subscribers{pub.topic_name}"] = pub.get_subscription_count()
+        for sub in self.node.subscriptions:
+            if sub.topic_name not in UNREPORTED:
+                values[f"publishers{sub.topic_name}"] = sub.get_publisher_count()
+        return values
+
     def status(self):
         values = {f"taken{t}": n for t, n in self.taken.items()}
+        values.update(self.matched())
         values.update({f"dropped/{c}": n for c, n in self.log.counts.items()})
         if self.extra is not None:
             values.update(self.extra())

@@ -229,6 +229,38 @@ class Probe:
             raise RuntimeError(f"{name} did not answer in {timeout} s")
         return fut.result()
 
+    def diagnostics(self):
+        """``{node name: {key: value}}`` of the newest ``/diagnostics`` report of each node."""
+        if not hasattr(self, "_diag"):
+            from diagnostic_msgs.msg import DiagnosticArray
+
+            self._diag = {}
+
+            def take(msg):
+                for st in msg.status:
+                    self._diag[st.name.rpartition("/")[2]] = {kv.key: kv.value
+                                                              for kv in st.values}
+            self.node.create_subscription(DiagnosticArray, "/diagnostics", take, 100)
+        return self._diag
+
+    def wait_matched(self, want, timeout=60.0):
+        """Spin until each node reports at least the matched endpoints of ``want``.
+
+        ``want``: ``{node name: {"subscribers/teacher/pose": 3, ...}}`` (the values of
+        :class:`~mirrorbot_ros.health.Health`).  Raises AssertionError with what was seen
+        on timeout.  Once a writer and its readers are matched, what it publishes reaches
+        them all: the way to start a demonstration no reader may miss.
+        """
+        def met():
+            diag = self.diagnostics()
+            return all(int(diag.get(node, {}).get(key, 0)) >= n
+                       for node, keys in want.items() for key, n in keys.items())
+        if not self.spin_until(met, timeout):
+            seen = {node: {k: self.diagnostics().get(node, {}).get(k) for k in keys}
+                    for node, keys in want.items()}
+            raise AssertionError(f"endpoints not matched after {timeout} s: want {want}, "
+                                 f"seen {seen}")
+
     def close(self):
         self.ex.close()
         self.node.destroy_node()

@@ -415,7 +415,7 @@ class StudentNode(Node):
         self._publish_results(results)
         task = self.perform.task
         self.cmd_pub.publish(conv.action_to_twist(action, stamp, self.rate_hz))
-        if task is not None and action is not None:
+        if task is not None and action is not None and not self.perform.repeated:
             self.action.feedback(task[3], task[1].steps, pose, action)
             if self.publish_activations:
                 self.publish_views(vision_code_world(pose)[None],

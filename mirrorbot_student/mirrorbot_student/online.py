@@ -326,6 +326,7 @@ class PerformLoop:
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
+        self.repeated = False     # the last on_pose was a re-published, already answered pose
 
     def instruct(self, word, words, cap=None):
         """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap).
@@ -378,9 +379,10 @@ class PerformLoop:
         """The robot's pose at ``stamp``; returns ``(action or None, results)``.
 
         A pose re-published with the stamp already answered (the answer was lost) gets the
-        same answer again.
+        same answer again (and sets :attr:`repeated`, so a caller reports each step once).
         """
-        if self.last is not None and stamp == self.last[0]:
+        self.repeated = self.last is not None and stamp == self.last[0]
+        if self.repeated:
             return self.last[2], []
         results = []
         self.pose = pose
