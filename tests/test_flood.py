@@ -71,8 +71,8 @@ def test_flood_of_bad_messages_is_throttled_counted_and_bounded(system, probe, w
         values["taken/student/instruction"]) > 0
     assert values["mode"] == "recognise"
     # the matched endpoints: the probe's two writers, and the probe hears the reports
-    assert int(values["publishers/teacher/pose"]) == int(values["publishers/student/instruction"]) \
-        == 1
+    assert int(values["publishers/teacher/pose"]) == 1
+    assert int(values["publishers/student/instruction"]) == 1
     assert int(values["publishers/teacher/cmd_vel"]) == 0         # nobody publishes it here
     assert "subscribers/diagnostics" not in values and "subscribers/rosout" not in values
     assert rss1 - rss0 < 50, (rss0, rss1)
