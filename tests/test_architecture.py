@@ -152,19 +152,47 @@ def test_functions_are_short_enough_to_read_at_once():
 
 
 def _created_names(path, method):
-    """The string-literal names passed to ``self.<method>(Type, "name", ...)`` in a file."""
+    """The names passed to ``self.<method>(Type, "name", ...)`` in a file.
+
+    A literal as it is; an f-string (``f"{ns}/pose"``) as ``"{}/pose"``: a prefix from a
+    parameter, then its literal tail.
+    """
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Call):
             f = node.func
             attr = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
-            if attr == method and len(node.args) >= 2 and isinstance(node.args[1], ast.Constant):
-                names.add(node.args[1].value)
+            if attr != method or len(node.args) < 2:
+                continue
+            arg = node.args[1]
+            if isinstance(arg, ast.Constant):
+                names.add(arg.value)
+            elif isinstance(arg, ast.JoinedStr):
+                names.add("".join(v.value if isinstance(v, ast.Constant) else "{}"
+                                  for v in arg.values))
     return names
 
 
+def _check_names(names, rows):
+    """Names that break the rule: an absolute name must be global; the rest relative names
+    of ``rows`` (an f-string's literal tail too)."""
+    from mirrorbot_ros import contract
+
+    relative = {contract._relative(r) for r in rows}
+    bad = set()
+    for name in names:
+        tail = name.rsplit("{}/", 1)[-1]
+        if name.startswith("/"):
+            ok = name in contract.GLOBAL
+        else:
+            ok = tail in relative
+        if not ok:
+            bad.add(name)
+    return bad
+
+
 @pytest.mark.parametrize("node", ["sim_node", "teacher_node", "language_node", "student_node"])
-def test_every_topic_and_service_a_node_creates_is_in_the_contract(node):
+def test_a_node_creates_relative_names_of_the_contract_and_only_global_ones_absolute(node):
     from mirrorbot_ros import contract
 
     path = ROOT / "mirrorbot_ros" / "mirrorbot_ros" / f"{node}.py"
@@ -172,9 +200,33 @@ def test_every_topic_and_service_a_node_creates_is_in_the_contract(node):
     # helper aliases (pub = self.create_publisher) are resolved by the call sites' names
     topics |= _created_names(path, "pub") | _created_names(path, "sub")
     assert topics, f"no topic found in {node}: the scan is broken"
-    assert topics <= set(contract.TOPIC), topics - set(contract.TOPIC)
-    services = _created_names(path, "create_service")
-    assert services <= set(contract.SERVICE), services - set(contract.SERVICE)
+    assert not _check_names(topics, contract.TOPIC), _check_names(topics, contract.TOPIC)
+    services = _created_names(path, "create_service") | _created_names(path, "create_client")
+    assert not _check_names(services, contract.SERVICE), _check_names(services, contract.SERVICE)
+    actions = _created_names(path, "PerformAction") | _created_names(path, "ActionServer")
+    assert not _check_names(actions, contract.ACTIONS), actions
+
+
+def test_the_name_check_catches_an_absolute_or_unknown_name():
+    from mirrorbot_ros import contract
+
+    assert _check_names({"pose", "{}/cmd_vel", "/clock"}, contract.TOPIC) == set()
+    assert _check_names({"/student/pose", "dance", "{}/dance"}, contract.TOPIC) == \
+        {"/student/pose", "dance", "{}/dance"}
+
+
+def test_robot_kinds_that_share_a_relative_name_share_its_type_and_qos():
+    from mirrorbot_ros import contract
+
+    by_rel = {}
+    for t in contract.TOPICS:
+        if t.robot:
+            by_rel.setdefault(t.relative, set()).add((t.type, t.qos))
+    assert all(len(v) == 1 for v in by_rel.values()), by_rel
+    assert contract.row_of("/lab/s7/pose").relative == "pose"
+    assert contract.row_of("/s2/activations/hidden").name == "/student/activations/hidden"
+    with pytest.raises(KeyError, match="not a name of the contract"):
+        contract.row_of("/s2/dance")
 
 
 def test_design_md_holds_the_contract_table_of_the_code():

@@ -20,11 +20,11 @@ def _one_line(res):
 
 
 @pytest.mark.parametrize("text,expect", [
-    ("student:\n  ros__parameters:\n    mode: [unclosed\n", "Couldn't parse params file"),
-    ("student:\n  ros__parameters:\n    save_every: \"abc\"\n",
+    ("/**/student:\n  ros__parameters:\n    mode: [unclosed\n", "Couldn't parse params file"),
+    ("/**/student:\n  ros__parameters:\n    save_every: \"abc\"\n",
      "parameter save_every has the wrong type: expected int"),
-    ("student:\n  ros__parameters:\n    mode: dance\n", "parameter mode='dance' is not valid"),
-    ("student:\n  ros__parameters:\n    buffer: 0\n", "parameter buffer=0 is not valid"),
+    ("/**/student:\n  ros__parameters:\n    mode: dance\n", "parameter mode='dance' is not valid"),
+    ("/**/student:\n  ros__parameters:\n    buffer: 0\n", "parameter buffer=0 is not valid"),
 ])
 def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     f = tmp_path / "params.yaml"

@@ -310,9 +310,11 @@ def test_classroom_launch_namespaces_the_students(launch_stub, tmp_path):
         assert g.kwargs["scoped"] is True
         assert student.kwargs["executable"] == "student" and student.kwargs["name"] == "student"
         files, p = _params(student)
-        assert files == []   # student.yaml's section as a dict: its key would not match /sI/
+        assert [Path(f).name for f in files] == ["student.yaml"]   # keyed /**/student
         assert p["seed"] == 10 + i and p["out"] == str(tmp_path / f"s{i}.npz")
-        assert p["mode"] == "train" and p["block"] == 1000   # from student.yaml
+        assert p["mode"] == "train"
+    sim = next(a for a in top if a.kwargs["executable"] == "sim")
+    assert _params(sim)[1]["robots"] == ["teacher", "s1", "s2", "s3"]
     no_out = _run(mod.generate_launch_description(), students="1")
     assert _params(no_out[-1].args[0][1])[1].get("out", "") == ""   # student.yaml's: never
     with pytest.raises(ValueError, match="students"):

@@ -246,9 +246,13 @@ def test_config_files_set_only_declared_parameters_with_valid_values(name):
     from mirrorbot_ros.rosutil import check_choice
 
     node = "sim" if name.startswith("sim") else name
-    params = {p.name: p for p in importlib.import_module(f"mirrorbot_ros.{node}_node").PARAMS}
+    module = importlib.import_module(f"mirrorbot_ros.{node}_node")
+    table = module.PARAMS
+    if node == "sim":        # the default robots' own parameters (wait_for_teacher ...)
+        table += sum((module.robot_params(r) for r in ("teacher", "student")), ())
+    params = {p.name: p for p in table}
     doc = yaml.safe_load((ROOT / "mirrorbot_ros" / "config" / f"{name}.yaml").read_text())
-    values = doc[node]["ros__parameters"]
+    values = doc[f"/**/{node}"]["ros__parameters"]   # keyed for any namespace
     assert set(values) <= set(params), set(values) - set(params)
     for k, v in values.items():
         check_choice(params[k], v)

@@ -5,9 +5,9 @@
     ros2 launch mirrorbot_bringup classroom.launch.py students:=3 mode:=train out_dir:=/tmp/c
 
 Student i (1..N) runs as ``/s<i>/student`` (``PushRosNamespace``) with seed ``seed + i`` and,
-given ``out_dir``, saves ``out_dir/s<i>.npz``. The students share the teacher's topics once the
-nodes use relative names for their own (``student/...``); until then they all answer on the
-absolute ``/student/...`` topics, so run one student per sim for now.
+given ``out_dir``, saves ``out_dir/s<i>.npz``; its robot is ``/s<i>`` (the sim's ``robots``:
+``[teacher, s1, ..., sN]``), and all of them watch the one teacher on ``/teacher/...``.
+Command one: ``mirrorbot say pick --ns /s2``.
 """
 from launch import LaunchDescription
 from launch.actions import OpaqueFunction

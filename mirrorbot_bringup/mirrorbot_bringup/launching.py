@@ -9,9 +9,9 @@ and a parameter whose argument is empty (``weights``, ``out``, ``student_start``
 all, so the node keeps its default, as run_system.sh does.
 
 Params files come from this package's share folder (``config/<node>.yaml``, installed by
-``colcon build``). A namespaced student (the classroom) gets the ``student:`` section of
-``student.yaml`` as a dictionary: a params file's node name without a namespace would not match
-``/s1/student``.
+``colcon build``); their sections are keyed ``/**/<node>``, so they apply in any namespace (a
+classroom's ``/s1/student`` too).  Every node creates its own names relative to its
+namespace, so the classroom only pushes a namespace per student and tells the sim its robots.
 """
 import os
 
@@ -112,13 +112,6 @@ def params_file(node):
     return path
 
 
-def file_parameters(node):
-    """The ``<node>: ros__parameters`` mapping of ``node``'s params file, as a dict."""
-    with open(params_file(node), encoding='utf-8') as f:
-        data = yaml.safe_load(f) or {}
-    return dict((data.get(node) or {}).get('ros__parameters') or {})
-
-
 def node(executable, values, params, namespace=None):
     """A ``launch_ros`` Node running ``mirrorbot_ros``'s ``executable``, named after it.
 
@@ -134,11 +127,19 @@ def node(executable, values, params, namespace=None):
                 ros_arguments=['--log-level', values['log_level']])
 
 
-def sim_node(values):
-    """The sim node: sim.yaml, then ``lockstep``, ``seed`` and ``student_start``."""
+def sim_node(values, students=None):
+    """The sim node: sim.yaml, then ``lockstep``, ``seed`` and ``student_start``.
+
+    ``students``: the students' namespaces (a classroom); their robots join the teacher's
+    (``robots``), each starting at ``student_start`` if given.
+    """
     over = {'lockstep': truth(values['lockstep']), 'seed': integer('seed', values['seed'])}
+    names = ['student'] if students is None else list(students)
+    if students is not None:
+        over['robots'] = ['teacher'] + names
     if values['student_start'].strip():
-        over['student_start'] = pose(values['student_start'])
+        for name in names:
+            over[f'{name}_start'] = pose(values['student_start'])
     return node('sim', values, [params_file('sim'), over])
 
 
@@ -188,11 +189,11 @@ def classroom_nodes(context):
         raise ValueError(f'launch argument students: at least 1, got {n}')
     seed = integer('seed', values['seed'])
     out_dir = values['out_dir'].strip()
-    actions = [sim_node(values)] + teacher_nodes(values)
-    for i in range(1, n + 1):
-        ns = f"{values['prefix']}{i}"
+    names = [f"{values['prefix']}{i}" for i in range(1, n + 1)]
+    actions = [sim_node(values, names)] + teacher_nodes(values)
+    for i, ns in enumerate(names, 1):
         out = os.path.join(out_dir, f'{ns}.npz') if out_dir else ''
-        params = [file_parameters('student'), student_parameters(values, seed + i, out)]
+        params = [params_file('student'), student_parameters(values, seed + i, out)]
         actions.append(GroupAction([PushRosNamespace(ns), node('student', values, params)],
                                    scoped=True))
     return actions

@@ -1,5 +1,5 @@
 # Parameters of the sim node (`mirrorbot sim --ros-args --params-file mirrorbot_ros/config/sim.yaml`).
-sim:
+/**/sim:
   ros__parameters:
     rate_hz: 10.0            # read-only; steps per second in timer mode; sim time per step = 1/rate_hz
     lockstep: false          # read-only; true: step as soon as the commanded robots answered (training)

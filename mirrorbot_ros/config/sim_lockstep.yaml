@@ -1,6 +1,6 @@
 # The sim for online training: lock-step, as fast as the nodes answer
 # (`mirrorbot sim --ros-args --params-file mirrorbot_ros/config/sim_lockstep.yaml`).
-sim:
+/**/sim:
   ros__parameters:
     lockstep: true           # read-only
     answer_timeout: 0.25     # read-only

@@ -1,5 +1,5 @@
 # Parameters of the student node (`mirrorbot student --ros-args --params-file ...`).
-student:
+/**/student:
   ros__parameters:
     model: single            # single | hierarchical (a new model; weights override)
     config: paper            # paper | best

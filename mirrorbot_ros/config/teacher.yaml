@@ -1,6 +1,6 @@
 # Parameters of the teacher node (`mirrorbot teacher --ros-args --params-file mirrorbot_ros/config/teacher.yaml`).
 # The language node has its own file, language.yaml.
-teacher:
+/**/teacher:
   ros__parameters:
     rate_hz: 10.0            # read-only; must match the sim: twist magnitudes are one step per 1/rate_hz
     step_cap: 0              # 0 = each behaviour's own STEP_CAP; a run-time change applies at once

@@ -2,6 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """The topic contract: every topic and service of the MirrorBot graph, in one table.
 
+Names are listed as they resolve in the default graph (one teacher robot in namespace
+``/teacher``, one student in ``/student``).  The nodes create them *relative* to their
+robot's namespace (``pose``, ``cmd_vel``, ``recognise`` ...), so ``-r __ns:=/s2`` moves a whole
+robot; only :data:`GLOBAL` names stay absolute.  A student watches its teacher's topics under
+its ``teacher`` parameter (default ``/teacher``).  :func:`qos_of` and :func:`row_of` find the
+row of any namespaced name (``/lab/s7/pose`` is a student's ``pose``).
+
 Plain data (no rclpy, rosbags or mcap import), so the nodes (through
 :mod:`mirrorbot_ros.rosutil`, which turns the QoS rows into ``QoSProfile``), the
 bag recorder, player and reader (:mod:`mirrorbot_ros.bagio`, which turns them
@@ -52,6 +59,22 @@ TRIGGER = "std_srvs/srv/Trigger"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
 
 
+#: The default namespaces of the two kinds of robot.
+ROBOT_NS = {"teacher": "/teacher", "student": "/student"}
+#: node -> its default namespace (``--ros-args -r __ns:=/s2`` moves it): the language node
+#: speaks to its teacher, so it lives in the teacher's namespace.
+NODE_NS = {"sim": "/", "teacher": "/teacher", "language": "/teacher", "student": "/student"}
+
+
+def node_fqn(node):
+    """The fully qualified name of a node: ``student`` -> ``/student/student``; a name with a
+    leading ``/`` is taken as one already."""
+    if node.startswith("/"):
+        return node
+    ns = NODE_NS.get(node, "/").rstrip("/")
+    return f"{ns}/{node}"
+
+
 @dataclass(frozen=True)
 class Topic:
     """One row of the contract."""
@@ -64,6 +87,28 @@ class Topic:
     # 'loop': the loop's own bookkeeping (record it with --topics)
     side: str
     meaning: str
+
+    @property
+    def robot(self):
+        """``'teacher'`` / ``'student'``: a name in that robot's namespace; None: global."""
+        return _robot_of(self.name)
+
+    @property
+    def relative(self):
+        """The name a node creates: relative to the robot's namespace, or the global name."""
+        return _relative(self.name)
+
+
+def _robot_of(name):
+    for robot, ns in ROBOT_NS.items():
+        if name.startswith(ns + "/"):
+            return robot
+    return None
+
+
+def _relative(name):
+    robot = _robot_of(name)
+    return name[len(ROBOT_NS[robot]) + 1:] if robot else name
 
 
 TOPICS = (
@@ -107,6 +152,9 @@ TOPICS = (
 
 #: name -> Topic
 TOPIC = {t.name: t for t in TOPICS}
+#: The names that stay absolute however a node is namespaced (besides rclpy's own
+#: ``/rosout`` and ``/parameter_events``): one clock, one arena, one diagnostics bus.
+GLOBAL = tuple(t.name for t in TOPICS if t.robot is None)
 #: What `mirrorbot record` records by default: the demonstrations.
 TEACHER_TOPICS = tuple(t.name for t in TOPICS if t.side == "teacher")
 #: The three topics paired into one training step by equal header.stamp.
@@ -124,8 +172,9 @@ class Service:
 
 
 SERVICES = (
-    Service("/sim/reset_teacher", TRIGGER, "sim", "teacher to a random start pose"),
-    Service("/sim/reset_student", TRIGGER, "sim", "student to a random start pose"),
+    Service("/teacher/reset", TRIGGER, "sim", "the teacher's robot to a random start pose "
+            "(the sim serves ``reset`` in every robot's namespace)"),
+    Service("/student/reset", TRIGGER, "sim", "the student's robot to a random start pose"),
     Service("/student/recognise", "mirrorbot_interfaces/srv/Recognise", "student",
             "the word for the last N recognised steps (0 = the newest episode's), confidence"),
     Service("/student/save", TRIGGER, "student", "write the weights to out now (atomic); "
@@ -141,27 +190,54 @@ ACTIONS = {
 }
 
 
+def row_of(name, table=None):
+    """The contract row of a resolved name in any namespace (KeyError if it is none).
+
+    ``/teacher/pose`` is its own row; ``/s2/pose`` or ``/lab/s7/activations/hidden`` is the
+    row whose relative name ends the given name (the longest such, of either robot kind:
+    the kinds that share a relative name share its type and QoS, a test checks).
+    """
+    table = TOPIC if table is None else table
+    if name in table:
+        return table[name]
+    parts = name.strip("/").split("/")
+    for i in range(1, len(parts)):
+        rel = "/".join(parts[i:])
+        for row in table.values():
+            if _robot_of(row.name) and _relative(row.name) == rel:
+                return row
+    raise KeyError(f"{name!r} is not a name of the contract (mirrorbot_ros.contract)")
+
+
 def qos_of(topic):
-    """The ``QosSpec`` of a contract topic (KeyError names the topic if it is not one)."""
-    try:
-        return QOS[TOPIC[topic].qos]
-    except KeyError:
-        raise KeyError(f"{topic!r} is not a topic of the contract "
-                       f"(mirrorbot_ros.contract.TOPICS)") from None
+    """The ``QosSpec`` of a contract topic, in any namespace (KeyError names it otherwise)."""
+    return QOS[row_of(topic).qos]
+
+
+def in_namespace(name, ns):
+    """The default-graph ``name`` moved to robot namespace ``ns`` (``/s2``): ``/s2/pose``."""
+    robot = _robot_of(name)
+    if robot is None:
+        return name
+    return f"{ns.rstrip('/')}/{_relative(name)}" if ns.strip("/") else f"/{_relative(name)}"
 
 
 def markdown():
     """The contract as the markdown table of docs/DESIGN.md (a test keeps the two equal)."""
-    rows = ["| topic | type | QoS | publisher | meaning |", "|---|---|---|---|---|"]
+    rows = ["| topic (default graph) | node creates | type | QoS | publisher | meaning |",
+            "|---|---|---|---|---|---|"]
     for t in TOPICS:
         q = QOS[t.qos]
-        rows.append(f"| `{t.name}` | {t.type} | {t.qos}: {q.reliability}, {q.durability}, "
-                    f"depth {q.depth} | {t.publisher} | {t.meaning} |")
-    rows += ["", "| service / action | type | server | meaning |", "|---|---|---|---|"]
+        rows.append(f"| `{t.name}` | `{t.relative}` | {t.type} | {t.qos}: {q.reliability}, "
+                    f"{q.durability}, depth {q.depth} | {t.publisher} | {t.meaning} |")
+    rows += ["", "| service / action (default graph) | node creates | type | server | meaning |",
+             "|---|---|---|---|---|"]
     for s in SERVICES:
-        rows.append(f"| `{s.name}` | {s.type} | {s.server} | {s.meaning} |")
+        rows.append(f"| `{s.name}` | `{_relative(s.name)}` | {s.type} | {s.server} | "
+                    f"{s.meaning} |")
     for name, (typ, server, meaning) in ACTIONS.items():
-        rows.append(f"| `{name}` (action) | {typ} | {server} | {meaning} |")
+        rows.append(f"| `{name}` (action) | `{_relative(name)}` | {typ} | {server} | "
+                    f"{meaning} |")
     return "\n".join(rows)
 
 

@@ -280,10 +280,13 @@ def _colour(m, r, g, b, a=1.0):
     m.color.r, m.color.g, m.color.b, m.color.a = float(r), float(g), float(b), float(a)
 
 
-def arena_markers(teacher_pose=None, student_pose=None, stamp=0, frame_id=FRAME_ID):
-    """``visualization_msgs/MarkerArray``: the walls, the table and both robots (with headings).
+def arena_markers(teacher_pose=None, student_pose=None, stamp=0, frame_id=FRAME_ID,
+                  robots=None):
+    """``visualization_msgs/MarkerArray``: the walls, the table and the robots (with headings).
 
     Poses are world ``(X, Y, theta)``; a robot whose pose is ``None`` is left out.
+    ``robots``: ``{namespace: pose}`` of any number of robots instead of the two (the first
+    is drawn as the teacher, blue; the others green), marker ``ns`` = the robot's name.
     Ids are fixed per part so a viewer replaces rather than accumulates them.
     """
     from geometry_msgs.msg import Point
@@ -313,8 +316,10 @@ def arena_markers(teacher_pose=None, student_pose=None, stamp=0, frame_id=FRAME_
     table.scale.x, table.scale.y, table.scale.z = 2 * TABLE_HALF_WIDTH, 0.05, 0.1
     _colour(table, 0.9, 0.6, 0.1)
 
-    for i, (name, pose, rgb) in enumerate((("teacher", teacher_pose, (0.2, 0.4, 1.0)),
-                                           ("student", student_pose, (0.2, 0.8, 0.3)))):
+    if robots is None:
+        robots = {"teacher": teacher_pose, "student": student_pose}
+    for i, (name, pose) in enumerate(robots.items()):
+        rgb = (0.2, 0.4, 1.0) if i == 0 else (0.2, 0.8, 0.3)
         if pose is None:
             continue
         X, Y, th = (float(v) for v in pose)

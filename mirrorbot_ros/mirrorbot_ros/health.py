@@ -62,7 +62,7 @@ class Health:
         dropped = sum(self.log.counts.values())
         level = DiagnosticStatus.WARN if dropped else DiagnosticStatus.OK
         return DiagnosticStatus(
-            level=level, name=f"mirrorbot/{self.node.get_name()}",
+            level=level, name=self.node.get_fully_qualified_name(),
             message=f"{dropped} messages dropped or refused" if dropped else "ok",
             hardware_id=self.node.get_fully_qualified_name(),
             values=[KeyValue(key=str(k), value=str(v)) for k, v in sorted(values.items())])

@@ -3,15 +3,18 @@
 """The ``language`` node: the instructor that tells the teacher what to do.
 
 Messages in, :class:`mirrorbot_teacher.instructor.Instructor` (which word when: it
-follows the teacher's reports on ``/teacher/status``, re-issues its word after a
-timeout, accepts a word from elsewhere as an interruption), messages out:
+follows the teacher's reports on ``status``, re-issues its word after a timeout, accepts
+a word from elsewhere as an interruption), messages out:
 
-* publishes the word on ``/teacher/word`` (``String``, transient-local: a teacher that
-  starts later still hears it);
-* subscribes ``/teacher/status`` (latched ``String``, JSON, published by the teacher);
-* before each new cycle, with probability ``p_restart``, asks the sim to reset the teacher
-  (``/sim/reset_teacher``, ``std_srvs/Trigger``) and tells the word when the sim answered
-  (or after ``reset_timeout`` s).
+* publishes the word on ``word`` (``String``, transient-local: a teacher that starts later
+  still hears it);
+* subscribes ``status`` (latched ``String``, JSON, published by the teacher);
+* before each new cycle, with probability ``p_restart``, asks the sim to reset the teacher's
+  robot (``reset``, ``std_srvs/Trigger``, served by the sim in each robot's namespace) and
+  tells the word when the sim answered (or after ``reset_timeout`` s).
+
+It lives in its teacher's namespace (``/teacher`` unless remapped), so the names are the
+teacher's: ``/teacher/word``, ``/teacher/status``, ``/teacher/reset`` by default.
 
 Its timers run on the steady clock (``use_sim_time`` cannot stall the watchdog).
 """
@@ -24,6 +27,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
     LATCHED_QOS, Param, declare_params, param_callback, run_node, steady_timer,
@@ -32,15 +36,17 @@ from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
 
 PROG = "mirrorbot language"
-SUMMARY = "The instructor: publishes /teacher/word and cycles the words as behaviours end."
+SUMMARY = ("The instructor: publishes its teacher's word (/teacher/word by default) and cycles "
+           "the words as behaviours end.")
 PARAMS = (
     Param("words", ["go", "pick", "lift"], "the behaviours in loop order (a change applies "
           "from the next word)", choices=WORDS, each=True),
-    Param("p_restart", 0.1, "probability of a random restart of the teacher (via "
-          "/sim/reset_teacher) at the start of each cycle, as the offline Sequencer's p_restart",
+    Param("p_restart", 0.1, "probability of a random restart of the teacher (the sim's reset "
+          "in the teacher's namespace) at the start of each cycle, as the offline Sequencer's "
+          "p_restart",
           low=0.0, high=1.0),
     Param("seed", 0, "seed of the restart draws", read_only=True),
-    Param("reset_timeout", 1.0, "seconds to wait for /sim/reset_teacher before going on",
+    Param("reset_timeout", 1.0, "seconds to wait for the sim's reset before going on",
           low=0.0, low_open=True),
     Param("episodes", 0, "stop instructing after this many behaviours (0 = forever)", low=0),
     Param("rate_hz", 10.0, "the sim's step rate: the timeout is the behaviour's step cap at "
@@ -57,16 +63,16 @@ class LanguageNode(Node):
     """The instructor's node (see the module docstring)."""
 
     def __init__(self):
-        super().__init__("language")
+        super().__init__("language", namespace=NODE_NS["language"])
         p = declare_params(self, PARAMS)
         self.instructor = None
         self.reset_timeout = float(p["reset_timeout"])
         self.reset_timer = None
         self.health = Health(self)        # /diagnostics; warnings per cause with a count
         self.warnings = self.health.log
-        self.word_pub = self.create_publisher(String, "/teacher/word", LATCHED_QOS)
-        self.create_subscription(String, "/teacher/status", self.on_status, LATCHED_QOS)
-        self.reset_client = self.create_client(Trigger, "/sim/reset_teacher")
+        self.word_pub = self.create_publisher(String, "word", LATCHED_QOS)
+        self.create_subscription(String, "status", self.on_status, LATCHED_QOS)
+        self.reset_client = self.create_client(Trigger, "reset")
         # start_wait counts from here: the status subscription exists and can be matched
         self.instructor = Instructor(p["words"], p["p_restart"], p["seed"], p["episodes"],
                                      p["rate_hz"], p["margin"], p["start_wait"],
@@ -96,7 +102,7 @@ class LanguageNode(Node):
         # only before the first report: whether a teacher is in the graph (its latched report
         # is on the way, so no word is told blind)
         known = ins.told is None and ins.teacher is None and \
-            self.count_publishers("/teacher/status") > 0
+            self.count_publishers("status") > 0
         self.act(ins.tick(time.monotonic(), teacher_known=known))
 
     def on_status(self, msg):

@@ -174,16 +174,16 @@ class Probe:
 
     def listen(self, msg_type, topic, qos=None):
         """Subscribe; the returned list fills with the messages as they are spun in."""
-        from .rosutil import TOPIC_QOS
+        from .rosutil import topic_qos
 
         got = []
-        self.node.create_subscription(msg_type, topic, got.append, qos or TOPIC_QOS[topic])
+        self.node.create_subscription(msg_type, topic, got.append, qos or topic_qos(topic))
         return got
 
     def publisher(self, msg_type, topic):
-        from .rosutil import TOPIC_QOS
+        from .rosutil import topic_qos
 
-        return self.node.create_publisher(msg_type, topic, TOPIC_QOS[topic])
+        return self.node.create_publisher(msg_type, topic, topic_qos(topic))
 
     def spin_until(self, pred, timeout, system=None):
         """Spin until ``pred()``; False on timeout.
@@ -210,7 +210,9 @@ class Probe:
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
 
-        cli = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
+        from .contract import node_fqn
+
+        cli = self.node.create_client(SetParameters, f"{node_fqn(node_name)}/set_parameters")
         if not self.spin_until(cli.service_is_ready, timeout):
             raise RuntimeError(f"/{node_name}/set_parameters is not available")
         fut = cli.call_async(SetParameters.Request(
@@ -230,7 +232,7 @@ class Probe:
         return fut.result()
 
     def diagnostics(self):
-        """``{node name: {key: value}}`` of the newest ``/diagnostics`` report of each node."""
+        """``{node FQN: {key: value}}`` of the newest ``/diagnostics`` report of each node."""
         if not hasattr(self, "_diag"):
             from diagnostic_msgs.msg import DiagnosticArray
 
@@ -238,19 +240,24 @@ class Probe:
 
             def take(msg):
                 for st in msg.status:
-                    self._diag[st.name.rpartition("/")[2]] = {kv.key: kv.value
-                                                              for kv in st.values}
+                    self._diag[st.name] = {kv.key: kv.value for kv in st.values}
             self.node.create_subscription(DiagnosticArray, "/diagnostics", take, 100)
         return self._diag
 
     def wait_matched(self, want, timeout=60.0):
         """Spin until each node reports at least the matched endpoints of ``want``.
 
-        ``want``: ``{node name: {"subscribers/teacher/pose": 3, ...}}`` (the values of
-        :class:`~mirrorbot_ros.health.Health`).  Raises AssertionError with what was seen
-        on timeout.  Once a writer and its readers are matched, what it publishes reaches
-        them all: the way to start a demonstration no reader may miss.
+        ``want``: ``{node: {"subscribers/teacher/pose": 3, ...}}`` (the values of
+        :class:`~mirrorbot_ros.health.Health`; a node by its FQN, or by its name in its
+        default namespace, :func:`~mirrorbot_ros.contract.node_fqn`).  Raises
+        AssertionError with what was seen on timeout.  Once a writer and its readers are
+        matched, what it publishes reaches them all: the way to start a demonstration no
+        reader may miss.
         """
+        from .contract import node_fqn
+
+        want = {node_fqn(node): keys for node, keys in want.items()}
+
         def met():
             diag = self.diagnostics()
             return all(int(diag.get(node, {}).get(key, 0)) >= n

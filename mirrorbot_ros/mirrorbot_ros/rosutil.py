@@ -26,7 +26,7 @@ from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
 )
 
-from mirrorbot_ros.contract import QOS, TOPICS
+from mirrorbot_ros.contract import QOS, TOPICS, qos_of
 
 
 # ---------------------------------------------------------------- QoS profiles
@@ -49,6 +49,26 @@ VIEW_QOS = qos_profile(QOS["view"])
 
 #: topic -> QoSProfile of the topic contract (used by nodes, bags and tests alike).
 TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}
+
+
+def topic_qos(name):
+    """The QoSProfile of a contract topic in any namespace (``/s2/pose``); KeyError if none."""
+    return TOPIC_QOS.get(name) or qos_profile(qos_of(name))
+
+
+def robot_ns(ns):
+    """A robot namespace parameter as an absolute name (``s2`` -> ``/s2``).
+
+    Raises ValueError for an empty name or one that is not a ROS name.
+    """
+    import re
+
+    ns = "/" + str(ns).strip().strip("/")
+    if ns == "/" or not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", ns):
+        raise ValueError(f"{ns!r} is not a robot namespace: expected a ROS name such as "
+                         "'/teacher' or 'lab/s7' (letters, digits, _, tokens not starting "
+                         "with a digit)")
+    return ns
 
 
 # ---------------------------------------------------------------- parameters

@@ -1,8 +1,9 @@
 # Copyright 2026 MirrorBot developers
 # SPDX-License-Identifier: Apache-2.0
-"""``mirrorbot say WORD``: tell the student what to perform.
+"""``mirrorbot say WORD [--ns /s2]``: tell a student what to perform.
 
-Publishes one ``std_msgs/String`` on ``/student/instruction``, what
+Publishes one ``std_msgs/String`` on the student's ``instruction`` (``--ns``, default
+``/student``: ``/student/instruction``), what
 ``ros2 topic pub --once /student/instruction std_msgs/msg/String "data: pick"``
 would do, but first waits (at most ``--timeout`` s) until a subscriber has
 matched, so the message is not lost to discovery, and then until it has been
@@ -20,15 +21,19 @@ import argparse
 import sys
 import time
 
+from mirrorbot_ros.contract import NODE_NS
+
 
 def build_parser():
     ap = argparse.ArgumentParser(
         prog="mirrorbot say",
-        description="Publish an instruction word to the student on /student/instruction.")
+        description="Publish an instruction word to a student on <ns>/instruction.")
     ap.add_argument("word", help="the behaviour to perform, e.g. go, pick or lift")
+    ap.add_argument("--ns", default=NODE_NS["student"],
+                    help="the student's namespace (default %(default)s; a classroom's: /s2)")
     ap.add_argument("--timeout", type=float, default=5.0,
                     help="seconds to wait for a listening student (default 5)")
-    ap.add_argument("--topic", default="/student/instruction", help=argparse.SUPPRESS)
+    ap.add_argument("--topic", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--action", action="store_true",
                     help="send a Perform goal; print feedback and the result")
     ap.add_argument("--step-cap", type=int, default=0,
@@ -44,10 +49,10 @@ def _perform(node, args):
 
     from mirrorbot_interfaces.action import Perform
 
-    client = ActionClient(node, Perform, "/student/perform")
+    client = ActionClient(node, Perform, "perform")
     if not client.wait_for_server(timeout_sec=args.timeout):
-        print(f"mirrorbot say: no student serves /student/perform (waited {args.timeout:g} s)",
-              file=sys.stderr)
+        print(f"mirrorbot say: no student serves {node.resolve_topic_name('perform')} (waited "
+              f"{args.timeout:g} s)", file=sys.stderr)
         return 1
 
     def on_feedback(msg):
@@ -98,14 +103,20 @@ def main(argv=None):
     from rclpy.duration import Duration
     from std_msgs.msg import String
 
-    from mirrorbot_ros.rosutil import EVENT_QOS
+    from mirrorbot_ros.rosutil import EVENT_QOS, robot_ns
 
     rclpy.init(args=["say"] + argv)
-    node = rclpy.create_node("say")
+    try:
+        node = rclpy.create_node("say", namespace=robot_ns(args.ns))
+    except ValueError as exc:
+        print(f"mirrorbot say: --ns {args.ns!r}: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     try:
         if args.action:
             return _perform(node, args)
-        pub = node.create_publisher(String, args.topic, EVENT_QOS)
+        pub = node.create_publisher(String, args.topic or "instruction", EVENT_QOS)
+        args.topic = pub.topic_name
         deadline = time.monotonic() + args.timeout
         while pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:

@@ -29,7 +29,11 @@ Modes (parameter ``mode``, switchable at run time):
     Learns while steps are left to learn, recognises afterwards, performs any
     instruction.
 
-The node answers every ``/student/pose`` (a zero twist when it is not performing),
+Its own names are relative to its namespace (``/student`` unless remapped: with
+``--ros-args -r __ns:=/s2`` it is robot ``/s2``, ``/s2/pose``, ``/s2/instruction`` ...); the
+teacher it watches is the namespace of parameter ``teacher`` (``/teacher``).
+
+The node answers every pose of its robot (a zero twist when it is not performing),
 so a lock-step sim waits for it.  A NaN / out-of-arena pose or a garbage twist is
 dropped with a throttled warning and never reaches the model.
 """
@@ -48,10 +52,12 @@ from visualization_msgs.msg import Marker
 
 from mirrorbot_interfaces.srv import Recognise
 from mirrorbot_ros import conv
+from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, STEP_QOS, VIEW_QOS, Param, declare_params, param_callback, request_stop, run_node,
+    EVENT_QOS, STEP_QOS, VIEW_QOS, Param, declare_params, param_callback, request_stop,
+    robot_ns, run_node,
 )
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
@@ -87,12 +93,15 @@ PARAMS = (
           "values give equal weights)", read_only=True, low=1),
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
           "(else say so and keep serving)"),
-    Param("publish_activations", True, "publish /student/activations/* live views"),
+    Param("publish_activations", True, "publish the activations/* live views"),
     Param("activations_hz", 5.0, "maximum rate of the activation images (wall clock)", low=0.0),
     Param("rate_hz", 10.0, "the sim's step rate: sets the twist magnitudes; must match the sim",
           read_only=True, low=0.0, low_open=True),
     Param("step_cap", 0, "step cap of a performed behaviour; 0 = the behaviour's STEP_CAP",
           low=0),
+    Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
+          "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
+          "student's namespace", read_only=True),
     Param("buffer", 1000, "maximum unmatched messages kept per topic while pairing by stamp",
           read_only=True, low=1),
 )
@@ -109,13 +118,15 @@ class StudentNode(Node):
     """The student robot's node (see the module docstring)."""
 
     def __init__(self):
-        super().__init__("student")
+        super().__init__("student", namespace=NODE_NS["student"])
         p = declare_params(self, PARAMS)
         self.mode, self.out = p["mode"], p["out"]
         self.save_every, self.exit_when_trained = int(p["save_every"]), p["exit_when_trained"]
         self.publish_activations = bool(p["publish_activations"])
         self.act_period = 1.0 / p["activations_hz"] if p["activations_hz"] > 0 else float("inf")
         self.rate_hz = float(p["rate_hz"])
+        robot_ns(p["teacher"])                       # ValueError: not a namespace
+        self.teacher_ns = p["teacher"].strip().rstrip("/")
         self.model = self._load_or_make(p)
         self.learner = StreamLearner(self.model, block=int(p["block"]))
         self.saved_at = self.learner.learned
@@ -157,24 +168,30 @@ class StudentNode(Node):
                 "live steps (offline, likewise from the stream's first steps)")
 
     def _make_interfaces(self):
+        """Own names relative (``pose``, ``cmd_vel`` ...: ``-r __ns:=/s2`` moves the robot);
+        the watched teacher's under the ``teacher`` parameter."""
         pub, sub = self.create_publisher, self.create_subscription
-        self.cmd_pub = pub(TwistStamped, "/student/cmd_vel", STEP_QOS)
-        self.word_pub = pub(String, "/student/recognised_word", STEP_QOS)
-        self.recog_pub = pub(Marker, "/student/recognition", STEP_QOS)
-        self.behaviour_pub = pub(String, "/student/recognised_behaviour", EVENT_QOS)
-        self.done_pub = pub(String, "/student/behaviour_done", EVENT_QOS)
-        self.hidden_pub = pub(Image, "/student/activations/hidden", VIEW_QOS)
-        self.som_pub = (pub(Image, "/student/activations/som", VIEW_QOS)
+        self.cmd_pub = pub(TwistStamped, "cmd_vel", STEP_QOS)
+        self.word_pub = pub(String, "recognised_word", STEP_QOS)
+        self.recog_pub = pub(Marker, "recognition", STEP_QOS)
+        self.behaviour_pub = pub(String, "recognised_behaviour", EVENT_QOS)
+        self.done_pub = pub(String, "behaviour_done", EVENT_QOS)
+        self.hidden_pub = pub(Image, "activations/hidden", VIEW_QOS)
+        self.som_pub = (pub(Image, "activations/som", VIEW_QOS)
                         if hasattr(self.model, "n_som") else None)
-        sub(PoseStamped, "/teacher/pose", self.on_teacher_pose, STEP_QOS)
-        sub(TwistStamped, "/teacher/cmd_vel", self.on_teacher_cmd, STEP_QOS)
-        sub(Marker, "/teacher/behaviour", self.on_teacher_word, STEP_QOS)
-        sub(String, "/teacher/behaviour_done", self.on_teacher_done, EVENT_QOS)
-        sub(PoseStamped, "/student/pose", self.on_my_pose, STEP_QOS)
-        sub(String, "/student/instruction", self.on_instruction, EVENT_QOS)
-        self.action = PerformAction(self, "/student/perform", self.start_task, self.cancel_task)
-        self.create_service(Recognise, "/student/recognise", self.on_recognise)
-        self.create_service(Trigger, "/student/save", self.on_save)
+        t = self.teacher_ns
+        sub(PoseStamped, f"{t}/pose", self.on_teacher_pose, STEP_QOS)
+        sub(TwistStamped, f"{t}/cmd_vel", self.on_teacher_cmd, STEP_QOS)
+        sub(Marker, f"{t}/behaviour", self.on_teacher_word, STEP_QOS)
+        sub(String, f"{t}/behaviour_done", self.on_teacher_done, EVENT_QOS)
+        sub(PoseStamped, "pose", self.on_my_pose, STEP_QOS)
+        sub(String, "instruction", self.on_instruction, EVENT_QOS)
+        self.action = PerformAction(self, "perform", self.start_task, self.cancel_task)
+        self.create_service(Recognise, "recognise", self.on_recognise)
+        self.create_service(Trigger, "save", self.on_save)
+        # resolved names, for log lines and the /diagnostics counts
+        self.names = {n: self.resolve_topic_name(n) for n in (
+            f"{t}/pose", f"{t}/cmd_vel", f"{t}/behaviour", "pose", "instruction")}
 
     def _counters(self):
         out = {"mode": self.mode, "steps_learned": self.learner.learned,
@@ -248,21 +265,24 @@ class StudentNode(Node):
             return BAD
 
     def on_teacher_pose(self, msg):
-        pose = self._decoded("/teacher/pose", msg, conv.pose_from_msg, "bad teacher pose")
+        pose = self._decoded(self.names[f"{self.teacher_ns}/pose"], msg, conv.pose_from_msg,
+                             "bad teacher pose")
         if pose is not BAD:
             self._put("pose", conv.stamp_to_ns(msg.header.stamp), pose)
 
     def on_teacher_cmd(self, msg):
-        action = self._decoded("/teacher/cmd_vel", msg, conv.twist_to_action,
+        action = self._decoded(self.names[f"{self.teacher_ns}/cmd_vel"], msg,
+                               conv.twist_to_action,
                                "bad teacher twist")
         if action is not BAD:     # None (a stop) is no demonstration, but pairs its stamp
             self._put("cmd", conv.stamp_to_ns(msg.header.stamp), action)
 
     def on_teacher_word(self, msg):
-        self.health.took("/teacher/behaviour")
+        topic = self.names[f"{self.teacher_ns}/behaviour"]
+        self.health.took(topic)
         word = conv.marker_word(msg).strip().lower()
         if word not in WORDS:
-            self.health.dropped("unknown teacher word", f"/teacher/behaviour word "
+            self.health.dropped("unknown teacher word", f"{topic} word "
                                 f"{word[:40]!r} is not one of {list(WORDS)}; step dropped")
             return
         stamp = conv.stamp_to_ns(msg.header.stamp)
@@ -347,7 +367,7 @@ class StudentNode(Node):
 
     # ---------------------------------------------------------- perform
     def on_instruction(self, msg):
-        self.health.took("/student/instruction")
+        self.health.took(self.names["instruction"])
         word = msg.data.strip().lower()
         try:
             self.start_task(word, None)
@@ -408,7 +428,7 @@ class StudentNode(Node):
 
     def on_my_pose(self, msg):
         stamp = msg.header.stamp
-        pose = self._decoded("/student/pose", msg, conv.pose_from_msg, "bad student pose")
+        pose = self._decoded(self.names["pose"], msg, conv.pose_from_msg, "bad student pose")
         if pose is BAD:
             return
         action, results = self.perform.on_pose(conv.stamp_to_ns(stamp), pose)

@@ -6,13 +6,15 @@ Messages in, :class:`mirrorbot_teacher.performer.Performer` (the episode bookkee
 and the rules for words: a different word interrupts, the same word is a duplicate,
 holding while no behaviour runs), messages out:
 
-* ``/teacher/word`` (latched ``String``): the word to perform, from anyone;
-* ``/teacher/pose`` -> ``/teacher/cmd_vel`` (``TwistStamped``) and ``/teacher/behaviour``
-  (``Marker``, ``text`` = the word acted on, ``id`` = the episode), stamped with the
-  pose's stamp;
-* ``/teacher/behaviour_done`` (``String``, the word) once per ended behaviour;
-* ``/teacher/status`` (latched ``String``, JSON): the teacher's id, episode, word and
-  state at every transition (idle at start-up) -- what the instructor follows.
+* ``word`` (latched ``String``): the word to perform, from anyone;
+* ``pose`` -> ``cmd_vel`` (``TwistStamped``) and ``behaviour`` (``Marker``, ``text`` = the
+  word acted on, ``id`` = the episode), stamped with the pose's stamp;
+* ``behaviour_done`` (``String``, the word) once per ended behaviour;
+* ``status`` (latched ``String``, JSON): the teacher's id, episode, word and state at
+  every transition (idle at start-up) -- what the instructor follows.
+
+The names are relative to the node's namespace, ``/teacher`` unless remapped
+(``--ros-args -r __ns:=/lab/teacher``): ``/teacher/word`` ... in the default graph.
 
 A NaN or out-of-arena pose and an unknown word are dropped with a warning throttled per
 cause, with a running count; so is a word that interrupts a behaviour (logged, performed).
@@ -27,6 +29,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker
 
 from mirrorbot_ros import conv
+from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
     EVENT_QOS, LATCHED_QOS, STEP_QOS, Param, declare_params, param_callback, run_node,
@@ -48,23 +51,23 @@ class TeacherNode(Node):
     """The teacher robot's node (see the module docstring)."""
 
     def __init__(self):
-        super().__init__("teacher")
+        super().__init__("teacher", namespace=NODE_NS["teacher"])
         p = declare_params(self, PARAMS)
         self.rate_hz = float(p["rate_hz"])
         self.performer = Performer(cap=int(p["step_cap"]) or None)
         self.health = Health(self)        # /diagnostics; warnings per cause with a count
         self.warnings = self.health.log
         self.marker = conv.behaviour_marker("", 0)
-        self.cmd_pub = self.create_publisher(TwistStamped, "/teacher/cmd_vel", STEP_QOS)
-        self.marker_pub = self.create_publisher(Marker, "/teacher/behaviour", STEP_QOS)
-        self.done_pub = self.create_publisher(String, "/teacher/behaviour_done", EVENT_QOS)
-        self.status_pub = self.create_publisher(String, "/teacher/status", LATCHED_QOS)
-        self.create_subscription(String, "/teacher/word", self.on_word, LATCHED_QOS)
-        self.create_subscription(PoseStamped, "/teacher/pose", self.on_pose, STEP_QOS)
+        self.cmd_pub = self.create_publisher(TwistStamped, "cmd_vel", STEP_QOS)
+        self.marker_pub = self.create_publisher(Marker, "behaviour", STEP_QOS)
+        self.done_pub = self.create_publisher(String, "behaviour_done", EVENT_QOS)
+        self.status_pub = self.create_publisher(String, "status", LATCHED_QOS)
+        self.create_subscription(String, "word", self.on_word, LATCHED_QOS)
+        self.create_subscription(PoseStamped, "pose", self.on_pose, STEP_QOS)
         self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply))
         self.publish_status(self.performer.status())
         self.get_logger().info(f"teacher {self.performer.session} ready; words {list(WORDS)}, "
-                               "waiting on /teacher/word")
+                               f"waiting on {self.resolve_topic_name('word')}")
 
     def _apply(self, name, value):
         if name == "step_cap":
@@ -77,7 +80,8 @@ class TeacherNode(Node):
         try:
             reply = self.performer.on_word(word)
         except ValueError as exc:
-            self.warnings.warn("unknown_word", f"/teacher/word: {exc}; ignored")
+            self.warnings.warn("unknown_word",
+                               f"{self.resolve_topic_name('word')}: {exc}; ignored")
             return
         if reply.interrupted:
             old, new = reply.interrupted
@@ -89,7 +93,7 @@ class TeacherNode(Node):
         try:
             pose = conv.pose_from_msg(msg)
         except ValueError as exc:
-            self.warnings.warn("bad_pose", f"/teacher/pose dropped: {exc}")
+            self.warnings.warn("bad_pose", f"{self.resolve_topic_name('pose')} dropped: {exc}")
             return
         self.react(self.performer.on_pose(conv.stamp_to_ns(msg.header.stamp), pose))
 

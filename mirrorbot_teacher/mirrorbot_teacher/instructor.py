@@ -184,7 +184,7 @@ class Instructor:
         if not self.waiting_reset:
             return []
         self.waiting_reset = False
-        out = [] if ok else [Note("reset_failed", "/sim/reset_teacher did not answer; "
+        out = [] if ok else [Note("reset_failed", "the sim's reset did not answer; "
                                   "going on without reset")]
         return out + self._tell(self.told, "after the reset", now)
 
