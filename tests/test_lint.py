@@ -63,6 +63,8 @@ def test_per_file_ignores_name_existing_files_and_are_still_needed():
     pfi = _per_file_ignores(_flake8(ROOT / ".flake8"))
     missing = [name for name in pfi if not (ROOT / name).is_file()]
     assert not missing, f"per-file-ignores name files that do not exist: {missing}"
+    if not pfi:     # nothing excluded (flake8 without paths would lint the whole tree, .venv too)
+        return
     res = subprocess.run([sys.executable, "-m", "flake8", "--isolated", "--select", "E,W,F,B",
                           "--extend-ignore", _flake8(ROOT / ".flake8")["extend-ignore"],
                           "--max-line-length", "99", "--format", "%(path)s:%(code)s", *pfi],
