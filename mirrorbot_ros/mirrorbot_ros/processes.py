@@ -87,11 +87,16 @@ class NodeProcesses:
         self.procs = {}
         self.running = set()        # started and not deliberately stopped
 
-    def start(self, name, node=None, **params):
-        """Start node ``node`` (default ``name``) with ROS parameters ``params``."""
+    def start(self, name, node=None, ns=None, **params):
+        """Start node ``node`` (default ``name``) with ROS parameters ``params``.
+
+        ``ns``: the node's namespace (``-r __ns:=NS``), e.g. ``/s2`` for a classroom's student.
+        """
         cmd = [*CLI, node or name]
-        if params:
+        if params or ns:
             cmd.append("--ros-args")
+            if ns:
+                cmd += ["-r", f"__ns:={ns}"]
             for k, v in params.items():
                 cmd += ["-p", f"{k}:={param_arg(v)}"]
         log = open(self.logdir / f"{name}.log", "w")
