@@ -128,6 +128,23 @@ def test_arguments_mirror_run_system_sh():
         "no-teacher", "no-student"}, opts
 
 
+def test_classroom_arguments_mirror_run_classroom_sh():
+    """Each run_classroom.sh option has its classroom launch argument (but the script-only
+    --student-arg and --exit-when-trained: a launch file does not stop when a node ends)."""
+    import re
+
+    spec = importlib.util.spec_from_file_location(
+        "launching_under_test", BRINGUP / "mirrorbot_bringup" / "launching.py")
+    launching = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(launching)
+    CLASSROOM_ARGUMENTS = launching.CLASSROOM_ARGUMENTS
+    text = (ROOT / "scripts" / "run_classroom.sh").read_text()
+    opts = set(re.findall(r"^\s+--([a-z-]+)\)", text, flags=re.M))
+    assert {"students", "prefix", "out-dir", "lockstep", "mode"} <= opts, opts
+    args = {o.replace("_", "-") for o in CLASSROOM_ARGUMENTS} | {"no-teacher"}
+    assert opts - {"student-arg", "exit-when-trained"} <= args, opts - args
+
+
 def test_xml_variant_parses_with_the_same_nodes_and_arguments():
     root = ET.parse(LAUNCH / "system.launch.xml").getroot()
     assert root.tag == "launch"
