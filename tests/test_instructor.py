@@ -207,3 +207,46 @@ def test_timer_mode_applies_the_latest_command_and_a_move_starts_a_fresh_step():
     assert lock.moved("teacher") == {"student": 1, "teacher": None}
     with pytest.raises(ValueError):
         lock.set_wait("teacher", "sometimes")
+
+
+SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"
+
+
+def test_performer_performs_a_synonym_as_its_behaviour_and_reports_the_word():
+    from mirrorbot_student.vocabulary import Vocabulary
+    from mirrorbot_teacher.behaviours import fast_teacher_action
+
+    arena = Arena()
+    arena.reset(seed=4)
+    perf = Performer(session="S", vocabulary=Vocabulary.from_spec(SYNONYMS))
+    perf.on_pose(0, arena.pose_)
+    r = perf.on_word("fetch")
+    assert r.answer.word == "fetch"                                        # the marker's word
+    assert r.answer.action == fast_teacher_action("pick", arena.pose_)     # pick's rule
+    st = r.statuses[0]
+    assert (st["word"], st["behaviour"], st["cap"]) == ("fetch", "pick", STEP_CAP["pick"])
+    assert perf.on_word("pick").interrupted == ("fetch", "pick")           # another word
+    with pytest.raises(ValueError, match="not in the vocabulary"):
+        perf.on_word("dance")
+
+
+def test_instructor_says_the_vocabulary_words_follows_behaviours_and_repeats_on_reissue():
+    from mirrorbot_student.vocabulary import Vocabulary
+
+    vocab = Vocabulary.from_spec(SYNONYMS + "@alternate")
+    ins = Instructor(p_restart=0.0, rate_hz=10.0, margin=2.0, now=0.0, vocabulary=vocab)
+    (tell,) = ins.on_status({"teacher": "T", "episode": 0, "word": "", "state": "idle"}, 0.0)
+    assert tell.word == "go"
+    said = []
+    for e in range(1, 7):
+        w = ins.said
+        ins.on_status({"teacher": "T", "episode": e, "word": w, "state": "running"}, e)
+        out = ins.on_status({"teacher": "T", "episode": e, "word": w, "state": "ended"}, e)
+        said.append(out[-1].word)
+    # go, pick, lift, go, pick, lift, go in turn; each behaviour's words alternate
+    assert said == ["pick", "lift", "run", "fetch", "raise", "go"]
+    # a re-issue after a timeout repeats the word said, not the next synonym
+    again = ins.tick(100.0)
+    assert again[-1].word == "go" and ins.said == "go"
+    # a report names its behaviour by the word alone, too (a teacher without the field)
+    assert ins.behaviour_of({"word": "raise"}) == "lift"

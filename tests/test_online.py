@@ -140,3 +140,41 @@ def test_perform_loop_answers_every_pose_and_ends_by_the_teachers_criteria():
     assert (r["success"], r["steps"], r["task"]) == (offline.success, offline.steps, 1)
     with pytest.raises(ValueError, match="unknown word"):
         loop.instruct("dance", ("go", "pick", "lift"))
+
+
+def test_perform_loop_judges_a_synonym_by_its_behaviour():
+    from mirrorbot_sim.arena import Arena
+    from mirrorbot_student.models import load_model
+    from mirrorbot_student.online import PerformLoop
+    from mirrorbot_student.vocabulary import Vocabulary
+
+    model = load_model("bags/weights/single.npz")
+    vocab = Vocabulary.from_spec("pick=pick,fetch")
+    loop = PerformLoop(model, vocabulary=vocab)
+    start = (0.0, 0.3, np.pi / 2)
+    loop.on_pose(0, start)
+    with pytest.raises(ValueError, match="unknown word 'grab'"):
+        loop.instruct("grab", vocab.all_words)
+    loop.instruct("fetch", vocab.all_words)
+    assert loop.task[1].word == "pick" and loop.task[0] == "fetch"   # pick's criteria
+    arena, pose, results, k = Arena(), start, [], 1
+    arena.reset(pose=start)
+    while not results:
+        action, results = loop.on_pose(k, pose)
+        if action is not None:
+            pose, _ = arena.step(action)
+        k += 1
+    assert results[0]["word"] == "fetch" and results[0]["steps"] > 0
+
+
+def test_episode_answers_decode_among_the_given_words():
+    from mirrorbot_student.codes import language_code
+    from mirrorbot_student.online import EpisodeAnswers
+
+    ans = EpisodeAnswers(words=("go", "run", "pick", "fetch", "lift", "raise"))
+    ans.marker(1, 1)
+    ans.step(1, np.asarray(language_code("fetch"), np.float32))
+    ans.marker(2, 2)
+    assert ans.step(2, np.asarray(language_code("go"), np.float32)) == ["fetch"]
+    assert ans.recognise(0)[0] == "go"
+    assert "fetch" not in EpisodeAnswers().words                     # default: the behaviours

@@ -30,7 +30,8 @@ from std_srvs.srv import Trigger
 from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    LATCHED_QOS, Param, declare_params, param_callback, run_node, steady_timer,
+    LATCHED_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback, run_node,
+    steady_timer, vocabulary_from_param,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
@@ -41,6 +42,7 @@ SUMMARY = ("The instructor: publishes its teacher's word (/teacher/word by defau
 PARAMS = (
     Param("words", ["go", "pick", "lift"], "the behaviours in loop order (a change applies "
           "from the next word)", choices=WORDS, each=True),
+    VOCABULARY_PARAM,
     Param("p_restart", 0.1, "probability of a random restart of the teacher (the sim's reset "
           "in the teacher's namespace) at the start of each cycle, as the offline Sequencer's "
           "p_restart",
@@ -76,7 +78,8 @@ class LanguageNode(Node):
         # start_wait counts from here: the status subscription exists and can be matched
         self.instructor = Instructor(p["words"], p["p_restart"], p["seed"], p["episodes"],
                                      p["rate_hz"], p["margin"], p["start_wait"],
-                                     now=time.monotonic())
+                                     now=time.monotonic(),
+                                     vocabulary=vocabulary_from_param(p["vocabulary"]))
         self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply, self._check))
         steady_timer(self, 0.1, self.on_tick)
         self.get_logger().info(f"instructing the loop {' -> '.join(self.instructor.words)}")

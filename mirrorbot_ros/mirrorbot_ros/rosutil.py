@@ -95,6 +95,27 @@ class Param:
     each: bool = False
 
 
+#: The words naming the behaviours, the same parameter in the teacher, language and student.
+VOCABULARY_PARAM = Param(
+    "vocabulary", "", "the words naming go / pick / lift: a spec 'go=go,run;pick=pick,fetch;"
+    "lift=lift,raise[@fixed|@alternate|@random[:seed]]' or a .yaml file (docs/synonyms.md); "
+    "'' = each behaviour by its own name (the student: the vocabulary its weights were "
+    "trained with)", read_only=True)
+
+
+def vocabulary_from_param(text):
+    """The :class:`~mirrorbot_student.vocabulary.Vocabulary` of a ``vocabulary`` parameter
+    (None for ''); ValueError (one line) for a bad spec, file or uncodable word."""
+    if not str(text).strip():
+        return None
+    from mirrorbot_student.vocabulary import Vocabulary, VocabularyError
+
+    try:
+        return Vocabulary.parse(text)
+    except VocabularyError as exc:
+        raise ValueError(f"parameter vocabulary: {exc}") from None
+
+
 def declare_params(node, params):
     """Declare ``params`` on ``node`` with descriptors; return ``{name: value}``.
 

@@ -56,8 +56,8 @@ from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, STEP_QOS, VIEW_QOS, Param, declare_params, param_callback, request_stop,
-    robot_ns, run_node,
+    EVENT_QOS, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
+    request_stop, robot_ns, run_node, vocabulary_from_param,
 )
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
@@ -102,6 +102,7 @@ PARAMS = (
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),
+    VOCABULARY_PARAM,
     Param("buffer", 1000, "maximum unmatched messages kept per topic while pairing by stamp",
           read_only=True, low=1),
 )
@@ -128,12 +129,15 @@ class StudentNode(Node):
         robot_ns(p["teacher"])                       # ValueError: not a namespace
         self.teacher_ns = p["teacher"].strip().rstrip("/")
         self.model = self._load_or_make(p)
+        self.vocabulary = self._vocabulary(p["vocabulary"])
+        self.words = WORDS if self.vocabulary is None else self.vocabulary.all_words
         self.learner = StreamLearner(self.model, block=int(p["block"]))
         self.saved_at = self.learner.learned
         self.complete_said = False
         self.pairer = StampPairer(int(p["buffer"]))
-        self.episodes = EpisodeAnswers(int(p["buffer"]))
-        self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None)
+        self.episodes = EpisodeAnswers(int(p["buffer"]), self.words)
+        self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None,
+                                   vocabulary=self.vocabulary)
         self.act_at = -float("inf")
         if self.learning():
             self._say_online_limits()
@@ -152,6 +156,22 @@ class StudentNode(Node):
         self.get_logger().info(f"loaded {p['weights']}: {type(model).__name__}, "
                                f"{model.n_steps_seen_} steps learned")
         return model
+
+    def _vocabulary(self, text):
+        """The ``vocabulary`` parameter, else the one the weights were trained with, else
+        None (each behaviour named by itself)."""
+        vocab = vocabulary_from_param(text)
+        trained = getattr(self.model, "training_", {}).get("vocabulary")
+        if vocab is None and trained:
+            from mirrorbot_student.vocabulary import Vocabulary
+
+            vocab = Vocabulary.from_dict(trained)
+            self.get_logger().info(f"vocabulary of the weights: {vocab.spec()}")
+        if vocab is not None and self.mode in ("train", "auto"):
+            # recorded in the weights, so a student loaded from them knows its words
+            self.model.training_ = dict(getattr(self.model, "training_", {}),
+                                        vocabulary=vocab.to_dict())
+        return vocab
 
     def _say_online_limits(self):
         """What a config option becomes when the demonstrations are a live loop."""
@@ -281,9 +301,9 @@ class StudentNode(Node):
         topic = self.names[f"{self.teacher_ns}/behaviour"]
         self.health.took(topic)
         word = conv.marker_word(msg).strip().lower()
-        if word not in WORDS:
+        if word not in self.words:
             self.health.dropped("unknown teacher word", f"{topic} word "
-                                f"{word[:40]!r} is not one of {list(WORDS)}; step dropped")
+                                f"{word[:40]!r} is not one of {list(self.words)}; step dropped")
             return
         stamp = conv.stamp_to_ns(msg.header.stamp)
         # before the pairing: completing the triple may recognise the step at once
@@ -299,7 +319,7 @@ class StudentNode(Node):
         if self.learner.add(step.pose, step.action, step.word):
             self._after_block()
         if self.publish_activations:
-            self.publish_views(vision_code_world(step.pose)[None],
+            self.publish_views(vision_code_world(step.pose)[None], step.stamp,
                                motor=motor_code(step.action)[None],
                                language=language_code(step.word)[None])
 
@@ -334,26 +354,27 @@ class StudentNode(Node):
             return
         vision, motor = vision_code_world(step.pose), motor_code(step.action)
         act = self.model.recognise(vision[None], motor[None])[0]    # language area (80,)
-        word, _conf = decode_word(act)
+        word, _conf = decode_word(act, self.words)
         self.word_pub.publish(String(data=str(word)))
         marker = conv.behaviour_marker(str(word), step.stamp, step.pose)
         marker.ns = "student_recognition"
         self.recog_pub.publish(marker)
         self._publish_answers(self.episodes.step(step.stamp, act))
         if self.publish_activations:
-            self.publish_views(vision[None], motor=motor[None])
+            self.publish_views(vision[None], step.stamp, motor=motor[None])
 
     def _publish_answers(self, answers):
         for word in answers:
             self.behaviour_pub.publish(String(data=word))
 
     # ---------------------------------------------------------- live views
-    def publish_views(self, vision, motor=None, language=None):
+    def publish_views(self, vision, stamp_ns, motor=None, language=None):
+        """The activation images of one step, stamped with that step's stamp (sim time)."""
         now = time.monotonic()
         if now - self.act_at < self.act_period or not self.fitted():
             return
         self.act_at = now
-        stamp = self.get_clock().now().to_msg()
+        stamp = conv.ns_to_stamp(int(stamp_ns))
         grid = tuple(int(v) for v in self.model.params["grid_shape"])
         h = self.model.hidden_activation(vision=vision, motor=motor, language=language)
         self.hidden_pub.publish(conv.activation_to_image(
@@ -380,7 +401,7 @@ class StudentNode(Node):
         if self.mode not in ("perform", "auto"):
             raise ValueError(f"mode is {self.mode!r} (set mode to perform or auto)")
         try:
-            results = self.perform.instruct(word, WORDS, cap)
+            results = self.perform.instruct(word, self.words, cap)
         except ValueError:
             self._publish_results(self.perform.stop("bad instruction"))
             raise
@@ -438,7 +459,7 @@ class StudentNode(Node):
         if task is not None and action is not None and not self.perform.repeated:
             self.action.feedback(task[3], task[1].steps, pose, action)
             if self.publish_activations:
-                self.publish_views(vision_code_world(pose)[None],
+                self.publish_views(vision_code_world(pose)[None], conv.stamp_to_ns(stamp),
                                    language=language_code(task[0])[None])
 
     def close(self):

@@ -32,7 +32,8 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, LATCHED_QOS, STEP_QOS, Param, declare_params, param_callback, run_node,
+    EVENT_QOS, LATCHED_QOS, STEP_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
+    run_node, vocabulary_from_param,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.performer import Performer
@@ -42,6 +43,7 @@ SUMMARY = "The teacher: performs go / pick / lift from its pose, told on /teache
 PARAMS = (
     Param("rate_hz", 10.0, "the sim's step rate: sets the twist magnitudes (one step per "
           "1/rate_hz s); must match the sim", read_only=True, low=0.0, low_open=True),
+    VOCABULARY_PARAM,
     Param("step_cap", 0, "episode step cap for every word; 0 = the behaviour's own STEP_CAP; "
           "a change applies at once (to the running behaviour too)", low=0),
 )
@@ -54,7 +56,8 @@ class TeacherNode(Node):
         super().__init__("teacher", namespace=NODE_NS["teacher"])
         p = declare_params(self, PARAMS)
         self.rate_hz = float(p["rate_hz"])
-        self.performer = Performer(cap=int(p["step_cap"]) or None)
+        self.performer = Performer(cap=int(p["step_cap"]) or None,
+                                   vocabulary=vocabulary_from_param(p["vocabulary"]))
         self.health = Health(self)        # /diagnostics; warnings per cause with a count
         self.warnings = self.health.log
         self.marker = conv.behaviour_marker("", 0)
@@ -66,7 +69,9 @@ class TeacherNode(Node):
         self.create_subscription(PoseStamped, "pose", self.on_pose, STEP_QOS)
         self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply))
         self.publish_status(self.performer.status())
-        self.get_logger().info(f"teacher {self.performer.session} ready; words {list(WORDS)}, "
+        vocab = self.performer.vocabulary
+        words = list(WORDS) if vocab is None else list(vocab.all_words)
+        self.get_logger().info(f"teacher {self.performer.session} ready; words {words}, "
                                f"waiting on {self.resolve_topic_name('word')}")
 
     def _apply(self, name, value):

@@ -23,7 +23,7 @@ import numpy as np
 from mirrorbot_sim.arena import step_events
 from mirrorbot_teacher.behaviours import EpisodeTracker
 
-from .codes import INPUT_SIZE, decode_word, encode, language_code, vision_code_world
+from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
 
 #: Steps per learned block.  Block boundaries are multiples of this count of steps learned,
 #: online and offline alike (a boundary decides when the rates, the sleep centres and the HM
@@ -241,8 +241,9 @@ class EpisodeAnswers:
     steps (as ``mirrorbot evaluate`` scores episodes).
     """
 
-    def __init__(self, buffer=1000):
+    def __init__(self, buffer=1000, words=WORDS):
         self.buffer = int(buffer)
+        self.words = tuple(words)     # the candidates an answer is decoded among
         self.recent = deque(maxlen=self.buffer)   # (episode, activation) of recent steps
         self.numbered = None          # markers carry ids? (None = no marker seen yet)
         self.episode_of = OrderedDict()
@@ -287,7 +288,7 @@ class EpisodeAnswers:
         else:
             newest = self.recent[-1][0]
             acts = [a for e, a in self.recent if e == newest]
-        word, confidence = decode_word(np.mean(acts, axis=0))
+        word, confidence = decode_word(np.mean(acts, axis=0), self.words)
         return str(word), float(confidence), len(acts)
 
     def done(self):
@@ -297,7 +298,7 @@ class EpisodeAnswers:
     def _answer(self):
         if not self._n:
             return ""
-        word, _conf = decode_word(self._sum / self._n)
+        word, _conf = decode_word(self._sum / self._n, self.words)
         self._sum, self._n = None, 0
         return str(word)
 
@@ -316,10 +317,14 @@ class PerformLoop:
     model : a fitted student model
     cap : int or None
         Step cap of a behaviour (None = the behaviour's ``STEP_CAP``).
+    vocabulary : optional
+        The words naming the behaviours (:class:`~mirrorbot_student.vocabulary.Vocabulary`);
+        a word is performed with its own language code and judged by its behaviour's
+        criteria.  None: each behaviour is named by itself.
     """
 
-    def __init__(self, model, cap=None):
-        self.model, self.cap = model, cap
+    def __init__(self, model, cap=None, vocabulary=None):
+        self.model, self.cap, self.vocabulary = model, cap, vocabulary
         self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
         self.waiting = None       # (word, cap, task id) waiting for the first pose
         self.next_id = 1          # id of the next instructed behaviour
@@ -371,7 +376,9 @@ class PerformLoop:
         word, cap, task_id = task
         self.waiting = None
         cap = cap or self.cap
-        self.task = (word, EpisodeTracker(word, pose, cap=cap), self.model.new_memory(), task_id)
+        behaviour = word if self.vocabulary is None else self.vocabulary.behaviour_of(word)
+        self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), self.model.new_memory(),
+                     task_id)
         self._acted = False
         return self.stop("goal met at the start") if self.task[1].done else []
 

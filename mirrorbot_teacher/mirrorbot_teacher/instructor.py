@@ -87,17 +87,28 @@ class Instructor:
     start_wait : float
         Seconds to wait for a first teacher report before telling ``words[0]`` when no
         teacher is known (``tick(teacher_known=False)``).
+    vocabulary : optional
+        The words naming the behaviours (``mirrorbot_student.vocabulary.Vocabulary``: its
+        ``behaviour_of``, ``word_for`` and ``rng``); each new behaviour is told by the word
+        its rule picks (a re-issue repeats the word told), the teacher's reports are read
+        by their behaviour.  None: each behaviour is told by its own name.
+
+    ``words`` (the loop) are behaviours; :class:`Tell` carries the word said.
     """
 
     def __init__(self, words=("go", "pick", "lift"), p_restart=0.1, seed=0, episodes=0,
-                 rate_hz=10.0, margin=2.0, start_wait=3.0, now=0.0):
+                 rate_hz=10.0, margin=2.0, start_wait=3.0, now=0.0, vocabulary=None):
         self.set_words(words)
+        self.vocabulary = vocabulary
+        self.vocab_rng = None if vocabulary is None else vocabulary.rng(int(seed))
+        self.said = None            # the word said for the behaviour last told
+        self.told_of = {}           # behaviour -> how many times a new word was drawn for it
         self.p_restart, self.episodes = float(p_restart), int(episodes)
         self.rate_hz, self.margin, self.start_wait = float(rate_hz), float(margin), \
             float(start_wait)
         self.rng = np.random.default_rng(int(seed))
         self.started_at = self.progress_at = float(now)
-        self.told = None            # the word last told
+        self.told = None            # the behaviour last told
         self.tells = 0
         self.teacher = None         # id of the teacher whose reports we follow
         self.state = None           # its last report
@@ -130,12 +141,36 @@ class Instructor:
             return self.margin
         running = s.get("state") == "running"
         cap = (s.get("cap") if running else None) or STEP_CAP.get(
-            s.get("word") if running else self.told, max(STEP_CAP.values()))
+            self.behaviour_of(s) if running else self.told, max(STEP_CAP.values()))
         return cap / self.rate_hz + self.margin
 
+    def behaviour_of(self, status):
+        """The behaviour of a report (its ``behaviour``, else the behaviour of its word)."""
+        if status.get("behaviour"):
+            return status["behaviour"]
+        word = status.get("word")
+        if self.vocabulary is None or not word:
+            return word
+        try:
+            return self.vocabulary.behaviour_of(word)
+        except ValueError:
+            return word
+
+    def word_for(self, behaviour, again):
+        """The word to say for ``behaviour``: the one said before when ``again`` (a re-issue of
+        the same behaviour), else the vocabulary rule's next word."""
+        if again and self.said is not None and behaviour == self.told:
+            return self.said
+        if self.vocabulary is None:
+            return behaviour
+        n = self.told_of.get(behaviour, 0)
+        self.told_of[behaviour] = n + 1
+        return self.vocabulary.word_for(behaviour, n, self.vocab_rng)
+
     # ------------------------------------------------------------ inputs
-    def _tell(self, word, why, now):
-        self.told, self.progress_at = word, now
+    def _tell(self, behaviour, why, now, again=False):
+        word = self.word_for(behaviour, again)
+        self.told, self.said, self.progress_at = behaviour, word, now
         self.tells += 1
         return [Tell(word, why)]
 
@@ -154,14 +189,17 @@ class Instructor:
         if self.stopped or self.waiting_reset:
             return out
         if s["state"] == "idle":
-            return out + self._tell(self.told or self.words[0], "teacher idle", now)
+            return out + self._tell(self.told or self.words[0], "teacher idle", now,
+                                    again=True)
         if s["state"] == "running":
             if self.told is None:
-                self.told = s["word"]   # a fresh instructor meets a behaviour: adopt it (the
-                return out              # watchdog re-issues it if its end report is lost)
-            if s["word"] != self.told:
+                # a fresh instructor meets a behaviour: adopt it (the watchdog re-issues it
+                # if its end report is lost)
+                self.told, self.said = self.behaviour_of(s), s["word"]
+                return out
+            if s["word"] != self.said:
                 out.append(Note("word_from_elsewhere", f"the teacher performs {s['word']!r} "
-                                f"(episode {s['episode']}), not the {self.told!r} told: a word "
+                                f"(episode {s['episode']}), not the {self.said!r} told: a word "
                                 "from elsewhere, accepted; the loop goes on after it"))
             return out
         key = (s["teacher"], s["episode"])
@@ -172,12 +210,12 @@ class Instructor:
         if self.episodes and self.ended >= self.episodes:
             self.stopped = True
             return out + [Note("done", f"{self.ended} behaviours ended; done", "info")]
-        word = self.successor(s["word"])
-        if word == self.words[0] and self.rng.random() < self.p_restart:
+        behaviour = self.successor(self.behaviour_of(s))
+        if behaviour == self.words[0] and self.rng.random() < self.p_restart:
             self.waiting_reset = True
-            self.told = word
+            self.told, self.said = behaviour, None
             return out + [Reset()]
-        return out + self._tell(word, f"after {s['word']!r}", now)
+        return out + self._tell(behaviour, f"after {s['word']!r}", now)
 
     def after_reset(self, now, ok=True):
         """The reset answered (``ok``), failed or timed out: tell the word."""
@@ -207,4 +245,5 @@ class Instructor:
         where = (f"teacher {s.get('state')} {s.get('word')!r} episode {s.get('episode')}"
                  if s else "no teacher report")
         return [Note("no_progress", f"no report from the teacher for {quiet:.1f} s ({where}); "
-                     f"re-issuing {self.told!r}")] + self._tell(self.told, "timeout", now)
+                     f"re-issuing {self.said!r}")] + self._tell(self.told, "timeout", now,
+                                                                again=True)

@@ -66,11 +66,18 @@ class Performer:
         Step cap of every episode; None = each behaviour's ``STEP_CAP``.
     session : str, optional
         This teacher's id in its status reports (default: random).
+    vocabulary : optional
+        The words naming the behaviours (``mirrorbot_student.vocabulary.Vocabulary``, or any
+        object with its ``behaviour_of(word)``); None: each behaviour is named by itself.
+        A told word is performed as its behaviour; the markers and reports carry the word.
     """
 
-    def __init__(self, cap=None, session=None):
+    def __init__(self, cap=None, session=None, vocabulary=None):
         self.cap = cap
         self.session = session or uuid.uuid4().hex[:8]
+        self.vocabulary = vocabulary
+        self.word = None            # the word of the running (or last started) episode
+        self.ended_word = None      # the word of the last ended episode
         self.tracker = None         # the running episode; None = holding
         self.next_word = None       # word to start at the next pose
         self.pending = None         # (stamp ns, pose): newest pose not answered (holding)
@@ -80,18 +87,26 @@ class Performer:
         self._ended = None          # the last ended tracker
 
     # ------------------------------------------------------------ reports
-    def cap_of(self, word):
-        return int(self.cap) if self.cap else STEP_CAP[word]
+    def cap_of(self, behaviour):
+        return int(self.cap) if self.cap else STEP_CAP[behaviour]
+
+    def behaviour(self, word):
+        """The behaviour a told word names; ValueError (naming the words) if none."""
+        if self.vocabulary is None:
+            return check_word(word)
+        return self.vocabulary.behaviour_of(word)
 
     def status(self):
         """The current status report (a JSON-able dict)."""
         s = {"teacher": self.session, "episode": self.episode}
         if self.tracker is not None:
             t = self.tracker
-            s.update(word=t.word, state="running", steps=t.steps, cap=t.cap)
+            s.update(word=self.word, behaviour=t.word, state="running", steps=t.steps,
+                     cap=t.cap)
         elif self._ended is not None:
             t = self._ended
-            s.update(word=t.word, state="ended", steps=t.steps, cap=t.cap,
+            s.update(word=self.ended_word, behaviour=t.word, state="ended", steps=t.steps,
+                     cap=t.cap,
                      end_reason=t.end_reason, success=bool(t.success))
         else:
             s.update(word="", state="idle")
@@ -105,10 +120,10 @@ class Performer:
 
     # ------------------------------------------------------------ inputs
     def on_word(self, word):
-        """A told word (stripped, lower case); ValueError if it is no behaviour."""
-        check_word(word)
+        """A told word (stripped, lower case); ValueError if it names no behaviour."""
+        self.behaviour(word)
         reply = Reply()
-        current = self.tracker.word if self.tracker is not None else self.next_word
+        current = self.word if self.tracker is not None else self.next_word
         if word == current:
             reply.duplicate = True
             return reply
@@ -121,7 +136,7 @@ class Performer:
                 reply.answer = self._answer(stamp, pose)
             return reply
         if self.tracker is not None:
-            reply.interrupted = (self.tracker.word, word)
+            reply.interrupted = (self.word, word)
             self.tracker = None
         # No pose yet (or our last command is in flight): start at the next pose.
         self.next_word = word
@@ -150,7 +165,9 @@ class Performer:
 
     # ------------------------------------------------------------ internals
     def _start(self, word, pose, reply):
-        self.tracker = EpisodeTracker(word, pose, cap=self.cap_of(word))
+        behaviour = self.behaviour(word)
+        self.tracker = EpisodeTracker(behaviour, pose, cap=self.cap_of(behaviour))
+        self.word = word
         self.last_in_episode = False
         self.episode += 1
         reply.statuses.append(self.status())
@@ -159,11 +176,12 @@ class Performer:
 
     def _finish(self, reply):
         self._ended, self.tracker = self.tracker, None
+        self.ended_word = self.word
         reply.ended.append(self._ended)
         reply.statuses.append(self.status())
 
     def _answer(self, stamp_ns, pose):
-        word = self.tracker.word
-        self.last = Answer(stamp_ns, pose, fast_teacher_action(word, pose), word, self.episode)
+        action = fast_teacher_action(self.tracker.word, pose)   # the behaviour's rule
+        self.last = Answer(stamp_ns, pose, action, self.word, self.episode)
         self.last_in_episode = True
         return self.last
