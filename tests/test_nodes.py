@@ -309,4 +309,7 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     h, s = rosconv.image_to_array(hidden[-1]), rosconv.image_to_array(som[-1])
     assert h.shape == (32, 32) and s.shape == (24, 24)
     assert h.max() == 255 and s.max() == 255 and (s > 0).sum() == 1        # one SOM winner
+    # each image carries the stamp of the step it shows (sim time k / rate_hz), not wall time
+    stamps = [rosconv.stamp_to_ns(m.header.stamp) for m in hidden + som]
+    assert all(0 <= t < 10 ** 13 and t % 100_000_000 == 0 for t in stamps), stamps[:5]
     assert {m.text for m in recog} <= set(WORDS)
