@@ -77,8 +77,10 @@ def probe_main(argv=None) -> int:
     ap.add_argument("--min-steps", type=int, default=MIN_STEPS)
     ap.add_argument("--match-timeout", type=float, default=40.0)
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds after MATCHED")
+    ap.add_argument("--perform", default="", help="then perform: s1=pick,s2=go (all at once)")
     a = ap.parse_args(argv)
     students = [s for s in a.students.split(",") if s]
+    perform = dict(x.split("=") for x in a.perform.split(",") if x)
 
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from visualization_msgs.msg import Marker
@@ -127,10 +129,32 @@ def probe_main(argv=None) -> int:
             s: [[rosconv.stamp_to_ns(m.header.stamp), m.text] for m in recog[s]]
             for s in students}
         result["heard"] = {"poses": len(t_poses), "cmds": len(t_cmds), "words": len(t_words)}
+        if ok and perform:
+            result["performed"] = _perform_all(probe, perform)
         return 0 if ok else 1
     finally:
         Path(a.out).write_text(json.dumps(result))
         probe.close()
+
+
+def _perform_all(probe, perform):
+    """Switch each student to perform mode, send its goal, all at once; the results."""
+    from rclpy.action import ActionClient
+
+    from mirrorbot_interfaces.action import Perform
+
+    futures = {}
+    for s, word in perform.items():
+        assert probe.set_param(f"/{s}/student", "mode", "perform").successful, s
+        client = ActionClient(probe.node, Perform, f"/{s}/perform")
+        assert probe.spin_until(client.server_is_ready, 20), f"no /{s}/perform"
+        sent = client.send_goal_async(Perform.Goal(word=word))
+        assert probe.spin_until(sent.done, 10) and sent.result().accepted, s
+        futures[s] = sent.result().get_result_async()
+    assert probe.spin_until(lambda: all(f.done() for f in futures.values()), 30), "no results"
+    return {s: {"word": perform[s], "status": f.result().status,
+                "success": bool(f.result().result.success), "steps": f.result().result.steps,
+                "collisions": f.result().result.collisions} for s, f in futures.items()}
 
 
 # ---------------------------------------------------------------- the test
@@ -183,7 +207,7 @@ def _wait_for(pred, timeout, procs, logs, what):
     raise AssertionError(f"no {what} after {timeout} s\n" + _report(procs, logs))
 
 
-def _classroom(discovery, tmp_path, weights):
+def _classroom(discovery, tmp_path, weights, starts):
     out = tmp_path / "probe.json"
     procs, logs = {}, {}
     t0 = time.monotonic()
@@ -195,12 +219,14 @@ def _classroom(discovery, tmp_path, weights):
                     "-p", f"weights:={weights}", "-p", "publish_activations:=false"), tmp_path)
             _start(lab, procs, logs, 0, "sim", _node(
                 "sim", "-p", "lockstep:=true", "-p", "seed:=3",
-                "-p", f"robots:=[teacher, {', '.join(STUDENTS)}]"), tmp_path)
+                "-p", f"robots:=[teacher, {', '.join(STUDENTS)}]",
+                *sum((["-p", f"{s}_start:={starts[s][1]}"] for s in STUDENTS), [])), tmp_path)
             _start(lab, procs, logs, 0, "teacher", _node("teacher"), tmp_path)
             left = BUDGET - (time.monotonic() - t0)
             _start(lab, procs, logs, 0, "probe", [
                 sys.executable, str(Path(__file__).resolve()), "probe", "--out", out,
                 "--students", ",".join(STUDENTS), "--min-steps", MIN_STEPS,
+                "--perform", ",".join(f"{s}={starts[s][0]}" for s in STUDENTS),
                 "--match-timeout", f"{left * 0.5:.0f}", "--timeout", f"{left * 0.5:.0f}"],
                 tmp_path)
             _wait_for(lambda: "MATCHED" in logs["probe"].read_text(), left * 0.5 + 10, procs,
@@ -237,13 +263,17 @@ def _check_student(s, model, steps, recognition, offline_step_accuracy):
 
 @pytest.mark.parametrize("discovery", ["simple", "server"])
 def test_classroom_across_hosts(discovery, tmp_path, weights):
-    """Students on their own hosts recognise the one teacher as their model does offline."""
+    """Students on their own hosts recognise the one teacher as their model does offline, then
+    perform pick and go at once, each as the offline episode from its start."""
+    from test_classroom import start_for
     from test_nodes import offline_step_accuracy
 
     from mirrorbot_student.models import load_model
 
-    res, matched_at, wall = _classroom(discovery, tmp_path, weights)
     model = load_model(weights)
+    found = {s: (w, *start_for(model, w)) for s, w in zip(STUDENTS, ("pick", "go"))}
+    starts = {s: (w, str(list(st))) for s, (w, st, _) in found.items()}
+    res, matched_at, wall = _classroom(discovery, tmp_path, weights, starts)
     steps = {k: (tuple(p), a, w) for k, p, a, w in res["steps"]}
     scores = {}
     for s in STUDENTS:
@@ -256,6 +286,10 @@ def test_classroom_across_hosts(discovery, tmp_path, weights):
     for s, (live_acc, same_acc, n) in scores.items():
         assert abs(live_acc - same_acc) <= 0.05, (s, live_acc, same_acc, n)
         assert live_acc > 0.5, (s, live_acc)         # far above chance (1/3)
+    for s, (word, _, offline) in found.items():
+        r = res["performed"][s]
+        assert (r["word"], r["success"], r["steps"], r["collisions"]) == (
+            word, offline.success, offline.steps, offline.collisions), (s, r, offline)
 
 
 if __name__ == "__main__":
