@@ -86,6 +86,26 @@ done
 start sim sim --ros-args -p lockstep:="$LOCKSTEP" -p seed:="$SEED" -p "robots:=[$ROBOTS]"
 if [ "$TEACHER" = 1 ]; then
     start teacher teacher
+    # The teacher demonstrates once the language node tells it a word: first wait until every
+    # student hears the teacher's topics (matched endpoints on /diagnostics), so none misses
+    # the first demonstrations (a volatile reader matched late does).
+    python - "${STUDENTS[@]}" <<'PY' || echo "== not every student matched the teacher in 60 s; going on" >&2
+import sys
+from mirrorbot_ros.processes import Probe
+students = sys.argv[1:]
+want = {f"/{s}/student": {f"publishers/teacher/{t}": 1 for t in ("pose", "cmd_vel", "behaviour")}
+        for s in students}
+want["sim"] = {"subscribers/teacher/pose": 1 + len(students)}
+want["teacher"] = {"subscribers/teacher/cmd_vel": 1 + len(students),
+                   "subscribers/teacher/behaviour": len(students)}
+probe = Probe(__import__("os").environ["ROS_DOMAIN_ID"], name="classroom_wait")
+try:
+    probe.wait_matched(want, timeout=60.0)
+except AssertionError as exc:
+    sys.exit(str(exc))
+finally:
+    probe.close()
+PY
     start language language --ros-args -p seed:="$SEED"
 fi
 TRAINED=0

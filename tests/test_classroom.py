@@ -218,3 +218,28 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
         assert score > 0.6, (ns, score)                          # chance is 1/3
     assert len({load_model(tmp_path / f"{ns}.npz").training_["stream_sha1"]
                 for ns in names}) == 1                            # one teacher, one stream
+
+
+def test_run_classroom_sh_trains_every_student_and_stops(ros_env, tmp_path):
+    """``scripts/run_classroom.sh --students 2 ... --exit-when-trained``: both students learn
+    every step from the one teacher, save, and the classroom stops by itself."""
+    from pathlib import Path
+
+    from mirrorbot_student.models import load_model
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(ros_env, LOGDIR=str(tmp_path / "logs"))
+    res = subprocess.run(
+        ["bash", str(root / "scripts" / "run_classroom.sh"), "--students", "2", "--lockstep",
+         "--mode", "train", "--config", "paper", "--total-steps", "1500", "--exit-when-trained",
+         "--out-dir", str(tmp_path / "w"), "--student-arg", "publish_activations:=false"],
+        env=env, cwd=root, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "every student trained; stopping" in res.stderr, res.stderr[-3000:]
+    models = [load_model(tmp_path / "w" / f"s{i}.npz") for i in (1, 2)]
+    assert [m.n_steps_seen_ for m in models] == [1500, 1500]
+    assert (models[0].seed, models[1].seed) == (1, 2)                        # seed + i
+    assert models[0].training_["stream_sha1"] == models[1].training_["stream_sha1"]
+    bad = subprocess.run(["bash", str(root / "scripts" / "run_classroom.sh"), "--students", "0"],
+                         env=env, cwd=root, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--students must be" in bad.stderr
