@@ -35,8 +35,22 @@ export PATH="$VENV/bin:$PATH"
 # Loopback only: no DDS traffic leaves this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-# A domain of our own unless the caller chose one, so parallel runs don't hear each other.
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+# A domain of our own unless the caller chose one, so parallel runs don't hear each other:
+# leased with an flock on $MIRRORBOT_DOMAIN_LOCKS/<id>.lock, as the tests lease theirs
+# (mirrorbot_ros/domains.py); the lock lives while this shell or any node it started does.
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+    _locks="${MIRRORBOT_DOMAIN_LOCKS:-/tmp/mirrorbot-domains}"
+    if command -v flock > /dev/null && mkdir -p "$_locks" 2> /dev/null; then
+        for _i in $(seq 0 99); do
+            _d=$(( (($$ + _i) % 100) + 1 ))
+            exec {MIRRORBOT_DOMAIN_FD}>> "$_locks/$_d.lock" || continue
+            if flock -n "$MIRRORBOT_DOMAIN_FD"; then export ROS_DOMAIN_ID=$_d; break; fi
+            exec {MIRRORBOT_DOMAIN_FD}>&-
+        done
+    fi
+    export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+    unset _locks _i _d
+fi
 # numba caches compiled kernels here, so JIT compilation is paid once, not every run.
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$ROOT/.venv/numba-cache}"
 export MPLBACKEND=Agg

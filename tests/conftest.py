@@ -19,15 +19,20 @@ def ros_env(tmp_path):
     """Environment for child processes: loopback discovery and a fresh ROS_DOMAIN_ID per test.
 
     Domains 1..100 are cycled from a per-run random base, so two tests of one run never share
-    a domain and two concurrent runs are unlikely to collide.
+    a domain; each is leased for the test (``mirrorbot_ros.domains``: a lock file), so a
+    concurrent run (another test suite, a script) never gets it either.
     """
+    from mirrorbot_ros import domains
+
     _counter["n"] += 1
+    held = domains.lease(start=1 + (_BASE_DOMAIN + _counter["n"]) % 100)
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(1 + (_BASE_DOMAIN + _counter["n"]) % 100)
+    env["ROS_DOMAIN_ID"] = str(held.domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
     env["PYTHONUNBUFFERED"] = "1"
-    return env
+    yield env
+    held.release()
 
 
 # ---------------------------------------------------------------- DDS system tests

@@ -67,8 +67,10 @@ NODE_NS = {"sim": "/", "teacher": "/teacher", "language": "/teacher", "student":
 
 
 def node_fqn(node):
-    """The fully qualified name of a node: ``student`` -> ``/student/student``; a name with a
-    leading ``/`` is taken as one already."""
+    """Return the fully qualified name of a node: ``student`` -> ``/student/student``.
+
+    A name with a leading ``/`` is taken as one already.
+    """
     if node.startswith("/"):
         return node
     ns = NODE_NS.get(node, "/").rstrip("/")

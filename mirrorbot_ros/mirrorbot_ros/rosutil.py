@@ -104,8 +104,10 @@ VOCABULARY_PARAM = Param(
 
 
 def vocabulary_from_param(text):
-    """The :class:`~mirrorbot_student.vocabulary.Vocabulary` of a ``vocabulary`` parameter
-    (None for ''); ValueError (one line) for a bad spec, file or uncodable word."""
+    """Return the :class:`~mirrorbot_student.vocabulary.Vocabulary` of a parameter value.
+
+    None for ''; ValueError (one line) for a bad spec, file or uncodable word.
+    """
     if not str(text).strip():
         return None
     from mirrorbot_student.vocabulary import Vocabulary, VocabularyError

@@ -161,8 +161,10 @@ class SimNode(Node):
             f"{self.robots[r]} at {fmt(a.pose_)}" for r, a in self.arenas.items()))
 
     def _make_interfaces(self):
-        """Per robot (relative names, so the sim's namespace moves them all): pose, cmd_vel,
-        reset; and the arena's global topics."""
+        """Create each robot's pose, cmd_vel and reset, and the arena's global topics.
+
+        The robots' names are relative, so the sim's namespace moves them all.
+        """
         self.pose_pub = {r: self.create_publisher(PoseStamped, f"{ns}/pose", STEP_QOS)
                          for r, ns in self.robots.items()}
         self.cmd_topic = {r: self.resolve_topic_name(f"{ns}/cmd_vel")

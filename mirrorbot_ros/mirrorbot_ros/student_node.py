@@ -158,8 +158,10 @@ class StudentNode(Node):
         return model
 
     def _vocabulary(self, text):
-        """The ``vocabulary`` parameter, else the one the weights were trained with, else
-        None (each behaviour named by itself)."""
+        """Return the vocabulary: the parameter's, else the weights', else None.
+
+        None: each behaviour is named by itself.
+        """
         vocab = vocabulary_from_param(text)
         trained = getattr(self.model, "training_", {}).get("vocabulary")
         if vocab is None and trained:
@@ -188,8 +190,11 @@ class StudentNode(Node):
                 "live steps (offline, likewise from the stream's first steps)")
 
     def _make_interfaces(self):
-        """Own names relative (``pose``, ``cmd_vel`` ...: ``-r __ns:=/s2`` moves the robot);
-        the watched teacher's under the ``teacher`` parameter."""
+        """Create the topics, services and the action.
+
+        Its own names are relative (``pose``, ``cmd_vel`` ...: ``-r __ns:=/s2`` moves the
+        robot); the watched teacher's are under the ``teacher`` parameter.
+        """
         pub, sub = self.create_publisher, self.create_subscription
         self.cmd_pub = pub(TwistStamped, "cmd_vel", STEP_QOS)
         self.word_pub = pub(String, "recognised_word", STEP_QOS)

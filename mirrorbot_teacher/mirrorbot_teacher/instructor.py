@@ -157,8 +157,11 @@ class Instructor:
             return word
 
     def word_for(self, behaviour, again):
-        """The word to say for ``behaviour``: the one said before when ``again`` (a re-issue of
-        the same behaviour), else the vocabulary rule's next word."""
+        """Return the word to say for ``behaviour``.
+
+        The one said before when ``again`` (a re-issue of the same behaviour), else the
+        vocabulary rule's next word.
+        """
         if again and self.said is not None and behaviour == self.told:
             return self.said
         if self.vocabulary is None:
