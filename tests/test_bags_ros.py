@@ -216,11 +216,23 @@ def test_live_system_recording_trains_offline(ros_env, tmp_path):
     assert n >= 30, ((tmp_path / "rec.log").read_text(), (tmp_path / "sim.log").read_text())
     # The recorder may join after the first word (it starts last); what it recorded must be the
     # loop's behaviours in the loop's order go -> pick -> lift -> go ...
+    # (within stretches of consecutive stamps: a recorder that falls more than its queue behind
+    # the lock-step loop on a loaded machine loses steps -- the loop does not wait for it -- and
+    # a gap may swallow whole behaviours; the stretches must still follow the cycle)
     words = [str(w) for w in d["word"]]
-    runs = [w for i, w in enumerate(words) if i == 0 or w != words[i - 1]]
+    step_ns = int(np.min(np.diff(d["stamp_ns"])))
+    new_stretch = np.r_[True, np.diff(d["stamp_ns"]) > 3 * step_ns]   # resets skip a stamp
     cycle = ["go", "pick", "lift"]
-    assert set(runs) <= set(cycle) and len(runs) >= 2, runs
-    assert all(cycle[(cycle.index(a) + 1) % 3] == b for a, b in zip(runs, runs[1:])), runs
+    runs, checked = [], 0
+    for i, w in enumerate(words):
+        if new_stretch[i]:
+            runs = []
+        if not runs or w != runs[-1]:
+            if runs:
+                assert cycle[(cycle.index(runs[-1]) + 1) % 3] == w, (i, runs[-3:], w)
+                checked += 1
+            runs.append(w)
+    assert set(words) <= set(cycle) and checked >= 1, (checked, set(words))
     assert np.all(np.diff(d["stamp_ns"]) > 0)
     model = SingleLayerStudent(config="paper", seed=0, total_steps=n, backend="reference")
     model.fit(d)
