@@ -23,6 +23,14 @@ def test_grid_shapes_and_sizes():
         X.make_grid(sizes=(192, 100))
     with pytest.raises(ValueError, match="no single size of 144"):
         X.size_overrides("single", 144)
+    # the smaller sizes below the grid: run only when asked for, never by default
+    for model, sizes in X.EXTRA_SIZES.items():
+        for u in sizes:
+            (_, shape), = X.size_overrides(model, u).items()
+            assert shape[0] * shape[1] == u
+    assert not {c["units"] for c in cells} & {48, 96, 36, 81}
+    small = X.make_grid(models=("single",), configs=("best",), sizes=(48, 96), seeds=(0,))
+    assert sorted({c["units"] for c in small}) == [48, 96] and len(small) == 2 * 2
 
 
 def test_units_needed():

@@ -51,9 +51,14 @@ import numpy as np
 
 #: Units of the winner-coding layer per model (single: hidden layer; hierarchical: SOM area).
 SIZES = {"single": (192, 384, 768, 1536), "hierarchical": (144, 289, 576, 1156)}
+#: Smaller sizes, run only when asked for (``--sizes 48,96``): a curve already at 90 % of its
+#: asymptote at the grid's smallest size says nothing of R (censored) until it is extended
+#: below it.
+EXTRA_SIZES = {"single": (48, 96), "hierarchical": (36, 81)}
 #: The grid shape of each size (single: ``grid_shape``; hierarchical: ``som_grid``).
 GRIDS = {192: (8, 24), 384: (16, 24), 768: (16, 48), 1536: (32, 48),
-         144: (12, 12), 289: (17, 17), 576: (24, 24), 1156: (34, 34)}
+         144: (12, 12), 289: (17, 17), 576: (24, 24), 1156: (34, 34),
+         48: (4, 12), 96: (8, 12), 36: (6, 6), 81: (9, 9)}
 #: The paper's sizes (section 5.2): 16 x 48 hidden units; a 24 x 24 SOM.
 PAPER_SIZE = {"single": 768, "hierarchical": 576}
 CONDITIONS = ("control", "synonyms")
@@ -77,11 +82,16 @@ def vocabulary_of(condition):
     raise ValueError(f"unknown condition {condition!r}: expected one of {CONDITIONS}")
 
 
+def allowed_sizes(model):
+    """The grid's sizes of ``model`` and the smaller ones run on request."""
+    return SIZES.get(model, ()) + EXTRA_SIZES.get(model, ())
+
+
 def size_overrides(model, units):
     """Model keyword arguments giving ``units`` winner-coding units."""
-    if units not in GRIDS or units not in SIZES.get(model, ()):
+    if units not in GRIDS or units not in allowed_sizes(model):
         raise ValueError(f"no {model} size of {units} units: expected one of "
-                         f"{SIZES.get(model)}")
+                         f"{allowed_sizes(model)}")
     key = "grid_shape" if model == "single" else "som_grid"
     return {key: GRIDS[units]}
 
@@ -101,7 +111,8 @@ def make_grid(models=("single", "hierarchical"), configs="auto", sizes=None, see
         for config in cfgs:
             if config not in ("paper", "best"):
                 raise ValueError(f"unknown config {config!r}: expected paper or best")
-            us = SIZES[model] if sizes is None else [u for u in sizes if u in SIZES[model]]
+            us = SIZES[model] if sizes is None else [u for u in sizes
+                                                     if u in allowed_sizes(model)]
             for units in us:
                 for condition in conditions:
                     vocabulary_of(condition)
@@ -112,11 +123,11 @@ def make_grid(models=("single", "hierarchical"), configs="auto", sizes=None, see
                                       "controller": bool(controller),
                                       "version": CELL_VERSION})
     if sizes is not None:
-        known = {u for m in models for u in SIZES[m]}
+        known = {u for m in models for u in allowed_sizes(m)}
         bad = [u for u in sizes if u not in known]
         if bad:
             raise ValueError(f"size {bad[0]} belongs to none of the models {list(models)}: "
-                             f"sizes are {({m: SIZES[m] for m in models})}")
+                             f"sizes are {({m: allowed_sizes(m) for m in models})}")
     return cells
 
 
