@@ -47,3 +47,13 @@ def test_random_bytes_as_weights_say_it_is_not_a_weight_file(tmp_path, ros_env):
         line = _one_line(_run(args, ros_env, timeout=120))
         assert line.endswith(f"{f}: not a MirrorBot weight file (not an .npz archive)"), line
         assert "pickle" not in line
+
+
+@pytest.mark.parametrize("node,value,expect", [
+    ("teacher", "go=go,xyzzyq", "word 'xyzzyq' of 'go' is uncodable"),
+    ("language", "pick=pick,pick", "vocabulary"),
+    ("student", "/nonexistent/vocab.yaml", "vocabulary file /nonexistent/vocab.yaml"),
+])
+def test_a_bad_vocabulary_is_refused_at_start_up_in_one_line(ros_env, node, value, expect):
+    line = _one_line(_run([node, "--ros-args", "-p", f"vocabulary:={value}"], ros_env))
+    assert line.startswith(f"mirrorbot {node}: parameter vocabulary: ") and expect in line, line
