@@ -48,24 +48,7 @@ LOGDIR="${LOGDIR:-runs/classroom-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$LOGDIR"
 [ -n "$OUTDIR" ] && mkdir -p "$OUTDIR"
 export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
-PIDS=()
-declare -A NAME_OF=()
-stop_all() {
-    trap - INT TERM EXIT
-    for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-    for pid in "${PIDS[@]}"; do
-        for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-        kill -KILL "$pid" 2>/dev/null || true
-    done
-    echo "== all nodes stopped; logs in $LOGDIR" >&2
-}
-trap stop_all INT TERM EXIT
-start() {  # start NAME ARGS...: one node process, its output to $LOGDIR/NAME.log and the terminal
-    local name="$1"; shift
-    mirrorbot "$@" > >(tee -a "$LOGDIR/$name.log") 2>&1 &
-    PIDS+=($!)
-    NAME_OF[$!]="$name"
-}
+source "$ROOT/scripts/_nodes.sh"
 echo "== MirrorBot classroom ($N students) in ROS_DOMAIN_ID=$ROS_DOMAIN_ID; Ctrl-C stops it" >&2
 ROBOTS="teacher"
 STUDENTS=()
@@ -119,9 +102,7 @@ while true; do
         TRAINED=$((TRAINED + 1))
         echo "== $name trained ($TRAINED of $N)" >&2
         [ "$TRAINED" -ge "$N" ] && { echo "== every student trained; stopping" >&2; break; }
-        alive=()
-        for pid in "${PIDS[@]}"; do [ "$pid" != "$DEAD" ] && alive+=("$pid"); done
-        PIDS=("${alive[@]}")
+        forget "$DEAD"
         continue
     fi
     echo "== $name exited ($code); stopping the others" >&2

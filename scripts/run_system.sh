@@ -37,26 +37,7 @@ done
 LOGDIR="${LOGDIR:-runs/system-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$LOGDIR"
 export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
-PIDS=()
-declare -A NAME_OF=()
-STOPPING=0
-stop_all() {
-    trap - INT TERM EXIT
-    STOPPING=1
-    for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-    for pid in "${PIDS[@]}"; do
-        for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-        kill -KILL "$pid" 2>/dev/null || true
-    done
-    echo "== all nodes stopped; logs in $LOGDIR" >&2
-}
-trap stop_all INT TERM EXIT
-start() {  # start NAME ARGS...: one node process, its output to $LOGDIR/NAME.log and the terminal
-    local name="$1"; shift
-    mirrorbot "$@" > >(tee -a "$LOGDIR/$name.log") 2>&1 &
-    PIDS+=($!)
-    NAME_OF[$!]="$name"
-}
+source "$ROOT/scripts/_nodes.sh"
 echo "== MirrorBot nodes in ROS_DOMAIN_ID=$ROS_DOMAIN_ID (loopback only); Ctrl-C stops them all" >&2
 start_student() {  # after a crash (restart), from its last save
     local sargs=(-p mode:="$MODE" -p model:="$MODEL" -p config:="$CONFIG" -p total_steps:="$TOTAL"
@@ -101,9 +82,7 @@ while true; do
         echo "== $name exited ($code); stopping the others" >&2
         break
     fi
-    alive=()
-    for pid in "${PIDS[@]}"; do [ "$pid" != "$DEAD" ] && alive+=("$pid"); done
-    PIDS=("${alive[@]}")
+    forget "$DEAD"
     echo "== $name exited ($code); respawning it (--respawn)" >&2
     sleep 1
     "start_$name" restart
