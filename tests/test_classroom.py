@@ -28,6 +28,9 @@ RCL = ("/rosout", "/parameter_events")
 
 def _names_by_node(probe, name, ns):
     n = probe.node
+    # the probe's graph learns of a node some time after it started (discovery)
+    assert probe.spin_until(lambda: (name, ns) in n.get_node_names_and_namespaces(), 30), \
+        (name, ns, n.get_node_names_and_namespaces())
     return ({t for t, _ in n.get_publisher_names_and_types_by_node(name, ns)}
             | {t for t, _ in n.get_subscriber_names_and_types_by_node(name, ns)}
             | {t for t, _ in n.get_service_names_and_types_by_node(name, ns)})
