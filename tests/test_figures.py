@@ -188,3 +188,28 @@ def test_maps_with_a_tiny_range_are_stretched_and_flat_maps_labelled():
         assert not any("uniform" in t.get_text() for t in a1.texts)
     finally:
         plt.close(fig)
+
+
+def test_traces_and_curve_show_the_network_alone_beside_the_memory(tmp_path, monkeypatch):
+    """A model with controller memories: fig07 and fig14 lead with the network-only figures."""
+    demos = demonstrations(2000, seed=4243)
+    m = SingleLayerStudent(config="best", total_steps=2000, seed=0, grid_shape=(8, 12))
+    assert m.params["cycle_escape"] and m.params["no_turn_reversal"]
+    path = m.fit(demos).save(tmp_path / "best.npz")
+    only = [f for f in figures.FIGURES if f.stem in ("fig07_traces", "fig14_training_curve")]
+    monkeypatch.setattr(figures, "FIGURES", only)
+    ctx = figures.Context(seed=3, episodes=4, curve_steps=1000, curve_points=1)
+    res = {r.name: r for r in figures.render_figures(
+        figures.load_entries([str(path)]), str(tmp_path / "out"), ctx, progress=False)}
+    traces = res["fig07_traces_single"].caption
+    assert "the network alone" in traces
+    assert traces.count("with the controller memories") == 3      # one per word
+    curve = res["fig14_training_curve_single"].caption
+    assert "network only;" in curve and "with the controller memories" in curve
+    # the network-only figures are what the memoryless controller gives
+    from mirrorbot_student.evaluate import network_only
+    from mirrorbot_student.models import load_model
+    model = load_model(path)
+    with network_only(model):
+        assert not model.params["cycle_escape"] and not model.params["no_turn_reversal"]
+    assert model.params["cycle_escape"] and model.params["no_turn_reversal"]

@@ -29,6 +29,7 @@ criteria (``performance`` is then keyed by word, each entry naming its ``behavio
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import os
@@ -319,6 +320,24 @@ def _episode_quality(s_res, t_res):
 MEMORY_OPTIONS = ("no_turn_reversal", "cycle_escape")
 
 
+def memory_options_on(model):
+    """The controller memories (:data:`MEMORY_OPTIONS`) this model has switched on."""
+    return [k for k in MEMORY_OPTIONS if model.params.get(k)]
+
+
+@contextlib.contextmanager
+def network_only(model):
+    """Within the block, ``model`` acts without its controller memories (strongest motor unit)."""
+    on = memory_options_on(model)
+    try:
+        for k in on:
+            model.params[k] = False
+        yield model
+    finally:
+        for k in on:
+            model.params[k] = True
+
+
 def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WORDS, bar=None,
                                       with_memory=None, vocabulary=None):
     """:func:`evaluate_performance` with the controller memories off: what the network alone does.
@@ -326,17 +345,11 @@ def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WOR
     The action is the strongest motor unit at every step.  ``with_memory``, the figures with
     the model's own options, is returned as is when the model has no memory option on.
     """
-    on = {k: model.params[k] for k in MEMORY_OPTIONS if model.params.get(k)}
-    if not on and with_memory is not None:
+    if not memory_options_on(model) and with_memory is not None:
         return json.loads(json.dumps(with_memory))          # the same controller: a copy
-    saved = {k: model.params[k] for k in on}
-    try:
-        for k in on:
-            model.params[k] = False
+    with network_only(model):
         return evaluate_performance(model, demos, Z, episodes, seed, words=words, bar=bar,
                                     vocabulary=vocabulary)
-    finally:
-        model.params.update(saved)
 
 
 def evaluate_mirror(model, Z, word, seed):

@@ -395,8 +395,13 @@ def draw_fig06(ctx, entry, fig):
     return cap
 
 
+def _outcome(res):
+    return f"{'success' if res.success else 'failed'} in {res.steps} steps"
+
+
 def draw_fig07(ctx, entry, fig):
     from mirrorbot_teacher.behaviours import WORDS, run_episode, teacher_action
+    from .evaluate import memory_options_on, network_only
     words = ("pick",) if entry.kind == "hm-pick" else WORDS
     axes = fig.subplots(1, 3, squeeze=False)[0]
     parts = []
@@ -404,7 +409,10 @@ def draw_fig07(ctx, entry, fig):
         if w not in words:
             _draw_arena(ax, f"'{w}': not learned by {entry.label}")
             continue
-        res = run_episode(w, ctx.start, _student_policy(entry.model))
+        with network_only(entry.model):
+            res = run_episode(w, ctx.start, _student_policy(entry.model))
+        mem = (run_episode(w, ctx.start, _student_policy(entry.model))
+               if memory_options_on(entry.model) else None)
         t = run_episode(w, ctx.start, teacher_action)
         outcome = (
             f"success in {res.steps} steps"
@@ -419,18 +427,23 @@ def draw_fig07(ctx, entry, fig):
         )
         ax.plot(t.poses[:, 0], t.poses[:, 1], "-", color="0.6", lw=5, alpha=0.45, zorder=1,
                 label=f"teacher ({t.steps} steps)")
-        _draw_trace(ax, res.poses, WORD_COLOURS[w], label=f"student ({entry.label})")
+        if mem is not None:
+            ax.plot(mem.poses[:, 0], mem.poses[:, 1], ":", color="k", lw=1, alpha=0.7, zorder=2,
+                    label=f"with controller memory ({_outcome(mem)})")
+        _draw_trace(ax, res.poses, WORD_COLOURS[w], label=f"student ({entry.label}), network only")
         _draw_robot(ax, res.poses[-1], WORD_COLOURS[w])
         ax.plot(*ctx.start[:2], "o", ms=4, color="k")
         ax.legend(loc="lower left", frameon=False)
         if ax is not axes[0]:
             ax.set_ylabel("")
         parts.append(f"'{w}' {'succeeded' if res.success else 'failed'} in {res.steps} steps "
-                     f"(teacher {t.steps})")
+                     f"(teacher {t.steps}" + (f"; with the controller memories {_outcome(mem)}"
+                                              if mem is not None else "") + ")")
     s = ctx.start
     return (
         f"The trained {entry.label} student instructed with each word from the same start "
-        f"(X={s[0]:.2f}, Y={s[1]:.2f} m, theta={math.degrees(s[2]):.0f} deg): "
+        f"(X={s[0]:.2f}, Y={s[1]:.2f} m, theta={math.degrees(s[2]):.0f} deg), the network "
+        "alone (strongest motor unit at every step): "
         + "; ".join(parts)
         + "."
     )
@@ -794,11 +807,14 @@ def training_curve(entry, ctx):
     Returns
     -------
     dict: ``steps`` (K,), ``recognition`` (K,) per-step accuracy (absent for 'hm-pick'),
-    ``success`` {word: (K,)}, ``phase_boundary`` (hierarchical: steps where the SOM starts),
-    ``source``, ``stopped_early``.
+    ``success`` {word: (K,)} network only (the strongest motor unit at every step),
+    ``success_with_memory`` {word: (K,)} (only for a model with controller memories on),
+    ``phase_boundary`` (hierarchical: steps where the SOM starts), ``source``,
+    ``stopped_early``.
     """
     from mirrorbot_teacher.sequencer import demonstrations
-    from .evaluate import evaluate_performance, evaluate_recognition
+    from .evaluate import (evaluate_performance, evaluate_performance_network_only,
+                           evaluate_recognition, memory_options_on)
     from .models import WORDS, encode_demos, make_model
     from .online import StreamLearner
     from .training import DATA_SEED_OFFSET
@@ -831,6 +847,9 @@ def training_curve(entry, ctx):
     }
     if m0.MODEL != "hm-pick":
         out["recognition"] = []
+    with_memory = bool(memory_options_on(model))
+    if with_memory:
+        out["success_with_memory"] = {w: [] for w in words}
     if m0.MODEL == "hierarchical":
         out["phase_boundary"] = n
     t0 = time.time()
@@ -853,9 +872,13 @@ def training_curve(entry, ctx):
         out["steps"].append(int(done))
         if "recognition" in out:
             out["recognition"].append(evaluate_recognition(model, Zs, y, ep)["step_accuracy"])
-        perf = evaluate_performance(model, d, Zs, eps_perf, ctx.seed, words=words)
+        net = evaluate_performance_network_only(model, d, Zs, eps_perf, ctx.seed, words=words)
         for w in words:
-            out["success"][w].append(perf[w]["success_rate"])
+            out["success"][w].append(net[w]["success_rate"])
+        if with_memory:
+            perf = evaluate_performance(model, d, Zs, eps_perf, ctx.seed, words=words)
+            for w in words:
+                out["success_with_memory"][w].append(perf[w]["success_rate"])
         if time.time() - t0 > ctx.curve_seconds and mark != marks[-1]:
             out["stopped_early"] = True
             break
@@ -874,8 +897,13 @@ def draw_fig14(ctx, entry, fig):
         ax.plot(steps, c["recognition"], "o-", color="k", label="recognition (per step)")
     for w, v in c.get("success", {}).items():
         ax.plot(
-            steps[: len(v)], v, "s--", color=WORD_COLOURS.get(w, "0.5"),
-            label=f"'{w}' success rate"
+            steps[: len(v)], v, "s-", color=WORD_COLOURS.get(w, "0.5"),
+            label=f"'{w}' success, network only"
+        )
+    for w, v in c.get("success_with_memory", {}).items():
+        ax.plot(
+            steps[: len(v)], v, "^:", color=WORD_COLOURS.get(w, "0.5"), alpha=0.6,
+            label=f"'{w}' success, with controller memory"
         )
     if "phase_boundary" in c:
         ax.axvspan(0, c["phase_boundary"], color="0.92", zorder=0)
@@ -892,6 +920,8 @@ def draw_fig14(ctx, entry, fig):
     ax.grid(alpha=0.3)
     note = " (stopped early at the time budget)" if c.get("stopped_early") else ""
     last = ", ".join(f"{w} {v[-1]:.2f}" for w, v in c.get("success", {}).items() if v)
+    mem = ", ".join(f"{w} {v[-1]:.2f}" for w, v in c.get("success_with_memory", {}).items() if v)
+    last = f"{last} network only; {mem} with the controller memories" if mem else last
     rec = f"recognition {c['recognition'][-1]:.2f}; " if c.get("recognition") else ""
     if c.get("source") == "trained here":
         phases = " (HM area, then SOM on the same stream)" if "phase_boundary" in c else ""
