@@ -225,6 +225,10 @@ RULES = rule_table((
                      "(recovery demonstrations; used by the trainer)."),
     Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
                                              "(fit only)."),
+    Rule("init_selection", str, choices=("random", "condensed"),
+         description="With init_from_data, which inputs the units start as: drawn at random, or "
+                     "Hart's condensed nearest-neighbour set of the first block (the inputs the "
+                     "performance read-out needs to act as the teacher did), filled at random."),
     Rule("no_turn_reversal", bool,
          description="Controller: continue a turn rather than undo it."),
     Rule("cycle_escape", bool,
@@ -411,6 +415,71 @@ def _execute(motor, vision, memory):
     The strongest unit, or the :class:`ActionMemory`'s choice when there is one.
     """
     return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
+
+
+def condensed_set(X, y, n, sweeps=5):
+    """Hart's condensed nearest-neighbour set of the rows of ``X``: at most ``n`` row indices.
+
+    Hart's rule (1968) passes over the rows in order and keeps a row whenever its nearest
+    kept row (Euclidean) has another label, until a pass keeps nothing (at most ``sweeps``
+    passes) or ``n`` rows are kept.  When it ends by a pass that keeps nothing, 1-NN over
+    the kept rows gives every row its own label.
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, D)
+    y : ndarray of int, shape (N,)
+    n : int
+        Budget, 0 < n <= N.
+
+    Returns
+    -------
+    list of int -- the kept rows, in the order they were kept (row 0 first).
+    """
+    X = np.asarray(X, dtype=np.float64)
+    y = np.asarray(y)
+    N = len(X)
+    if not 0 < n <= N or len(y) != N:
+        raise ValueError(f"condensed_selection needs 0 < n <= {N} rows and one label per row, "
+                         f"got n={n} and {len(y)} labels")
+    keep = [0]
+    dist = ((X - X[0]) ** 2).sum(axis=1)            # each row's distance to its nearest kept row
+    label = np.full(N, y[0])                         # and that row's label
+    for _ in range(sweeps):
+        kept_before = len(keep)
+        for i in range(N):
+            if len(keep) >= n:
+                return keep
+            if label[i] != y[i]:
+                keep.append(i)
+                d = ((X - X[i]) ** 2).sum(axis=1)
+                closer = d < dist
+                dist[closer], label[closer] = d[closer], y[i]
+        if len(keep) == kept_before:
+            break
+    return keep
+
+
+def condensed_selection(X, y, n, rng, sweeps=5):
+    """``n`` distinct row indices of ``X``: :func:`condensed_set`, filled with random rows.
+
+    Why: a 1-NN read-out over a fixed number of prototypes decides well only if its
+    prototypes sit where the labels change; random rows sit where the data are dense.
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, D) ; y : ndarray of int, shape (N,) ; n : int, 0 < n <= N
+    rng : numpy.random.Generator
+        Draws the random fill (rows not kept) and the order of the result.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+    """
+    keep = condensed_set(X, y, n, sweeps)
+    rest = np.setdiff1d(np.arange(len(X)), keep)
+    fill = rng.choice(rest, n - len(keep), replace=False)
+    return rng.permutation(np.r_[np.asarray(keep, dtype=np.int64), fill])
 
 
 def _json_default(o):
@@ -770,10 +839,11 @@ class SingleLayerStudent(_StudentBase):
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
-                 recovery=0.0, init_from_data=False, no_turn_reversal=False, cycle_escape=False)
+                 recovery=0.0, init_from_data=False, init_selection="random",
+                 no_turn_reversal=False, cycle_escape=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
-                init_from_data=True, sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1,
-                no_turn_reversal=True, cycle_escape=True)
+                init_from_data=True, init_selection="condensed", sigma_wake=0.5,
+                sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True, cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
@@ -784,7 +854,8 @@ class SingleLayerStudent(_StudentBase):
                  eq2_sign=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT,
                  winner_rule=CONFIG_DEFAULT, sigma_wake_start=CONFIG_DEFAULT,
                  recovery=CONFIG_DEFAULT, init_from_data=CONFIG_DEFAULT,
-                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
+                 init_selection=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
+                 cycle_escape=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -845,10 +916,17 @@ class SingleLayerStudent(_StudentBase):
 
     def _init_from_block(self, Z):
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
-            # 'best' option: every unit starts as a random training input (no dead units
-            # from a random start): W^td columns = inputs, W^bu rows = the same, unit length
-            pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
-            X = Z[pick] * self._weights_vector()[None, :]
+            # 'best' option: every unit starts as a training input (no dead units from a
+            # random start): W^td columns = inputs, W^bu rows = the same, unit length
+            X = Z * self._weights_vector()[None, :]
+            if self.params["init_selection"] == "condensed":
+                # the performance read-out's view: vision + language -> motor
+                present = np.r_[np.arange(V.start, V.stop), np.arange(L.start, L.stop)]
+                pick = condensed_selection(X[:, present], np.argmax(Z[:, M], axis=1),
+                                           self.n_hidden, self.rng_)
+            else:
+                pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
+            X = X[pick]
             self.w_td_[:] = X.T
             self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
 
@@ -1536,6 +1614,11 @@ def _read_weight_file(path):
     return data, meta
 
 
+#: Hyperparameters added after weight files were shipped, and the value that is the behaviour
+#: before they existed (a file without the key was trained so).
+LEGACY_DEFAULTS = {"init_selection": "random"}
+
+
 def load_model(path):
     """Load a model saved with ``save``; picks the class from the file.
 
@@ -1567,8 +1650,10 @@ def load_model(path):
         raise ValueError(f"{path}: model {model!r} needs arrays {missing}, the file lacks them")
     if _checksum({k: data[k] for k in cls.ARRAYS}) != meta.get("checksum"):
         raise ValueError(f"{path}: checksum mismatch -- the weights are corrupted or were edited")
+    # a file written before a hyperparameter existed was trained as its old behaviour
+    params = {**{k: v for k, v in LEGACY_DEFAULTS.items() if k in cls.PAPER}, **meta["params"]}
     try:
-        obj = cls(**meta["params"])
+        obj = cls(**params)
         obj._initialise()        # validates; the expected shapes from the hyperparameters
     except (ValueError, TypeError, KeyError) as exc:
         raise ValueError(f"{path}: {_one_line(exc)}") from None

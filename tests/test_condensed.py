@@ -1,0 +1,96 @@
+"""The condensed initialisation of the single layer (``init_selection="condensed"``)."""
+import numpy as np
+import pytest
+
+from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION
+from mirrorbot_student.models import (SingleLayerStudent, condensed_selection, condensed_set,
+                                      encode_demos)
+from mirrorbot_teacher.sequencer import demonstrations
+
+
+def _nn_labels(X, y, keep):
+    d = ((X[:, None, :] - X[keep][None, :, :]) ** 2).sum(axis=2)
+    return y[keep][np.argmin(d, axis=1)]
+
+
+def test_two_classes_on_a_line_keep_the_boundary():
+    # 0..9 labelled 0, 10..19 labelled 1: rows are kept until 1-NN over them is right
+    # everywhere, which needs the two rows at the boundary, 9 and 10; nothing past it
+    X = np.arange(20, dtype=float)[:, None]
+    y = (X[:, 0] >= 10).astype(int)
+    keep = condensed_set(X, y, 20)
+    assert {9, 10} <= set(keep) and max(keep) == 10
+    assert np.array_equal(_nn_labels(X, y, np.array(keep)), y)
+    assert condensed_set(X, y, 5) == keep[:5]
+    pick = condensed_selection(X, y, 5, np.random.default_rng(0))
+    assert len(pick) == len(set(pick.tolist())) == 5
+    assert set(keep) <= set(pick.tolist())
+
+
+def test_kept_rows_classify_every_row_when_the_budget_allows():
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(400, 2))
+    y = (X[:, 0] * X[:, 1] > 0).astype(int)          # XOR quadrants: many boundary rows
+    pick = condensed_selection(X, y, 400, np.random.default_rng(2))
+    assert sorted(pick.tolist()) == list(range(400))       # filled up to n
+    # within the budget the condensed set classifies every row right by 1-NN, with far
+    # fewer rows than there are; a smaller budget stops early, keeping the first ones
+    keep = condensed_set(X, y, 400)
+    assert len(keep) < 200 and np.array_equal(_nn_labels(X, y, np.array(keep)), y)
+    assert condensed_set(X, y, 10) == keep[:10]
+    pick = condensed_selection(X, y, 200, np.random.default_rng(2))
+    assert set(keep) <= set(pick.tolist())
+    rand = np.random.default_rng(2).choice(400, 30, replace=False)
+    cond = condensed_selection(X, y, 30, np.random.default_rng(2))
+    assert (_nn_labels(X, y, cond) == y).mean() > (_nn_labels(X, y, rand) == y).mean()
+
+
+def test_bad_arguments_are_refused_in_one_line():
+    X = np.zeros((5, 2))
+    for n, y in ((0, np.zeros(5)), (6, np.zeros(5)), (3, np.zeros(4))):
+        with pytest.raises(ValueError, match="condensed_selection needs"):
+            condensed_selection(X, y, n, np.random.default_rng(0))
+        with pytest.raises(ValueError, match="condensed_selection needs"):
+            condensed_set(X, y, n)
+
+
+def test_best_single_layer_starts_as_a_condensed_set_of_its_first_block():
+    demos = demonstrations(3000, seed=11)
+    Z, changed = encode_demos(demos)
+    kw = dict(config="best", total_steps=10_000, seed=3, grid_shape=(12, 16))
+    cond = SingleLayerStudent(**kw)
+    rand = SingleLayerStudent(init_selection="random", **kw)
+    assert cond.get_params()["init_selection"] == "condensed"
+    assert SingleLayerStudent(config="paper").get_params()["init_selection"] == "random"
+    for m in (cond, rand):
+        m._initialise()
+        m._init_from_block(Z)
+    # the performance read-out (vision + language -> motor) of the initial units, on the
+    # block they came from: the condensed start acts as the teacher did far more often
+    wv = cond._weights_vector()
+    present = np.r_[np.arange(VISION.start, VISION.stop), np.arange(LANGUAGE.start, LANGUAGE.stop)]
+    X, y = (Z * wv)[:, present], np.argmax(Z[:, MOTOR], axis=1)
+
+    def agreement(m):
+        P = m.w_td_.T                                   # (H, D) the units' inputs
+        d = ((X[:, None, :] - P[None, :, present]) ** 2).sum(axis=2)
+        return float((np.argmax(P[np.argmin(d, axis=1)][:, MOTOR], axis=1) == y).mean())
+    assert agreement(cond) > agreement(rand) + 0.03
+    # every unit is one of the block's inputs, at unit length in W^bu
+    assert np.allclose(np.linalg.norm(cond.w_bu_, axis=1), 1.0, atol=1e-5)
+    rows = {r.tobytes() for r in (Z * wv).astype(np.float32)}
+    assert all(c.tobytes() in rows for c in cond.w_td_.T.astype(np.float32))
+
+
+def test_a_file_from_before_the_option_loads_as_trained(tmp_path):
+    import json
+    from mirrorbot_student.models import load_model
+    from pathlib import Path
+    shipped = Path(__file__).resolve().parents[1] / "bags" / "weights" / "single.npz"
+    with np.load(shipped) as f:
+        meta = json.loads(str(f["meta"]))
+    assert meta["params"]["config"] == "best" and "init_selection" not in meta["params"]
+    assert load_model(shipped).params["init_selection"] == "random"   # trained before it
+    fresh = SingleLayerStudent(config="best", total_steps=100, grid_shape=(4, 4))
+    fresh.fit(demonstrations(200, seed=1))
+    assert load_model(fresh.save(tmp_path / "new.npz")).params["init_selection"] == "condensed"
