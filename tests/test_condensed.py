@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION
 from mirrorbot_student.models import (SingleLayerStudent, condensed_selection, condensed_set,
-                                      encode_demos)
+                                      encode_demos, principal_grid_order)
 from mirrorbot_teacher.sequencer import demonstrations
 
 
@@ -94,3 +94,46 @@ def test_a_file_from_before_the_option_loads_as_trained(tmp_path):
     fresh = SingleLayerStudent(config="best", total_steps=100, grid_shape=(4, 4))
     fresh.fit(demonstrations(200, seed=1))
     assert load_model(fresh.save(tmp_path / "new.npz")).params["init_selection"] == "condensed"
+
+
+def _neighbour_distance(X, order, shape):
+    R, C = shape
+    G = X[order].reshape(R, C, -1)
+    return float(np.mean([((G[:, 1:] - G[:, :-1]) ** 2).sum(-1).mean(),
+                          ((G[1:] - G[:-1]) ** 2).sum(-1).mean()]))
+
+
+def test_principal_order_puts_alike_rows_side_by_side():
+    rng = np.random.default_rng(4)
+    # three clusters far apart along one axis (as the words are), spread along another
+    X = np.concatenate([rng.normal(size=(16, 5)) * [0.1, 1, 0.1, 0.1, 0.1] + [10 * k, 0, 0, 0, 0]
+                        for k in range(3)])
+    order = principal_grid_order(X, (4, 12))
+    assert sorted(order.tolist()) == list(range(48))
+    cluster = (order // 16).reshape(4, 12)            # grid of each unit's cluster
+    # each cluster fills whole columns, side by side: four columns each, in order
+    assert all(len(set(cluster[:, c])) == 1 for c in range(12))
+    assert sorted(set(cluster[0, :4])) == [cluster[0, 0]] and len(set(cluster[0])) == 3
+    # grid neighbours start far more alike than in the drawn order
+    assert _neighbour_distance(X, order, (4, 12)) < 0.3 * _neighbour_distance(
+        X, rng.permutation(48), (4, 12))
+    with pytest.raises(ValueError, match="needs 48 rows"):
+        principal_grid_order(X[:47], (4, 12))
+
+
+def test_best_single_layer_starts_topographic():
+    demos = demonstrations(6000, seed=12)
+    Z, changed = encode_demos(demos)
+    kw = dict(config="best", total_steps=10_000, seed=3, grid_shape=(12, 16))
+    ordered, drawn = SingleLayerStudent(**kw), SingleLayerStudent(init_order="random", **kw)
+    assert ordered.get_params()["init_order"] == "principal"
+    assert SingleLayerStudent(config="paper").get_params()["init_order"] == "random"
+    for m in (ordered, drawn):
+        m._initialise()
+        m._init_from_block(Z[:5000])
+    # the same inputs, laid out differently
+    assert sorted(map(bytes, ordered.w_td_.T)) == sorted(map(bytes, drawn.w_td_.T))
+    X = ordered.w_td_.T
+    ident = np.arange(len(X))
+    assert _neighbour_distance(X, ident, (12, 16)) < 0.8 * _neighbour_distance(
+        drawn.w_td_.T, ident, (12, 16))

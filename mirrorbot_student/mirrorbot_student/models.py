@@ -225,6 +225,10 @@ RULES = rule_table((
                      "(recovery demonstrations; used by the trainer)."),
     Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
                                              "(fit only)."),
+    Rule("init_order", str, choices=("random", "principal"),
+         description="With init_from_data, where the units' inputs sit on the grid: as drawn, "
+                     "or in the order of their first two principal components (Kohonen's "
+                     "linear initialisation: grid neighbours start alike)."),
     Rule("init_selection", str, choices=("random", "condensed"),
          description="With init_from_data, which inputs the units start as: drawn at random, or "
                      "Hart's condensed nearest-neighbour set of the first block (the inputs the "
@@ -480,6 +484,42 @@ def condensed_selection(X, y, n, rng, sweeps=5):
     rest = np.setdiff1d(np.arange(len(X)), keep)
     fill = rng.choice(rest, n - len(keep), replace=False)
     return rng.permutation(np.r_[np.asarray(keep, dtype=np.int64), fill])
+
+
+def principal_grid_order(X, grid_shape):
+    """Lay the rows of ``X`` on a grid in the order of their first two principal components.
+
+    Kohonen's linear initialisation of a map: the rows are sorted by the first component
+    into ``cols`` bands of ``rows`` (the grid's long side carries the largest variance), and
+    each band by the second component down its column, so that grid neighbours start with
+    similar inputs.
+
+    Parameters
+    ----------
+    X : ndarray, shape (rows * cols, D)
+    grid_shape : (rows, cols)
+
+    Returns
+    -------
+    ndarray of int, shape (rows * cols,) -- ``order[k]`` is the row of ``X`` for unit k
+    (row-major: unit k sits at grid row ``k // cols``, column ``k % cols``).
+    """
+    R, C = (int(v) for v in grid_shape)
+    X = np.asarray(X, dtype=np.float64)
+    if X.shape[0] != R * C:
+        raise ValueError(f"principal_grid_order needs {R * C} rows for a {R}x{C} grid, "
+                         f"got {X.shape[0]}")
+    Xc = X - X.mean(axis=0)
+    _, _, vt = np.linalg.svd(Xc, full_matrices=False)
+    pcs = Xc @ vt[:2].T
+    if pcs.shape[1] < 2:
+        pcs = np.c_[pcs, np.zeros(len(pcs))]
+    order = np.empty(R * C, dtype=np.int64)
+    by_first = np.argsort(pcs[:, 0], kind="stable")
+    for c in range(C):
+        band = by_first[c * R:(c + 1) * R]
+        order[np.arange(R) * C + c] = band[np.argsort(pcs[band, 1], kind="stable")]
+    return order
 
 
 def _json_default(o):
@@ -840,10 +880,11 @@ class SingleLayerStudent(_StudentBase):
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, init_from_data=False, init_selection="random",
-                 no_turn_reversal=False, cycle_escape=False)
+                 init_order="random", no_turn_reversal=False, cycle_escape=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
-                init_from_data=True, init_selection="condensed", sigma_wake=0.5,
-                sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True, cycle_escape=True)
+                init_from_data=True, init_selection="condensed", init_order="principal",
+                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
+                cycle_escape=True)
     ARRAYS = ("w_bu_", "w_td_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
@@ -854,7 +895,8 @@ class SingleLayerStudent(_StudentBase):
                  eq2_sign=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT,
                  winner_rule=CONFIG_DEFAULT, sigma_wake_start=CONFIG_DEFAULT,
                  recovery=CONFIG_DEFAULT, init_from_data=CONFIG_DEFAULT,
-                 init_selection=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
+                 init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
+                 no_turn_reversal=CONFIG_DEFAULT,
                  cycle_escape=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
@@ -926,6 +968,8 @@ class SingleLayerStudent(_StudentBase):
                                            self.n_hidden, self.rng_)
             else:
                 pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
+            if self.params["init_order"] == "principal":
+                pick = pick[principal_grid_order(Z[pick], self.params["grid_shape"])]
             X = X[pick]
             self.w_td_[:] = X.T
             self.w_bu_[:] = X / np.maximum(np.linalg.norm(X, axis=1, keepdims=True), 1e-12)
@@ -1616,7 +1660,7 @@ def _read_weight_file(path):
 
 #: Hyperparameters added after weight files were shipped, and the value that is the behaviour
 #: before they existed (a file without the key was trained so).
-LEGACY_DEFAULTS = {"init_selection": "random"}
+LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random"}
 
 
 def load_model(path):
