@@ -119,11 +119,12 @@ EXPECTED = {
     # re-recorded on purpose (issue 12): init_from_data draws the units from the first
     # learned block (fit's first chunk, the online learner's first block), no longer from
     # the whole data set, so that online and offline learning are one path; and again (issue
-    # 16): 'best' picks them by the condensed nearest-neighbour rule (init_selection)
-    'single-best-fit': '4f30b5b4ba6674e78af21cce',
+    # 16): 'best' picks them by the condensed nearest-neighbour rule (init_selection) and
+    # lays them on the grid by their principal components (init_order)
+    'single-best-fit': 'd0aab8fc0d95f5a6d1673e05',
     'single-paper-fit': '747bd8bac8fed43e9bb721e2',
     'single-small-partial': '70fe9d63cb6bbb81beb5b1c1',
-    'single-variants-fit': '10bc5b25646e9a33c0f79068',   # re-recorded: as single-best-fit
+    'single-variants-fit': 'ef6c479fa75a15080dad1c8f',   # re-recorded: as single-best-fit
 }
 
 

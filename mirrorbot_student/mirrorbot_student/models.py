@@ -511,7 +511,11 @@ def principal_grid_order(X, grid_shape):
                          f"got {X.shape[0]}")
     Xc = X - X.mean(axis=0)
     _, _, vt = np.linalg.svd(Xc, full_matrices=False)
-    pcs = Xc @ vt[:2].T
+    vt = vt[:2]
+    # a component's sign is arbitrary (LAPACK builds differ): make its largest entry positive,
+    # and round, so that every machine lays the units out alike
+    vt = vt * np.sign(vt[np.arange(len(vt)), np.argmax(np.abs(vt), axis=1)])[:, None]
+    pcs = np.round(Xc @ vt.T, 6)
     if pcs.shape[1] < 2:
         pcs = np.c_[pcs, np.zeros(len(pcs))]
     order = np.empty(R * C, dtype=np.int64)
