@@ -137,3 +137,19 @@ def test_best_single_layer_starts_topographic():
     ident = np.arange(len(X))
     assert _neighbour_distance(X, ident, (12, 16)) < 0.8 * _neighbour_distance(
         drawn.w_td_.T, ident, (12, 16))
+
+
+def test_groups_are_condensed_on_their_own_and_share_the_budget():
+    # two groups (two words) with the same rows: each keeps its own boundary rows, although
+    # the other group's rows would be as near
+    X = np.tile(np.arange(20, dtype=float), 2)[:, None]
+    y = (X[:, 0] >= 10).astype(int)
+    groups = np.repeat([7, 3], 20)
+    alone = condensed_set(X[:20], y[:20], 20)
+    pick = condensed_selection(X, y, 12, np.random.default_rng(0), groups=groups)
+    assert set(alone) <= set(pick.tolist()) and {20 + i for i in alone} <= set(pick.tolist())
+    # a budget below both sets together: each keeps its first rows, in proportion
+    small = condensed_selection(X, y, 6, np.random.default_rng(0), groups=groups)
+    assert sorted(small.tolist()) == sorted(alone[:3] + [20 + i for i in alone[:3]])
+    with pytest.raises(ValueError, match="one group per row"):
+        condensed_selection(X, y, 6, np.random.default_rng(0), groups=groups[:-1])

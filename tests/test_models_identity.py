@@ -121,10 +121,10 @@ EXPECTED = {
     # the whole data set, so that online and offline learning are one path; and again (issue
     # 16): 'best' picks them by the condensed nearest-neighbour rule (init_selection) and
     # lays them on the grid by their principal components (init_order)
-    'single-best-fit': 'd0aab8fc0d95f5a6d1673e05',
+    'single-best-fit': '316812bfd5b8701569df74d2',
     'single-paper-fit': '747bd8bac8fed43e9bb721e2',
     'single-small-partial': '70fe9d63cb6bbb81beb5b1c1',
-    'single-variants-fit': 'ef6c479fa75a15080dad1c8f',   # re-recorded: as single-best-fit
+    'single-variants-fit': '6ecd662da43b95edc87afeda',   # re-recorded: as single-best-fit
 }
 
 

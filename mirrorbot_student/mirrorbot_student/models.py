@@ -464,7 +464,7 @@ def condensed_set(X, y, n, sweeps=5):
     return keep
 
 
-def condensed_selection(X, y, n, rng, sweeps=5):
+def condensed_selection(X, y, n, rng, groups=None, sweeps=5):
     """``n`` distinct row indices of ``X``: :func:`condensed_set`, filled with random rows.
 
     Why: a 1-NN read-out over a fixed number of prototypes decides well only if its
@@ -475,12 +475,30 @@ def condensed_selection(X, y, n, rng, sweeps=5):
     X : ndarray, shape (N, D) ; y : ndarray of int, shape (N,) ; n : int, 0 < n <= N
     rng : numpy.random.Generator
         Draws the random fill (rows not kept) and the order of the result.
+    groups : ndarray, shape (N,), optional
+        Condense each group's rows on their own (a row's nearest prototype is one of its
+        group: the word, for the performance read-out).  When the groups' sets exceed ``n``
+        together, each keeps its first rows in proportion to its set's size.
 
     Returns
     -------
     ndarray of int, shape (n,)
     """
-    keep = condensed_set(X, y, n, sweeps)
+    if groups is None:
+        keep = condensed_set(X, y, n, sweeps)
+    else:
+        groups = np.asarray(groups)
+        if len(groups) != len(X):
+            raise ValueError(f"condensed_selection needs one group per row, got {len(groups)} "
+                             f"for {len(X)} rows")
+        sets = []
+        for g in dict.fromkeys(groups.tolist()):            # the groups in order of appearance
+            rows = np.flatnonzero(groups == g)
+            sets.append(rows[condensed_set(X[rows], y[rows], len(rows), sweeps)])
+        total = sum(len(k) for k in sets)
+        if total > n:
+            sets = [k[:(n * len(k)) // total] for k in sets]
+        keep = np.concatenate(sets).tolist()
     rest = np.setdiff1d(np.arange(len(X)), keep)
     fill = rng.choice(rest, n - len(keep), replace=False)
     return rng.permutation(np.r_[np.asarray(keep, dtype=np.int64), fill])
@@ -966,10 +984,12 @@ class SingleLayerStudent(_StudentBase):
             # random start): W^td columns = inputs, W^bu rows = the same, unit length
             X = Z * self._weights_vector()[None, :]
             if self.params["init_selection"] == "condensed":
-                # the performance read-out's view: vision + language -> motor
-                present = np.r_[np.arange(V.start, V.stop), np.arange(L.start, L.stop)]
-                pick = condensed_selection(X[:, present], np.argmax(Z[:, M], axis=1),
-                                           self.n_hidden, self.rng_)
+                # the performance read-out's view: vision -> motor within each word (the
+                # language part is one code per word, and far from the others')
+                codes = {}
+                word = np.array([codes.setdefault(r.tobytes(), len(codes)) for r in Z[:, L]])
+                pick = condensed_selection(X[:, V], np.argmax(Z[:, M], axis=1),
+                                           self.n_hidden, self.rng_, groups=word)
             else:
                 pick = self.rng_.choice(len(Z), self.n_hidden, replace=False)
             if self.params["init_order"] == "principal":
