@@ -918,8 +918,7 @@ class SingleLayerStudent(_StudentBase):
                  winner_rule=CONFIG_DEFAULT, sigma_wake_start=CONFIG_DEFAULT,
                  recovery=CONFIG_DEFAULT, init_from_data=CONFIG_DEFAULT,
                  init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
-                 no_turn_reversal=CONFIG_DEFAULT,
-                 cycle_escape=CONFIG_DEFAULT, **unknown):
+                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
