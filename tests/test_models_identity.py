@@ -7,8 +7,10 @@ expected hashes were recorded from the code *before* the estimator refactor of i
 or to the schedules changes them.  The hierarchical scenarios and the shipped files' answers
 go through BLAS matrix products, whose last bits depend on the CPU's vector unit (AVX-512 and
 AVX2 machines differ): their digests are kept per arithmetic, named by the digest of the
-'hier-paper-fit' scenario; on an arithmetic not recorded they are skipped (the determinism
-test still runs). The other scenarios agree across the machines seen. Re-record with
+'hier-paper-fit' scenario. A 'hier-paper-fit' digest that names no recorded arithmetic fails
+them all: either the hierarchical learning changed or this is a new kind of CPU; on a new
+kind, add its table (the determinism test tells the two apart on any CPU). The other
+scenarios agree across the machines seen. Re-record with
 
     MIRRORBOT_RECORD_CHECKSUMS=1 python -m pytest tests/test_models_identity.py -s
 
@@ -159,12 +161,17 @@ def arithmetic(demos):
     return BY_ARITHMETIC.get(_digest(_train("hier-paper-fit", demos)))
 
 
+UNKNOWN_ARITHMETIC = (
+    "the 'hier-paper-fit' digest names no recorded arithmetic ({known}): the hierarchical "
+    "learning changed, or this CPU's BLAS computes another way; on a new kind of CPU add its "
+    "table to BY_ARITHMETIC (MIRRORBOT_RECORD_CHECKSUMS=1, from a known-good commit)")
+
+
 def _expected(name, arithmetic):
     if name in EXPECTED:
         return EXPECTED[name]
     if arithmetic is None:
-        pytest.skip(f"{name}: digests recorded for the arithmetic of {sorted(BY_ARITHMETIC)} "
-                    "only; this CPU's BLAS computes another ('hier-paper-fit' differs)")
+        pytest.fail(f"{name}: " + UNKNOWN_ARITHMETIC.format(known=sorted(BY_ARITHMETIC)))
     return arithmetic[name]
 
 
@@ -175,8 +182,8 @@ def test_training_is_bit_identical(name, demos, arithmetic):
         print(f"    {name!r}: {got!r},")
         return
     if name == "hier-paper-fit":
-        if arithmetic is None:
-            pytest.skip(f"hier-paper-fit {got}: an arithmetic not recorded here")
+        assert arithmetic is not None, f"hier-paper-fit {got}: " + UNKNOWN_ARITHMETIC.format(
+            known=sorted(BY_ARITHMETIC))
         return                          # it named the arithmetic: recorded by construction
     assert got == _expected(name, arithmetic), \
         f"{name}: weights after training differ from the recorded ones"
