@@ -84,16 +84,23 @@ def test_best_single_layer_starts_as_a_condensed_set_of_its_first_block():
 
 def test_a_file_from_before_the_option_loads_as_trained(tmp_path):
     import json
-    from mirrorbot_student.models import load_model
-    from pathlib import Path
-    shipped = Path(__file__).resolve().parents[1] / "bags" / "weights" / "single.npz"
-    with np.load(shipped) as f:
-        meta = json.loads(str(f["meta"]))
-    assert meta["params"]["config"] == "best" and "init_selection" not in meta["params"]
-    assert load_model(shipped).params["init_selection"] == "random"   # trained before it
+    from mirrorbot_student.models import LEGACY_DEFAULTS, load_model
     fresh = SingleLayerStudent(config="best", total_steps=100, grid_shape=(4, 4))
     fresh.fit(demonstrations(200, seed=1))
-    assert load_model(fresh.save(tmp_path / "new.npz")).params["init_selection"] == "condensed"
+    new = fresh.save(tmp_path / "new.npz")
+    assert load_model(new).params["init_selection"] == "condensed"
+    # the same file as written before the options existed: no keys for them in its meta
+    with np.load(new) as f:
+        data = {k: f[k] for k in f.files}
+    meta = json.loads(str(data.pop("meta")))
+    for k in LEGACY_DEFAULTS:
+        del meta["params"][k]
+    old = tmp_path / "old.npz"
+    np.savez(old, meta=np.array(json.dumps(meta)), **data)
+    loaded = load_model(old)
+    assert loaded.params["init_selection"] == "random"      # trained before it
+    assert loaded.params["init_order"] == "random"
+    np.testing.assert_array_equal(loaded.w_bu_, fresh.w_bu_)
 
 
 def _neighbour_distance(X, order, shape):

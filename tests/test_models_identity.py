@@ -4,7 +4,7 @@ Each scenario trains a model for a few thousand steps with a fixed seed (referen
 plain NumPy) and hashes the learned arrays, ``n_steps_seen_`` and the generator state.  The
 expected hashes were recorded from the code *before* the estimator refactor of issue 11
 (commit ec0bf54); any change to the learning arithmetic, to the order of the random draws
-or to the schedules changes them.  The hierarchical scenarios and the shipped files' answers
+or to the schedules changes them.  The hierarchical scenarios
 go through BLAS matrix products, whose last bits depend on the CPU's vector unit (AVX-512 and
 AVX2 machines differ): their digests are kept per arithmetic, named by the digest of the
 'hier-paper-fit' scenario. A 'hier-paper-fit' digest that names no recorded arithmetic fails
@@ -14,8 +14,9 @@ scenarios agree across the machines seen. Re-record with
 
     MIRRORBOT_RECORD_CHECKSUMS=1 python -m pytest tests/test_models_identity.py -s
 
-The shipped weight files (bags/weights/*.npz, written by the old code) must load and
-give the same answers as they did: their outputs on fixed inputs are hashed too.
+The shipped weight files (bags/weights/*.npz) must load and give the same answers as they
+did: their outputs on fixed inputs are kept in tests/data/answers_*.npz (discrete answers
+exactly, continuous ones as projections within 1e-4, so any CPU can check them).
 """
 import hashlib
 import json
@@ -99,15 +100,11 @@ BY_ARITHMETIC = {
         'hier-best-blocks': '0a02a00aaa7df4c5481a75b6',
         'hier-best-fit': 'c15988fa0001274bdf2bdaec',
         'hier-short-fit': '49e7b8d7712be4afac3d5800',
-        'single.npz': '58242ec0166b7060060b3467',
-        'hierarchical.npz': '013452f37d984bf302e4dc20',
     },
     '81845499bfdb1e413744cab7': {      # AVX2 machines, AMD EPYC (recorded 21 Dec 2026)
         'hier-best-blocks': 'ddf384b60299b788cb2f194b',
         'hier-best-fit': '44797fa73342c5f258b614e4',
         'hier-short-fit': 'a282379befce542f441780c3',
-        'single.npz': '555e4685be9e7172e58df3cc',
-        'hierarchical.npz': 'edaac3f0207d487b39de6dfb',
     },
 }
 
@@ -195,32 +192,53 @@ def test_training_is_deterministic_on_this_machine(name, demos):
     assert _digest(_train(name, demos)) == _digest(_train(name, demos))
 
 
+#: Recorded answers of the shipped weight files (``MIRRORBOT_RECORD_CHECKSUMS=1`` rewrites them).
+ANSWERS = ROOT / "tests" / "data"
+#: Columns of the fixed projection that summarises each continuous answer (N, K) -> (N, 6).
+N_PROJECTIONS = 6
+
+
 def _answers(m, Z):
-    """Hash of everything a loaded model answers on the inputs Z."""
-    h = hashlib.sha256()
+    """Everything a loaded model answers on the inputs Z, as arrays.
+
+    Continuous outputs as their row sums and a fixed random projection (``<name>.proj``,
+    compared within a tolerance: BLAS builds differ in the last bits) and their row argmax
+    (``<name>.argmax``, compared exactly), and the discrete answers of ``act`` and
+    ``recognise_word``.
+    """
     v, mo, la = Z[:, :96], Z[:, 96:100], Z[:, 100:]
-    outs = [m.perform(v, la), m.hidden_activation(v, mo), m.hidden_activation(v, None, la)]
+    outs = {"perform": m.perform(v, la), "observe": m.hidden_activation(v, mo),
+            "instructed": m.hidden_activation(v, None, la)}
     if m.MODEL != "hm-pick":
-        outs.append(m.recognise(v, mo))
+        outs["recognise"] = m.recognise(v, mo)
     if m.MODEL == "hierarchical":
-        outs.append(m.hidden_activation(v, mo, area="som"))
-    for o in outs:
-        h.update(np.ascontiguousarray(o, dtype=np.float32).tobytes())
-    h.update(str([m.act(v[i], "go", m.new_memory()) for i in range(20)]).encode())
-    h.update(str([m.recognise_word(v[i], mo[i]) for i in range(20)]).encode())
-    return h.hexdigest()[:24]
-
-
-# (the files' digests are in BY_ARITHMETIC; single.npz was re-recorded on purpose when it was
-# retrained by the one learner, units drawn from the first 5000 steps, docs/bags.md)
+        outs["som"] = m.hidden_activation(v, mo, area="som")
+    got = {}
+    for name, o in outs.items():
+        o = np.asarray(o, dtype=np.float64)
+        proj = np.random.default_rng(5).standard_normal((o.shape[1], N_PROJECTIONS))
+        got[f"{name}.proj"] = np.c_[o.sum(axis=1), o @ proj]
+        got[f"{name}.argmax"] = np.argmax(o, axis=1)
+    got["act"] = np.array([m.act(v[i], "go", m.new_memory()) for i in range(20)])
+    got["recognise_word"] = np.array([m.recognise_word(v[i], mo[i])[0] for i in range(20)])
+    return got
 
 
 @pytest.mark.parametrize("fname", ["single.npz", "hierarchical.npz"])
-def test_shipped_weight_files_load_with_the_same_answers(fname, demos, arithmetic):
+def test_shipped_weight_files_load_with_the_same_answers(fname, demos):
     _, Z, _ = demos
     m = Mo.load_model(ROOT / "bags" / "weights" / fname)
     got = _answers(m, Z[:400])
+    recorded = ANSWERS / f"answers_{fname}"
     if RECORD:
-        print(f"    {fname!r}: {got!r},")
+        ANSWERS.mkdir(exist_ok=True)
+        np.savez_compressed(recorded, **got)
         return
-    assert got == _expected(fname, arithmetic)
+    with np.load(recorded) as f:
+        want = {k: f[k] for k in f.files}
+    assert sorted(got) == sorted(want)
+    for k in sorted(want):
+        if k.endswith(".proj"):
+            np.testing.assert_allclose(got[k], want[k], rtol=1e-4, atol=1e-5, err_msg=k)
+        else:
+            assert got[k].tolist() == want[k].tolist(), k
