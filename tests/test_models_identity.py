@@ -144,7 +144,9 @@ def _train(name, demos):
 
 def _digest(m):
     h = hashlib.sha256()
-    for k in sorted(type(m).ARRAYS):
+    # the SOM keys (added after these digests were recorded) never change the weights; they
+    # have their own tests (test_models.py)
+    for k in sorted(set(type(m).ARRAYS) - set(Mo.LEGACY_ARRAYS)):
         a = np.ascontiguousarray(getattr(m, k))
         h.update(k.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
     h.update(str(int(m.n_steps_seen_)).encode())

@@ -465,7 +465,8 @@ def _summary(r):
 
 #: Options a trained model reads only when it answers (not while learning): they may be
 #: changed on a loaded model (``mirrorbot evaluate --set``) for an ablation.
-INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted")
+INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted",
+                     "som_key")
 
 
 def apply_inference_options(model, overrides):
@@ -476,9 +477,7 @@ def apply_inference_options(model, overrides):
                              f"({', '.join(INFERENCE_OPTIONS)}); retrain to change {k!r}")
         if k not in model.params:
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
-        if k in ("no_turn_reversal", "cycle_escape", "som_mask_omitted") and not isinstance(
-            v, bool
-        ):
+        if k in INFERENCE_OPTIONS and k != "winner_rule" and not isinstance(v, bool):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
         try:
             model.set_params(**{k: v})          # checked against models.RULES

@@ -270,6 +270,10 @@ RULES = rule_table((
          description="Scale of the language part of the SOM input."),
     Rule("som_mask_omitted", bool,
          description="The SOM winner ignores the omitted part instead of matching zeros."),
+    Rule("som_key", bool,
+         description="Performing, the SOM winner is matched on each unit's key -- the mean "
+                     "motor-omitted HM code of the inputs it won in the fine phase -- instead "
+                     "of its HM weights, learned with the motor input present."),
 ))
 
 #: The hyperparameters every model has besides its PAPER ones, and their defaults.
@@ -1265,10 +1269,13 @@ class SOMArea:
     ----------
     w_som_ : ndarray float32, shape (K, 80 + H)
         Unit weights (K = rows * cols of ``som_grid``, H the HM area's units).
+    key_sum_, key_count_ : ndarray float32, shapes (K, H) and (K,)
+        Per unit, the sum and number of the motor-omitted HM codes of the fine-phase inputs
+        it won (the ``som_key`` read-out; they do not change the weights).
     """
 
     PARAMS = ("som_grid", "som_alpha", "som_sigma", "som_coarse_fraction", "som_trunc", "som_init",
-              "som_language_weight", "som_mask_omitted")
+              "som_language_weight", "som_mask_omitted", "som_key")
 
     def __init__(self, params):
         self.params = params
@@ -1280,6 +1287,8 @@ class SOMArea:
     def init_weights(self, rng, n_hm):
         D = LANGUAGE_SIZE + n_hm
         self.w_som_ = (rng.random((self.n_units, D)) * self.params["som_init"]).astype(np.float32)
+        self.key_sum_ = np.zeros((self.n_units, n_hm), np.float32)
+        self.key_count_ = np.zeros(self.n_units, np.float32)
 
     def schedule(self, t0, T, total):
         """``(alpha (T,), sigma (T,))`` float32 for SOM steps ``t0 ..`` of ``total``."""
@@ -1298,18 +1307,41 @@ class SOMArea:
         return np.concatenate([np.asarray(language, np.float32) * lw, r_hm],
                               axis=1).astype(np.float32)
 
-    def learn(self, language, r_hm, t0, total, kernels):
-        """The SOM rule for the steps ``t0 ..`` of a ``total``-step SOM schedule."""
+    def learn(self, language, r_hm, t0, total, kernels, r_key=None):
+        """The SOM rule for the steps ``t0 ..`` of a ``total``-step SOM schedule.
+
+        ``r_key`` (T, H), the same steps' motor-omitted HM codes, or a callable giving them
+        for a boolean step mask, is added to the keys of the fine-phase winners.
+        """
         inputs = self.input(language, r_hm)
         alpha, sigma = self.schedule(t0, len(inputs), total)
-        kernels.train_som(self.w_som_, inputs, alpha, sigma,
-                          tuple(int(v) for v in self.params["som_grid"]),
-                          float(self.params["som_trunc"]))
+        won = kernels.train_som(self.w_som_, inputs, alpha, sigma,
+                                tuple(int(v) for v in self.params["som_grid"]),
+                                float(self.params["som_trunc"]))
+        fine = t0 + np.arange(len(inputs)) >= self.params["som_coarse_fraction"] * total
+        if r_key is not None and fine.any():
+            # why the fine phase: the map has settled, so a unit's winning inputs stay its own
+            keys = r_key(fine) if callable(r_key) else np.asarray(r_key)[fine]
+            np.add.at(self.key_sum_, won[fine], np.asarray(keys, np.float32))
+            self.key_count_ += np.bincount(won[fine], minlength=self.n_units).astype(np.float32)
 
-    def winner(self, language, r_hm, present):
-        """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}."""
+    def keys(self):
+        """Each unit's key (K, H): mean motor-omitted HM code it won; its HM weights if none."""
+        keys = self.w_som_[:, LANGUAGE_SIZE:].copy()
+        won = self.key_count_ > 0
+        keys[won] = self.key_sum_[won] / self.key_count_[won, None]
+        return keys
+
+    def winner(self, language, r_hm, present, keyed=False):
+        """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}.
+
+        ``keyed``: the HM part is matched on the units' :meth:`keys` (an HM code computed
+        with the motor input omitted).
+        """
         inputs = self.input(language, r_hm)
         W = self.w_som_
+        if keyed:
+            W = np.concatenate([W[:, :LANGUAGE_SIZE], self.keys()], axis=1)
         if self.params["som_mask_omitted"] and present != "both":
             mask = np.zeros(W.shape[1], np.float32)
             if present == "hm":
@@ -1480,7 +1512,9 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     the SOM; ``fit`` passes over its data twice, HM then SOM.  Section 7 read-outs:
     recognition = SOM winner from the HM code of vision + motor, language via the
     transpose; performance = HM from vision alone -> SOM winner from [language, HM] -> the
-    winner's HM pattern -> motor through W^td.
+    winner's HM pattern -> motor through W^td.  The SOM also keeps, per unit, the mean
+    vision-only HM code of the inputs it won in its fine phase (its key; ``som_key`` matches
+    the performance winner on it); the keys never change the weights.
 
     <<parameters>>
 
@@ -1490,7 +1524,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         Its arrays are also the model's ``w_bu_`` (H, 100), ``w_td_`` (100, H) and
         ``hm_n_`` (2,) (H = rows * cols of ``grid_shape``).
     som_area_ : SOMArea
-        Its ``w_som_`` (K, 80 + H) is also the model's (K = rows * cols of ``som_grid``).
+        Its ``w_som_`` (K, 80 + H) is also the model's (K = rows * cols of ``som_grid``), and
+        so are its keys' ``som_key_sum_`` (K, H) and ``som_key_count_`` (K,).
     n_steps_seen_ : int
         Steps learned: HM steps, then SOM steps (SOM step = ``n_steps_seen_ - total_steps``).
     rng_ : numpy.random.Generator
@@ -1513,15 +1548,18 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     PAPER = dict(HMAreaStudent.PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
                  som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=True,
+                 som_key=False,
                  # the faithful reading that learns (issue 16, docs/models.md): Eq. (2) as the
                  # standard wake-sleep delta rule with a sleep blob wide enough (sigma 2 = 21
                  # units); the SOM winner ignores the omitted modality (Euclidean 'omitted')
                  eq2_rule="delta", sigma_sleep=2.0)
-    BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True)
-    ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_")
+    BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True, som_key=True)
+    ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
     w_som_ = _area_array("som_area_", "w_som_")
+    som_key_sum_ = _area_array("som_area_", "key_sum_")
+    som_key_count_ = _area_array("som_area_", "key_count_")
 
     def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
@@ -1535,7 +1573,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  som_sigma=CONFIG_DEFAULT,
                  som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
-                 som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT, **unknown):
+                 som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT,
+                 som_key=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     @property
@@ -1574,7 +1613,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     def _learn_som(self, Z):
         t0 = self.n_steps_seen_ - self.total_steps
         r = self.hm_activation(Z[:, V], Z[:, M])
-        self.som_area_.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels)
+        self.som_area_.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels,
+                             r_key=lambda steps: self.hm_activation(Z[steps][:, V]))
         self.n_steps_seen_ += len(Z)
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
@@ -1597,8 +1637,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return self
 
     # -- inference (section 7) -------------------------------------------------
-    def _som_winner(self, language, r_hm, present):
-        return self.som_area_.winner(language, r_hm, present)
+    def _som_winner(self, language, r_hm, present, motor_omitted=False):
+        # an HM code of vision alone (performing) with som_key: match the units' keys
+        keyed = motor_omitted and bool(self.params["som_key"])
+        return self.som_area_.winner(language, r_hm, present, keyed=keyed)
 
     def recognise(self, vision, motor):
         """HM from vision + motor, SOM winner with language omitted, language via the transpose."""
@@ -1611,14 +1653,15 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     def perform(self, vision, language):
         """Section 7: motor from vision and language, through HM, the SOM winner and W^td.
 
-        HM from vision alone -> SOM winner from language + HM -> HM pattern from the winner's
-        weights -> motor through W^td.  (N, 96), (N, 80) -> (N, 4).
+        HM from vision alone -> SOM winner from language + HM (with ``som_key``: matched on
+        the units' keys) -> HM pattern from the winner's weights -> motor through W^td.
+        (N, 96), (N, 80) -> (N, 4).
         """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         language = _check_vec("language", language, LANGUAGE_SIZE, True)
         r = self.hm_activation(vision)
-        k = self._som_winner(language, r, "both")
+        k = self._som_winner(language, r, "both", motor_omitted=True)
         return self.hm_area_.motor(self.som_area_.hm_pattern(k))
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
@@ -1631,7 +1674,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         if language is not None and motor is None:
             r = self.hm_activation(vision)
-            k = self._som_winner(_check_vec("language", language, LANGUAGE_SIZE, True), r, "both")
+            k = self._som_winner(_check_vec("language", language, LANGUAGE_SIZE, True), r, "both",
+                                 motor_omitted=True)
             hm = self.som_area_.hm_pattern(k)
         else:
             hm = self.hm_activation(vision, motor)
@@ -1683,7 +1727,10 @@ def _read_weight_file(path):
 
 #: Hyperparameters added after weight files were shipped, and the value that is the behaviour
 #: before they existed (a file without the key was trained so).
-LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random"}
+LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False}
+#: Arrays added after weight files were shipped: a file without them loads them as initialised
+#: (zeros: no key was learned, so ``som_key`` reads the units' weights).
+LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_")
 
 
 def load_model(path):
@@ -1712,10 +1759,10 @@ def load_model(path):
         raise ValueError(
             f"{path}: input layout {meta.get('input_layout')} differs from {INPUT_LAYOUT}")
     cls = MODELS[model]
-    missing = [k for k in cls.ARRAYS if k not in data]
+    missing = [k for k in cls.ARRAYS if k not in data and k not in LEGACY_ARRAYS]
     if missing:
         raise ValueError(f"{path}: model {model!r} needs arrays {missing}, the file lacks them")
-    if _checksum({k: data[k] for k in cls.ARRAYS}) != meta.get("checksum"):
+    if _checksum({k: data[k] for k in cls.ARRAYS if k in data}) != meta.get("checksum"):
         raise ValueError(f"{path}: checksum mismatch -- the weights are corrupted or were edited")
     # a file written before a hyperparameter existed was trained as its old behaviour
     params = {**{k: v for k, v in LEGACY_DEFAULTS.items() if k in cls.PAPER}, **meta["params"]}
@@ -1725,6 +1772,8 @@ def load_model(path):
     except (ValueError, TypeError, KeyError) as exc:
         raise ValueError(f"{path}: {_one_line(exc)}") from None
     for k in cls.ARRAYS:
+        if k not in data:                  # a LEGACY_ARRAYS entry: keep it as initialised
+            continue
         expected = getattr(obj, k).shape
         if data[k].shape != expected:
             raise ValueError(f"{path}: array {k} has shape {data[k].shape}, the model's "
