@@ -174,8 +174,11 @@ def test_play_timing_qos_and_clock(ros_env, tmp_path):
     try:
         assert wait_for(tmp_path / "sub.log", "ready", 30)
         t0 = time.monotonic()
+        # --delay 5: discovery takes seconds on a loaded machine (1 s, the default, lost the
+        # first 190 poses once); the subscriber joins /teacher/word late on purpose, so
+        # --wait-subscribers (every played topic) does not apply
         r = subprocess.run(MB + ["play", str(bag), "--rate", "10", "--clock", "20",
-                                 "--ack-timeout", "8"], env=ros_env, cwd=ROOT,
+                                 "--ack-timeout", "8", "--delay", "5"], env=ros_env, cwd=ROOT,
                            capture_output=True, text=True, timeout=90)
         assert r.returncode == 0, r.stderr
         sub.wait(60)
