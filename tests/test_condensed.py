@@ -93,7 +93,8 @@ def test_a_file_from_before_the_option_loads_as_trained(tmp_path):
     with np.load(new) as f:
         data = {k: f[k] for k in f.files}
     meta = json.loads(str(data.pop("meta")))
-    for k in LEGACY_DEFAULTS:
+    for k in ("init_selection", "init_order"):
+        assert k in LEGACY_DEFAULTS
         del meta["params"][k]
     old = tmp_path / "old.npz"
     np.savez(old, meta=np.array(json.dumps(meta)), **data)
