@@ -96,5 +96,7 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
     assert a.n_steps_seen_ == b.n_steps_seen_ == total + extra.get("som_steps", 0)
     for name in a.ARRAYS:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    if model == "hierarchical":        # the SOM keys compared above are learned, not zeros
+        assert a.som_key_count_.sum() == 0.2 * extra["som_steps"]
     assert a.params["recovery"] == b.params["recovery"] == 0.0   # neither had recovery demos
     assert a.training_["block"] == b.training_["block"] == block
