@@ -117,3 +117,24 @@ def test_a_file_without_keys_loads_with_the_weights_read_out(demos, tmp_path):
     old = load_model(tmp_path / "old.npz")
     assert old.params["som_key"] is False and old.som_key_count_.sum() == 0
     np.testing.assert_array_equal(old.w_som_, m.w_som_)
+
+
+def test_the_keyed_weights_follow_learning_and_replaced_arrays(demos):
+    Z, ch = Mo.encode_demos(demos)
+    m = HierarchicalStudent(**SMALL)
+    m.learn_block(Z[:1200], ch[:1200])
+    m.learn_block(Z[:900], ch[:900])                          # the SOM, before its fine phase
+    som = m.som_area_
+
+    def fresh():
+        return np.concatenate([som.w_som_[:, :Mo.LANGUAGE_SIZE], som.keys()], axis=1)
+    before = som._keyed_weights()
+    np.testing.assert_array_equal(before, fresh())
+    assert som.key_count_.sum() == 0
+    m.learn_block(Z[900:1200], ch[900:1200])                  # the fine phase: keys learned
+    assert som.key_count_.sum() == 240
+    after = som._keyed_weights()
+    np.testing.assert_array_equal(after, fresh())
+    assert not np.array_equal(after, before)
+    m.som_key_count_ = np.zeros_like(m.som_key_count_)        # replaced, as loading does
+    np.testing.assert_array_equal(som._keyed_weights(), fresh())

@@ -1279,6 +1279,8 @@ class SOMArea:
 
     def __init__(self, params):
         self.params = params
+        self._learned = 0              # learn() calls: the keyed weights' cache is of one
+        self._keyed = (None, None)
 
     @property
     def n_units(self):
@@ -1310,9 +1312,10 @@ class SOMArea:
     def learn(self, language, r_hm, t0, total, kernels, r_key=None):
         """The SOM rule for the steps ``t0 ..`` of a ``total``-step SOM schedule.
 
-        ``r_key`` (T, H), the same steps' motor-omitted HM codes, or a callable giving them
-        for a boolean step mask, is added to the keys of the fine-phase winners.
+        ``r_key(mask)`` gives the motor-omitted HM codes (n, H) of the steps in the boolean
+        ``mask``; they are added to the keys of the fine-phase winners.
         """
+        self._learned += 1
         inputs = self.input(language, r_hm)
         alpha, sigma = self.schedule(t0, len(inputs), total)
         won = kernels.train_som(self.w_som_, inputs, alpha, sigma,
@@ -1321,8 +1324,7 @@ class SOMArea:
         fine = t0 + np.arange(len(inputs)) >= self.params["som_coarse_fraction"] * total
         if r_key is not None and fine.any():
             # why the fine phase: the map has settled, so a unit's winning inputs stay its own
-            keys = r_key(fine) if callable(r_key) else np.asarray(r_key)[fine]
-            np.add.at(self.key_sum_, won[fine], np.asarray(keys, np.float32))
+            np.add.at(self.key_sum_, won[fine], np.asarray(r_key(fine), np.float32))
             self.key_count_ += np.bincount(won[fine], minlength=self.n_units).astype(np.float32)
 
     def keys(self):
@@ -1331,6 +1333,20 @@ class SOMArea:
         won = self.key_count_ > 0
         keys[won] = self.key_sum_[won] / self.key_count_[won, None]
         return keys
+
+    def _keyed_weights(self):
+        """[language weights | keys] (K, 80 + H), kept until learn() or new arrays.
+
+        Why kept: performing asks for a winner at every step, and the keys change only when
+        the SOM learns (in place, counted) or its arrays are replaced (loading).
+        """
+        stamp = (self._learned, self.w_som_, self.key_sum_, self.key_count_)
+        cached, weights = self._keyed
+        if cached is None or cached[0] != stamp[0] or any(
+                a is not b for a, b in zip(cached[1:], stamp[1:])):
+            weights = np.concatenate([self.w_som_[:, :LANGUAGE_SIZE], self.keys()], axis=1)
+            self._keyed = (stamp, weights)
+        return weights
 
     def winner(self, language, r_hm, present, keyed=False):
         """SOM winner for [language, HM]; ``present`` in {"both", "hm", "language"}.
@@ -1341,7 +1357,7 @@ class SOMArea:
         inputs = self.input(language, r_hm)
         W = self.w_som_
         if keyed:
-            W = np.concatenate([W[:, :LANGUAGE_SIZE], self.keys()], axis=1)
+            W = self._keyed_weights()
         if self.params["som_mask_omitted"] and present != "both":
             mask = np.zeros(W.shape[1], np.float32)
             if present == "hm":
