@@ -41,18 +41,28 @@ def _table(n, data_seed, condensed):
     return table
 
 
-def _success(table, episodes, seed):
+def lookup_policy(table, code=None):
+    """``policy(word, pose)``: the action of the nearest stored step of the word.
+
+    ``table``: {word: (codes (k, D), actions (k,))}; ``code(vision (1, 96)) -> (1, D)`` turns
+    the perceived vision code into the stored codes' space (None: the vision code itself).
+    """
     def policy(word, pose):
-        V, a = table[word]
-        v = np.asarray(vision_code_world(pose), np.float32)
-        return int(a[np.argmin(((V - v) ** 2).sum(axis=1))])
+        X, a = table[word]
+        v = np.asarray(vision_code_world(pose), np.float32).reshape(1, -1)
+        q = v[0] if code is None else code(v)[0]
+        return int(a[np.argmin(((X - q) ** 2).sum(axis=1))])
+    return policy
+
+
+def success(policy, episodes, seed):
+    """{word: success rate, collisions per episode} of a memoryless ``policy``, closed loop."""
     out = {}
     for i, w in enumerate(WORDS):
         # the start states of evaluate.evaluate_performance
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
         res = [run_episode(w, p, policy) for p in starts]
-        out[w] = {"stored": int(len(table[w][1])),
-                  "success_rate": float(np.mean([r.success for r in res])),
+        out[w] = {"success_rate": float(np.mean([r.success for r in res])),
                   "collisions_per_episode": float(np.mean([r.collisions for r in res]))}
     return out
 
@@ -69,7 +79,10 @@ def main(argv=None):
     rows = []
     for kind, spec in (("random", a.random), ("condensed", a.condensed)):
         for n in [int(x) for x in spec.split(",") if x]:
-            r = _success(_table(n, a.data_seed, kind == "condensed"), a.episodes, a.seed)
+            table = _table(n, a.data_seed, kind == "condensed")
+            r = success(lookup_policy(table), a.episodes, a.seed)
+            for w in WORDS:
+                r[w] = {"stored": int(len(table[w][1])), **r[w]}
             rows.append({"kind": kind, "steps": n, **r})
             print(f"{kind:9s} {n:6d} steps: stored " + " / ".join(
                 str(r[w]["stored"]) for w in WORDS) + "; success " + " / ".join(

@@ -25,13 +25,12 @@ import sys
 
 import numpy as np
 
-from mirrorbot_student.codes import (LANGUAGE, LANGUAGE_SIZE, MOTOR, VISION, WORDS,
-                                     language_code, vision_code_world)
+from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION, WORDS
+from mirrorbot_student.evaluate import network_only, student_policy
 from mirrorbot_student.models import encode_demos, load_model
 from mirrorbot_student.training import DATA_SEED_OFFSET
-from mirrorbot_teacher.behaviours import run_episode
 from mirrorbot_teacher.sequencer import demonstrations
-from mirrorbot_teacher.teacher_eval import loop_start_poses
+from probe_capacity import lookup_policy, success      # this folder (a sibling script)
 
 
 def _stream(model, steps):
@@ -43,51 +42,23 @@ def _stream(model, steps):
     return Z, np.asarray(d["word"]).astype(str)
 
 
-def _som_keys(model, Z):
-    """Each SOM unit's mean vision-only HM code over the inputs it wins, (K, H)."""
+def _learn_keys_after(model, Z):
+    """Replace the SOM's keys by the final map's: the inputs Z each unit wins now.
+
+    (The model learns its keys during the SOM's fine phase; a file from before has none.)
+    """
     som = model.som_area_
     won = som.winner(Z[:, LANGUAGE], model.hm_activation(Z[:, VISION], Z[:, MOTOR]), "both")
-    hv = model.hm_activation(Z[:, VISION]).astype(np.float64)
-    count = np.bincount(won, minlength=som.n_units).astype(np.float64)
-    keys = np.zeros((som.n_units, hv.shape[1]))
-    np.add.at(keys, won, hv)
-    keys[count > 0] /= count[count > 0, None]
-    never = count == 0                  # a unit that wins nothing keeps its own pattern
-    keys[never] = som.hm_pattern(np.flatnonzero(never))
-    return keys
+    key_sum = np.zeros(som.key_sum_.shape)
+    np.add.at(key_sum, won, model.hm_activation(Z[:, VISION]))
+    model.som_key_sum_ = key_sum
+    model.som_key_count_ = np.bincount(won, minlength=som.n_units).astype(np.float64)
 
 
-def _som_policy(model, keys=None):
-    som = model.som_area_
-    W = som.w_som_.astype(np.float64)
-    units = W if keys is None else np.c_[W[:, :LANGUAGE_SIZE], keys]
-    motor = model.hm_area_.motor(som.hm_pattern(np.arange(som.n_units)).astype(np.float32))
-    lw = float(model.params["som_language_weight"])
-
-    def policy(word, pose):
-        v = np.asarray(vision_code_world(pose), np.float32).reshape(1, -1)
-        q = np.r_[np.ravel(language_code(word)) * lw, model.hm_activation(v)[0]]
-        return int(np.argmax(motor[np.argmin(((units - q) ** 2).sum(axis=1))]))
-    return policy
-
-
-def _lookup_policy(table, code):
-    """Nearest stored step of the word, on ``code(vision (1, 96)) -> (1, D)``."""
-    def policy(word, pose):
-        X, a = table[word]
-        q = code(np.asarray(vision_code_world(pose), np.float32).reshape(1, -1))[0]
-        return int(a[np.argmin(((X - q) ** 2).sum(axis=1))])
-    return policy
-
-
-def _run(policy, episodes, seed):
-    out = {}
-    for i, w in enumerate(WORDS):
-        starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
-        res = [run_episode(w, p, policy) for p in starts]
-        out[w] = {"success_rate": float(np.mean([r.success for r in res])),
-                  "collisions_per_episode": float(np.mean([r.collisions for r in res]))}
-    return out
+def _read_out(model, som_key):
+    """The model's own performance read-out, with or without the SOM keys."""
+    model.params["som_key"] = som_key
+    return student_policy(model)          # memoryless within network_only
 
 
 def main(argv=None):
@@ -107,23 +78,26 @@ def main(argv=None):
         sys.exit(f"probe_hierarchical: {a.weights} holds a {model.MODEL!r} model, expected a "
                  "hierarchical one")
     Z, words = _stream(model, max(a.steps, a.table))
+    _learn_keys_after(model, Z[:a.steps])
     hv = model.hm_activation(Z[:a.table, VISION])
     act = np.argmax(Z[:a.table, MOTOR], axis=1)
     w_tab = words[:a.table]
     policies = {
-        "som": _som_policy(model),
-        "som_key": _som_policy(model, _som_keys(model, Z[:a.steps])),
-        "hm_nn": _lookup_policy({w: (hv[w_tab == w], act[w_tab == w]) for w in WORDS},
-                                model.hm_activation),
-        "vision_nn": _lookup_policy({w: (Z[:a.table][w_tab == w][:, VISION], act[w_tab == w])
-                                     for w in WORDS}, lambda v: v),
+        "som": lambda: _read_out(model, False),
+        "som_key": lambda: _read_out(model, True),
+        "hm_nn": lambda: lookup_policy({w: (hv[w_tab == w], act[w_tab == w]) for w in WORDS},
+                                       model.hm_activation),
+        "vision_nn": lambda: lookup_policy(
+            {w: (Z[:a.table][w_tab == w][:, VISION], act[w_tab == w]) for w in WORDS}),
     }
     result = {"weights": a.weights, "episodes": a.episodes, "eval_seed": a.seed,
               "som_key_steps": a.steps, "table_steps": a.table, "policies": {}}
-    for name, pol in policies.items():
-        result["policies"][name] = r = _run(pol, a.episodes, a.seed)
-        print(name, " ".join(f"{w} {r[w]['success_rate']:.2f} "
-                             f"({r[w]['collisions_per_episode']:.2f})" for w in WORDS), flush=True)
+    with network_only(model):
+        for name, make in policies.items():
+            result["policies"][name] = r = success(make(), a.episodes, a.seed)
+            print(name, " ".join(f"{w} {r[w]['success_rate']:.2f} "
+                                 f"({r[w]['collisions_per_episode']:.2f})" for w in WORDS),
+                  flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(result, f, indent=1)
