@@ -145,7 +145,7 @@ def _train(name, demos):
 def _digest(m):
     h = hashlib.sha256()
     # the SOM keys (added after these digests were recorded) never change the weights; they
-    # have their own tests (test_models.py)
+    # have their own tests (test_som_key.py)
     for k in sorted(set(type(m).ARRAYS) - set(Mo.LEGACY_ARRAYS)):
         a = np.ascontiguousarray(getattr(m, k))
         h.update(k.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
@@ -196,7 +196,8 @@ def test_training_is_deterministic_on_this_machine(name, demos):
 
 #: Recorded answers of the shipped weight files (``MIRRORBOT_RECORD_CHECKSUMS=1`` rewrites them).
 ANSWERS = ROOT / "tests" / "data"
-#: Columns of the fixed projection that summarises each continuous answer (N, K) -> (N, 6).
+#: Columns of the fixed projection that summarises each continuous answer (N, K): stored with
+#: the row sums as (N, 1 + N_PROJECTIONS).
 N_PROJECTIONS = 6
 
 
