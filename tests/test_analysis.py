@@ -76,6 +76,26 @@ def test_region_statistics_perfect_topography_and_its_shuffle():
     assert abs(c2) < 0.1 and o2 > 0.7
 
 
+def test_label_blocks_see_contiguous_units_where_the_hot_spot_index_does_not():
+    mass = _block_mass()
+    share, per = an.label_blocks(mass, SHAPE)
+    assert share == pytest.approx(1.0) and all(p["blocks"] == 1 for p in per)
+    assert all(p["area_share"] == pytest.approx(1 / 3) for p in per)
+    # word 0's wins piled on two far corners of its block: still one block of its own units,
+    # but the half-maximum region holds only one corner
+    uneven = mass.copy()
+    g = np.full(SHAPE, 1e-3)
+    g[:, 4:] = 0
+    g[0, 0] = g[-1, 3] = 1.0
+    uneven[0] = g.reshape(-1) / g.sum()
+    assert an.label_blocks(uneven, SHAPE)[0] == pytest.approx(1.0)
+    _, _, hot = an.region_statistics(uneven, SHAPE)
+    assert hot[0]["mass_share"] < 0.6
+    p = rng(1).permutation(mass.shape[1])
+    scattered, per_s = an.label_blocks(mass[:, p], SHAPE)
+    assert scattered < 0.5 and all(q["blocks"] > 1 for q in per_s)
+
+
 class FakeSingle:
     """A 'single-layer' model whose winner depends on the word (language unit 0..2 set)."""
 
@@ -116,8 +136,11 @@ def test_word_regions_confirmed_for_blocks_refuted_when_scattered():
     good = an.word_regions(FakeSingle(True), Z, words, rng(2), n_shuffles=50)
     assert good["verdict"] == an.CONFIRMED and good["value"] > good["baseline"]["hi"]
     assert good["details"]["overlap"] < good["details"]["overlap_baseline"]["lo"]
+    own = good["details"]["own_blocks"]
+    assert own["mass_share"] == pytest.approx(1.0) and own["mass_share"] > own["baseline"]["hi"]
     bad = an.word_regions(FakeSingle(False, seed=3), Z, words, rng(2), n_shuffles=50)
     assert bad["verdict"] == an.REFUTED
+    assert bad["details"]["own_blocks"]["mass_share"] < 0.5
     b = bad["baseline"]
     assert b["lo"] <= bad["value"] <= b["hi"]        # a shuffled map scores at baseline
 

@@ -255,6 +255,43 @@ def region_statistics(mass, shape, sigma=REGION_SIGMA):
     return index, (float(np.mean(ov)) if ov else float("nan")), per
 
 
+def label_blocks(mass, shape):
+    """How contiguous each word's own units are, whatever the spread of wins inside them.
+
+    The half-maximum region of :func:`region_statistics` is the word's hot spot; a word whose
+    wins are spread unevenly over one large block scores low there although its units are
+    contiguous. This second view labels each winning unit with the word it wins most for and
+    asks how much of each word's wins fall in its largest 8-connected block of such units.
+
+    Parameters
+    ----------
+    mass : array (W, K) -- row w: share of word w's steps won by each unit (rows sum to 1).
+    shape : (rows, cols), rows * cols = K.
+
+    Returns
+    -------
+    share : float
+        Mean over words of m_w(B_w), B_w = the component of {k: argmax_v m_v(k) = w,
+        sum_v m_v(k) > 0} holding the most of m_w (1 = every word's wins in one block of
+        units it owns).
+    per_word : list of dict -- each word's ``mass_share`` m_w(B_w), ``area_share``
+        |B_w| / K and ``blocks`` (the number of such components).
+    """
+    m = np.asarray(mass, np.float64)
+    owner = np.where(m.sum(axis=0) > 0, np.argmax(m, axis=0), -1)
+    per = []
+    for w in range(len(m)):
+        lab, n = components(owner == w, shape)
+        if n == 0:
+            per.append({"mass_share": 0.0, "area_share": 0.0, "blocks": 0})
+            continue
+        sums = np.bincount(lab, weights=m[w], minlength=n + 1)[1:]
+        c = int(np.argmax(sums)) + 1
+        per.append({"mass_share": float(sums[c - 1]), "area_share": float(np.mean(lab == c)),
+                    "blocks": int(n)})
+    return float(np.mean([p["mass_share"] for p in per])), per
+
+
 def word_winners(model, Z):
     """The winning unit of each step for the full training input (vision + motor + language).
 
@@ -323,6 +360,10 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
     bc = baseline_summary(sc, cont, "greater")
     bo = baseline_summary(so, ov, "less")
     bc["what"] = bo["what"] = f"grid positions of the {area} permuted ({n_shuffles}x)"
+    blocks, block_words = label_blocks(mass, shape)
+    bb = baseline_summary([label_blocks(mass[:, rng.permutation(K)], shape)[0]
+                           for _ in range(n_shuffles)], blocks, "greater")
+    bb["what"] = bc["what"]
     ok = beyond(cont, bc, "greater") and beyond(ov, bo, "less")
     reason = (f"topography index {cont:.3f} vs shuffled {bc['mean']:.3f} "
               f"[{bc['lo']:.3f}, {bc['hi']:.3f}]; "
@@ -330,6 +371,8 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
     return _result(claim, definition, cont, bc, CONFIRMED if ok else REFUTED, reason,
                    area=area, grid=list(shape), overlap=ov, overlap_baseline=bo,
                    per_word=dict(zip(present, per)),
+                   own_blocks={"mass_share": blocks, "baseline": bb,
+                               "per_word": dict(zip(present, block_words))},
                    distinct_winners_per_word={w: int(np.count_nonzero(mass[i]))
                                               for i, w in enumerate(present)})
 
