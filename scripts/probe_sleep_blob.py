@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Part 1 of issue 16: does a stochastically sampled sleep blob make the printed HM area sparse?
+
+    python scripts/probe_sleep_blob.py --blob {threshold,stochastic} --sigma 2.0
+        [--steps 100000] [--seed 0] [--test-steps 6000] [--test-seed 999]
+
+Trains the HM area of the hierarchical ``paper`` config alone (beta 2, n 64, decay 0.015,
+Eq. 2 as the wake-sleep delta rule) with the sleep-phase hidden code r^r either as the
+package has it (``threshold``: a unit is on where the Gaussian around the random centre is
+>= 1/2) or sampled as binary stochastic units (``stochastic``: unit j on with probability
+exp(-d_j^2 / 2 sigma^2), section 5.3's "binary stochastic units").  Then prints, as one JSON
+line, the statistics of the HM code r^s(vision, motor) on a fresh stream: its mean and
+maximum, the units above 0.5 per input, the number of distinct strongest units, and how
+often W^td r^s reconstructs the teacher's motor unit.
+
+A probe, not a model option: it runs the reference (NumPy) kernel with its ``blob``
+replaced, so it is slow (about 1 ms per step).  NumPy only, no ROS.
+"""
+import argparse
+import json
+
+import numpy as np
+
+from mirrorbot_student import kernels
+from mirrorbot_student.models import HierarchicalStudent, M, V, encode_demos
+from mirrorbot_student.training import training_data
+
+
+def stochastic_blob(noise):
+    """A replacement for ``kernels.blob``: binary units drawn under the Gaussian envelope."""
+    def blob(grid_shape, centre, sigma):
+        g = np.exp(-kernels.grid_d2(grid_shape, centre) / (2.0 * float(sigma) ** 2))
+        return (noise.random(g.shape) < g).astype(np.float32)
+    return blob
+
+
+def code_statistics(model, Z, blob, sigma):
+    """The JSON fields: HM code statistics on ``Z`` (T, 180) and the blob's mean size."""
+    r = model.hm_activation(Z[:, V], Z[:, M])
+    motor = model.hm_area_.motor(r)
+    shape = tuple(model.params["grid_shape"])
+    centre = (shape[0] // 2) * shape[1] + shape[1] // 2        # away from the grid's edges
+    sizes = [float(blob(shape, centre, sigma).sum()) for _ in range(200)]
+    return dict(mean_rs=float(r.mean()), max_rs=float(r.max()),
+                units_above_half=float((r > 0.5).sum(axis=1).mean()),
+                distinct_strongest=int(len(np.unique(r.argmax(axis=1)))),
+                motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))),
+                blob_units=float(np.mean(sizes)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--blob", choices=("threshold", "stochastic"), required=True)
+    ap.add_argument("--sigma", type=float, default=2.0)
+    ap.add_argument("--steps", type=int, default=100_000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--test-steps", type=int, default=6000)
+    ap.add_argument("--test-seed", type=int, default=999)
+    a = ap.parse_args(argv)
+    if a.blob == "stochastic":
+        kernels.blob = stochastic_blob(np.random.default_rng(1000 + a.seed))
+    model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
+                                backend="reference", sigma_sleep=a.sigma)
+    recovery = model.params["recovery"]
+    Z, changed = encode_demos(training_data("hierarchical", a.steps, a.seed, recovery=recovery))
+    model._initialise()
+    for s in range(0, a.steps, 5000):
+        model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])
+    Zt, _ = encode_demos(training_data("hierarchical", a.test_steps, a.test_seed,
+                                       recovery=recovery))
+    out = dict(blob=a.blob, sigma=a.sigma, steps=a.steps, seed=a.seed,
+               **code_statistics(model, Zt, kernels.blob, a.sigma))
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
