@@ -1569,7 +1569,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  # standard wake-sleep delta rule with a sleep blob wide enough (sigma 2 = 21
                  # units); the SOM winner ignores the omitted modality (Euclidean 'omitted')
                  eq2_rule="delta", sigma_sleep=2.0)
-    BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True, som_key=True)
+    # a larger SOM area than printed: with the keys, 1024 units place enough prototypes for
+    # 'pick' (24 x 24: 0.90, 32 x 32: 0.96 on the same HM areas; docs/models.md)
+    BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True, som_key=True, som_grid=(32, 32),
+                som_sigma=(16.0, 0.1, 0.01))
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
