@@ -54,18 +54,26 @@ def _partial(m, Z, ch):
 
 
 SMALL = dict(grid_shape=(6, 8))
-SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5))
+#: The SOM 'best' had when the digests below were recorded (it is 32 x 32, sigma from 16, since
+#: the seventh issue-16 session): kept explicit so that those digests, one table of which
+#: cannot be recomputed on this kind of CPU, still name the same training.
+SOM_24 = dict(som_grid=(24, 24), som_sigma=(12.0, 0.1, 0.01))
+SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5), som_sigma=SOM_24["som_sigma"])
 
 #: name -> (class, constructor kwargs, how to train)
 SCENARIOS = {
     "single-paper-fit": (Mo.SingleLayerStudent, dict(config="paper", total_steps=3000), "fit"),
     "single-best-fit": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "fit"),
     "hier-paper-fit": (Mo.HierarchicalStudent, dict(config="paper", total_steps=1500), "fit"),
-    "hier-best-fit": (Mo.HierarchicalStudent, dict(config="best", total_steps=1500), "fit"),
+    "hier-best-fit": (
+        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24), "fit"
+    ),
     "hmpick-paper-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=1200), "fit-dict"),
     "hmpick-best-fit": (Mo.HMAreaStudent, dict(config="best", total_steps=1200), "fit-dict"),
     "single-best-blocks": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "blocks"),
-    "hier-best-blocks": (Mo.HierarchicalStudent, dict(config="best", total_steps=1500), "blocks"),
+    "hier-best-blocks": (
+        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24), "blocks"
+    ),
     "hmpick-best-blocks": (Mo.HMAreaStudent, dict(config="best", total_steps=3000), "blocks"),
     "single-small-partial": (
         Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL), "partial"
