@@ -28,16 +28,15 @@ import numpy as np
 from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION, WORDS
 from mirrorbot_student.evaluate import network_only, student_policy
 from mirrorbot_student.models import encode_demos, load_model
-from mirrorbot_student.training import DATA_SEED_OFFSET
-from mirrorbot_teacher.sequencer import demonstrations
+from mirrorbot_student.training import training_data
 from probe_capacity import lookup_policy, success      # this folder (a sibling script)
 
 
 def _stream(model, steps):
     """(Z (steps, 180), words (steps,)) of the model's training stream."""
-    recovery = float(model.params.get("recovery") or 0.0)
-    kwargs = {"perturb": recovery} if recovery else {}
-    d = demonstrations(steps, seed=DATA_SEED_OFFSET + int(model.seed), **kwargs)
+    d = training_data("hierarchical", steps, model.seed,
+                      recovery=float(model.params.get("recovery") or 0.0),
+                      recovery_run=float(model.params.get("recovery_run", 1.0)))
     Z, _ = encode_demos(d)
     return Z, np.asarray(d["word"]).astype(str)
 

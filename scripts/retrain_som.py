@@ -33,7 +33,8 @@ def main(argv=None):
     except ValueError as exc:
         ap.error(f"--set: {exc}")
     Z, _ = encode_demos(training_data("hierarchical", model.total_steps, model.seed,
-                                      recovery=model.params["recovery"]))
+                                      recovery=model.params["recovery"],
+                                      recovery_run=model.params["recovery_run"]))
     model._initialise()
     for name in ("w_bu_", "w_td_", "hm_n_"):
         getattr(model, name)[...] = getattr(src, name)

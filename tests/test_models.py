@@ -457,3 +457,15 @@ def test_delta_rule_breaks_the_symmetric_collapse(real_demos):
     assert peak["toward"] < 0.05 and peak["delta"] > 0.12, peak
     assert HierarchicalStudent().eq2_rule == "delta"
     assert HierarchicalStudent(config="best").eq2_rule == "toward"
+
+
+def test_training_data_demonstrates_recovery_runs_of_the_models_length():
+    from mirrorbot_student.training import DATA_SEED_OFFSET, training_data
+    from mirrorbot_teacher.sequencer import demonstrations
+    runs = training_data("single", 2000, 3, recovery=0.1, recovery_run=4.0)
+    expected = demonstrations(2000, seed=DATA_SEED_OFFSET + 3, perturb=0.1, perturb_run=4.0)
+    single = training_data("single", 2000, 3, recovery=0.1)
+    np.testing.assert_array_equal(runs["pose"], expected["pose"])
+    assert not np.array_equal(runs["pose"], single["pose"])
+    m = SingleLayerStudent(config="best", recovery_run=4.0)
+    assert m.params["recovery_run"] == 4.0 and SingleLayerStudent().params["recovery_run"] == 1.0

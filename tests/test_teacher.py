@@ -227,6 +227,44 @@ def test_perturbations_are_flagged_and_left_out_of_the_demonstrations():
         assert a == teacher_action(w, p)
 
 
+def _runs(d):
+    """(action, length, episode) of each run of consecutive injected steps."""
+    runs, k = [], 0
+    bad = ~d["teacher"]
+    while k < len(bad):
+        if bad[k]:
+            j = k
+            while j + 1 < len(bad) and bad[j + 1] and d["episode"][j + 1] == d["episode"][k] \
+                    and d["action"][j + 1] == d["action"][k]:
+                j += 1
+            runs.append((int(d["action"][k]), j - k + 1, int(d["episode"][k])))
+            k = j + 1
+        else:
+            k += 1
+    return runs
+
+
+def test_perturbation_runs_repeat_one_action_and_take_the_robot_to_the_walls():
+    plain = demonstrations(6000, seed=6, perturb=0.1, include_perturbations=True)
+    same = demonstrations(6000, seed=6, perturb=0.1, perturb_run=1.0, include_perturbations=True)
+    for k in plain:                        # mean 1: the stream of before, draw for draw
+        np.testing.assert_array_equal(plain[k], same[k])
+    d = demonstrations(6000, seed=6, perturb=0.1, perturb_run=4.0, include_perturbations=True)
+    lengths = [n for _, n, _ in _runs(d)]
+    assert 2.5 < np.mean(lengths) < 5.5 and max(lengths) >= 8
+    assert np.mean([n for _, n, _ in _runs(plain)]) < 1.2
+    # a run of one action drives the robot up to the walls, which the teacher never touches,
+    # and the teacher then demonstrates the way back from there
+
+    def at_wall(x):
+        return np.abs(x["pose"][:, :2]).max(axis=1) >= 0.999 * LIMIT
+    assert not at_wall(demonstrations(6000, seed=6)).any()
+    assert at_wall(d).mean() > 10 * at_wall(plain).mean() > 0
+    assert (at_wall(d) & d["teacher"]).sum() > 10 * (at_wall(plain) & plain["teacher"]).sum()
+    with pytest.raises(ValueError, match="perturb_run"):
+        Sequencer(seed=0, perturb=0.1, perturb_run=0.5)
+
+
 def test_loop_start_poses_follow_the_loop():
     starts = teacher_eval.loop_start_poses_all(20, seed=5)
     assert all(v.shape == (20, 3) for v in starts.values())

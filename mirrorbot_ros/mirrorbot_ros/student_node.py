@@ -184,6 +184,7 @@ class StudentNode(Node):
                 "apply online (the live teacher demonstrates no perturbed states); "
                 "saved as recovery=0")
             params["recovery"] = 0.0
+            params["recovery_run"] = 1.0
         if params.get("init_from_data") and self.learner.learned == 0:
             self.get_logger().info(
                 f"init_from_data: the units are drawn from the first {self.learner.init_block} "

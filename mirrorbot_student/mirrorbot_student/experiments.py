@@ -260,7 +260,8 @@ def run_cell(cell, out=None, save_weights=True, backend="auto"):
                        total_steps=cell["steps"], backend=backend,
                        **size_overrides(cell["model"], cell["units"]))
     demos = training_data(cell["model"], cell["steps"], cell["seed"], None,
-                          model.params.get("recovery", 0.0), vocabulary=vocabulary)
+                          model.params.get("recovery", 0.0), vocabulary=vocabulary,
+                          recovery_run=model.params.get("recovery_run", 1.0))
     fit_model(model, demos, cell["steps"], None, progress=False)
     t1 = time.time()
     weights = None

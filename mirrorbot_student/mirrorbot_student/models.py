@@ -223,6 +223,10 @@ RULES = rule_table((
     Rule("recovery", float, low=0, high=1, high_open=True,
          description="Probability of an injected random action per step in the training loop "
                      "(recovery demonstrations; used by the trainer)."),
+    Rule("recovery_run", float, low=1,
+         description="Mean length of each recovery perturbation: the injected action repeats "
+                     "for a geometric number of steps, so the teacher also demonstrates from "
+                     "far off its path, walls included (1: single steps; used by the trainer)."),
     Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
                                              "(fit only)."),
     Rule("init_order", str, choices=("random", "principal"),
@@ -905,7 +909,7 @@ class SingleLayerStudent(_StudentBase):
     PAPER = dict(grid_shape=(16, 48), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
-                 recovery=0.0, init_from_data=False, init_selection="random",
+                 recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
                  init_order="random", no_turn_reversal=False, cycle_escape=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
@@ -920,7 +924,8 @@ class SingleLayerStudent(_StudentBase):
                  sigma_wake=CONFIG_DEFAULT, sigma_sleep=CONFIG_DEFAULT, trunc=CONFIG_DEFAULT,
                  eq2_sign=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT,
                  winner_rule=CONFIG_DEFAULT, sigma_wake_start=CONFIG_DEFAULT,
-                 recovery=CONFIG_DEFAULT, init_from_data=CONFIG_DEFAULT,
+                 recovery=CONFIG_DEFAULT, recovery_run=CONFIG_DEFAULT,
+                 init_from_data=CONFIG_DEFAULT,
                  init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
@@ -1457,7 +1462,8 @@ class HMAreaStudent(_HMOwner, _StudentBase):
     PAPER = dict(grid_shape=(32, 32), eta=0.001, eps=0.01, motor_boost=5.0, anneal_fraction=0.25,
                  beta=2.0, n=64.0, decay=0.015, decay_mode="inside", sigma_sleep=1.0,
                  init_bu=0.01, init_td=0.01, eq2_sign="corrected",
-                 modality_weights=(1.0, 1.0, 1.0), recovery=0.0, bu_norm=None, norm_every=50,
+                 modality_weights=(1.0, 1.0, 1.0), recovery=0.0, recovery_run=1.0, bu_norm=None,
+                 norm_every=50,
                  target_activity=None, no_turn_reversal=False, cycle_escape=False,
                  eq2_rule="toward")
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
@@ -1471,6 +1477,7 @@ class HMAreaStudent(_HMOwner, _StudentBase):
                  n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,
                  sigma_sleep=CONFIG_DEFAULT, init_bu=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT,
                  eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
+                 recovery_run=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
                  eq2_rule=CONFIG_DEFAULT, **unknown):
@@ -1586,6 +1593,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,
                  sigma_sleep=CONFIG_DEFAULT, init_bu=CONFIG_DEFAULT, init_td=CONFIG_DEFAULT,
                  eq2_sign=CONFIG_DEFAULT, modality_weights=CONFIG_DEFAULT, recovery=CONFIG_DEFAULT,
+                 recovery_run=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
                  eq2_rule=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT,
@@ -1746,7 +1754,8 @@ def _read_weight_file(path):
 
 #: Hyperparameters added after weight files were shipped, and the value that is the behaviour
 #: before they existed (a file without the key was trained so).
-LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False}
+LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
+                   "recovery_run": 1.0}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights).
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_")

@@ -30,7 +30,7 @@ DATA_SEED_OFFSET = 100_000
 
 
 def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, load_bag=None,
-                  vocabulary=None):
+                  vocabulary=None, recovery_run=1.0):
     """Demonstration dict for one student.
 
     For 'hm-pick' only the 'pick' steps are wanted, so the loop is run until ``steps``
@@ -39,7 +39,8 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
     ``load_bag(dir) -> demos`` reads a bag: bag I/O is on the ROS side of the boundary
     (``mirrorbot_ros.bagio.load_demonstrations``), which passes it in.
     ``vocabulary`` (a :class:`~mirrorbot_student.vocabulary.Vocabulary`) names the behaviours
-    of the loop (``None``: by themselves, as always).
+    of the loop (``None``: by themselves, as always). ``recovery_run`` is the mean length of
+    each recovery perturbation (the model's hyperparameter of that name).
     """
     if bag is not None:
         if load_bag is None:
@@ -55,6 +56,10 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
         # recovery demonstrations: the loop injects random actions with this probability per
         # step and the teacher demonstrates the way back (the injected steps are not shown)
         kwargs["perturb"] = float(recovery)
+        if float(recovery_run) != 1.0:
+            # runs of one injected action: the teacher also shows the way back from far off
+            # its path, walls included
+            kwargs["perturb_run"] = float(recovery_run)
     if model_name == "hm-pick":
         kwargs["words"] = ("pick",)        # the HM area alone self-imitates 'pick' only
     if vocabulary is not None:
@@ -90,6 +95,7 @@ def _no_recovery_from_bag(model, config):
               "config does not apply (the bag's demonstrations are used as recorded); saved as "
               "recovery=0", file=sys.stderr)
         model.params["recovery"] = 0.0
+        model.params["recovery_run"] = 1.0
 
 
 def _progress_bar(work, desc):
@@ -154,7 +160,8 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
         raise ValueError("--vocabulary goes with the teacher loop: a bag holds the words it "
                          "recorded")
     demos = training_data(model_name, steps, seed, bag, model.params.get("recovery", 0.0), epochs,
-                          load_bag, vocabulary=vocabulary)
+                          load_bag, vocabulary=vocabulary,
+                          recovery_run=model.params.get("recovery_run", 1.0))
     t1 = time.time()
     n_total = fit_model(model, demos, steps, bag, progress, block)
     t2 = time.time()

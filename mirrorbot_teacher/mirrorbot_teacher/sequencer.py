@@ -28,6 +28,11 @@ Options
     teacher's recovery from the perturbed state is demonstrated as usual.  This
     is the classic remedy for imitation's covariate shift (the student later
     meets states the perfect teacher never visits).
+``perturb_run``
+    Mean length of such a perturbation: the injected action is repeated for a
+    geometric number of steps with this mean (1, the default: single steps; a run
+    ends with its episode). Runs push the robot far off the teacher's path, up to and
+    along the walls, so the teacher also demonstrates the way back from there.
 
 One ``np.random.Generator`` (from ``seed``) makes every draw, so a seed fixes
 the whole stream.
@@ -106,6 +111,8 @@ class Sequencer:
         Probability of a fresh random pose at the start of each cycle.
     perturb : float
         Per-step probability of a random, non-demonstration action.
+    perturb_run : float
+        Mean number of steps the injected action is repeated (>= 1; 1 = single steps).
     start_pose : sequence of 3 floats, optional
         World pose of the first cycle (random when omitted).
     words : sequence of str
@@ -125,10 +132,12 @@ class Sequencer:
     """
 
     def __init__(self, seed=None, p_restart=0.1, perturb=0.0, start_pose=None, words=WORDS,
-                 vocabulary=None):
+                 vocabulary=None, perturb_run=1.0):
         for name, p in (("p_restart", p_restart), ("perturb", perturb)):
             if not 0.0 <= float(p) <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
+        if not float(perturb_run) >= 1.0:
+            raise ValueError(f"perturb_run must be a mean run length >= 1, got {perturb_run!r}")
         words = tuple(words)
         if not words or any(w not in WORDS for w in words):
             raise ValueError(f"words must be a non-empty sequence of {WORDS}, got {words!r}")
@@ -137,6 +146,8 @@ class Sequencer:
         self.seed = seed
         self.p_restart = float(p_restart)
         self.perturb = float(perturb)
+        self.perturb_run = float(perturb_run)
+        self._perturb_left, self._perturb_action = 0, None
         self.start_pose = None if start_pose is None else validate_pose(start_pose, "start_pose")
         self.words = words
         self.rng_ = np.random.default_rng(seed)
@@ -154,6 +165,7 @@ class Sequencer:
             self._said_count = {w: 0 for w in words}
 
     def _start_next_episode(self):
+        self._perturb_left = 0              # a perturbation run ends with its episode
         self._word_index = (self._word_index + 1) % len(self.words)
         word = self.words[self._word_index]
         restart = (
@@ -194,8 +206,14 @@ class Sequencer:
             self._start_next_episode()
         tr = self._tracker
         pose = self.pose_
-        if self.perturb > 0.0 and self.rng_.random() < self.perturb:
+        if self._perturb_left > 0:
+            action, teacher = self._perturb_action, False
+            self._perturb_left -= 1
+        elif self.perturb > 0.0 and self.rng_.random() < self.perturb:
             action, teacher = int(self.rng_.integers(4)), False
+            if self.perturb_run > 1.0:      # no draw at 1: the streams of before stay as they were
+                self._perturb_left = int(self.rng_.geometric(1.0 / self.perturb_run)) - 1
+                self._perturb_action = action
         else:
             action, teacher = int(self._tables[tr.word][self._state]), True
         t = tr.steps
@@ -228,8 +246,8 @@ def demonstrations(n_steps, seed=None, include_perturbations=False, **options):
     include_perturbations : bool
         Also return the injected random steps (marked ``teacher=False``).
     **options
-        Passed to :class:`Sequencer` (``p_restart``, ``perturb``, ``start_pose``,
-        ``words``, ``vocabulary``).
+        Passed to :class:`Sequencer` (``p_restart``, ``perturb``, ``perturb_run``,
+        ``start_pose``, ``words``, ``vocabulary``).
 
     Returns
     -------
