@@ -1577,9 +1577,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  # units); the SOM winner ignores the omitted modality (Euclidean 'omitted')
                  eq2_rule="delta", sigma_sleep=2.0)
     # a larger SOM area than printed: with the keys, 1024 units place enough prototypes for
-    # 'pick' (24 x 24: 0.90, 32 x 32: 0.96 on the same HM areas; docs/models.md)
+    # 'pick' (24 x 24: 0.90, 32 x 32: 0.96 on the same HM areas); recovery perturbations as
+    # runs (mean 3 steps), so the teacher also shows the way back from the walls the memoryless
+    # student used to press against (docs/models.md)
     BEST = dict(HMAreaStudent.BEST, som_mask_omitted=True, som_key=True, som_grid=(32, 32),
-                som_sigma=(16.0, 0.1, 0.01))
+                som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
