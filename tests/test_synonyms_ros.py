@@ -34,6 +34,17 @@ def lift_start(model, word):
     pytest.fail(f"the synonym model lifts on {word!r} from none of the candidate starts")
 
 
+def status_history(depth=100):
+    """The latched status profile with a reader history deep enough to keep every transition."""
+    from rclpy.qos import HistoryPolicy, QoSProfile
+
+    from mirrorbot_ros.rosutil import topic_qos
+
+    q = topic_qos("/teacher/status")
+    return QoSProfile(reliability=q.reliability, durability=q.durability,
+                      history=HistoryPolicy.KEEP_LAST, depth=depth)
+
+
 def test_the_live_loop_speaks_synonyms_and_the_student_understands_them(system, probe,
                                                                         tmp_path):
     from std_msgs.msg import String
@@ -54,7 +65,9 @@ def test_the_live_loop_speaks_synonyms_and_the_student_understands_them(system, 
     start, offline = lift_start(model, "raise")
 
     t_words = probe.listen(Marker, "/teacher/behaviour")
-    t_status = probe.listen(String, "/teacher/status")
+    # every transition: the contract's latched depth 1 keeps only the newest, and an 'ended'
+    # followed at once by the next 'running' would be coalesced in a busy probe's reader
+    t_status = probe.listen(String, "/teacher/status", qos=status_history())
     recog_ep = probe.listen(String, "/student/recognised_behaviour")
     s_done = probe.listen(String, "/student/behaviour_done")
     # no vocabulary parameter: the student knows the words of its weights
