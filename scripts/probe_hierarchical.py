@@ -32,13 +32,24 @@ from mirrorbot_student.training import training_data
 from probe_capacity import lookup_policy, success      # this folder (a sibling script)
 
 
-def _stream(model, steps):
-    """(Z (steps, 180), words (steps,)) of the model's training stream."""
+def training_stream(model, steps):
+    """(Z (steps, 180), motor_changed (steps,), words (steps,)) of the model's training stream."""
     d = training_data("hierarchical", steps, model.seed,
                       recovery=float(model.params.get("recovery") or 0.0),
                       recovery_run=float(model.params.get("recovery_run", 1.0)))
-    Z, _ = encode_demos(d)
-    return Z, np.asarray(d["word"]).astype(str)
+    Z, changed = encode_demos(d)
+    return Z, changed, np.asarray(d["word"]).astype(str)
+
+
+def load_hierarchical(path, prog):
+    """The hierarchical model in ``path``; exits with a one-line error (``prog: ...``) if not."""
+    try:
+        model = load_model(path)
+    except (OSError, ValueError) as exc:
+        sys.exit(f"{prog}: {exc}")
+    if model.MODEL != "hierarchical":
+        sys.exit(f"{prog}: {path} holds a {model.MODEL!r} model, expected a hierarchical one")
+    return model
 
 
 def _learn_keys_after(model, Z):
@@ -69,14 +80,8 @@ def main(argv=None):
     ap.add_argument("--table", type=int, default=20_000)
     ap.add_argument("--json")
     a = ap.parse_args(argv)
-    try:
-        model = load_model(a.weights)
-    except (OSError, ValueError) as exc:
-        sys.exit(f"probe_hierarchical: {exc}")
-    if model.MODEL != "hierarchical":
-        sys.exit(f"probe_hierarchical: {a.weights} holds a {model.MODEL!r} model, expected a "
-                 "hierarchical one")
-    Z, words = _stream(model, max(a.steps, a.table))
+    model = load_hierarchical(a.weights, "probe_hierarchical")
+    Z, _, words = training_stream(model, max(a.steps, a.table))
     _learn_keys_after(model, Z[:a.steps])
     hv = model.hm_activation(Z[:a.table, VISION])
     act = np.argmax(Z[:a.table, MOTOR], axis=1)

@@ -36,22 +36,11 @@ import numpy as np
 
 from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION, WORDS
 from mirrorbot_student.evaluate import network_only, student_policy
-from mirrorbot_student.models import encode_demos, load_model
-from mirrorbot_student.training import training_data
 from probe_capacity import success      # this folder (sibling scripts)
-from probe_hierarchical import _learn_keys_after
+from probe_hierarchical import _learn_keys_after, load_hierarchical, training_stream
 
 #: the motor unit 'backward' (codes.MOTOR order: forward, backward, left, right)
 BACKWARD = 1
-
-
-def _stream(model, steps):
-    """(Z, motor_changed, words) of ``steps`` steps of the model's training stream."""
-    d = training_data("hierarchical", steps, model.seed,
-                      recovery=float(model.params.get("recovery") or 0.0),
-                      recovery_run=float(model.params.get("recovery_run", 1.0)))
-    Z, changed = encode_demos(d)
-    return Z, changed, np.asarray(d["word"]).astype(str)
 
 
 def least_squares_rows(R, motor, weight, ridge=1e-6, decay=None, nonnegative=False,
@@ -108,14 +97,8 @@ def main(argv=None):
         ridges = [float(x) for x in a.ridge.split(",") if x]
     except ValueError:
         sys.exit(f"probe_td_readout: --ridge must be comma-separated numbers, got {a.ridge!r}")
-    try:
-        model = load_model(a.weights)
-    except (OSError, ValueError) as exc:
-        sys.exit(f"probe_td_readout: {exc}")
-    if model.MODEL != "hierarchical":
-        sys.exit(f"probe_td_readout: {a.weights} holds a {model.MODEL!r} model, expected a "
-                 "hierarchical one")
-    Z, changed, words = _stream(model, 2 * a.steps)
+    model = load_hierarchical(a.weights, "probe_td_readout")
+    Z, changed, words = training_stream(model, 2 * a.steps)
     fit, test = slice(0, a.steps), slice(a.steps, 2 * a.steps)
     if a.keys:
         _learn_keys_after(model, Z[fit])
