@@ -49,6 +49,21 @@ def pick_start(model):
     pytest.fail("the test model docks from none of the candidate start poses")
 
 
+def every(seconds, pred):
+    """``pred`` evaluated at most once per ``seconds`` (False in between)."""
+    import time
+
+    last = [-math.inf]
+
+    def throttled():
+        now = time.monotonic()
+        if now - last[0] < seconds:
+            return False
+        last[0] = now
+        return pred()
+    return throttled
+
+
 # ---------------------------------------------------------------- tests
 def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weights):
     """The whole system over DDS, with trained weights loaded into the student.
@@ -105,13 +120,17 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     system.start("language", seed=3)
 
     # 1. recognition of the live teacher
+    def paired():
+        steps = teacher_steps(t_poses, t_cmds, t_words)
+        live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
+        return steps, live, [k for k in steps if k in live]
+
     assert probe.spin_until(lambda: len(recog) >= 500, 120, system), (
         f"only {len(recog)} recognitions\n" + system.report())
-    probe.spin_for(0.5)
-    steps = teacher_steps(t_poses, t_cmds, t_words)
-    live = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
-    keys = [k for k in steps if k in live]
-    assert len(keys) >= 400, (len(t_poses), len(t_cmds), len(t_words), len(live))
+    # wait for the pairs themselves, not only the answers (pairing every half second)
+    assert probe.spin_until(every(0.5, lambda: len(paired()[2]) >= 400), 60, system), (
+        len(t_poses), len(t_cmds), len(t_words), len(recog))
+    steps, live, keys = paired()
     # the String twin of every answer (it may still be in flight when the markers are counted)
     n_recog = len(recog)
     assert probe.spin_until(lambda: len(recog_words) >= n_recog - 5, 20, system), (

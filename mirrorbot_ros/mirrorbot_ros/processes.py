@@ -177,12 +177,34 @@ class Probe:
         # the nodes' own fast loop, so the probe keeps up with a lock-step system
         self.ex = LeanExecutor(self.node)
 
+    #: the probe's reader history: the contract's QoS otherwise.  A lock-step loop does not
+    #: wait for a probe, and on a loaded 2-core machine its Python take rate falls behind the
+    #: loop's; a reader history of the contract's 1000 steps then drops the oldest (seen in CI:
+    #: 284 of ~700 teacher poses heard).  A probe measures, so it keeps all it is sent.
+    LISTEN_DEPTH = 20_000
+
     def listen(self, msg_type, topic, qos=None):
-        """Subscribe; the returned list fills with the messages as they are spun in."""
+        """Subscribe; the returned list fills with the messages as they are spun in.
+
+        ``qos`` defaults to the topic's contract profile, for a reliable volatile stream with
+        a :attr:`LISTEN_DEPTH`-deep reader history (matching is unchanged: depth is not a
+        compatibility policy).
+        """
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
         from .rosutil import topic_qos
 
+        if qos is None:
+            q = topic_qos(topic)                 # the shared contract profile: copied
+            # only the reliable, volatile streams (steps, events): a latched topic's or a
+            # view's depth is its meaning ("the newest"), kept as it is
+            stream = (q.reliability == ReliabilityPolicy.RELIABLE
+                      and q.durability == DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(reliability=q.reliability, durability=q.durability,
+                             history=q.history,
+                             depth=max(q.depth, self.LISTEN_DEPTH) if stream else q.depth)
         got = []
-        self.node.create_subscription(msg_type, topic, got.append, qos or topic_qos(topic))
+        self.node.create_subscription(msg_type, topic, got.append, qos)
         return got
 
     def publisher(self, msg_type, topic):
