@@ -78,6 +78,39 @@ def test_block_boundaries_and_init_block():
         StreamLearner(m, block=0)
 
 
+def test_init_block_draws_the_units_from_a_longer_first_block(demos, monkeypatch):
+    """``init_block`` sets the first block online and in ``fit``; the units come from it."""
+    from mirrorbot_student.models import SingleLayerStudent, encode_demos
+
+    Z, changed = encode_demos(demos, 7000)
+    seen = []
+    init = SingleLayerStudent._init_from_block
+    monkeypatch.setattr(SingleLayerStudent, "_init_from_block",
+                        lambda self, block: (seen.append(len(block)), init(self, block)))
+
+    def fresh():
+        return make_model("single", config="best", seed=1, total_steps=7000, init_block=6500)
+
+    online = fresh()
+    learner = StreamLearner(online, block=1000)
+    assert learner.init_block == 6500 and learner._boundary() == 6500
+    for step in _steps(demos, 0, 7000):
+        learner.add(*step)
+    learner.flush()
+    offline = fresh().fit((Z, changed))          # 6500 + 500 steps, as the learner cut them
+    assert seen == [6500, 6500]                  # the units drawn from 6500 steps, both ways
+    for a_, b_ in zip(_arrays(online), _arrays(offline)):
+        assert np.array_equal(a_, b_)
+    default = make_model("single", config="best", seed=1, total_steps=7000)
+    default.fit((Z, changed))
+    assert seen[-1] == 5000                      # the default, as before the option
+    fresh().fit((Z, changed), chunk=1000)
+    assert seen[-1] == 1000                      # an explicit chunk cuts the first block too
+    assert not np.array_equal(default.w_td_, online.w_td_)
+    with pytest.raises(ValueError, match="init_block"):
+        make_model("single", config="best", init_block=0)._initialise()
+
+
 def test_pairer_pairs_by_stamp_drops_repeats_and_stale():
     p = StampPairer(buffer=3)
     assert p.put("pose", 10, (0, 0, 0), True) is None

@@ -229,6 +229,10 @@ RULES = rule_table((
                      "far off its path, walls included (1: single steps; used by the trainer)."),
     Rule("init_from_data", bool, description="Start every hidden unit as a random training input "
                                              "(fit only)."),
+    Rule("init_block", int, low=1,
+         description="With init_from_data, length (steps) of the stream's first learned block, "
+                     "which the units are drawn from (online and offline alike); a larger "
+                     "layer needs a longer one for its condensed set."),
     Rule("init_order", str, choices=("random", "principal"),
          description="With init_from_data, where the units' inputs sit on the grid: as drawn, "
                      "or in the order of their first two principal components (Kohonen's "
@@ -427,6 +431,15 @@ def _execute(motor, vision, memory):
     The strongest unit, or the :class:`ActionMemory`'s choice when there is one.
     """
     return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
+
+
+def _blocks(n, first, size):
+    """``(start, end)`` of ``n`` steps cut into a ``first``-step block, then ``size``-step ones."""
+    s = 0
+    while s < n:
+        e = min(n, s + (first if s == 0 else size))
+        yield s, e
+        s = e
 
 
 def condensed_set(X, y, n, sweeps=5):
@@ -696,7 +709,7 @@ class _StudentBase:
         first ``total_steps`` steps and its SOM area (HM frozen) for the later ones.
         With ``init_from_data`` the first block (if it holds at least as many steps as
         there are hidden units) initialises the units from its steps: online and offline
-        alike, the learner's first block (``mirrorbot_student.online.INIT_BLOCK``).
+        alike, the learner's first block (the ``init_block`` hyperparameter).
 
         Parameters
         ----------
@@ -735,10 +748,12 @@ class _StudentBase:
                             _check_vec("language", language, LANGUAGE_SIZE, False)])
         return self.learn_block(z[None, :], np.array([bool(motor_changed)]))
 
-    def fit(self, demos, n_steps=None, progress=None, chunk=5000):
+    def fit(self, demos, n_steps=None, progress=None, chunk=None):
         """Learn from a whole demonstration dataset (one pass, in order).
 
-        Runs ``learn_block`` per ``chunk`` steps.
+        Runs ``learn_block`` per ``chunk`` steps (default 5000; by default, with
+        ``init_from_data``, the first block is ``init_block`` steps long if that is longer, as
+        in the online learner; an explicit ``chunk`` cuts every block, the first too).
 
         Parameters
         ----------
@@ -751,10 +766,15 @@ class _StudentBase:
         """
         Z, changed = self._encoded(demos, n_steps)
         self._initialise()
-        for s in range(0, len(Z), chunk):
-            self.learn_block(Z[s:s + chunk], changed[s:s + chunk])
+        first = chunk
+        if chunk is None:
+            chunk = first = 5000
+            if self.params.get("init_from_data") and self.n_steps_seen_ == 0:
+                first = max(chunk, int(self.params["init_block"]))   # as the StreamLearner
+        for s, e in _blocks(len(Z), first, chunk):
+            self.learn_block(Z[s:e], changed[s:e])
             if progress is not None:
-                progress(min(chunk, len(Z) - s))
+                progress(e - s)
         return self
 
     @staticmethod
@@ -910,7 +930,8 @@ class SingleLayerStudent(_StudentBase):
                  sigma_wake=1.0, sigma_sleep=1.0, trunc=1e-6, eq2_sign="corrected", init_td=0.01,
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
-                 init_order="random", no_turn_reversal=False, cycle_escape=False)
+                 init_order="random", init_block=5000, no_turn_reversal=False,
+                 cycle_escape=False)
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
@@ -927,7 +948,8 @@ class SingleLayerStudent(_StudentBase):
                  recovery=CONFIG_DEFAULT, recovery_run=CONFIG_DEFAULT,
                  init_from_data=CONFIG_DEFAULT,
                  init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
-                 no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT, **unknown):
+                 init_block=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
+                 cycle_escape=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1757,7 +1779,7 @@ def _read_weight_file(path):
 #: Hyperparameters added after weight files were shipped, and the value that is the behaviour
 #: before they existed (a file without the key was trained so).
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
-                   "recovery_run": 1.0}
+                   "recovery_run": 1.0, "init_block": 5000}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights).
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_")

@@ -29,9 +29,6 @@ from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision
 #: online and offline alike (a boundary decides when the rates, the sleep centres and the HM
 #: area's sparseness are refreshed, so both paths must cut the stream in the same places).
 BLOCK = 1000
-#: For a model that initialises its units from data (``init_from_data``) the first block is
-#: this long, so there are more steps than units to draw them from.
-INIT_BLOCK = 5000
 
 
 class StreamLearner:
@@ -44,8 +41,8 @@ class StreamLearner:
     block : int
         Steps per learned block after the first (see :data:`BLOCK`).
     init_block : int or None
-        Length of the very first block; default :data:`INIT_BLOCK` for a model with
-        ``init_from_data``, else ``block``.
+        Length of the very first block; default the model's ``init_block`` hyperparameter
+        (at least ``block``) for a model with ``init_from_data``, else ``block``.
 
     Attributes
     ----------
@@ -57,9 +54,10 @@ class StreamLearner:
     """
 
     def __init__(self, model, block=BLOCK, init_block=None):
-        data_init = bool(getattr(model, "params", {}).get("init_from_data"))
+        params = getattr(model, "params", {})
+        data_init = bool(params.get("init_from_data"))
         if init_block is None:
-            init_block = max(int(block), INIT_BLOCK) if data_init else block
+            init_block = max(int(block), int(params["init_block"])) if data_init else block
         if int(block) < 1 or int(init_block) < 1:
             raise ValueError(f"block and init_block must be >= 1, got {block}, {init_block}")
         self.model = model
