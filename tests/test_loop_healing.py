@@ -34,11 +34,10 @@ class Loop:
         self.done = probe.listen(String, "/teacher/behaviour_done")
         # every report, in order: the contract's latched profile keeps only the newest (depth
         # 1), so a probe that spins late would lose the reports between two spins
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from mirrorbot_ros.rosutil import deeper, topic_qos
 
-        self._status = probe.listen(String, "/teacher/status", QoSProfile(
-            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._status = probe.listen(String, "/teacher/status",
+                                    deeper(topic_qos("/teacher/status"), 1000))
         self._seen = 0              # reports before this index were matched by wait_status
         self.word = probe.publisher(String, "/teacher/word")
         self.String = String

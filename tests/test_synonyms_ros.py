@@ -36,13 +36,9 @@ def lift_start(model, word):
 
 def status_history(depth=100):
     """The latched status profile with a reader history deep enough to keep every transition."""
-    from rclpy.qos import HistoryPolicy, QoSProfile
+    from mirrorbot_ros.rosutil import deeper, topic_qos
 
-    from mirrorbot_ros.rosutil import topic_qos
-
-    q = topic_qos("/teacher/status")
-    return QoSProfile(reliability=q.reliability, durability=q.durability,
-                      history=HistoryPolicy.KEEP_LAST, depth=depth)
+    return deeper(topic_qos("/teacher/status"), depth)
 
 
 def test_the_live_loop_speaks_synonyms_and_the_student_understands_them(system, probe,

@@ -190,19 +190,17 @@ class Probe:
         a :attr:`LISTEN_DEPTH`-deep reader history (matching is unchanged: depth is not a
         compatibility policy).
         """
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-        from .rosutil import topic_qos
+        from .rosutil import deeper, topic_qos
 
         if qos is None:
-            q = topic_qos(topic)                 # the shared contract profile: copied
+            q = topic_qos(topic)
             # only the reliable, volatile streams (steps, events): a latched topic's or a
             # view's depth is its meaning ("the newest"), kept as it is
             stream = (q.reliability == ReliabilityPolicy.RELIABLE
                       and q.durability == DurabilityPolicy.VOLATILE)
-            qos = QoSProfile(reliability=q.reliability, durability=q.durability,
-                             history=q.history,
-                             depth=max(q.depth, self.LISTEN_DEPTH) if stream else q.depth)
+            qos = deeper(q, self.LISTEN_DEPTH) if stream else q
         got = []
         self.node.create_subscription(msg_type, topic, got.append, qos)
         return got

@@ -100,7 +100,7 @@ class Recorder:
 
     def _discover(self):
         """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
-        from mirrorbot_ros.rosutil import TOPIC_QOS
+        from mirrorbot_ros.rosutil import TOPIC_QOS, deeper
 
         late = time.monotonic() >= self.deadline
         for topic in list(self.pending):
@@ -118,11 +118,7 @@ class Recorder:
             if fallback is None:
                 from rclpy.qos import QoSProfile
                 fallback = QoSProfile(depth=10)
-            if fallback.depth < RECORD_DEPTH:
-                from rclpy.qos import QoSProfile
-                fallback = QoSProfile(reliability=fallback.reliability,
-                                      durability=fallback.durability,
-                                      history=fallback.history, depth=RECORD_DEPTH)
+            fallback = deeper(fallback, RECORD_DEPTH)
             qos = request_for_offers(offers, fallback)
             # Registered now, as rosbag2 does: a topic without messages is still listed.
             recorded = ([qos_from_rclpy(o) for o in offers] if offers

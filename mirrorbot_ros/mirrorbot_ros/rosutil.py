@@ -51,6 +51,16 @@ VIEW_QOS = qos_profile(QOS["view"])
 TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}
 
 
+def deeper(profile, depth):
+    """A copy of ``profile`` whose keep-last reader history holds at least ``depth`` messages.
+
+    For a reader that must keep everything it is sent (a recorder, a test probe).  Depth is
+    not a compatibility policy, so the copy matches every writer ``profile`` matches.
+    """
+    return QoSProfile(reliability=profile.reliability, durability=profile.durability,
+                      history=HistoryPolicy.KEEP_LAST, depth=max(int(profile.depth), int(depth)))
+
+
 def topic_qos(name):
     """The QoSProfile of a contract topic in any namespace (``/s2/pose``); KeyError if none."""
     return TOPIC_QOS.get(name) or qos_profile(qos_of(name))
