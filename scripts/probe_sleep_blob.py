@@ -2,16 +2,20 @@
 """Part 1 of issue 16: does a stochastically sampled sleep blob make the printed HM area sparse?
 
     python scripts/probe_sleep_blob.py --blob {threshold,stochastic} --sigma 2.0
-        [--steps 100000] [--seed 0] [--test-steps 6000] [--test-seed 999]
+        [--decay-mode {inside,gated}] [--steps 100000] [--seed 0] [--test-steps 6000]
+        [--test-seed 999] [--report 25000]
 
 Trains the HM area of the hierarchical ``paper`` config alone (beta 2, n 64, decay 0.015,
 Eq. 2 as the wake-sleep delta rule) with the sleep-phase hidden code r^r either as the
 package has it (``threshold``: a unit is on where the Gaussian around the random centre is
 >= 1/2) or sampled as binary stochastic units (``stochastic``: unit j on with probability
-exp(-d_j^2 / 2 sigma^2), section 5.3's "binary stochastic units").  Then prints, as one JSON
+exp(-d_j^2 / 2 sigma^2), section 5.3's "binary stochastic units"), and the weight decay
+either as the package's ``paper`` has it (``inside`` the rate product) or ``gated`` by the
+unit's activity as well (``decay_mode="gated"``).  Then prints, as one JSON
 line, the statistics of the HM code r^s(vision, motor) on a fresh stream: its mean and
 maximum, the units above 0.5 per input, the number of distinct strongest units, and how
-often W^td r^s reconstructs the teacher's motor unit.
+often W^td r^s reconstructs the teacher's motor unit (``--report N``: also every N steps, a
+multiple of 5000, on the way; the statistics draw no sleep blobs, so the training is the same).
 
 A probe, not a model option: it runs the reference (NumPy) kernel with its ``blob``
 replaced, so it is slow (about 1 ms per step).  NumPy only, no ROS.
@@ -34,43 +38,55 @@ def stochastic_blob(noise):
     return blob
 
 
-def code_statistics(model, Z, blob, sigma):
-    """The JSON fields: HM code statistics on ``Z`` (T, 180) and the blob's mean size."""
+def code_statistics(model, Z):
+    """The HM code's statistics on ``Z`` (T, 180): the JSON fields but the blob size."""
     r = model.hm_activation(Z[:, V], Z[:, M])
     motor = model.hm_area_.motor(r)
-    shape = tuple(model.params["grid_shape"])
-    centre = (shape[0] // 2) * shape[1] + shape[1] // 2        # away from the grid's edges
-    sizes = [float(blob(shape, centre, sigma).sum()) for _ in range(200)]
     return dict(mean_rs=float(r.mean()), max_rs=float(r.max()),
                 units_above_half=float((r > 0.5).sum(axis=1).mean()),
                 distinct_strongest=int(len(np.unique(r.argmax(axis=1)))),
-                motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))),
-                blob_units=float(np.mean(sizes)))
+                motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))))
+
+
+def blob_units(model, blob, sigma):
+    """The sleep blob's mean size (200 draws) around a centre away from the grid's edges."""
+    shape = tuple(model.params["grid_shape"])
+    centre = (shape[0] // 2) * shape[1] + shape[1] // 2
+    return float(np.mean([float(blob(shape, centre, sigma).sum()) for _ in range(200)]))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--blob", choices=("threshold", "stochastic"), required=True)
     ap.add_argument("--sigma", type=float, default=2.0)
+    ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--test-steps", type=int, default=6000)
     ap.add_argument("--test-seed", type=int, default=999)
+    ap.add_argument("--report", type=int, default=0,
+                    help="also print the statistics every N steps (a multiple of 5000)")
     a = ap.parse_args(argv)
+    if a.report < 0 or a.report % 5000:
+        ap.error(f"--report must be a non-negative multiple of 5000, got {a.report}")
     if a.blob == "stochastic":
         kernels.blob = stochastic_blob(np.random.default_rng(1000 + a.seed))
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
-                                backend="reference", sigma_sleep=a.sigma)
+                                backend="reference", sigma_sleep=a.sigma,
+                                decay_mode=a.decay_mode)
     recovery = model.params["recovery"]
     Z, changed = encode_demos(training_data("hierarchical", a.steps, a.seed, recovery=recovery))
+    Zt, _ = encode_demos(training_data("hierarchical", a.test_steps, a.test_seed,
+                                       recovery=recovery))
+    head = dict(blob=a.blob, sigma=a.sigma, decay_mode=a.decay_mode, steps=a.steps, seed=a.seed)
     model._initialise()
     for s in range(0, a.steps, 5000):
         model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])
-    Zt, _ = encode_demos(training_data("hierarchical", a.test_steps, a.test_seed,
-                                       recovery=recovery))
-    out = dict(blob=a.blob, sigma=a.sigma, steps=a.steps, seed=a.seed,
-               **code_statistics(model, Zt, kernels.blob, a.sigma))
-    print(json.dumps(out))
+        done = min(a.steps, s + 5000)
+        if a.report and done % a.report == 0 and done < a.steps:
+            print(json.dumps(dict(head, at_step=done, **code_statistics(model, Zt))), flush=True)
+    print(json.dumps(dict(head, at_step=a.steps, **code_statistics(model, Zt),
+                          blob_units=blob_units(model, kernels.blob, a.sigma))))
 
 
 if __name__ == "__main__":

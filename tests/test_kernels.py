@@ -142,6 +142,35 @@ def test_train_hm_delta_rule_by_hand():
                    beta, n, decay, 0.5, eq2_rule="printed")
 
 
+@pytest.mark.parametrize("rule", ["toward", "delta"])
+def test_train_hm_gated_decay_by_hand(rule):
+    """gated=True (decay_mode='gated'): the decay is multiplied by the unit's activity,
+    eta r^s_j (... - decay w^td_ij) in Eq. (1) and eps r~_j (... - decay w^bu_ji) in Eq. (2)."""
+    gs = (1, 2)
+    w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
+    w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
+    z = np.array([[1.0, 0.0]], np.float32)
+    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
+    bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
+    r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
+    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * r_s[None, :] * td), 0)
+    r_r = np.array([1.0, 0.0])                  # blob at centre 0, sigma 0.5: only unit 0
+    z_r = td @ r_r
+    r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
+    drive = np.outer(r_r - r_t, z_r) if rule == "delta" else r_t[:, None] * (z_r[None, :] - bu)
+    bu = np.maximum(bu + eps * (drive - decay * r_t[:, None] * bu), 0)
+    ungated = (w_bu.copy(), w_td.copy())
+    K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
+               beta, n, decay, 0.5, eq2_rule=rule, gated=True)
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    K.train_hm(*ungated, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
+               beta, n, decay, 0.5, eq2_rule=rule)
+    # the gated decay takes less: every weight ends at least as large
+    assert (w_td >= ungated[1] - 1e-7).all() and (w_td > ungated[1] + 1e-6).any()
+    assert (w_bu >= ungated[0] - 1e-7).all() and (w_bu > ungated[0] + 1e-6).any()
+
+
 def test_train_som_by_hand():
     gs = (1, 3)
     w = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]], np.float32)

@@ -166,6 +166,28 @@ def test_hm_delta_rule_matches_reference(stream, sigma_sleep, init):
                       eq2_rule="sideways")
 
 
+@pytest.mark.parametrize("rule", ["toward", "delta"])
+def test_hm_gated_decay_matches_reference(stream, rule):
+    """gated=True (decay_mode='gated') agrees with the reference, and differs from ungated."""
+    rng = np.random.default_rng(5)
+    Z = np.ascontiguousarray(stream[:, :100])
+    H, D = 1024, 100
+    w_bu = (rng.random((H, D)) * 0.3).astype(np.float32)
+    w_td = (rng.random((D, H)) * 0.05).astype(np.float32)
+    eta = np.full(T, 0.001, np.float32)
+    eps = np.full(T, 0.01, np.float32)
+    c = rng.integers(0, H, T).astype(np.int64)
+    a, b, u = ((w_bu.copy(), w_td.copy()) for _ in range(3))
+    args = (Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, 2.0)
+    mr = ref.train_hm(*a, *args, eq2_rule=rule, gated=True)
+    mf = fast.train_hm(*b, *args, eq2_rule=rule, gated=True)
+    fast.train_hm(*u, *args, eq2_rule=rule)
+    np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
+    np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
+    np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)
+    assert np.abs(b[0] - u[0]).max() > 1e-3             # the gate changes what W^bu learns
+
+
 def _som_case(rng, stream, n):
     # SOM input = [language | HM activation]; an HM activation of a random HM area
     w_hm = (rng.random((1024, 100)) * 0.2).astype(np.float32)

@@ -171,12 +171,14 @@ EQ2_RULES = ("toward", "delta")
 
 
 def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
-             eq2_rule="toward"):
+             eq2_rule="toward", gated=False):
     """Wake-sleep training of the hierarchical model's HM area (Fig. 5b), T steps.
 
     Same rules as :func:`train_single` but with the sparse transfer function in
     place of the winner's envelope and a weight decay ``-decay * w`` inside
     both rate products (Eqs. 1 and 2; the decay is multiplied by the step's rate).
+    With ``gated`` the decay is also multiplied by the unit's activity, the factor
+    Eqs. (1) and (2) carry: ``r^s_j`` in Eq. (1), ``r~_j`` in Eq. (2).
 
     Parameters
     ----------
@@ -194,6 +196,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Width of the sleep blob.
     eq2_rule : "toward" or "delta"
         Reading of Eq. (2), see :data:`EQ2_RULES`.
+    gated : bool
+        Decay gated by the unit's activity (``decay_mode="gated"``).
 
     Returns
     -------
@@ -209,16 +213,19 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         z = Z[t]
         r_s = transfer(w_bu @ z, beta, n)
         z_rec = w_td @ r_s
-        w_td += np.float32(eta[t]) * (np.outer(z - z_rec, r_s) - dec * w_td)   # Eq. (1) + decay
+        d_td = dec * (r_s[None, :] if gated else np.float32(1.0))
+        w_td += np.float32(eta[t]) * (np.outer(z - z_rec, r_s) - d_td * w_td)   # Eq. (1) + decay
         np.maximum(w_td, 0, out=w_td)
         r_r = blob(grid_shape, sleep_centre[t], sigma_sleep)
         z_r = w_td @ r_r
         r_t = transfer(w_bu @ z_r, beta, n)
+        d_bu = dec * (r_t[:, None] if gated else np.float32(1.0))
         if eq2_rule == "delta":      # wake-sleep delta rule: W^bu reproduces the dream's code
-            w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - dec * w_bu)  # Eq. (2) + decay
+            # Eq. (2) + decay
+            w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - d_bu * w_bu)
         else:
             # Eq. (2) + decay
-            w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - dec * w_bu)
+            w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - d_bu * w_bu)
         np.maximum(w_bu, 0, out=w_bu)
         mean_rs[t] = float(r_s.mean())
     return mean_rs

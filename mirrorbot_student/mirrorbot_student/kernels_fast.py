@@ -581,9 +581,10 @@ def _transfer_vec(x, out, ebuf, ibuf, fbuf, beta, lnn):
 
 
 def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
-               beta, n, decay, sigma_sleep, mean_rs, delta):
+               beta, n, decay, sigma_sleep, mean_rs, delta, gated):
     # delta: Eq. (2) as the wake-sleep delta rule eps ((r_r - r~) z_r - decay w), else
-    # the "toward" reading eps (r~ (z_r - w) - decay w)  (kernels.EQ2_RULES)
+    # the "toward" reading eps (r~ (z_r - w) - decay w)  (kernels.EQ2_RULES); gated: the
+    # decay times the unit's activity (r^s_j in Eq. (1), r~_j in Eq. (2))
     H, D = w_bu.shape
     T = Z.shape[0]
     if T == 0:
@@ -602,6 +603,7 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
     zr = np.zeros(D, np.float32)
     bidx = np.empty(H, np.int64)
     rr = np.zeros(H, np.float32)             # the sleep blob r_r as a vector (delta rule)
+    gd = np.full(H, dec, np.float32)         # the decay of unit j (times r_j when gated)
     for i in range(D):
         zi = Z[0, i]
         if zi != 0:
@@ -616,13 +618,16 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
         mean_rs[t] = tot / H
         et = np.float32(eta[t])
         nb = _blob_units(sleep_centre[t], rows, cols, sigma_sleep, bidx)
+        if gated:
+            for j in range(H):
+                gd[j] = dec * rs[j]
         for i in range(D):
             s = np.float32(0.0)
             for j in range(H):
                 s += w_td[i, j] * rs[j]
             e = Z[t, i] - s                                         # z_i - z~_i
             for j in range(H):
-                v = w_td[i, j] + et * (e * rs[j] - dec * w_td[i, j])  # Eq. (1)
+                v = w_td[i, j] + et * (e * rs[j] - gd[j] * w_td[i, j])  # Eq. (1)
                 w_td[i, j] = v if v >= tiny else np.float32(0.0)
             s = np.float32(0.0)
             for q in range(nb):                                     # z_r = W^td r^r
@@ -636,6 +641,9 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 for j in range(H):
                     xs[j] += zi * wT[i, j]
         _transfer_vec(xs, rt, ebuf, ibuf, fbuf, beta, lnn)
+        if gated:
+            for j in range(H):
+                gd[j] = dec * rt[j]
         ep = np.float32(eps[t])
         tn = t + 1 if t + 1 < T else t
         x[:] = 0
@@ -649,7 +657,7 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 zn = Z[tn, i]
                 for j in range(H):
                     wv = wT[i, j]
-                    v = wv + ep * (rt[j] * zi - dec * wv)           # Eq. (2), delta rule
+                    v = wv + ep * (rt[j] * zi - gd[j] * wv)         # Eq. (2), delta rule
                     v = v if v >= tiny else np.float32(0.0)
                     wT[i, j] = v
                     x[j] += zn * v
@@ -661,7 +669,7 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                 zn = Z[tn, i]
                 for j in range(H):
                     wv = wT[i, j]
-                    v = wv + ep * (rt[j] * (zi - wv) - dec * wv)    # Eq. (2)
+                    v = wv + ep * (rt[j] * (zi - wv) - gd[j] * wv)  # Eq. (2)
                     v = v if v >= tiny else np.float32(0.0)
                     wT[i, j] = v
                     x[j] += zn * v
@@ -984,12 +992,13 @@ def _aligned_zeros(shape, align=64):
 
 
 def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
-             eq2_rule="toward"):
+             eq2_rule="toward", gated=False):
     """Wake-sleep training of the HM area (Fig. 5b), T steps (fast).
 
     Same contract as :func:`mirrorbot_student.kernels.train_hm`: transfer
     ``r_s = e^{beta r_l} / (e^{beta r_l} + n)``, Eqs. (1) and (2) with the weight
-    decay ``-decay * w`` inside the rate products, non-negative weights.
+    decay ``-decay * w`` inside the rate products (``gated``: times the unit's
+    activity too), non-negative weights.
 
     Parameters
     ----------
@@ -1006,6 +1015,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     sigma_sleep : float
     eq2_rule : "toward" or "delta"
         Reading of Eq. (2) (``kernels.EQ2_RULES``).
+    gated : bool
+        Decay gated by the unit's activity (``decay_mode="gated"``).
 
     Returns
     -------
@@ -1025,7 +1036,7 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     ss = _positive("sigma_sleep", sigma_sleep)
     mean_rs = np.empty(T, np.float64)
     _compiled("_hm_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, beta, n, decay, ss,
-                            mean_rs, eq2_rule == "delta")
+                            mean_rs, eq2_rule == "delta", bool(gated))
     return mean_rs
 
 

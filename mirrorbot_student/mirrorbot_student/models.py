@@ -250,8 +250,9 @@ RULES = rule_table((
                      "r^s = e^(beta r^l) / (e^(beta r^l) + n) (5.3)."),
     Rule("n", float, low=0, low_open=True, description="Sparseness n of the HM transfer (5.3)."),
     Rule("decay", float, low=0, description="HM weight decay added to Eqs. (1) and (2) (5.3)."),
-    Rule("decay_mode", str, choices=("inside", "outside"),
-         description="Decay inside the rate product, eta (... - decay w), or outside it."),
+    Rule("decay_mode", str, choices=("inside", "outside", "gated"),
+         description="Decay inside the rate product, eta (... - decay w), outside it, or "
+                     "'gated': inside the activity product too, eta r_j (... - decay w)."),
     Rule("bu_norm", float, low=0, low_open=True, allow_none=True,
          description="Rescale HM W^bu rows to this length every norm_every steps (None: off)."),
     Rule("norm_every", int, low=1,
@@ -1199,7 +1200,7 @@ class HMArea:
         Zw = np.ascontiguousarray(Zhm * self.input_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
-                float(decay), float(p["sigma_sleep"]), p["eq2_rule"])
+                float(decay), float(p["sigma_sleep"]), p["eq2_rule"], p["decay_mode"] == "gated")
         if p["bu_norm"] is None and p["target_activity"] is None:
             out = kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:
