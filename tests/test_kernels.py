@@ -97,20 +97,42 @@ def test_sleep_moves_bu_toward_generated_input():
     assert w_bu[k] @ z_r / np.linalg.norm(z_r) > before
 
 
-def test_train_hm_by_hand():
-    gs = (1, 2)
+#: one HM step on a 1 x 2 grid; the sleep blob at centre 0 with sigma 0.5 is unit 0 alone
+HM_RATES = dict(beta=2.0, n=64.0, decay=0.015, eta=0.1, eps=0.2)
+
+
+def _hm_case():
+    """W^bu (2, 2), W^td (2, 2) and one input z (1, 2), float32."""
     w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
     w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
-    z = np.array([[1.0, 0.0]], np.float32)
-    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
+    return w_bu, w_td, np.array([[1.0, 0.0]], np.float32)
+
+
+def _hm_by_hand(w_bu, w_td, z, rule="toward", gated=False):
+    """The step written out in float64: Eq. (1) + decay, then Eq. (2) + decay."""
+    beta, n, decay, eta, eps = (HM_RATES[k] for k in ("beta", "n", "decay", "eta", "eps"))
     bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
     r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
-    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * td), 0)
-    z_r = td @ np.array([1.0, 0.0])             # blob at centre 0, sigma 0.5: only unit 0
+    g_td = r_s[None, :] if gated else 1.0
+    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * g_td * td), 0)
+    r_r = np.array([1.0, 0.0])
+    z_r = td @ r_r
     r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
-    bu = np.maximum(bu + eps * (r_t[:, None] * (z_r[None, :] - bu) - decay * bu), 0)
-    m = K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
-                   beta, n, decay, 0.5)
+    g_bu = r_t[:, None] if gated else 1.0
+    drive = np.outer(r_r - r_t, z_r) if rule == "delta" else r_t[:, None] * (z_r[None, :] - bu)
+    return np.maximum(bu + eps * (drive - decay * g_bu * bu), 0), td, r_s
+
+
+def _hm_kernel_step(w_bu, w_td, z, **options):
+    r = HM_RATES
+    return K.train_hm(w_bu, w_td, z, np.array([r["eta"]]), np.array([r["eps"]]), np.array([0]),
+                      (1, 2), r["beta"], r["n"], r["decay"], 0.5, **options)
+
+
+def test_train_hm_by_hand():
+    w_bu, w_td, z = _hm_case()
+    bu, td, r_s = _hm_by_hand(w_bu, w_td, z)
+    m = _hm_kernel_step(w_bu, w_td, z)
     np.testing.assert_allclose(w_td, td, rtol=1e-5)
     np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
     assert m[0] == pytest.approx(r_s.mean(), rel=1e-5)
@@ -119,53 +141,28 @@ def test_train_hm_by_hand():
 def test_train_hm_delta_rule_by_hand():
     """eq2_rule='delta': the wake-sleep delta rule, W^bu learns to reproduce the dream's code,
     Delta w^bu_ji = eps ((r^r_j - r~_j) z^r_i - decay w^bu_ji)."""
-    gs = (1, 2)
-    w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
-    w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
-    z = np.array([[1.0, 0.0]], np.float32)
-    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
-    bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
-    r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
-    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * td), 0)
-    r_r = np.array([1.0, 0.0])                  # blob at centre 0, sigma 0.5: only unit 0
-    z_r = td @ r_r
-    r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
-    bu = np.maximum(bu + eps * (np.outer(r_r - r_t, z_r) - decay * bu), 0)
-    K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
-               beta, n, decay, 0.5, eq2_rule="delta")
+    w_bu, w_td, z = _hm_case()
+    bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule="delta")
+    _hm_kernel_step(w_bu, w_td, z, eq2_rule="delta")
     np.testing.assert_allclose(w_td, td, rtol=1e-5)
     np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
     # the blob's unit gains weight toward the dream, the other loses it
     assert w_bu[0, 1] > 0 and w_bu[1, 1] < 1.0
     with pytest.raises(ValueError, match="eq2_rule"):
-        K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
-                   beta, n, decay, 0.5, eq2_rule="printed")
+        _hm_kernel_step(w_bu, w_td, z, eq2_rule="printed")
 
 
 @pytest.mark.parametrize("rule", ["toward", "delta"])
 def test_train_hm_gated_decay_by_hand(rule):
     """gated=True (decay_mode='gated'): the decay is multiplied by the unit's activity,
     eta r^s_j (... - decay w^td_ij) in Eq. (1) and eps r~_j (... - decay w^bu_ji) in Eq. (2)."""
-    gs = (1, 2)
-    w_bu = np.array([[0.5, 0.0], [0.0, 1.0]], np.float32)
-    w_td = np.array([[0.2, 0.1], [0.3, 0.4]], np.float32)
-    z = np.array([[1.0, 0.0]], np.float32)
-    beta, n, decay, eta, eps = 2.0, 64.0, 0.015, 0.1, 0.2
-    bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
-    r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
-    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * r_s[None, :] * td), 0)
-    r_r = np.array([1.0, 0.0])                  # blob at centre 0, sigma 0.5: only unit 0
-    z_r = td @ r_r
-    r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
-    drive = np.outer(r_r - r_t, z_r) if rule == "delta" else r_t[:, None] * (z_r[None, :] - bu)
-    bu = np.maximum(bu + eps * (drive - decay * r_t[:, None] * bu), 0)
+    w_bu, w_td, z = _hm_case()
+    bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule=rule, gated=True)
     ungated = (w_bu.copy(), w_td.copy())
-    K.train_hm(w_bu, w_td, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
-               beta, n, decay, 0.5, eq2_rule=rule, gated=True)
+    _hm_kernel_step(w_bu, w_td, z, eq2_rule=rule, gated=True)
     np.testing.assert_allclose(w_td, td, rtol=1e-5)
     np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
-    K.train_hm(*ungated, z, np.array([eta]), np.array([eps]), np.array([0]), gs,
-               beta, n, decay, 0.5, eq2_rule=rule)
+    _hm_kernel_step(*ungated, z, eq2_rule=rule)
     # the gated decay takes less: every weight ends at least as large
     assert (w_td >= ungated[1] - 1e-7).all() and (w_td > ungated[1] + 1e-6).any()
     assert (w_bu >= ungated[0] - 1e-7).all() and (w_bu > ungated[0] + 1e-6).any()

@@ -117,75 +117,56 @@ def test_single_corner_blobs_and_negative_start_weights():
     assert b[0].min() >= 0 and b[1].min() >= 0
 
 
-def test_hm_matches_reference(stream):
-    rng = np.random.default_rng(3)
+def _hm_both(stream, seed, init_bu, init_td, sigma_sleep, boost=False, corners=False, **options):
+    """Train a 32 x 32 HM area on the stream with both kernels and check they agree.
+
+    Returns the starting W^bu, W^td and the fast kernel's trained pair.
+    """
+    rng = np.random.default_rng(seed)
     Z = np.ascontiguousarray(stream[:, :100])
     H, D = 1024, 100
-    w_bu = (rng.random((H, D)) * 0.01).astype(np.float32)
-    w_td = (rng.random((D, H)) * 0.01).astype(np.float32)
+    w_bu = (rng.random((H, D)) * init_bu).astype(np.float32)
+    w_td = (rng.random((D, H)) * init_td).astype(np.float32)
     eta = np.full(T, 0.001, np.float32)
+    if boost:
+        eta[rng.random(T) < 0.1] *= 5
     eps = np.full(T, 0.01, np.float32)
     c = rng.integers(0, H, T).astype(np.int64)
+    if corners:
+        c[:4] = (0, H - 1, 31, H - 32)                   # corner blobs
     a = (w_bu.copy(), w_td.copy())
     b = (w_bu.copy(), w_td.copy())
-    mr = ref.train_hm(*a, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, 1.0)
-    mf = fast.train_hm(*b, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, 1.0)
+    args = (Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep)
+    mr = ref.train_hm(*a, *args, **options)
+    mf = fast.train_hm(*b, *args, **options)
     np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
     np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
     np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)
-    assert np.abs(b[1] - w_td).max() > 1e-4
+    return (w_bu, w_td), b
+
+
+def test_hm_matches_reference(stream):
+    (_, w_td), (_, td) = _hm_both(stream, 3, 0.01, 0.01, 1.0)
+    assert np.abs(td - w_td).max() > 1e-4
 
 
 @pytest.mark.parametrize("sigma_sleep,init", [(2.0, 0.3), (1.0, 0.01), (3.0, 0.3)])
 def test_hm_delta_rule_matches_reference(stream, sigma_sleep, init):
     """eq2_rule='delta' (the wake-sleep delta rule) agrees with the reference."""
-    rng = np.random.default_rng(4)
-    Z = np.ascontiguousarray(stream[:, :100])
-    H, D = 1024, 100
-    w_bu = (rng.random((H, D)) * init).astype(np.float32)
-    w_td = (rng.random((D, H)) * 0.05).astype(np.float32)
-    eta = np.full(T, 0.001, np.float32)
-    eta[rng.random(T) < 0.1] *= 5
-    eps = np.full(T, 0.01, np.float32)
-    c = rng.integers(0, H, T).astype(np.int64)
-    c[:4] = (0, H - 1, 31, H - 32)                       # corner blobs
-    a = (w_bu.copy(), w_td.copy())
-    b = (w_bu.copy(), w_td.copy())
-    mr = ref.train_hm(
-        *a, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta"
-    )
-    mf = fast.train_hm(
-        *b, Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, sigma_sleep, eq2_rule="delta"
-    )
-    np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
-    np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
-    np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)
+    (w_bu, _), b = _hm_both(stream, 4, init, 0.05, sigma_sleep, boost=True, corners=True,
+                            eq2_rule="delta")
     assert np.abs(b[0] - w_bu).max() > 1e-3             # W^bu did learn
     with pytest.raises(ValueError, match="eq2_rule"):
-        fast.train_hm(*b, Z[:2], eta[:2], eps[:2], c[:2], (32, 32), 2.0, 64.0, 0.015, 1.0,
-                      eq2_rule="sideways")
+        fast.train_hm(*b, stream[:2, :100], np.ones(2), np.ones(2), np.zeros(2, np.int64),
+                      (32, 32), 2.0, 64.0, 0.015, 1.0, eq2_rule="sideways")
 
 
 @pytest.mark.parametrize("rule", ["toward", "delta"])
 def test_hm_gated_decay_matches_reference(stream, rule):
     """gated=True (decay_mode='gated') agrees with the reference, and differs from ungated."""
-    rng = np.random.default_rng(5)
-    Z = np.ascontiguousarray(stream[:, :100])
-    H, D = 1024, 100
-    w_bu = (rng.random((H, D)) * 0.3).astype(np.float32)
-    w_td = (rng.random((D, H)) * 0.05).astype(np.float32)
-    eta = np.full(T, 0.001, np.float32)
-    eps = np.full(T, 0.01, np.float32)
-    c = rng.integers(0, H, T).astype(np.int64)
-    a, b, u = ((w_bu.copy(), w_td.copy()) for _ in range(3))
-    args = (Z, eta, eps, c, (32, 32), 2.0, 64.0, 0.015, 2.0)
-    mr = ref.train_hm(*a, *args, eq2_rule=rule, gated=True)
-    mf = fast.train_hm(*b, *args, eq2_rule=rule, gated=True)
-    fast.train_hm(*u, *args, eq2_rule=rule)
-    np.testing.assert_allclose(mf, mr, atol=1e-6, rtol=0)
-    np.testing.assert_allclose(b[0], a[0], atol=1e-5, rtol=0)
-    np.testing.assert_allclose(b[1], a[1], atol=1e-5, rtol=0)
-    assert np.abs(b[0] - u[0]).max() > 1e-3             # the gate changes what W^bu learns
+    _, gated = _hm_both(stream, 5, 0.3, 0.05, 2.0, eq2_rule=rule, gated=True)
+    _, ungated = _hm_both(stream, 5, 0.3, 0.05, 2.0, eq2_rule=rule)
+    assert np.abs(gated[0] - ungated[0]).max() > 1e-3   # the gate changes what W^bu learns
 
 
 def _som_case(rng, stream, n):
