@@ -208,6 +208,31 @@ def test_short_real_training_beats_chance(real_demos):
     assert agree > base + 0.2
 
 
+def test_dot_present_winner_takes_each_row_at_unit_length_over_the_present_parts():
+    """winner_rule='dot_present': a row that spends its length on the omitted motor part is
+    not beaten by one that merely spends less there; with every part present it is 'dot'."""
+    Z, ch = synthetic(50)
+    m = SingleLayerStudent(grid_shape=(1, 2), total_steps=50).fit((Z, ch))
+    v = np.zeros(180, np.float32)
+    v[0] = 1.0                                  # a vision input, motor and language omitted
+    a = np.zeros(180, np.float32)
+    a[0], a[96] = 0.6, 0.8                      # unit 0: exactly that vision, and motor
+    b = np.zeros(180, np.float32)
+    b[0], b[1] = 0.7, 0.714                     # unit 1: a mix of vision units, no motor
+    m.w_bu_[:] = np.stack([a, b / np.linalg.norm(b)])
+    mask = np.zeros(180, np.float32)
+    mask[:96] = 1.0
+    assert m._winners(v[None, :], mask)[0] == 1                  # dot: 0.6 < 0.70
+    m.set_params(winner_rule="dot_present")
+    assert m._winners(v[None, :], mask)[0] == 0                  # present parts: 1.0 > 0.70
+    full = np.ones(180, np.float32)
+    zs = Z[:20] * full
+    m.set_params(winner_rule="dot")
+    k_dot = m._winners(zs, full)
+    m.set_params(winner_rule="dot_present")
+    np.testing.assert_array_equal(m._winners(zs, full), k_dot)
+
+
 def test_no_turn_reversal_continues_the_previous_turn():
     m = np.array([0.1, 0.0, 0.2, 0.5], np.float32)          # strongest: turn left (3)
     assert Mo._choose(m, None, True) == 3

@@ -215,9 +215,10 @@ RULES = rule_table((
     Rule("init_bu", float, low=0, description="HM W^bu starts uniform in [0, init_bu)."),
     Rule("modality_weights", float, low=0, low_open=True, shape=3,
          description="Scale of (vision, motor, language) in z; read-outs are divided back."),
-    Rule("winner_rule", str, choices=("dot", "reconstruction"),
-         description="Test-time winner: largest W^bu z, or smallest reconstruction error on the "
-                     "present modalities."),
+    Rule("winner_rule", str, choices=("dot", "dot_present", "reconstruction"),
+         description="Test-time winner: largest W^bu z; largest W^bu z with each row at unit "
+                     "length over the present modalities ('dot_present'); or smallest "
+                     "reconstruction error on the present modalities."),
     Rule("sigma_wake_start", float, low=0, low_open=True, allow_none=True,
          description="Anneal the wake envelope from this width to sigma_wake (None: fixed)."),
     Rule("recovery", float, low=0, high=1, high_open=True,
@@ -1043,8 +1044,17 @@ class SingleLayerStudent(_StudentBase):
 
         mask (D,): 1 = present.
         """
-        if self.params["winner_rule"] == "dot":
+        rule = self.params["winner_rule"]
+        if rule == "dot":
             return np.argmax(z @ self.w_bu_.T, axis=1)
+        if rule == "dot_present":
+            # the rows are unit length over all 180 inputs; with a modality omitted, a row
+            # that puts less of its length on it would win by that alone, so each row is
+            # taken at unit length over the present parts (as the SOM's winner ignores the
+            # omitted part). With every part present this is the "dot" winner.
+            Wm = self.w_bu_ * mask[None, :]
+            norms = np.maximum(np.linalg.norm(Wm, axis=1), 1e-12)
+            return np.argmax((z * mask[None, :]) @ Wm.T / norms[None, :], axis=1)
         P = self._prototypes()                              # (D, H)
         Pm = P * mask[:, None]
         # ||z_m - P_m k||^2 = ||z_m||^2 - 2 z_m.P_k + ||P_m k||^2 ; first term is constant in k
