@@ -770,14 +770,24 @@ class _StudentBase:
         self._initialise()
         first = chunk
         if chunk is None:
-            chunk = first = 5000
-            if self.params.get("init_from_data") and self.n_steps_seen_ == 0:
-                first = max(chunk, int(self.params["init_block"]))   # as the StreamLearner
+            chunk = 5000
+            first = self.first_block(chunk) if self.n_steps_seen_ == 0 else chunk
         for s, e in _blocks(len(Z), first, chunk):
             self.learn_block(Z[s:e], changed[s:e])
             if progress is not None:
                 progress(e - s)
         return self
+
+    def first_block(self, block):
+        """Length of the stream's first learned block when the later ones are ``block`` long.
+
+        With ``init_from_data`` the units are drawn from that block, so it is at least
+        ``init_block`` steps; otherwise it is ``block``. The online learner and ``fit``
+        both cut the stream so.
+        """
+        if self.params.get("init_from_data"):
+            return max(int(block), int(self.params["init_block"]))
+        return int(block)
 
     @staticmethod
     def _encoded(demos, n_steps):

@@ -41,8 +41,9 @@ class StreamLearner:
     block : int
         Steps per learned block after the first (see :data:`BLOCK`).
     init_block : int or None
-        Length of the very first block; default the model's ``init_block`` hyperparameter
-        (at least ``block``) for a model with ``init_from_data``, else ``block``.
+        Length of the very first block; default ``model.first_block(block)``: the model's
+        ``init_block`` hyperparameter (at least ``block``) with ``init_from_data``, else
+        ``block``.
 
     Attributes
     ----------
@@ -54,10 +55,9 @@ class StreamLearner:
     """
 
     def __init__(self, model, block=BLOCK, init_block=None):
-        params = getattr(model, "params", {})
-        data_init = bool(params.get("init_from_data"))
+        data_init = bool(model.params.get("init_from_data"))
         if init_block is None:
-            init_block = max(int(block), int(params["init_block"])) if data_init else block
+            init_block = model.first_block(block)
         if int(block) < 1 or int(init_block) < 1:
             raise ValueError(f"block and init_block must be >= 1, got {block}, {init_block}")
         self.model = model
