@@ -1062,9 +1062,9 @@ class SingleLayerStudent(_StudentBase):
             # that puts less of its length on it would win by that alone, so each row is
             # taken at unit length over the present parts (as the SOM's winner ignores the
             # omitted part). With every part present this is the "dot" winner.
-            Wm = self.w_bu_ * mask[None, :]
+            Wm = self.w_bu_ * mask[None, :]        # the omitted columns are zero here
             norms = np.maximum(np.linalg.norm(Wm, axis=1), 1e-12)
-            return np.argmax((z * mask[None, :]) @ Wm.T / norms[None, :], axis=1)
+            return np.argmax(z @ Wm.T / norms[None, :], axis=1)
         P = self._prototypes()                              # (D, H)
         Pm = P * mask[:, None]
         # ||z_m - P_m k||^2 = ||z_m||^2 - 2 z_m.P_k + ||P_m k||^2 ; first term is constant in k
