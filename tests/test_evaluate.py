@@ -119,7 +119,8 @@ def test_cli_train_and_evaluate(tmp_path):
         [
             sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights", str(out),
             "--episodes", "1", "--seed", "3", "--json", "--no-ceiling", "--set",
-            "cycle_escape=true", "--set", "winner_rule=reconstruction"
+            "cycle_escape=true", "--set", "winner_rule=reconstruction", "--set",
+            "motor_readout=sample"
         ],
         capture_output=True,
         text=True,
@@ -128,9 +129,11 @@ def test_cli_train_and_evaluate(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["inference_options"] == {
-        "no_turn_reversal": False, "cycle_escape": True, "winner_rule": "reconstruction"}
+        "no_turn_reversal": False, "cycle_escape": True, "winner_rule": "reconstruction",
+        "motor_readout": "sample"}
     for bad_set, says in (("eta=0.5", "only inference-time"), ("cycle_escape=3", "true or false"),
-                          ("som_mask_omitted=true", "has no option")):
+                          ("som_mask_omitted=true", "has no option"),
+                          ("motor_readout=softmax", "motor_readout")):
         r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "evaluate", "--weights",
                             str(out), "--set", bad_set], capture_output=True, text=True, env=env,
                            timeout=120)
@@ -144,6 +147,27 @@ def test_cli_train_and_evaluate(tmp_path):
     assert r.returncode == 2 and "bad.npz" in r.stderr
 
 
+def test_sampled_readout_evaluation_repeats_and_draws(tiny_weights):
+    """With ``motor_readout="sample"`` every episode draws from its own seeded stream: the
+    same evaluation twice gives the same figures, and the draws are not the argmax."""
+    from mirrorbot_student.codes import language_code, vision_code_world
+    from mirrorbot_student.models import load_model
+    m = E.apply_inference_options(load_model(tiny_weights), {"motor_readout": "sample"})
+    demos = E.eval_stream(2, 5)
+    Z, _ = encode_demos(demos)
+    runs = [E.evaluate_performance_network_only(m, demos, Z, 3, 5) for _ in range(2)]
+    assert runs[0] == runs[1]
+    E.apply_inference_options(m, {"cycle_escape": False, "no_turn_reversal": False})
+    lang = np.asarray(language_code("go"), np.float32)[None]
+    poses = [(x, y, t) for x in (-0.6, 0.0, 0.6) for y in (-0.6, 0.0, 0.6) for t in (0, 2)]
+    motors = [m.perform(np.asarray(vision_code_world(p), np.float32)[None], lang)[0]
+              for p in poses]
+    i = next(i for i, mo in enumerate(motors) if (mo > 0).sum() >= 2)   # two units to draw
+    pol = E.student_policy(m, seed=(5, 0, 0))
+    acts = {pol("go", poses[i]) for _ in range(300)}
+    assert acts == set(np.nonzero(motors[i] > 0)[0].tolist())   # every positive unit, no other
+
+
 def test_network_only_block_switches_the_memories_off(tiny_weights):
     from mirrorbot_student.models import load_model
     from mirrorbot_student.models import encode_demos
@@ -154,8 +178,8 @@ def test_network_only_block_switches_the_memories_off(tiny_weights):
     seen = []
     real = m.new_memory
 
-    def spy():
-        mem = real()
+    def spy(seed=None):
+        mem = real(seed)
         seen.append((mem.cycle_escape, mem.no_turn_reversal))
         return mem
     m.new_memory = spy

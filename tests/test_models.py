@@ -277,6 +277,31 @@ def test_cycle_escape_leaves_a_turn_in_place_loop():
     assert not SingleLayerStudent(config="paper").new_memory().cycle_escape
 
 
+def test_sampled_readout_draws_each_unit_in_proportion_to_its_activation():
+    """``motor_readout="sample"``: a unit at twice another's activation is drawn twice as
+    often, a unit at or below zero never, and the same seed draws the same."""
+    v = np.zeros(96, np.float32)
+    motor = np.array([0.6, -0.2, 0.3, 0.1])                 # p = 0.6, 0, 0.3, 0.1
+    mem = Mo.ActionMemory(motor_readout="sample", seed=3)
+    n = 20000
+    counts = np.bincount([mem.choose(motor, v) for _ in range(n)], minlength=4) / n
+    assert counts[1] == 0.0
+    np.testing.assert_allclose(counts, [0.6, 0.0, 0.3, 0.1], atol=0.015)   # ~4 sigma
+    draws = [[Mo.ActionMemory(motor_readout="sample", seed=k) for _ in range(2)]
+             for k in (3, 4)]
+    seqs = [[[mem.choose(motor, v) for _ in range(50)] for mem in pair] for pair in draws]
+    assert seqs[0][0] == seqs[0][1] and seqs[1][0] == seqs[1][1]   # same seed, same draws
+    assert seqs[0][0] != seqs[1][0]                                 # another seed, others
+    # no positive activation: the strongest unit, as argmax would
+    assert Mo.ActionMemory(motor_readout="sample", seed=0).choose([-0.3, -0.1, -0.2, -0.5], v) == 1
+    # the default read-out is the strongest unit every time
+    assert {Mo.ActionMemory().choose(motor, v) for _ in range(20)} == {0}
+    m = SingleLayerStudent(config="paper", motor_readout="sample")
+    assert m.new_memory(5).rng_ is not None and SingleLayerStudent().new_memory().rng_ is None
+    with pytest.raises(ValueError, match="motor_readout='softmax': expected 'argmax' or"):
+        m.set_params(motor_readout="softmax")
+
+
 def test_best_hm_code_is_sparse_paper_hm_is_not(real_demos):
     """As printed the HM area stays dense and uniform; the best options make it sparse."""
     Z, ch = real_demos

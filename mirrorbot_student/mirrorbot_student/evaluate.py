@@ -226,15 +226,16 @@ def evaluate_recognition(model, Z, y, episode, vocabulary=None):
             "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
 
 
-def student_policy(model, word=None):
+def student_policy(model, word=None, seed=None):
     """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
 
     The policy perceives the world pose through the vision code and carries the model's
     :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
     ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour).
+    ``seed``: of the sampled read-out (``motor_readout="sample"``), so an evaluation repeats.
     """
     from .codes import vision_code_world
-    memory = model.new_memory()
+    memory = model.new_memory(seed)
 
     def policy(behaviour, pose):
         return model.act(np.asarray(vision_code_world(pose), np.float32), word or behaviour,
@@ -261,8 +262,9 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
     for i, w, spoken in _performed(words, vocabulary):
         starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
         s_res = []
-        for p in starts:
-            s_res.append(run_episode(w, p, student_policy(model, spoken)))
+        for j, p in enumerate(starts):
+            # one read-out stream per episode: the same episode draws the same, whatever ran
+            s_res.append(run_episode(w, p, student_policy(model, spoken, (seed, i, j))))
             if bar is not None:
                 bar.update(1)
         t_res = [run_episode(w, p, teacher_action) for p in starts]
@@ -327,7 +329,10 @@ def memory_options_on(model):
 
 @contextlib.contextmanager
 def network_only(model):
-    """Within the block, ``model`` acts without its controller memories (strongest motor unit)."""
+    """Within the block, ``model`` acts without its controller memories.
+
+    The read-out (``motor_readout``) is the network's and stays as it is.
+    """
     on = memory_options_on(model)
     try:
         for k in on:
@@ -342,7 +347,8 @@ def evaluate_performance_network_only(model, demos, Z, episodes, seed, words=WOR
                                       with_memory=None, vocabulary=None):
     """:func:`evaluate_performance` with the controller memories off: what the network alone does.
 
-    The action is the strongest motor unit at every step.  ``with_memory``, the figures with
+    The action is the network's read-out at every step (the strongest motor unit, or one
+    drawn in proportion with ``motor_readout="sample"``).  ``with_memory``, the figures with
     the model's own options, is returned as is when the model has no memory option on.
     """
     if not memory_options_on(model) and with_memory is not None:
@@ -466,7 +472,9 @@ def _summary(r):
 #: Options a trained model reads only when it answers (not while learning): they may be
 #: changed on a loaded model (``mirrorbot evaluate --set``) for an ablation.
 INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted",
-                     "som_key")
+                     "som_key", "motor_readout")
+#: The inference options that take a name (the others are true / false).
+NAMED_OPTIONS = ("winner_rule", "motor_readout")
 
 
 def apply_inference_options(model, overrides):
@@ -477,7 +485,7 @@ def apply_inference_options(model, overrides):
                              f"({', '.join(INFERENCE_OPTIONS)}); retrain to change {k!r}")
         if k not in model.params:
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
-        if k in INFERENCE_OPTIONS and k != "winner_rule" and not isinstance(v, bool):
+        if k not in NAMED_OPTIONS and not isinstance(v, bool):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
         try:
             model.set_params(**{k: v})          # checked against models.RULES

@@ -246,6 +246,11 @@ RULES = rule_table((
          description="Controller: continue a turn rather than undo it."),
     Rule("cycle_escape", bool,
          description="Controller: at a revisited state try an untried action."),
+    Rule("motor_readout", str, choices=("argmax", "sample"),
+         description="Which motor unit is executed: the strongest, or one drawn with "
+                     "probability proportional to the (rectified) motor activations, the "
+                     "motor units read as binary stochastic units of which one is on (5.2, "
+                     "5.3); memoryless either way."),
     Rule("beta", float, low=0, low_open=True,
          description="Slope beta of the HM transfer "
                      "r^s = e^(beta r^l) / (e^(beta r^l) + n) (5.3)."),
@@ -377,8 +382,19 @@ class _ParamsView(MutableMapping):
         return repr(dict(self))
 
 
-def _choose(motor, previous_action, no_turn_reversal):
-    a = int(np.argmax(motor))
+def _draw(motor, rng):
+    """The motor unit to execute: the strongest, or (``rng`` given) one drawn in proportion.
+
+    Negative activations count as zero; with no positive activation the strongest is taken.
+    """
+    p = np.clip(np.asarray(motor, dtype=np.float64), 0.0, None)
+    if rng is None or p.sum() <= 0.0:
+        return int(np.argmax(motor))
+    return int(rng.choice(len(p), p=p / p.sum()))
+
+
+def _choose(motor, previous_action, no_turn_reversal, rng=None):
+    a = _draw(motor, rng)
     # turn right = 2, turn left = 3: a right-left-right... 2-cycle is absorbing
     if no_turn_reversal and previous_action in (2, 3) and a in (2, 3) and a != previous_action:
         a = int(previous_action)
@@ -399,21 +415,31 @@ class ActionMemory:
       revisited state the strongest motor unit *not yet tried there* is executed instead
       (all tried: they are cycled through in order of strength).
 
+    It also carries the episode's random stream for ``motor_readout="sample"`` (the network's
+    read-out, not a memory: each step's unit is drawn from that step's activations alone).
+
     Parameters
     ----------
     no_turn_reversal, cycle_escape : bool
+    motor_readout : {'argmax', 'sample'}
+    seed : int, sequence of int or None
+        Seed of the sampled read-out's generator (None: fresh entropy).
     """
 
-    def __init__(self, no_turn_reversal=False, cycle_escape=False):
+    def __init__(self, no_turn_reversal=False, cycle_escape=False, motor_readout="argmax",
+                 seed=None):
         self.no_turn_reversal = bool(no_turn_reversal)
         self.cycle_escape = bool(cycle_escape)
+        if motor_readout not in ("argmax", "sample"):
+            raise ValueError(f"motor_readout must be 'argmax' or 'sample', got {motor_readout!r}")
+        self.rng_ = np.random.default_rng(seed) if motor_readout == "sample" else None
         self.previous_action = None
         self.tried_ = {}             # perceived state (vision code bytes) -> actions taken there
 
     def choose(self, motor, vision):
         """Action to execute for motor activations ``motor`` (4,) in state ``vision`` (96,)."""
         motor = np.asarray(motor, dtype=np.float64)
-        a = _choose(motor, self.previous_action, self.no_turn_reversal)
+        a = _choose(motor, self.previous_action, self.no_turn_reversal, self.rng_)
         if self.cycle_escape:
             # rounded: a full turn in place comes back to theta + 2 pi, equal only to rounding
             key = np.round(np.asarray(vision, dtype=np.float64), 4).tobytes()
@@ -430,7 +456,8 @@ class ActionMemory:
 def _execute(motor, vision, memory):
     """The action executed for motor activations (4,).
 
-    The strongest unit, or the :class:`ActionMemory`'s choice when there is one.
+    The strongest unit, or the :class:`ActionMemory`'s choice (its controller options and
+    read-out) when there is one.
     """
     return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
 
@@ -810,17 +837,22 @@ class _StudentBase:
                              _check_vec("motor", motor, MOTOR_SIZE, False)[None])[0]
         return decode_word(act)
 
-    def new_memory(self):
-        """A fresh :class:`ActionMemory` for one performed behaviour, per this model's options."""
+    def new_memory(self, seed=None):
+        """A fresh :class:`ActionMemory` for one performed behaviour, per this model's options.
+
+        ``seed`` seeds the sampled read-out (``motor_readout="sample"``); None: fresh entropy.
+        """
         return ActionMemory(self.params.get("no_turn_reversal", False),
-                            self.params.get("cycle_escape", False))
+                            self.params.get("cycle_escape", False),
+                            self.params.get("motor_readout", "argmax"), seed)
 
     def act(self, vision, word, memory=None):
         """Action (0..3) for one state and instruction word: the strongest motor unit.
 
         ``memory`` (from :meth:`new_memory`, one per episode) applies the controller options
         ``no_turn_reversal`` and ``cycle_escape`` (an action history; the paper notes history
-        would disambiguate, section 7); without it the choice is memoryless.
+        would disambiguate, section 7) and holds the random stream of ``motor_readout=
+        "sample"``; without it the choice is memoryless and the strongest unit.
         """
         from .codes import language_code
         lang = np.asarray(language_code(word), dtype=np.float32)
@@ -943,7 +975,7 @@ class SingleLayerStudent(_StudentBase):
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
                  init_order="random", init_block=5000, no_turn_reversal=False,
-                 cycle_escape=False)
+                 cycle_escape=False, motor_readout="argmax")
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
@@ -961,7 +993,7 @@ class SingleLayerStudent(_StudentBase):
                  init_from_data=CONFIG_DEFAULT,
                  init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
                  init_block=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
-                 cycle_escape=CONFIG_DEFAULT, **unknown):
+                 cycle_escape=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1508,7 +1540,7 @@ class HMAreaStudent(_HMOwner, _StudentBase):
                  modality_weights=(1.0, 1.0, 1.0), recovery=0.0, recovery_run=1.0, bu_norm=None,
                  norm_every=50,
                  target_activity=None, no_turn_reversal=False, cycle_escape=False,
-                 eq2_rule="toward")
+                 eq2_rule="toward", motor_readout="argmax")
     BEST = dict(bu_norm=1.0, target_activity=0.02, beta=20.0, no_turn_reversal=True,
                 cycle_escape=True, recovery=0.2, eq2_rule="toward", sigma_sleep=1.0)
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
@@ -1523,7 +1555,7 @@ class HMAreaStudent(_HMOwner, _StudentBase):
                  recovery_run=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
-                 eq2_rule=CONFIG_DEFAULT, **unknown):
+                 eq2_rule=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1641,7 +1673,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  recovery_run=CONFIG_DEFAULT,
                  bu_norm=CONFIG_DEFAULT, norm_every=CONFIG_DEFAULT, target_activity=CONFIG_DEFAULT,
                  no_turn_reversal=CONFIG_DEFAULT, cycle_escape=CONFIG_DEFAULT,
-                 eq2_rule=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT, som_alpha=CONFIG_DEFAULT,
+                 eq2_rule=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT, som_grid=CONFIG_DEFAULT,
+                 som_alpha=CONFIG_DEFAULT,
                  som_sigma=CONFIG_DEFAULT,
                  som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
@@ -1800,7 +1833,7 @@ def _read_weight_file(path):
 #: Hyperparameters added after weight files were shipped, and the value that is the behaviour
 #: before they existed (a file without the key was trained so).
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
-                   "recovery_run": 1.0, "init_block": 5000}
+                   "recovery_run": 1.0, "init_block": 5000, "motor_readout": "argmax"}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights).
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_")
