@@ -208,9 +208,12 @@ def _area_axes(ax, shape, label):
 
 
 def _student_policy(model):
-    """A closed-loop policy for one episode (its own action memory, as in evaluate)."""
+    """A closed-loop policy for one episode (its own action memory, as in evaluate).
+
+    Seeded, so a figure of a model with the sampled read-out draws the same every time.
+    """
     from .evaluate import student_policy
-    return student_policy(model)
+    return student_policy(model, seed=0)
 
 
 def _draw_arena(ax, title=None):
