@@ -23,6 +23,7 @@ NumPy only, no ROS.
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -116,10 +117,10 @@ def main(argv=None):
                      "balanced_other_dreams": float(np.nanmean(b[:, 1])),
                      "balanced_scale": float(np.nanmean(b[:, 2]))},
            "real": real_code(model, Zr, a.test_steps, a.test_seed)}
-    print(json.dumps(out, indent=1))
+    text = json.dumps(out, indent=1)
+    print(text)
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=1)
+        Path(a.json).write_text(text + "\n")
     return 0
 
 
