@@ -57,3 +57,20 @@ def test_random_bytes_as_weights_say_it_is_not_a_weight_file(tmp_path, ros_env):
 def test_a_bad_vocabulary_is_refused_at_start_up_in_one_line(ros_env, node, value, expect):
     line = _one_line(_run([node, "--ros-args", "-p", f"vocabulary:={value}"], ros_env))
     assert line.startswith(f"mirrorbot {node}: parameter vocabulary: ") and expect in line, line
+
+
+@pytest.mark.parametrize("args", [
+    ["evaluate", "--weights", "bags/weights/single.npz", "--seed", "-1"],
+    ["analyse", "--weights", "bags/weights/single.npz", "--seed", "-1"],
+    ["figures", "--weights", "bags/weights/single.npz", "--seed", "-1"],
+    ["train", "--model", "single", "--eval-seed", "-1"],
+    ["train", "--model", "single", "--seed", "x"],
+    ["teacher-eval", "--seed", "-1"],
+    ["train-pick", "--seed", "-1"],
+])
+def test_a_negative_seed_is_refused_by_name(ros_env, args):
+    """NumPy takes no negative seed: the command says so instead of a generator's traceback."""
+    res = _run(args, ros_env)
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert "seed: expected a non-negative integer seed, got" in last, last

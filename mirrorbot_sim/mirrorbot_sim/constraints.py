@@ -33,7 +33,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-__all__ = ["Rule", "check", "rule_table"]
+__all__ = ["Rule", "check", "rule_table", "seed_arg"]
 
 _TYPE_NAMES = {bool: ("a bool", "bools"), int: ("an int", "ints"), float: ("a float", "floats"),
                str: ("a string", "strings")}
@@ -182,3 +182,23 @@ def check(rules, values, owner=""):
         rule = table.get(name)
         if rule is not None:
             rule.check(value, owner)
+
+
+def seed_arg(text):
+    """``argparse`` type of a command's seed: a non-negative integer (NumPy's seeds are).
+
+    >>> seed_arg("7")
+    7
+    >>> seed_arg("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a non-negative integer seed, got '-1'
+    """
+    import argparse
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer seed, got {text!r}")
+    return value

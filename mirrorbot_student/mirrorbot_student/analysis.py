@@ -40,6 +40,8 @@ import sys
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
+
 from .models import L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
 
 #: Verdict strings.
@@ -908,7 +910,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="mirrorbot analyse", description=__doc__.split("\n\n")[0])
     ap.add_argument("--weights", help="a .npz written by 'mirrorbot train'")
     ap.add_argument("--episodes", type=int, default=20, help="test episodes per word (default 20)")
-    ap.add_argument("--seed", type=int, default=1,
+    ap.add_argument("--seed", type=seed_arg, default=1,
                     help="seed of the test stream and the shuffles (default 1)")
     ap.add_argument("--shuffles", type=int, default=200,
                     help="shuffles per baseline (default 200; "

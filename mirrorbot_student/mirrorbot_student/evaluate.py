@@ -38,6 +38,8 @@ import time
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
+
 from .models import (LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M)
 
@@ -500,7 +502,8 @@ def main(argv=None):
     ap.add_argument(
         "--episodes", type=int, default=100, help="test episodes per word (default 100)"
     )
-    ap.add_argument("--seed", type=int, default=1, help="seed of the test stream and start states")
+    ap.add_argument("--seed", type=seed_arg, default=1,
+                    help="seed of the test stream and start states")
     ap.add_argument("--json", action="store_true", help="print the full JSON object")
     ap.add_argument("--no-ceiling", action="store_true", help="skip the k-NN ceiling")
     ap.add_argument("--out", help="also write the JSON to this file")

@@ -49,6 +49,8 @@ import time
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
+
 #: Units of the winner-coding layer per model (single: hidden layer; hierarchical: SOM area).
 SIZES = {"single": (192, 384, 768, 1536), "hierarchical": (144, 289, 576, 1156)}
 #: Smaller sizes, run only when asked for (``--sizes 48,96``): a curve already at 90 % of its
@@ -569,7 +571,7 @@ def main(argv=None):
     ap.add_argument("--configs", default="auto",
                     help="paper,best or auto (single paper+best, hierarchical best)")
     ap.add_argument("--episodes", type=int, default=100, help="test episodes per word")
-    ap.add_argument("--eval-seed", type=int, default=1, help="the fresh evaluation seed")
+    ap.add_argument("--eval-seed", type=seed_arg, default=1, help="the fresh evaluation seed")
     ap.add_argument("--workers", type=int, default=2, help="local Dask workers (1 thread each)")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (a real cluster) "
                                         "instead of a LocalCluster")

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
+
 #: Resolution of every PNG (pixel size = figsize * DPI exactly: no tight bounding box).
 DPI = 100
 #: One consistent style for all figures.
@@ -1295,7 +1297,8 @@ def main(argv=None):
                     help="expected model of each --weights file (checked against the file)")
     ap.add_argument("--words", nargs="+", default=[], help="more words for Fig. 6")
     ap.add_argument(
-        "--seed", type=int, default=1, help="seed of the test stream and start states (default 1)"
+        "--seed", type=seed_arg, default=1,
+        help="seed of the test stream and start states (default 1)"
     )
     ap.add_argument(
         "--start",

@@ -18,6 +18,8 @@ import json
 import os
 import sys
 
+from mirrorbot_sim.constraints import seed_arg
+
 from .cliargs import parse_overrides, parse_seeds
 from .online import BLOCK
 from .training import train_one
@@ -33,7 +35,7 @@ def main(argv=None, load_bag=None):
     ap.add_argument("--model", required=True, choices=("single", "hierarchical", "hm-pick"))
     ap.add_argument("--config", default="paper", choices=("paper", "best"))
     ap.add_argument("--steps", type=int, default=500_000, help="training steps (paper: ~500,000)")
-    ap.add_argument("--seed", type=int, default=0, help="training seed (weights and data)")
+    ap.add_argument("--seed", type=seed_arg, default=0, help="training seed (weights and data)")
     ap.add_argument("--seeds", help="several seeds, e.g. 0-7 or 0,1,2 (parallel processes); "
                                     "--out is then a pattern containing {seed}")
     ap.add_argument("--bag", help="train from a recorded rosbag2 directory instead of the loop")
@@ -47,7 +49,7 @@ def main(argv=None, load_bag=None):
                          "'block' parameter: equal values give equal weights)")
     ap.add_argument("--eval-episodes", type=int, default=None,
                     help="evaluate after training (default: 100 with --seeds, else off)")
-    ap.add_argument("--eval-seed", type=int, default=1,
+    ap.add_argument("--eval-seed", type=seed_arg, default=1,
                     help="evaluation seed (with --eval-episodes)")
     ap.add_argument("--vocabulary", metavar="SPEC|FILE.yaml",
                     help="the words naming the behaviours, e.g. "

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from mirrorbot_sim.arena import docked, random_pose, step_world
+from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_sim.frame import (
     N_ACTIONS, N_PHI, N_X, N_Y, perceived_bins, perceived_to_world, world_to_perceived,
 )
@@ -240,7 +241,7 @@ def main(argv=None):
     """
     parser = argparse.ArgumentParser(prog="mirrorbot train-pick", description=(
         "Train the 'pick' docking policy by tabular Q-learning over the coded state."))
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_arg, default=0)
     parser.add_argument(
         "--out", default=str(PICK_Q_PATH), help="output .npz (default: shipped file)"
     )

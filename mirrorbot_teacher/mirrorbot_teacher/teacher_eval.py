@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from mirrorbot_sim.arena import random_pose
+from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_sim.frame import N_PHI, N_Y
 
 from .behaviours import WORDS, check_word, coded_state, run_episode, teacher_action
@@ -134,7 +135,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="mirrorbot teacher-eval", description=(
         "Evaluate the teacher's go, pick and lift from the start states they meet in the loop."))
     parser.add_argument("--episodes", type=int, default=500, help="episodes per behaviour")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_arg, default=0)
     parser.add_argument("--starts", choices=("loop", "random"), default="loop")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
