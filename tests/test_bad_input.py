@@ -33,6 +33,12 @@ def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     assert line.startswith("mirrorbot student: ") and expect in line, line
 
 
+@pytest.mark.parametrize("node", ["sim", "language", "student"])
+def test_a_negative_seed_parameter_is_one_line(ros_env, node):
+    line = _one_line(_run([node, "--ros-args", "-p", "seed:=-1"], ros_env))
+    assert line == f"mirrorbot {node}: parameter seed=-1 is not valid: expected a number >= 0"
+
+
 def test_a_missing_params_file_is_one_line(tmp_path, ros_env):
     line = _one_line(_run(["sim", "--ros-args", "--params-file", str(tmp_path / "no.yaml")],
                           ros_env))

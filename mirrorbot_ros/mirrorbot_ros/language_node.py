@@ -47,7 +47,7 @@ PARAMS = (
           "in the teacher's namespace) at the start of each cycle, as the offline Sequencer's "
           "p_restart",
           low=0.0, high=1.0),
-    Param("seed", 0, "seed of the restart draws", read_only=True),
+    Param("seed", 0, "seed of the restart draws", read_only=True, low=0),
     Param("reset_timeout", 1.0, "seconds to wait for the sim's reset before going on",
           low=0.0, low_open=True),
     Param("episodes", 0, "stop instructing after this many behaviours (0 = forever)", low=0),

@@ -60,7 +60,8 @@ PARAMS = (
           "lab/s7: relative to the sim's namespace; /x: absolute), the teacher first; robot R "
           "gets R/pose, R/cmd_vel, R/reset and the parameters <key>_start and wait_for_<key> "
           "(key = R with / as _)", read_only=True),
-    Param("seed", 0, "seed of the random start poses (and of later resets)", read_only=True),
+    Param("seed", 0, "seed of the random start poses (and of later resets)", read_only=True,
+          low=0),
     Param("markers_hz", 10.0, "maximum rate of /arena/markers (wall clock); 0 = only at start",
           low=0.0),
     Param("log_every", 10.0, "seconds between progress log lines (steps, steps/s); 0 = never",

@@ -86,7 +86,7 @@ PARAMS = (
     Param("out", "", "where the weights are saved ('' = never saved)"),
     Param("total_steps", 500000, "training length of a new model (its learning-rate schedule)",
           read_only=True, low=1),
-    Param("seed", 0, "seed of a new model", read_only=True),
+    Param("seed", 0, "seed of a new model", read_only=True, low=0),
     Param("som_steps", 0, "SOM training steps of a new hierarchical model, learned after its "
           "total_steps HM steps (0 = the model's default)", read_only=True, low=0),
     Param("block", BLOCK, "steps per learned block (the offline trainer's --block: equal "
