@@ -25,6 +25,8 @@ def _one_line(res):
      "parameter save_every has the wrong type: expected int"),
     ("/**/student:\n  ros__parameters:\n    mode: dance\n", "parameter mode='dance' is not valid"),
     ("/**/student:\n  ros__parameters:\n    buffer: 0\n", "parameter buffer=0 is not valid"),
+    ("/**/student:\n  ros__parameters:\n    motor_readout: softmax\n",
+     "parameter motor_readout='softmax' is not valid"),
 ])
 def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     f = tmp_path / "params.yaml"

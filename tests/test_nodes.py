@@ -221,6 +221,9 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     res = probe.set_param("student", "mode", "perform")
     assert res.successful, res.reason
     assert not probe.set_param("student", "mode", "dance").successful
+    # the read-out is switchable too (the model's own again before 'say pick' below)
+    for value, ok in (("sample", True), ("softmax", False), ("model", True)):
+        assert probe.set_param("student", "motor_readout", value).successful == ok, value
     probe.spin_for(0.5)
     n_after = len(recog)
     probe.spin_for(1.0)

@@ -175,6 +175,23 @@ def test_perform_loop_answers_every_pose_and_ends_by_the_teachers_criteria():
         loop.instruct("dance", ("go", "pick", "lift"))
 
 
+def test_perform_loop_read_out_override_applies_to_the_next_word_and_not_to_the_model():
+    """``motor_readout``: None performs with the model's own read-out; a value is used by the
+    behaviours started after it is set, and the model (what is saved) keeps its own."""
+    model = load_model("bags/weights/single.npz")
+    assert model.params["motor_readout"] == "argmax"
+    loop = PerformLoop(model, motor_readout="sample")
+    loop.on_pose(0, (0.0, 0.3, np.pi / 2))
+    loop.instruct("pick", ("go", "pick", "lift"))
+    loop.on_pose(1, (0.0, 0.3, np.pi / 2))
+    assert loop.task[2].rng_ is not None                       # this behaviour samples
+    assert model.params["motor_readout"] == "argmax"           # the model is unchanged
+    loop.motor_readout = None
+    loop.instruct("go", ("go", "pick", "lift"))
+    loop.on_pose(2, (0.0, 0.3, np.pi / 2))
+    assert loop.task[2].rng_ is None                           # back to the model's argmax
+
+
 def test_perform_loop_judges_a_synonym_by_its_behaviour():
     from mirrorbot_sim.arena import Arena
     from mirrorbot_student.models import load_model

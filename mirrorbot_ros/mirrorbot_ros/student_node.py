@@ -62,7 +62,7 @@ from mirrorbot_ros.rosutil import (
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
 )
-from mirrorbot_student.models import load_model, make_model
+from mirrorbot_student.models import RULES, load_model, make_model
 from mirrorbot_student.online import (
     BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,
 )
@@ -72,6 +72,8 @@ BAD = object()
 PROG = "mirrorbot student"
 SUMMARY = "The student: learns from the live teacher, recognises its behaviours, performs words."
 MODES = ("train", "recognise", "perform", "auto")
+#: The motor_readout parameter's values: the model's own option, or one of the models' read-outs.
+READOUTS = ("model", *RULES["motor_readout"].choices)
 PARAMS = (
     Param("model", "single", "model to build when no weights are loaded",
           choices=("single", "hierarchical"), read_only=True),
@@ -99,6 +101,10 @@ PARAMS = (
           read_only=True, low=0.0, low_open=True),
     Param("step_cap", 0, "step cap of a performed behaviour; 0 = the behaviour's STEP_CAP",
           low=0),
+    Param("motor_readout", "model", "which motor unit a performed step executes: the model's "
+          "own option, the strongest ('argmax') or one drawn in proportion to the activations "
+          "('sample'); applies from the next performed word, the saved model keeps its own",
+          choices=READOUTS),
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),
@@ -106,6 +112,11 @@ PARAMS = (
     Param("buffer", 1000, "maximum unmatched messages kept per topic while pairing by stamp",
           read_only=True, low=1),
 )
+
+
+def _readout(value):
+    """The PerformLoop's read-out for a ``motor_readout`` parameter value (None: the model's)."""
+    return None if value == "model" else value
 
 
 def _new_model(p):
@@ -137,7 +148,8 @@ class StudentNode(Node):
         self.pairer = StampPairer(int(p["buffer"]))
         self.episodes = EpisodeAnswers(int(p["buffer"]), self.words)
         self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None,
-                                   vocabulary=self.vocabulary)
+                                   vocabulary=self.vocabulary,
+                                   motor_readout=_readout(p["motor_readout"]))
         self.act_at = -float("inf")
         if self.learning():
             self._say_online_limits()
@@ -269,6 +281,8 @@ class StudentNode(Node):
             self.exit_when_trained = bool(value)
         elif name == "step_cap":
             self.perform.cap = int(value) or None
+        elif name == "motor_readout":
+            self.perform.motor_readout = _readout(value)
 
     # ---------------------------------------------------------- teacher steps
     def _put(self, part, stamp, value):

@@ -837,14 +837,15 @@ class _StudentBase:
                              _check_vec("motor", motor, MOTOR_SIZE, False)[None])[0]
         return decode_word(act)
 
-    def new_memory(self, seed=None):
+    def new_memory(self, seed=None, motor_readout=None):
         """A fresh :class:`ActionMemory` for one performed behaviour, per this model's options.
 
         ``seed`` seeds the sampled read-out (``motor_readout="sample"``); None: fresh entropy.
+        ``motor_readout``: this behaviour's read-out instead of the model's (None: the model's).
         """
         return ActionMemory(self.params.get("no_turn_reversal", False),
                             self.params.get("cycle_escape", False),
-                            self.params.get("motor_readout", "argmax"), seed)
+                            motor_readout or self.params.get("motor_readout", "argmax"), seed)
 
     def act(self, vision, word, memory=None):
         """Action (0..3) for one state and instruction word: the strongest motor unit.

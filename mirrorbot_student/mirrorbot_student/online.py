@@ -319,10 +319,14 @@ class PerformLoop:
         The words naming the behaviours (:class:`~mirrorbot_student.vocabulary.Vocabulary`);
         a word is performed with its own language code and judged by its behaviour's
         criteria.  None: each behaviour is named by itself.
+    motor_readout : {None, 'argmax', 'sample'}
+        The read-out of the behaviours started from now on (None: the model's own option);
+        the saved model keeps its own.
     """
 
-    def __init__(self, model, cap=None, vocabulary=None):
+    def __init__(self, model, cap=None, vocabulary=None, motor_readout=None):
         self.model, self.cap, self.vocabulary = model, cap, vocabulary
+        self.motor_readout = motor_readout
         self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
         self.waiting = None       # (word, cap, task id) waiting for the first pose
         self.next_id = 1          # id of the next instructed behaviour
@@ -375,8 +379,8 @@ class PerformLoop:
         self.waiting = None
         cap = cap or self.cap
         behaviour = word if self.vocabulary is None else self.vocabulary.behaviour_of(word)
-        self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), self.model.new_memory(),
-                     task_id)
+        memory = self.model.new_memory(motor_readout=self.motor_readout)
+        self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
         self._acted = False
         return self.stop("goal met at the start") if self.task[1].done else []
 
