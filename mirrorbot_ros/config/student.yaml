@@ -17,5 +17,4 @@
     rate_hz: 10.0            # must match the sim
     step_cap: 0
     motor_readout: model     # model | argmax | sample (settable at run time: next word)
-    motor_readout: model     # model | argmax | sample (settable at run time: next word)
     buffer: 1000
