@@ -198,7 +198,7 @@ def seed_arg(text):
     try:
         value = int(text)
     except ValueError:
-        value = -1
-    if value < 0:
+        value = None
+    if value is None or value < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer seed, got {text!r}")
     return value

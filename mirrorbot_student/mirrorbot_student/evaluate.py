@@ -40,7 +40,7 @@ import numpy as np
 
 from mirrorbot_sim.constraints import seed_arg
 
-from .models import (LANGUAGE_SIZE, MOTOR_SIZE, VISION_SIZE, WORDS,
+from .models import (LANGUAGE_SIZE, MOTOR_SIZE, RULES, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
@@ -475,8 +475,6 @@ def _summary(r):
 #: changed on a loaded model (``mirrorbot evaluate --set``) for an ablation.
 INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted",
                      "som_key", "motor_readout")
-#: The inference options that take a name (the others are true / false).
-NAMED_OPTIONS = ("winner_rule", "motor_readout")
 
 
 def apply_inference_options(model, overrides):
@@ -487,7 +485,7 @@ def apply_inference_options(model, overrides):
                              f"({', '.join(INFERENCE_OPTIONS)}); retrain to change {k!r}")
         if k not in model.params:
             raise ValueError(f"--set {k}: the {model.MODEL} model has no option {k!r}")
-        if k not in NAMED_OPTIONS and not isinstance(v, bool):
+        if RULES[k].type is bool and not isinstance(v, bool):
             raise ValueError(f"--set {k}: expected true or false, got {v!r}")
         try:
             model.set_params(**{k: v})          # checked against models.RULES

@@ -430,8 +430,7 @@ class ActionMemory:
                  seed=None):
         self.no_turn_reversal = bool(no_turn_reversal)
         self.cycle_escape = bool(cycle_escape)
-        if motor_readout not in ("argmax", "sample"):
-            raise ValueError(f"motor_readout must be 'argmax' or 'sample', got {motor_readout!r}")
+        RULES["motor_readout"].check(motor_readout, "ActionMemory")
         self.rng_ = np.random.default_rng(seed) if motor_readout == "sample" else None
         self.previous_action = None
         self.tried_ = {}             # perceived state (vision code bytes) -> actions taken there
