@@ -27,6 +27,8 @@ def _one_line(res):
     ("/**/student:\n  ros__parameters:\n    buffer: 0\n", "parameter buffer=0 is not valid"),
     ("/**/student:\n  ros__parameters:\n    motor_readout: softmax\n",
      "parameter motor_readout='softmax' is not valid"),
+    ("/**/student:\n  ros__parameters:\n    network_only: \"yes\"\n",
+     "parameter network_only has the wrong type: expected bool"),
 ])
 def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     f = tmp_path / "params.yaml"

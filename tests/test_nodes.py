@@ -224,6 +224,8 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     # the read-out is switchable too (the model's own again before 'say pick' below)
     for value, ok in (("sample", True), ("softmax", False), ("model", True)):
         assert probe.set_param("student", "motor_readout", value).successful == ok, value
+    for value, ok in ((True, True), ("yes", False), (False, True)):
+        assert probe.set_param("student", "network_only", value).successful == ok, value
     probe.spin_for(0.5)
     n_after = len(recog)
     probe.spin_for(1.0)

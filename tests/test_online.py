@@ -192,6 +192,45 @@ def test_perform_loop_read_out_override_applies_to_the_next_word_and_not_to_the_
     assert loop.task[2].rng_ is None                           # back to the model's argmax
 
 
+def _perform(loop, word, start, t0=0):
+    """Run ``word`` through ``loop`` in an arena from ``start``; its result dict."""
+    from mirrorbot_sim.arena import Arena
+    arena, pose, results, k = Arena(), start, [], t0
+    arena.reset(pose=start)
+    loop.on_pose(k, pose)
+    loop.instruct(word, ("go", "pick", "lift"))
+    while not results:
+        k += 1
+        action, results = loop.on_pose(k, pose)
+        if action is not None:
+            pose, _ = arena.step(action)
+    return results[0]
+
+
+def test_perform_loop_network_only_performs_as_the_network_only_figures():
+    """``network_only``: the behaviours started after it is set run without the controller
+    memories, step for step as ``mirrorbot evaluate``'s network-only episodes; the model's
+    options (what is saved) are unchanged and False gives the controller's episode again."""
+    from mirrorbot_student.evaluate import network_only, student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+    from mirrorbot_teacher.teacher_eval import loop_start_poses
+
+    model = load_model("bags/weights/single.npz")
+    assert model.params["cycle_escape"] and model.params["no_turn_reversal"]
+    start = tuple(loop_start_poses("go", 20, 5)[3])   # a start where the memories decide
+    helped = run_episode("go", start, student_policy(model))
+    with network_only(model):
+        alone = run_episode("go", start, student_policy(model))
+    assert (helped.success, helped.steps) != (alone.success, alone.steps)
+    loop = PerformLoop(model, network_only=True)
+    r = _perform(loop, "go", start)
+    assert (r["success"], r["steps"]) == (alone.success, alone.steps)
+    assert model.params["cycle_escape"] and model.params["no_turn_reversal"]
+    loop.network_only = False
+    r = _perform(loop, "go", start, t0=1000)
+    assert (r["success"], r["steps"]) == (helped.success, helped.steps)
+
+
 def test_perform_loop_judges_a_synonym_by_its_behaviour():
     from mirrorbot_sim.arena import Arena
     from mirrorbot_student.models import load_model

@@ -17,4 +17,5 @@
     rate_hz: 10.0            # must match the sim
     step_cap: 0
     motor_readout: model     # model | argmax | sample (settable at run time: next word)
+    network_only: false      # true: no controller memories (settable at run time: next word)
     buffer: 1000

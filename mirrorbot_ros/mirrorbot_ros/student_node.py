@@ -105,6 +105,9 @@ PARAMS = (
           "own option, the strongest ('argmax') or one drawn in proportion to the activations "
           "('sample'); applies from the next performed word, the saved model keeps its own",
           choices=READOUTS),
+    Param("network_only", False, "perform without the controller memories (no_turn_reversal, "
+          "cycle_escape) whatever the model's options, as the network-only figures; false = "
+          "the model's own; applies from the next performed word, the saved model keeps its own"),
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),
@@ -149,7 +152,8 @@ class StudentNode(Node):
         self.episodes = EpisodeAnswers(int(p["buffer"]), self.words)
         self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None,
                                    vocabulary=self.vocabulary,
-                                   motor_readout=_readout(p["motor_readout"]))
+                                   motor_readout=_readout(p["motor_readout"]),
+                                   network_only=p["network_only"])
         self.act_at = -float("inf")
         if self.learning():
             self._say_online_limits()
@@ -283,6 +287,8 @@ class StudentNode(Node):
             self.perform.cap = int(value) or None
         elif name == "motor_readout":
             self.perform.motor_readout = _readout(value)
+        elif name == "network_only":
+            self.perform.network_only = bool(value)
 
     # ---------------------------------------------------------- teacher steps
     def _put(self, part, stamp, value):

@@ -40,7 +40,7 @@ import numpy as np
 
 from mirrorbot_sim.constraints import seed_arg
 
-from .models import (LANGUAGE_SIZE, MOTOR_SIZE, RULES, VISION_SIZE, WORDS,
+from .models import (LANGUAGE_SIZE, MEMORY_OPTIONS, MOTOR_SIZE, RULES, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
@@ -318,10 +318,6 @@ def _episode_quality(s_res, t_res):
             "steps_ratio": float(np.mean([r.steps for r in s_res]) / t_mean) if t_mean > 0
             else None,
             "steps_ratio_successful": float(np.mean(paired)) if paired else None}
-
-
-#: The controller memories (``models.ActionMemory``): switched off for the network-only figures.
-MEMORY_OPTIONS = ("no_turn_reversal", "cycle_escape")
 
 
 def memory_options_on(model):

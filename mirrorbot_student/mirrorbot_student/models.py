@@ -401,6 +401,11 @@ def _choose(motor, previous_action, no_turn_reversal, rng=None):
     return a
 
 
+#: The controller memories of :class:`ActionMemory` (the options with an action history):
+#: switched off for every network-only figure and by ``new_memory(network_only=True)``.
+MEMORY_OPTIONS = ("no_turn_reversal", "cycle_escape")
+
+
 class ActionMemory:
     """Episodic memory of the closed-loop controller: what the student did, where.
 
@@ -836,15 +841,19 @@ class _StudentBase:
                              _check_vec("motor", motor, MOTOR_SIZE, False)[None])[0]
         return decode_word(act)
 
-    def new_memory(self, seed=None, motor_readout=None):
+    def new_memory(self, seed=None, motor_readout=None, network_only=False):
         """A fresh :class:`ActionMemory` for one performed behaviour, per this model's options.
 
         ``seed`` seeds the sampled read-out (``motor_readout="sample"``); None: fresh entropy.
         ``motor_readout``: this behaviour's read-out instead of the model's (None: the model's).
+        ``network_only``: without the controller memories (``no_turn_reversal``,
+        ``cycle_escape``) whatever the model's options, as every network-only figure runs.
         """
-        return ActionMemory(self.params.get("no_turn_reversal", False),
-                            self.params.get("cycle_escape", False),
-                            motor_readout or self.params.get("motor_readout", "argmax"), seed)
+        memories = {k: not network_only and bool(self.params.get(k, False))
+                    for k in MEMORY_OPTIONS}
+        return ActionMemory(**memories, seed=seed,
+                            motor_readout=motor_readout or self.params.get("motor_readout",
+                                                                           "argmax"))
 
     def act(self, vision, word, memory=None):
         """Action (0..3) for one state and instruction word: the strongest motor unit.

@@ -322,11 +322,16 @@ class PerformLoop:
     motor_readout : {None, 'argmax', 'sample'}
         The read-out of the behaviours started from now on (None: the model's own option);
         the saved model keeps its own.
+    network_only : bool
+        Perform the behaviours started from now on without the controller memories
+        (``no_turn_reversal``, ``cycle_escape``) whatever the model's options; False: the
+        model's own.  The saved model keeps its own.
     """
 
-    def __init__(self, model, cap=None, vocabulary=None, motor_readout=None):
+    def __init__(self, model, cap=None, vocabulary=None, motor_readout=None,
+                 network_only=False):
         self.model, self.cap, self.vocabulary = model, cap, vocabulary
-        self.motor_readout = motor_readout
+        self.motor_readout, self.network_only = motor_readout, bool(network_only)
         self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
         self.waiting = None       # (word, cap, task id) waiting for the first pose
         self.next_id = 1          # id of the next instructed behaviour
@@ -379,7 +384,8 @@ class PerformLoop:
         self.waiting = None
         cap = cap or self.cap
         behaviour = word if self.vocabulary is None else self.vocabulary.behaviour_of(word)
-        memory = self.model.new_memory(motor_readout=self.motor_readout)
+        memory = self.model.new_memory(motor_readout=self.motor_readout,
+                                       network_only=self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
         self._acted = False
         return self.stop("goal met at the start") if self.task[1].done else []
