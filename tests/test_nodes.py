@@ -247,6 +247,7 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     result = json.loads(s_done[-1].data)
     assert result["word"] == "pick" and result["success"], result
     assert result["steps"] == offline_pick.steps             # the very episode of the offline run
+    assert result["network_only"] is False and result["motor_readout"] == "argmax"
     # the probe drains at most 50 messages per topic and spin: let it catch up with the
     # /student/pose backlog of the lock-step loop before reading the newest poses
     probe.spin_for(1.0)

@@ -225,10 +225,12 @@ def test_perform_loop_network_only_performs_as_the_network_only_figures():
     loop = PerformLoop(model, network_only=True)
     r = _perform(loop, "go", start)
     assert (r["success"], r["steps"]) == (alone.success, alone.steps)
+    assert r["network_only"] and r["motor_readout"] == "argmax"      # the result says how
     assert model.params["cycle_escape"] and model.params["no_turn_reversal"]
     loop.network_only = False
     r = _perform(loop, "go", start, t0=1000)
     assert (r["success"], r["steps"]) == (helped.success, helped.steps)
+    assert not r["network_only"]
 
 
 def test_perform_loop_judges_a_synonym_by_its_behaviour():

@@ -436,9 +436,15 @@ class ActionMemory:
         self.no_turn_reversal = bool(no_turn_reversal)
         self.cycle_escape = bool(cycle_escape)
         RULES["motor_readout"].check(motor_readout, "ActionMemory")
+        self.motor_readout = motor_readout
         self.rng_ = np.random.default_rng(seed) if motor_readout == "sample" else None
         self.previous_action = None
         self.tried_ = {}             # perceived state (vision code bytes) -> actions taken there
+
+    @property
+    def controller_on(self):
+        """Whether any controller memory (:data:`MEMORY_OPTIONS`) is on (False: network only)."""
+        return any(getattr(self, k) for k in MEMORY_OPTIONS)
 
     def choose(self, motor, vision):
         """Action to execute for motor activations ``motor`` (4,) in state ``vision`` (96,)."""

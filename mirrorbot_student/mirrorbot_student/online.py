@@ -308,7 +308,8 @@ class PerformLoop:
     lock-step sim is never left waiting.  A behaviour ends by the teacher's own criteria
     (:class:`~mirrorbot_teacher.behaviours.EpisodeTracker`), by a new instruction, or
     by :meth:`stop`; each end gives a result dict (word, success, steps, collisions,
-    end_reason).
+    end_reason, task, and how it was performed: ``network_only`` = no controller memory was
+    on, ``motor_readout``).
 
     Parameters
     ----------
@@ -373,11 +374,12 @@ class PerformLoop:
         """End the running behaviour (if any); returns its result as a one-element list."""
         if self.task is None:
             return []
-        word, tracker, _, task_id = self.task
+        word, tracker, memory, task_id = self.task
         self.task = None
         return [{"word": word, "success": bool(tracker.success), "steps": tracker.steps,
                  "collisions": tracker.collisions, "end_reason": tracker.end_reason or why,
-                 "task": task_id}]
+                 "task": task_id, "network_only": not memory.controller_on,
+                 "motor_readout": memory.motor_readout}]
 
     def _start(self, task, pose):
         word, cap, task_id = task
