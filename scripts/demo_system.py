@@ -24,6 +24,7 @@ stopped together at the end or on Ctrl-C.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import random
@@ -82,16 +83,80 @@ def train_online(nodes, steps, out, model, config):
     return out
 
 
+def perform_trials(listener, nodes, model, s_done, starts, alone):
+    """Each word from each start: ``mirrorbot say`` to the live student, the same episode offline.
+
+    ``alone``: the offline episode runs without the controller memories, as the live student
+    was told by its ``network_only`` parameter.  Counts per word (live, offline, teacher
+    successes; trials; trials whose live and offline episodes had the same length).
+    """
+    from mirrorbot_sim.frame import world_to_perceived
+    from mirrorbot_student.evaluate import network_only, student_policy
+    from mirrorbot_teacher.behaviours import run_episode, teacher_action
+
+    perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0} for w in WORDS}
+    for word in WORDS:
+        for pose in starts[word]:
+            x, y, phi = (float(v) for v in world_to_perceived(*pose))
+            set_param(listener, "sim", "student_start", [x, y, phi])
+            listener.spin_until(lambda: False, 0.3)
+            n_done = len(s_done)
+            res = nodes.say(word)
+            if res.returncode != 0:
+                raise RuntimeError(f"mirrorbot say {word} failed: {res.stderr}")
+            if not listener.spin_until(lambda: len(s_done) > n_done, 60):  # noqa: B023
+                raise RuntimeError(f"no result for {word!r}:\n" + nodes.log("student")[-2000:])
+            live = json.loads(s_done[-1].data)
+            if live["network_only"] != alone:
+                raise RuntimeError(f"the student performed {word!r} with network_only="
+                                   f"{live['network_only']}, expected {alone}")
+            with network_only(model) if alone else contextlib.nullcontext():
+                off = run_episode(word, tuple(pose), student_policy(model))
+            p = perf[word]
+            p["n"] += 1
+            p["live"] += bool(live["success"])
+            p["offline"] += bool(off.success)
+            p["teacher"] += bool(run_episode(word, tuple(pose), teacher_action).success)
+            p["same_steps"] += live["steps"] == off.steps
+    return perf
+
+
+def _frac(a, b):
+    return f"{a}/{b} ({a / b:.0%})" if b else "-"
+
+
+def result_table(step, episode, perf):
+    """The demo's table: recognition per step / episode; per way of performing (network only,
+    with the controller memories) the live and offline successes; the teacher's."""
+    cols = [how for how in ("network_only", "with_controller") if how in perf]
+    step, episode = {**step}, {**episode}
+    step["all"] = [sum(step[w][i] for w in WORDS) for i in (0, 1)]
+    episode["all"] = [sum(episode[w][i] for w in WORDS) for i in (0, 1)]
+    keys = ("live", "offline", "teacher", "n")
+    perf = {how: {**perf[how], "all": {k: sum(perf[how][w][k] for w in WORDS) for k in keys}}
+            for how in cols}
+    head = f"{'word':<6} {'recognition, steps':<22} {'recognition, episodes':<23} "
+    head += "".join(f"{'live, ' + how.replace('_', ' '):<27} {'offline, same starts':<21} "
+                    for how in cols)
+    rows = [head + "teacher"]
+    for w in [*WORDS, "all"]:
+        line = f"{w:<6} {_frac(*step[w]):<22} {_frac(*episode[w]):<23} "
+        for how in cols:
+            p = perf[how][w]
+            line += f"{_frac(p['live'], p['n']):<27} {_frac(p['offline'], p['n']):<21} "
+        p = perf[cols[0]][w]
+        rows.append(line + _frac(p["teacher"], p["n"]))
+    return rows
+
+
 def run(args):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_sim.frame import world_to_perceived
     from mirrorbot_ros import conv as rosconv
-    from mirrorbot_student.evaluate import student_policy
+    from mirrorbot_student.evaluate import memory_options_on
     from mirrorbot_student.models import load_model
-    from mirrorbot_teacher.behaviours import run_episode, teacher_action
     from mirrorbot_teacher.teacher_eval import loop_start_poses_all
 
     out = Path(args.out)
@@ -116,6 +181,7 @@ def run(args):
             weights = offline_weights(out / "offline_student.npz")
             source = "trained offline (no shipped weights found)"
         model = load_model(weights)
+        helped = bool(memory_options_on(model))     # else 'with the controller' = 'alone'
 
         listener = Probe(nodes.env["ROS_DOMAIN_ID"], name="demo")
         t_poses = listener.listen(PoseStamped, "/teacher/pose")
@@ -165,59 +231,31 @@ def run(args):
 
         print(f"-- performance: switched to perform mode by a parameter set; {args.trials} "
               f"start poses per word (from the teacher's loop), each word said with "
-              f"`mirrorbot say`", flush=True)
+              f"`mirrorbot say`, first by the network alone (network_only:=true)"
+              + (", then with the controller memories" if helped else ""), flush=True)
         set_param(listener, "student", "mode", "perform")
         starts = loop_start_poses_all(args.trials, seed=args.seed + 100)
-        perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0}
-                for w in WORDS}
-        for word in WORDS:
-            for pose in starts[word]:
-                x, y, phi = (float(v) for v in world_to_perceived(*pose))
-                set_param(listener, "sim", "student_start", [x, y, phi])
-                listener.spin_until(lambda: False, 0.3)
-                n_done = len(s_done)
-                res = nodes.say(word)
-                if res.returncode != 0:
-                    raise RuntimeError(f"mirrorbot say {word} failed: {res.stderr}")
-                if not listener.spin_until(lambda: len(s_done) > n_done, 60):  # noqa: B023
-                    raise RuntimeError(f"no result for {word!r}:\n" + nodes.log("student")[-2000:])
-                live = json.loads(s_done[-1].data)
-                off = run_episode(word, tuple(pose), student_policy(model))
-                teacher = run_episode(word, tuple(pose), teacher_action)
-                p = perf[word]
-                p["n"] += 1
-                p["live"] += bool(live["success"])
-                p["offline"] += bool(off.success)
-                p["teacher"] += bool(teacher.success)
-                p["same_steps"] += live["steps"] == off.steps
+        perf = {}
+        for how in (("network_only", "with_controller") if helped else ("network_only",)):
+            set_param(listener, "student", "network_only", how == "network_only")
+            perf[how] = perform_trials(listener, nodes, model, s_done, starts,
+                                       how == "network_only")
         alive = nodes.alive(*nodes.running)
     finally:
         if listener is not None:
             listener.close()
         nodes.stop_all()
 
-    def frac(a, b):
-        return f"{a}/{b} ({a / b:.0%})" if b else "-"
-
-    lines = [f"MirrorBot over ROS 2 (student: {type(model).__name__}, {source})", "",
-             f"{'word':<6} {'recognition, steps':<22} {'recognition, episodes':<23} "
-             f"{'performs (live)':<16} {'offline, same starts':<21} {'teacher':<9}"]
-    for w in WORDS:
-        p = perf[w]
-        lines.append(f"{w:<6} {frac(*step[w]):<22} {frac(*episode[w]):<23} "
-                     f"{frac(p['live'], p['n']):<16} {frac(p['offline'], p['n']):<21} "
-                     f"{frac(p['teacher'], p['n']):<9}")
-    tot_s = [sum(step[w][i] for w in WORDS) for i in (0, 1)]
-    tot_e = [sum(episode[w][i] for w in WORDS) for i in (0, 1)]
-    tot_p = [sum(perf[w][k] for w in WORDS) for k in ("live", "offline", "teacher", "n")]
-    lines.append(f"{'all':<6} {frac(*tot_s):<22} {frac(*tot_e):<23} "
-                 f"{frac(tot_p[0], tot_p[3]):<16} {frac(tot_p[1], tot_p[3]):<21} "
-                 f"{frac(tot_p[2], tot_p[3]):<9}")
-    same = sum(perf[w]["same_steps"] for w in WORDS)
+    lines = [f"MirrorBot over ROS 2 (student: {type(model).__name__}, {source})", ""]
+    lines += result_table(step, episode, perf)
+    same = sum(p[w]["same_steps"] for p in perf.values() for w in WORDS)
+    trials = sum(p[w]["n"] for p in perf.values() for w in WORDS)
     lines += ["", "recognition: per step, the student's answer on /student/recognition paired by "
               "stamp with the teacher's word; per episode, /student/recognised_behaviour.",
-              f"performance: success by the teacher's own criteria (EpisodeTracker); live and "
-              f"offline episodes had the same length in {same}/{tot_p[3]} trials.",
+              "performance: success by the teacher's own criteria (EpisodeTracker); network "
+              "only = the student's network_only parameter true (no controller memory)"
+              + ("" if "with_controller" in perf else "; this model has none") + "; live and "
+              f"offline episodes had the same length in {same}/{trials} trials.",
               f"all nodes alive at the end: {alive}"]
     text = "\n".join(lines)
     print("\n" + text, flush=True)
