@@ -84,3 +84,8 @@ def test_a_negative_seed_is_refused_by_name(ros_env, args):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     last = res.stderr.strip().splitlines()[-1]
     assert "seed: expected a non-negative integer seed, got" in last, last
+
+
+def test_say_network_only_without_action_is_one_line(ros_env):
+    line = _one_line(_run(["say", "go", "--network-only"], ros_env))
+    assert line.startswith("mirrorbot say: --network-only needs --action"), line

@@ -24,9 +24,11 @@ except ImportError as exc:   # the set-up builds it; a missing build is a failur
 
 
 def test_perform_action_has_the_fields_and_constants():
-    assert Perform.Goal.get_fields_and_field_types() == {"word": "string", "step_cap": "uint32"}
+    assert Perform.Goal.get_fields_and_field_types() == {"word": "string", "step_cap": "uint32",
+                                                         "network_only": "boolean"}
     assert Perform.Result.get_fields_and_field_types() == {
-        "success": "boolean", "steps": "uint32", "collisions": "uint32", "end_reason": "string"}
+        "success": "boolean", "steps": "uint32", "collisions": "uint32", "end_reason": "string",
+        "network_only": "boolean"}
     assert Perform.Feedback.get_fields_and_field_types() == {
         "step": "uint32", "pose": "geometry_msgs/Pose", "action": "uint8"}
     from mirrorbot_sim import frame

@@ -192,13 +192,13 @@ def test_perform_loop_read_out_override_applies_to_the_next_word_and_not_to_the_
     assert loop.task[2].rng_ is None                           # back to the model's argmax
 
 
-def _perform(loop, word, start, t0=0):
+def _perform(loop, word, start, t0=0, **instruct):
     """Run ``word`` through ``loop`` in an arena from ``start``; its result dict."""
     from mirrorbot_sim.arena import Arena
     arena, pose, results, k = Arena(), start, [], t0
     arena.reset(pose=start)
     loop.on_pose(k, pose)
-    loop.instruct(word, ("go", "pick", "lift"))
+    loop.instruct(word, ("go", "pick", "lift"), **instruct)
     while not results:
         k += 1
         action, results = loop.on_pose(k, pose)
@@ -231,6 +231,11 @@ def test_perform_loop_network_only_performs_as_the_network_only_figures():
     r = _perform(loop, "go", start, t0=1000)
     assert (r["success"], r["steps"]) == (helped.success, helped.steps)
     assert not r["network_only"]
+    # one instruction network only (an action goal's field), the loop's own setting after it
+    r = _perform(loop, "go", start, t0=2000, network_only=True)
+    assert (r["success"], r["steps"], r["network_only"]) == (alone.success, alone.steps, True)
+    r = _perform(loop, "go", start, t0=3000)
+    assert (r["success"], r["steps"], r["network_only"]) == (helped.success, helped.steps, False)
 
 
 def test_perform_loop_judges_a_synonym_by_its_behaviour():

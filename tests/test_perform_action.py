@@ -14,8 +14,8 @@ pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _send(probe, word, step_cap=0, timeout=60):  # noqa: F811
-    """Send a Perform goal; (accepted, result, feedback list, final status)."""
+def _send(probe, word, step_cap=0, timeout=60, network_only=False):  # noqa: F811
+    """Send a Perform goal; (client, goal handle, feedback list)."""
     from rclpy.action import ActionClient
 
     from mirrorbot_interfaces.action import Perform
@@ -23,7 +23,8 @@ def _send(probe, word, step_cap=0, timeout=60):  # noqa: F811
     client = ActionClient(probe.node, Perform, "/student/perform")
     assert probe.spin_until(client.server_is_ready, 30), "no /student/perform server"
     feedback = []
-    sent = client.send_goal_async(Perform.Goal(word=word, step_cap=step_cap),
+    goal = Perform.Goal(word=word, step_cap=step_cap, network_only=network_only)
+    sent = client.send_goal_async(goal,
                                   feedback_callback=lambda m: feedback.append(m.feedback))
     assert probe.spin_until(sent.done, 10)
     handle = sent.result()
@@ -34,6 +35,23 @@ def _result(probe, handle, timeout=60):  # noqa: F811
     fut = handle.get_result_async()
     assert probe.spin_until(fut.done, timeout)
     return fut.result().result, fut.result().status
+
+
+def memory_start(model):
+    """A 'go' start (perceptual [x, y, phi]) where the controller memories change the episode;
+    the offline episodes (with them, without them)."""
+    from mirrorbot_sim.frame import world_to_perceived
+    from mirrorbot_student.evaluate import network_only, student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+    from mirrorbot_teacher.teacher_eval import loop_start_poses
+
+    for pose in loop_start_poses("go", 20, 5):
+        helped = run_episode("go", tuple(pose), student_policy(model))
+        with network_only(model):
+            alone = run_episode("go", tuple(pose), student_policy(model))
+        if (helped.success, helped.steps) != (alone.success, alone.steps):
+            return [float(v) for v in world_to_perceived(*pose)], helped, alone
+    pytest.fail("the controller memories change none of the test model's 'go' episodes")
 
 
 def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
@@ -61,6 +79,16 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     probe.spin_for(0.5)
     assert len(feedback) == result.steps
     assert [f.step for f in feedback] == list(range(result.steps))
+    assert not result.network_only                    # the shipped best: with its memories
+
+    # a network-only goal: the network-only episode of the offline run, said so in the result
+    go_start, _, alone = memory_start(model)
+    assert probe.set_param("sim", "student_start", go_start).successful
+    probe.spin_for(0.3)
+    _, handle, _ = _send(probe, "go", network_only=True)
+    result, status = _result(probe, handle)
+    assert (result.success, result.steps) == (alone.success, alone.steps), (result, alone)
+    assert result.network_only
 
     # an unknown word: refused, with the reason
     _, handle, _ = _send(probe, "dance")

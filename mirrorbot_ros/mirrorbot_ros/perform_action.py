@@ -36,7 +36,7 @@ class PerformAction:
     ----------
     node : rclpy Node
     name : str
-    start : callable ``(word, cap) -> (task_id, results)``
+    start : callable ``(word, cap, network_only) -> (task_id, results)``
         Starts a task (raises ValueError with the reason if it cannot).
     cancel : callable ``() -> results``
         Stops the running task and the robot.
@@ -52,7 +52,8 @@ class PerformAction:
     async def _execute(self, goal_handle):
         goal = goal_handle.request
         try:
-            task_id, _ = self._start(goal.word.strip().lower(), int(goal.step_cap) or None)
+            task_id, _ = self._start(goal.word.strip().lower(), int(goal.step_cap) or None,
+                                     bool(goal.network_only))
         except ValueError as exc:
             goal_handle.abort()
             return Perform.Result(success=False, end_reason=str(exc)[:500])
@@ -63,7 +64,8 @@ class PerformAction:
             self.active = None
         out = Perform.Result(success=bool(result["success"]), steps=int(result["steps"]),
                              collisions=int(result["collisions"]),
-                             end_reason=str(result["end_reason"]))
+                             end_reason=str(result["end_reason"]),
+                             network_only=bool(result["network_only"]))
         if result["end_reason"] == "canceled" and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result["end_reason"].startswith(

@@ -13,7 +13,8 @@ message when no student listens.
 ``--action`` sends the word as a goal of the student's ``Perform`` action instead,
 prints one line per feedback (step, pose, action) and the result, and exits with
 0 when the behaviour succeeded, 1 when it did not (or was refused), 130 on Ctrl-C
-(the goal is cancelled first).
+(the goal is cancelled first).  ``--network-only`` (with ``--action``) performs that goal
+without the controller memories, whatever the student's ``network_only`` parameter.
 """
 from __future__ import annotations
 
@@ -38,6 +39,8 @@ def build_parser():
                     help="send a Perform goal; print feedback and the result")
     ap.add_argument("--step-cap", type=int, default=0,
                     help="with --action: most steps (0 = the behaviour's cap)")
+    ap.add_argument("--network-only", action="store_true",
+                    help="with --action: perform without the controller memories")
     ap.add_argument("--quiet", action="store_true", help="with --action: no feedback lines")
     return ap
 
@@ -61,8 +64,8 @@ def _perform(node, args):
             print(f"step {fb.step}: x={fb.pose.position.x:+.2f} y={fb.pose.position.y:+.2f} "
                   f"action {fb.action}", flush=True)
 
-    sent = client.send_goal_async(Perform.Goal(word=args.word, step_cap=args.step_cap),
-                                  feedback_callback=on_feedback)
+    goal = Perform.Goal(word=args.word, step_cap=args.step_cap, network_only=args.network_only)
+    sent = client.send_goal_async(goal, feedback_callback=on_feedback)
     rclpy.spin_until_future_complete(node, sent, timeout_sec=args.timeout)
     handle = sent.result()
     if handle is None or not handle.accepted:
@@ -77,7 +80,7 @@ def _perform(node, args):
         return 130
     r = done.result().result
     print(f"{args.word}: success={r.success} steps={r.steps} collisions={r.collisions} "
-          f"end_reason={r.end_reason!r}")
+          f"end_reason={r.end_reason!r} network_only={r.network_only}")
     return 0 if r.success else 1
 
 
@@ -98,6 +101,10 @@ def main(argv=None):
         return 2
     if not args.timeout > 0:
         print(f"mirrorbot say: --timeout must be > 0, got {args.timeout}", file=sys.stderr)
+        return 2
+    if args.network_only and not args.action:
+        print("mirrorbot say: --network-only needs --action (a word on the topic is performed as "
+              "the student's network_only parameter says)", file=sys.stderr)
         return 2
 
     from rclpy.duration import Duration

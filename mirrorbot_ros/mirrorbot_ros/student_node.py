@@ -422,12 +422,15 @@ class StudentNode(Node):
             self.health.dropped("instruction not performed",
                                 f"instruction {word[:40]!r} not performed: {exc}")
 
-    def start_task(self, word, cap):
-        """Perform ``word`` (a word on the topic or an action goal): ``(task id, results)``."""
+    def start_task(self, word, cap, network_only=False):
+        """Perform ``word`` (a word on the topic or an action goal): ``(task id, results)``.
+
+        ``network_only``: this task without the controller memories (an action goal's field).
+        """
         if self.mode not in ("perform", "auto"):
             raise ValueError(f"mode is {self.mode!r} (set mode to perform or auto)")
         try:
-            results = self.perform.instruct(word, self.words, cap)
+            results = self.perform.instruct(word, self.words, cap, network_only)
         except ValueError:
             self._publish_results(self.perform.stop("bad instruction"))
             raise

@@ -334,15 +334,18 @@ class PerformLoop:
         self.model, self.cap, self.vocabulary = model, cap, vocabulary
         self.motor_readout, self.network_only = motor_readout, bool(network_only)
         self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
-        self.waiting = None       # (word, cap, task id) waiting for the first pose
+        self.waiting = None       # (word, cap, task id, network_only) waiting for a pose
         self.next_id = 1          # id of the next instructed behaviour
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
         self.repeated = False     # the last on_pose was a re-published, already answered pose
 
-    def instruct(self, word, words, cap=None):
+    def instruct(self, word, words, cap=None, network_only=False):
         """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap).
+
+        ``network_only``: this behaviour without the controller memories, whatever
+        :attr:`network_only` (False: as :attr:`network_only` says when it starts).
 
         Returns the results of what it interrupted.  The new behaviour's id is
         ``self.next_id - 1``; every result carries the ``task`` id it ends.
@@ -362,7 +365,7 @@ class PerformLoop:
             self.waiting = None
             raise
         results += self.stop(f"new instruction {word!r}")
-        task = (word, cap, self.next_id)
+        task = (word, cap, self.next_id, bool(network_only))
         self.next_id += 1
         if self.pose is not None:
             results += self._start(task, self.pose)
@@ -382,12 +385,12 @@ class PerformLoop:
                  "motor_readout": memory.motor_readout}]
 
     def _start(self, task, pose):
-        word, cap, task_id = task
+        word, cap, task_id, alone = task
         self.waiting = None
         cap = cap or self.cap
         behaviour = word if self.vocabulary is None else self.vocabulary.behaviour_of(word)
         memory = self.model.new_memory(motor_readout=self.motor_readout,
-                                       network_only=self.network_only)
+                                       network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
         self._acted = False
         return self.stop("goal met at the start") if self.task[1].done else []
