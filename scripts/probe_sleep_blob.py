@@ -2,8 +2,8 @@
 """Part 1 of issue 16: does a stochastically sampled sleep blob make the printed HM area sparse?
 
     python scripts/probe_sleep_blob.py --blob {threshold,stochastic} --sigma 2.0
-        [--decay-mode {inside,gated}] [--steps 100000] [--seed 0] [--test-steps 6000]
-        [--test-seed 999] [--report 25000]
+        [--decay-mode {inside,gated}] [--wake {mean,sample}] [--steps 100000] [--seed 0]
+        [--test-steps 6000] [--test-seed 999] [--report 25000]
 
 Trains the HM area of the hierarchical ``paper`` config alone (beta 2, n 64, decay 0.015,
 Eq. 2 as the wake-sleep delta rule) with the sleep-phase hidden code r^r either as the
@@ -11,7 +11,10 @@ package has it (``threshold``: a unit is on where the Gaussian around the random
 >= 1/2) or sampled as binary stochastic units (``stochastic``: unit j on with probability
 exp(-d_j^2 / 2 sigma^2), section 5.3's "binary stochastic units"), and the weight decay
 either as the package's ``paper`` has it (``inside`` the rate product) or ``gated`` by the
-unit's activity as well (``decay_mode="gated"``).  Then prints, as one JSON
+unit's activity as well (``decay_mode="gated"``), and the wake phase's hidden code either
+r^s as printed (``mean``) or binary stochastic units drawn with probability r^s (``sample``,
+the Helmholtz machine's units of [6]; ``kernels.train_hm(wake_sample=...)``).  Then prints,
+as one JSON
 line, the statistics of the HM code r^s(vision, motor) on a fresh stream: its mean and
 maximum, the units above 0.5 per input, the number of distinct strongest units, and how
 often W^td r^s reconstructs the teacher's motor unit (``--report N``: also every N steps, a
@@ -21,6 +24,7 @@ A probe, not a model option: it runs the reference (NumPy) kernel with its ``blo
 replaced, so it is slow (about 1 ms per step).  NumPy only, no ROS.
 """
 import argparse
+import functools
 import json
 
 import numpy as np
@@ -60,6 +64,7 @@ def main(argv=None):
     ap.add_argument("--blob", choices=("threshold", "stochastic"), required=True)
     ap.add_argument("--sigma", type=float, default=2.0)
     ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
+    ap.add_argument("--wake", choices=("mean", "sample"), default="mean")
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--test-steps", type=int, default=6000)
@@ -71,6 +76,9 @@ def main(argv=None):
         ap.error(f"--report must be a non-negative multiple of 5000, got {a.report}")
     if a.blob == "stochastic":
         kernels.blob = stochastic_blob(np.random.default_rng(1000 + a.seed))
+    if a.wake == "sample":
+        kernels.train_hm = functools.partial(kernels.train_hm,
+                                             wake_sample=np.random.default_rng(2000 + a.seed))
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
                                 backend="reference", sigma_sleep=a.sigma,
                                 decay_mode=a.decay_mode)
@@ -78,7 +86,8 @@ def main(argv=None):
     Z, changed = encode_demos(training_data("hierarchical", a.steps, a.seed, recovery=recovery))
     Zt, _ = encode_demos(training_data("hierarchical", a.test_steps, a.test_seed,
                                        recovery=recovery))
-    head = dict(blob=a.blob, sigma=a.sigma, decay_mode=a.decay_mode, steps=a.steps, seed=a.seed)
+    head = dict(blob=a.blob, sigma=a.sigma, decay_mode=a.decay_mode, wake=a.wake, steps=a.steps,
+                seed=a.seed)
     model._initialise()
     for s in range(0, a.steps, 5000):
         model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])

@@ -108,13 +108,17 @@ def _hm_case():
     return w_bu, w_td, np.array([[1.0, 0.0]], np.float32)
 
 
-def _hm_by_hand(w_bu, w_td, z, rule="toward", gated=False):
-    """The step written out in float64: Eq. (1) + decay, then Eq. (2) + decay."""
+def _hm_by_hand(w_bu, w_td, z, rule="toward", gated=False, wake=None):
+    """The step written out in float64: Eq. (1) + decay, then Eq. (2) + decay.
+
+    ``wake``: the wake code Eq. (1) uses instead of r^s (the binary units of a probe).
+    """
     beta, n, decay, eta, eps = (HM_RATES[k] for k in ("beta", "n", "decay", "eta", "eps"))
     bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
     r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
-    g_td = r_s[None, :] if gated else 1.0
-    td = np.maximum(td + eta * (np.outer(z[0] - td @ r_s, r_s) - decay * g_td * td), 0)
+    h = r_s if wake is None else np.asarray(wake, np.float64)
+    g_td = h[None, :] if gated else 1.0
+    td = np.maximum(td + eta * (np.outer(z[0] - td @ h, h) - decay * g_td * td), 0)
     r_r = np.array([1.0, 0.0])
     z_r = td @ r_r
     r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
@@ -150,6 +154,25 @@ def test_train_hm_delta_rule_by_hand():
     assert w_bu[0, 1] > 0 and w_bu[1, 1] < 1.0
     with pytest.raises(ValueError, match="eq2_rule"):
         _hm_kernel_step(w_bu, w_td, z, eq2_rule="printed")
+
+
+def test_train_hm_wake_sample_by_hand():
+    """wake_sample (a probe's reading): Eq. (1) learns from binary units drawn with
+    probability r^s; a unit not drawn keeps its W^td column but for the decay."""
+    w_bu, w_td, z = _hm_case()
+    _, _, r_s = _hm_by_hand(w_bu, w_td, z)
+    for seed in range(1000):     # a seed that draws unit 0 and not unit 1 (r^s 0.04, 0.015)
+        if list(np.random.default_rng(seed).random(2) < r_s) == [True, False]:
+            break
+    else:
+        pytest.fail("no seed draws unit 0 alone")
+    bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule="delta", wake=[1.0, 0.0])
+    before = w_td.copy()
+    _hm_kernel_step(w_bu, w_td, z, eq2_rule="delta", wake_sample=np.random.default_rng(seed))
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    decayed = before[:, 1] * (1 - HM_RATES["eta"] * HM_RATES["decay"])
+    np.testing.assert_allclose(w_td[:, 1], decayed, rtol=1e-5)
 
 
 @pytest.mark.parametrize("rule", ["toward", "delta"])

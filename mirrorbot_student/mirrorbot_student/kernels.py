@@ -171,7 +171,7 @@ EQ2_RULES = ("toward", "delta")
 
 
 def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
-             eq2_rule="toward", gated=False):
+             eq2_rule="toward", gated=False, wake_sample=None):
     """Wake-sleep training of the hierarchical model's HM area (Fig. 5b), T steps.
 
     Same rules as :func:`train_single` but with the sparse transfer function in
@@ -198,6 +198,10 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Reading of Eq. (2), see :data:`EQ2_RULES`.
     gated : bool
         Decay gated by the unit's activity (``decay_mode="gated"``).
+    wake_sample : np.random.Generator or None
+        A probe's reading, not a model option (``scripts/probe_sleep_blob.py --wake
+        sample``): Eq. (1) and its reconstruction use binary stochastic hidden units drawn
+        with probability r^s instead of r^s itself (None: r^s, as printed).
 
     Returns
     -------
@@ -212,9 +216,10 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     for t in range(T):
         z = Z[t]
         r_s = transfer(w_bu @ z, beta, n)
-        z_rec = w_td @ r_s
-        d_td = dec * (r_s[None, :] if gated else np.float32(1.0))
-        w_td += np.float32(eta[t]) * (np.outer(z - z_rec, r_s) - d_td * w_td)   # Eq. (1) + decay
+        h = r_s if wake_sample is None else (wake_sample.random(H) < r_s).astype(np.float32)
+        z_rec = w_td @ h
+        d_td = dec * (h[None, :] if gated else np.float32(1.0))
+        w_td += np.float32(eta[t]) * (np.outer(z - z_rec, h) - d_td * w_td)   # Eq. (1) + decay
         np.maximum(w_td, 0, out=w_td)
         r_r = blob(grid_shape, sleep_centre[t], sigma_sleep)
         z_r = w_td @ r_r
