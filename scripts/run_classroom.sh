@@ -45,9 +45,10 @@ if ! [[ "$PREFIX" =~ ^[A-Za-z_][A-Za-z0-9_]*$ ]]; then
     exit 2
 fi
 LOGDIR="${LOGDIR:-runs/classroom-$(date +%Y%m%d-%H%M%S)}"
+case "$LOGDIR" in /*) ;; *) LOGDIR="$ROOT/$LOGDIR" ;; esac   # relative: to the clone
 mkdir -p "$LOGDIR"
 [ -n "$OUTDIR" ] && mkdir -p "$OUTDIR"
-export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
+export ROS_LOG_DIR="$LOGDIR/ros_log" PYTHONUNBUFFERED=1
 source "$ROOT/scripts/_nodes.sh"
 echo "== MirrorBot classroom ($N students) in ROS_DOMAIN_ID=$ROS_DOMAIN_ID; Ctrl-C stops it" >&2
 ROBOTS="teacher"

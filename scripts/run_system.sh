@@ -35,8 +35,9 @@ while [ $# -gt 0 ]; do
     esac
 done
 LOGDIR="${LOGDIR:-runs/system-$(date +%Y%m%d-%H%M%S)}"
+case "$LOGDIR" in /*) ;; *) LOGDIR="$ROOT/$LOGDIR" ;; esac   # relative: to the clone
 mkdir -p "$LOGDIR"
-export ROS_LOG_DIR="$ROOT/$LOGDIR/ros_log" PYTHONUNBUFFERED=1
+export ROS_LOG_DIR="$LOGDIR/ros_log" PYTHONUNBUFFERED=1
 source "$ROOT/scripts/_nodes.sh"
 echo "== MirrorBot nodes in ROS_DOMAIN_ID=$ROS_DOMAIN_ID (loopback only); Ctrl-C stops them all" >&2
 start_student() {  # after a crash (restart), from its last save

@@ -187,8 +187,9 @@ SERVICE = {s.name: s for s in SERVICES}
 #: Actions: name -> (type, server, meaning)
 ACTIONS = {
     "/student/perform": ("mirrorbot_interfaces/action/Perform", "student",
-                         "perform a word: feedback per step, result = success, steps, "
-                         "collisions, end reason; a new goal pre-empts, cancel stops at once"),
+                         "perform a word (goal: word, step cap, network only): feedback per "
+                         "step, result = success, steps, collisions, end reason, network "
+                         "only; a new goal pre-empts, cancel stops at once"),
 }
 
 
