@@ -27,13 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student.evaluate import eval_stream
 from mirrorbot_student.kernels import blob, transfer
-from mirrorbot_student.models import encode_demos, load_model
+from mirrorbot_student.models import M, V, encode_demos, load_model
 
 
 def dreams(model):
-    """The dream of a blob at every centre, (H, 100), and which units each blob holds."""
+    """The dream of a blob at every centre, (H, 100) = [vision, motor], and which units each
+    blob holds."""
     shape, sigma = model.params["grid_shape"], model.params["sigma_sleep"]
     H = model.w_bu_.shape[0]
     B = np.stack([blob(shape, c, sigma) for c in range(H)]).astype(np.float64)
@@ -70,15 +72,14 @@ def unit_balances(model, Zr, inside, n_units, seed=0):
     return np.array(rows)
 
 
-def real_code(model, Zr, steps, seed):
-    """Statistics of the real HM code against the dreams (see the module docstring)."""
+def real_code(model, zn, steps, seed):
+    """Statistics of the real HM code against the unit-length dreams ``zn`` (H, 100)."""
     Z, _ = encode_demos(eval_stream(max(2, steps // 20), seed))
-    Zv = Z[:steps, :100].astype(np.float64)
-    rs = model.hm_activation(Zv[:, :96], Zv[:, 96:]).astype(np.float64)
+    Zv = np.c_[Z[:steps, V], Z[:steps, M]].astype(np.float64)      # the HM area's input
+    rs = model.hm_activation(Z[:steps, V], Z[:steps, M]).astype(np.float64)
     rec = rs @ model.w_td_.astype(np.float64).T
     floor_part = (rs * (rs < 0.1)) @ model.w_td_.astype(np.float64).T
     unit = Zv / np.linalg.norm(Zv, axis=1, keepdims=True)
-    zn = Zr / np.maximum(np.linalg.norm(Zr, axis=1, keepdims=True), 1e-12)
     return {"input_norm": float(np.linalg.norm(Zv, axis=1).mean()),
             "max_rs": float(rs.max(1).mean()), "units_above_half": float((rs > 0.5).sum(1).mean()),
             "sum_rs": float(rs.sum(1).mean()),
@@ -93,7 +94,7 @@ def main(argv=None):
     ap.add_argument("--weights", required=True, help="hierarchical or hm-pick weights (.npz)")
     ap.add_argument("--units", type=int, default=200, help="units sampled for the balance")
     ap.add_argument("--test-steps", type=int, default=2000)
-    ap.add_argument("--test-seed", type=int, default=999)
+    ap.add_argument("--test-seed", type=seed_arg, default=999)
     ap.add_argument("--json", help="also write the figures to this file")
     a = ap.parse_args(argv)
     try:
@@ -116,7 +117,7 @@ def main(argv=None):
                      "balanced_ceiling_own_dreams_max": float(np.nanmax(b[:, 0])),
                      "balanced_other_dreams": float(np.nanmean(b[:, 1])),
                      "balanced_scale": float(np.nanmean(b[:, 2]))},
-           "real": real_code(model, Zr, a.test_steps, a.test_seed)}
+           "real": real_code(model, zn, a.test_steps, a.test_seed)}
     text = json.dumps(out, indent=1)
     print(text)
     if a.json:

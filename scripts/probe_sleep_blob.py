@@ -29,6 +29,7 @@ import json
 
 import numpy as np
 
+from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student import kernels
 from mirrorbot_student.models import HierarchicalStudent, M, V, encode_demos
 from mirrorbot_student.training import training_data
@@ -66,9 +67,9 @@ def main(argv=None):
     ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
     ap.add_argument("--wake", choices=("mean", "sample"), default="mean")
     ap.add_argument("--steps", type=int, default=100_000)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=seed_arg, default=0)
     ap.add_argument("--test-steps", type=int, default=6000)
-    ap.add_argument("--test-seed", type=int, default=999)
+    ap.add_argument("--test-seed", type=seed_arg, default=999)
     ap.add_argument("--report", type=int, default=0,
                     help="also print the statistics every N steps (a multiple of 5000)")
     a = ap.parse_args(argv)
