@@ -65,7 +65,6 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     model = load_model(weights)
     start, offline = pick_start(model)
     cmds = probe.listen(TwistStamped, "/student/cmd_vel")
-    poses = probe.listen(PoseStamped, "/student/pose")
     system.start("student", mode="perform", weights=str(weights), publish_activations=False)
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
 
@@ -99,6 +98,9 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     # go, cancelled mid-way (the sim now stepping at 10 Hz, as a real robot would): a zero
     # twist at once, then no further commands
     system.stop("sim")
+    # sim2's poses on a reader made now: the probe may discover the new sim seconds after
+    # the student does (seen under load: 2 s, the old sim's poses still last on an older reader)
+    moved = probe.listen(PoseStamped, "/student/pose")
     system.start("sim2", node="sim", lockstep=False, rate_hz=10.0, seed=3, student_start=start,
                  log_every=0.0)
     _, handle, feedback = _send(probe, "go", step_cap=200)
@@ -109,12 +111,14 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     assert status == GoalStatus.STATUS_CANCELED, result
     # steps = the moves observed; the last commanded one may not have been seen yet
     assert result.end_reason == "canceled" and 2 <= result.steps < 200
-    n = len(cmds)
+    n, m = len(cmds), len(moved)
     probe.spin_for(1.5)
+    # 15 poses at 10 Hz after the result: the last 5 from 1 s on (the last move applied by then)
+    assert probe.spin_until(lambda: len(moved) >= m + 15, 30), (m, len(moved))
     after = [conv.twist_to_action(c) for c in cmds[n - 1:]]
     assert after and all(a is None for a in after), after       # only stops from now on
-    still = [conv.pose_from_msg(m) for m in poses[-5:]]
-    assert all(p == still[0] for p in still)                    # the robot stays put
+    still = [conv.pose_from_msg(p) for p in moved[-5:]]
+    assert all(p == still[0] for p in still), still             # the robot stays put
     assert system.alive("sim2", "student")
 
 
