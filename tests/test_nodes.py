@@ -248,11 +248,14 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     assert result["word"] == "pick" and result["success"], result
     assert result["steps"] == offline_pick.steps             # the very episode of the offline run
     assert result["network_only"] is False and result["motor_readout"] == "argmax"
-    # the probe drains at most 50 messages per topic and spin: let it catch up with the
-    # /student/pose backlog of the lock-step loop before reading the newest poses
-    probe.spin_for(1.0)
-    final = [rosconv.pose_from_msg(m) for m in s_poses[-5:]]
-    assert any(bool(docked(*world_to_perceived(*p))) for p in final)
+
+    # the probe drains at most 50 messages per topic and spin: it reads the newest poses as it
+    # catches up with the /student/pose backlog of the lock-step loop (a loaded machine: > 1 s)
+    def docked_now():
+        final = [rosconv.pose_from_msg(m) for m in s_poses[-5:]]
+        return any(bool(docked(*world_to_perceived(*p))) for p in final)
+
+    assert probe.spin_until(docked_now, 15), s_poses[-1]
     assert system.alive("sim", "teacher", "language", "student")
 
     for name in ("teacher", "language", "student", "sim"):

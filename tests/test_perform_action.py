@@ -75,7 +75,9 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     assert status == GoalStatus.STATUS_SUCCEEDED, result
     assert result.success and result.steps == offline.steps, (result, offline)
     assert result.collisions == offline.collisions
-    probe.spin_for(0.5)
+    # feedback and result travel apart: all the feedback, then none more
+    assert probe.spin_until(lambda: len(feedback) >= result.steps, 10), (len(feedback), result)
+    probe.spin_for(0.3)
     assert len(feedback) == result.steps
     assert [f.step for f in feedback] == list(range(result.steps))
     assert not result.network_only                    # the shipped best: with its memories
