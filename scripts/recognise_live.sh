@@ -12,25 +12,29 @@ python - <<'PY' &
 import rclpy
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker
+from mirrorbot_ros.conv import stamp_to_ns
+from mirrorbot_ros.processes import AnswerPairing
 from mirrorbot_ros.rosutil import topic_qos
 rclpy.init()
 node = rclpy.create_node("recognise_monitor")
-# The student answers once per teacher episode, in order ('' if it saw none of its steps):
-# its n-th answer is for episode n, the number the teacher stamps on its /teacher/behaviour
-# markers.  Pairing by that number (not by the order of /teacher/behaviour_done, which races
-# with the answer and may be missed) cannot be thrown out of step.
-truth, answers = {}, []
-node.create_subscription(Marker, "/teacher/behaviour", lambda m: truth.setdefault(m.id, m.text),
-                         topic_qos("/teacher/behaviour"))
+# The student answers once per teacher episode, in order: AnswerPairing places each answer by
+# the teacher's episode number (on its /teacher/behaviour markers), also when this monitor
+# discovers the student late and misses its first answers.  Subscribed in this order so that
+# a step's markers are taken before an answer that arrives with them.
+pair = AnswerPairing()
+def topic(msg_type, name, callback):
+    node.create_subscription(msg_type, name, callback, topic_qos(name))
+topic(Marker, "/teacher/behaviour",
+      lambda m: pair.teacher_marker(stamp_to_ns(m.header.stamp), m.id, m.text))
+topic(Marker, "/student/recognition", lambda m: pair.recognised_step(stamp_to_ns(m.header.stamp)))
 def said(m):
-    answers.append(m.data)
-    t = truth.get(len(answers))
-    if t is None:
-        return          # an episode before this monitor saw the teacher
+    placed = pair.answer(m.data)
+    if placed is None or placed[1] is None:
+        return          # before the student's first word, or an episode this monitor missed
+    t = placed[1]
     verdict = "ok" if t == m.data else "WRONG" if m.data else "(saw none of its steps)"
     print(f"teacher did {t!r:7} student recognised {m.data!r:7} {verdict}", flush=True)
-node.create_subscription(String, "/student/recognised_behaviour", said,
-                         topic_qos("/student/recognised_behaviour"))
+topic(String, "/student/recognised_behaviour", said)
 try:
     rclpy.spin(node)
 except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

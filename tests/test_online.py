@@ -147,6 +147,36 @@ def test_episode_answers_one_per_teacher_episode():
         EpisodeAnswers().recognise()
 
 
+def test_answer_pairing_places_answers_a_late_listener_hears():
+    from mirrorbot_ros.processes import AnswerPairing
+
+    words = {1: "go", 2: "pick", 3: "lift", 4: "go"}
+
+    def listen(lost):
+        """Episodes of 3 steps; the student joins at stamp 4 (episode 2): '' for episode 1
+        at once, then each answer on the next episode's first step; ``lost`` answers unheard."""
+        pair, out, said = AnswerPairing(), [], 0
+        for stamp in range(1, 13):
+            episode = (stamp - 1) // 3 + 1
+            pair.teacher_marker(stamp, episode, words[episode])
+            if stamp < 4:
+                continue
+            pair.recognised_step(stamp)
+            answer = "" if stamp == 4 else words[episode - 1] if stamp in (7, 10) else None
+            if answer is not None:
+                said += 1
+                if said > lost:
+                    out.append((answer, pair.answer(answer)))
+        return out
+
+    # all heard: the '' is not placed, then episode 2 and 3 with their teacher's words
+    assert listen(0) == [("", None), ("pick", (2, "pick")), ("lift", (3, "lift"))]
+    # the first answer lost (the failure seen): by count alone 'pick' would meet episode 1
+    assert listen(1) == [("pick", (2, "pick")), ("lift", (3, "lift"))]
+    assert listen(2) == [("lift", (3, "lift"))]
+    assert AnswerPairing().answer("go") == (1, None)   # no stamps known: by count
+
+
 def test_perform_loop_answers_every_pose_and_ends_by_the_teachers_criteria():
     from mirrorbot_sim.arena import Arena
 

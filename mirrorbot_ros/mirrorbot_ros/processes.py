@@ -17,7 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["param_arg", "NodeProcesses", "Probe", "teacher_steps", "episode_answers"]
+__all__ = ["param_arg", "NodeProcesses", "Probe", "teacher_steps", "episode_answers",
+           "AnswerPairing"]
 
 CLI = (sys.executable, "-m", "mirrorbot_ros.cli")
 
@@ -64,6 +65,49 @@ def episode_answers(markers, answers):
     """
     truth = {m.id: m.text for m in markers}
     return [(truth[i + 1], a.data) for i, a in enumerate(answers) if a.data and i + 1 in truth]
+
+
+class AnswerPairing:
+    """:func:`episode_answers` as the messages arrive, for a listener that may join late.
+
+    Answer ``i`` of the student is for episode ``i + 1`` -- of the answers the student sent,
+    and a listener that discovers the student late misses the first ones (seen under load:
+    the '' the student sends at once for the episodes before its first, one list place out
+    of step for every later line).  The student gives episode ``n``'s answer on the first
+    step of episode ``n + 1``, the newest step it has recognised (``/student/recognition``
+    is stamped with it): the first non-empty answer is placed by that step's episode, the
+    later ones by count.  ROS-free: stamps in ns, the caller passes the fields.
+    """
+
+    def __init__(self, keep=5000):
+        self.truth, self.episode_of = {}, {}   # episode -> word; step stamp -> episode
+        self.keep = int(keep)
+        self.newest = None                      # the newest step the student recognised
+        self.heard, self.offset = 0, None       # answers heard; answers missed before them
+
+    def teacher_marker(self, stamp_ns, episode, word):
+        """A ``/teacher/behaviour`` marker (``episode`` = its id; 0 = unnumbered)."""
+        if episode:
+            self.truth.setdefault(int(episode), word)
+            self.episode_of[int(stamp_ns)] = int(episode)
+            while len(self.episode_of) > self.keep:
+                self.episode_of.pop(next(iter(self.episode_of)))
+
+    def recognised_step(self, stamp_ns):
+        """A ``/student/recognition`` marker: the student has recognised this step."""
+        self.newest = int(stamp_ns)
+
+    def answer(self, word):
+        """A ``/student/recognised_behaviour`` answer: ``(episode, teacher's word or None)``,
+        or None while not yet placed (the '' answers before the first word)."""
+        self.heard += 1
+        if self.offset is None:
+            if not word:
+                return None
+            after = self.episode_of.get(self.newest)      # the episode that ended this one
+            self.offset = max(0, after - 1 - self.heard) if after else 0
+        episode = self.heard + self.offset
+        return episode, self.truth.get(episode)
 
 
 class NodeProcesses:
