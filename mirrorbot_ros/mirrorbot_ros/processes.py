@@ -98,8 +98,11 @@ class AnswerPairing:
         self.newest = int(stamp_ns)
 
     def answer(self, word):
-        """A ``/student/recognised_behaviour`` answer: ``(episode, teacher's word or None)``,
-        or None while not yet placed (the '' answers before the first word)."""
+        """Place a ``/student/recognised_behaviour`` answer.
+
+        Returns ``(episode, teacher's word or None)``, or None while not yet placed (the ''
+        answers before the first word).
+        """
         self.heard += 1
         if self.offset is None:
             if not word:
