@@ -42,7 +42,9 @@ def _talk_and_listen(lab, listener_env=(None, None)):
     ]
     results = []
     for p in listeners:
-        out, err = p.communicate(timeout=28)
+        # the listener bounds itself (start-up + --timeout 20 + 3 s graph wait) and says why it
+        # gave up; this outer limit only catches a hang (28 s killed a slow start in CI)
+        out, err = p.communicate(timeout=60)
         got = [line[4:] for line in out.splitlines() if line.startswith("GOT ")]
         topics = next(
             (json.loads(line[7:]) for line in out.splitlines() if line.startswith("TOPICS ")), None
@@ -174,7 +176,7 @@ def test_discovery_server_does_not_separate_domains(tmp_path):
         other = str(lab.domain_id % 100 + 1)
         lab.popen(0, [sys.executable, NODES, "talker"], stdout=subprocess.DEVNULL)
         r = lab.run(1, [sys.executable, NODES, "listener", "--count", "3", "--timeout", "20"],
-                    env={"ROS_DOMAIN_ID": other}, timeout=28)
+                    env={"ROS_DOMAIN_ID": other}, timeout=60)
         assert r.returncode == 0 and "GOT hello" in r.stdout, (r.stdout, r.stderr[-2000:])
 
 
@@ -192,6 +194,6 @@ def test_localhost_range_stays_home_unless_static_peers(tmp_path):
             talker = lab.popen(
                 a, [sys.executable, NODES, "talker"], env=ea, stdout=subprocess.DEVNULL
             )
-            r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=25)
+            r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=50)
             netns._stop(talker)
             assert r.returncode == expect, (peers, r.stdout[-1000:], r.stderr[-2000:])
