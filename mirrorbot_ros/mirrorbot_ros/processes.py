@@ -63,8 +63,13 @@ def episode_answers(markers, answers):
     (not by the order of ``/teacher/behaviour_done``) cannot be thrown out of step by one event
     lost in transit.
     """
-    truth = {m.id: m.text for m in markers}
-    return [(truth[i + 1], a.data) for i, a in enumerate(answers) if a.data and i + 1 in truth]
+    from . import conv as rosconv
+
+    pair = AnswerPairing()      # the same rule as live, here without the student's steps
+    for m in markers:
+        pair.teacher_marker(rosconv.stamp_to_ns(m.header.stamp), m.id, m.text)
+    placed = [(pair.answer(a.data), a.data) for a in answers]
+    return [(p[1], said) for p, said in placed if said and p[1] is not None]
 
 
 class AnswerPairing:
