@@ -94,7 +94,8 @@ def perform_trials(listener, nodes, model, s_done, starts, alone):
     from mirrorbot_student.evaluate import network_only, student_policy
     from mirrorbot_teacher.behaviours import run_episode, teacher_action
 
-    perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0} for w in WORDS}
+    perf = {w: {"live": 0, "offline": 0, "teacher": 0, "n": 0, "same_steps": 0, "differ": []}
+            for w in WORDS}
     for word in WORDS:
         for pose in starts[word]:
             x, y, phi = (float(v) for v in world_to_perceived(*pose))
@@ -118,6 +119,9 @@ def perform_trials(listener, nodes, model, s_done, starts, alone):
             p["offline"] += bool(off.success)
             p["teacher"] += bool(run_episode(word, tuple(pose), teacher_action).success)
             p["same_steps"] += live["steps"] == off.steps
+            if live["steps"] != off.steps:
+                p["differ"].append(f"{word} from ({x:.2f}, {y:.2f}, {phi:.0f} deg): live "
+                                   f"{live['steps']} steps, offline {off.steps}")
     return perf
 
 
@@ -250,12 +254,14 @@ def run(args):
     lines += result_table(step, episode, perf)
     same = sum(p[w]["same_steps"] for p in perf.values() for w in WORDS)
     trials = sum(p[w]["n"] for p in perf.values() for w in WORDS)
+    differ = [d for p in perf.values() for w in WORDS for d in p[w]["differ"]]
     lines += ["", "recognition: per step, the student's answer on /student/recognition paired by "
               "stamp with the teacher's word; per episode, /student/recognised_behaviour.",
               "performance: success by the teacher's own criteria (EpisodeTracker); network "
               "only = the student's network_only parameter true (no controller memory)"
               + ("" if "with_controller" in perf else "; this model has none") + "; live and "
-              f"offline episodes had the same length in {same}/{trials} trials.",
+              f"offline episodes had the same length in {same}/{trials} trials"
+              + (" (" + "; ".join(differ) + ")." if differ else "."),
               f"all nodes alive at the end: {alive}"]
     text = "\n".join(lines)
     print("\n" + text, flush=True)

@@ -180,11 +180,13 @@ class SimNode(Node):
                                 lambda req, res, r=r: self.on_reset(r, res))
 
     # ------------------------------------------------------------ publishing
-    def publish_step(self):
+    def publish_step(self, robots=None):
+        """Step k's poses (to ``robots`` only, when given: a re-publication), clock, markers."""
         s = self.stepper
         stamp = conv.ns_to_stamp(s.stamp_ns)
         for r, arena in self.arenas.items():
-            self.pose_pub[r].publish(conv.pose_to_msg(arena.pose_, stamp))
+            if robots is None or r in robots:
+                self.pose_pub[r].publish(conv.pose_to_msg(arena.pose_, stamp))
         self.clock_pub.publish(Clock(clock=stamp))
         now = time.monotonic()
         s.sent(now)
@@ -237,7 +239,9 @@ class SimNode(Node):
         if decision[0] == "step":
             self.advance(decision[1])
         else:  # an answer is missing (a robot not up yet, holding, or a lost message)
-            self.publish_step()
+            # only to the robots missing (all when none is in the loop yet): a robot
+            # teleported in this step must not see its new pose under a stamp it may not answer
+            self.publish_step(decision[1] or None)
 
     def on_reset(self, robot, response):
         pose = self.move(robot, random_pose(self.rng))
@@ -264,9 +268,9 @@ class SimNode(Node):
             parse_start(value, name)  # ValueError: refused, nothing applied
 
     def move(self, robot, pose):
-        """Teleport ``robot``; commands for its old pose are void (a new step begins)."""
+        """Teleport ``robot``; it stays for the current step (its answers were to its old pose)."""
         pose = self.arenas[robot].reset(pose=pose)
-        self.advance(self.stepper.moved(robot))
+        self.advance(self.stepper.moved(robot, time.monotonic()))
         return pose
 
 

@@ -19,6 +19,8 @@ Lock-step mode
     waits until ``0.9 / rate_hz`` s after the poses went out (an idle system does not
     spin).  If an answer is missing ``answer_timeout`` s after the poses went out, they
     are re-published (a lost message, a robot not up yet or holding): nothing deadlocks.
+    A robot teleported (a reset, a new start pose) stays for the current step; the others
+    keep theirs.
 """
 from __future__ import annotations
 
@@ -57,6 +59,7 @@ class Stepper:
         self.answers = {}           # lock-step: robot -> action (None = stay) for step k
         self.latest = {}            # timer mode: robot -> latest action
         self.idle = None            # lock-step: all-"stay" answers waiting for rate_hz
+        self.held = set()           # lock-step: robots teleported during step k (they stay)
         self.sent_at = 0.0
         self.stale = 0              # answers for another stamp, ignored
         self.republished = 0
@@ -79,6 +82,7 @@ class Stepper:
     def advanced(self, now):
         """Step ``k+1``'s poses went out at ``now``."""
         self.k += 1
+        self.held.clear()
         self.sent_at = now
 
     def command(self, robot, stamp_ns, action, now):
@@ -86,7 +90,7 @@ class Stepper:
         if not self.lockstep:
             self.latest[robot] = action
             return None
-        if stamp_ns != self.stamp_ns:
+        if stamp_ns != self.stamp_ns or robot in self.held:
             self.stale += 1
             return None
         if self.wait_for[robot] != "never":
@@ -133,14 +137,21 @@ class Stepper:
         self.republished += 1
         return ("republish", [r for r in need if r not in self.answers])
 
-    def moved(self, robot):
-        """``robot`` was teleported: the actions to step with at once, or None in timer mode.
+    def moved(self, robot, now):
+        """``robot`` was teleported: the actions to step with at once, or None (not yet).
 
-        The actions get a fresh stamp, so no answer to its old pose is applied to the new one.
+        Its answers to step ``k`` were to its old pose: it stays for this step and its
+        further answers to ``k`` are ignored (stale).  The other robots keep step ``k``:
+        once every one in the loop answered, the sim steps as usual (at once if they all
+        had), so a teleport never costs another robot its step.  Timer mode: None.
         """
         self.latest.pop(robot, None)
         if not self.lockstep:
             return None
-        actions, self.answers, self.idle = self.answers, {}, None
-        actions[robot] = None
-        return actions
+        if self.idle is not None:   # everyone answered "stay": no reason to wait for the tick
+            actions, self.idle = self.idle, None
+            actions[robot] = None
+            return actions
+        self.answers[robot] = None
+        self.held.add(robot)
+        return self._ready(now)
