@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_student.models import load_model, make_model
 from mirrorbot_student.online import (
-    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,
+    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
 )
 from mirrorbot_teacher.sequencer import demonstrations
 
@@ -304,3 +304,34 @@ def test_episode_answers_decode_among_the_given_words():
     assert ans.step(2, np.asarray(language_code("go"), np.float32)) == ["fetch"]
     assert ans.recognise(0)[0] == "go"
     assert "fetch" not in EpisodeAnswers().words                     # default: the behaviours
+
+
+def test_winner_rule_applies_at_once_and_the_saved_model_keeps_its_own(demos, tmp_path):
+    """The student's ``winner_rule`` parameter: recognition uses the rule set from the next
+    call, ``'model'`` restores the model's own, a save writes the model's own; the
+    hierarchical model refuses any rule (one line)."""
+    from mirrorbot_student.models import encode_demos
+
+    model = load_model("bags/weights/single.npz")
+    assert model.params["winner_rule"] == "reconstruction"         # best's own
+    Z, _ = encode_demos(demos)
+    v, m = Z[:500, :96], Z[:500, 96:100]
+    own = model.hidden_activation(vision=v, motor=m).argmax(axis=1)
+    winner = WinnerRule(model)
+    winner.set("dot")
+    dot = model.hidden_activation(vision=v, motor=m).argmax(axis=1)
+    z, _ = model._input(v, m, None, n=500)                   # weighted, language zero
+    assert np.array_equal(dot, np.argmax(z @ model.w_bu_.T, axis=1))   # the printed winner
+    assert np.mean(dot != own) > 0.05                                  # a different rule
+    with winner.as_loaded():
+        model.save(tmp_path / "w.npz")
+    assert model.params["winner_rule"] == "dot"                        # still in use
+    assert load_model(tmp_path / "w.npz").params["winner_rule"] == "reconstruction"
+    winner.set("model")
+    assert np.array_equal(model.hidden_activation(vision=v, motor=m).argmax(axis=1), own)
+    with pytest.raises(ValueError, match="winner_rule='cosine' is not valid: expected one of"):
+        winner.set("cosine")
+    hier = WinnerRule(make_model("hierarchical", config="paper"))
+    hier.set("model")
+    with pytest.raises(ValueError, match="not valid for the hierarchical model"):
+        hier.check("dot_present")

@@ -18,4 +18,5 @@
     step_cap: 0
     motor_readout: model     # model | argmax | sample (settable at run time: next word)
     network_only: false      # true: no controller memories (settable at run time: next word)
+    winner_rule: model       # single layer: model | dot | dot_present | reconstruction (at once)
     buffer: 1000

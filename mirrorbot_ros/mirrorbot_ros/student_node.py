@@ -6,7 +6,8 @@ Messages in, calls of the ROS-free logic of :mod:`mirrorbot_student.online` out
 (:class:`~mirrorbot_student.online.StampPairer`,
 :class:`~mirrorbot_student.online.StreamLearner`,
 :class:`~mirrorbot_student.online.EpisodeAnswers`,
-:class:`~mirrorbot_student.online.PerformLoop`), their answers back into messages.
+:class:`~mirrorbot_student.online.PerformLoop`,
+:class:`~mirrorbot_student.online.WinnerRule`), their answers back into messages.
 Modes (parameter ``mode``, switchable at run time):
 
 ``train``
@@ -64,7 +65,7 @@ from mirrorbot_student.codes import (
 )
 from mirrorbot_student.models import RULES, load_model, make_model
 from mirrorbot_student.online import (
-    BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner,
+    BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
 )
 
 #: What ``_decoded`` returns for a message that does not decode (None is a valid stop).
@@ -108,6 +109,12 @@ PARAMS = (
     Param("network_only", False, "perform without the controller memories (no_turn_reversal, "
           "cycle_escape) whatever the model's options, as the network-only figures; false = "
           "the model's own; applies from the next performed word, the saved model keeps its own"),
+    Param("winner_rule", "model", "the single layer's test-time winner (which hidden unit "
+          "answers, in recognition and performance): the model's own option, the largest "
+          "W^bu z ('dot', as printed), the same with each row at unit length over the present "
+          "inputs ('dot_present') or the smallest reconstruction error ('reconstruction'); "
+          "inference only, so it applies at once; the saved model keeps its own; the "
+          "hierarchical model has none ('model' only)", choices=WinnerRule.CHOICES),
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),
@@ -154,13 +161,15 @@ class StudentNode(Node):
                                    vocabulary=self.vocabulary,
                                    motor_readout=_readout(p["motor_readout"]),
                                    network_only=p["network_only"])
+        self.winner = WinnerRule(self.model)
+        self.winner.set(p["winner_rule"])            # ValueError: a one-line exit
         self.act_at = -float("inf")
         if self.learning():
             self._say_online_limits()
             self.warm_up()
         self.health = Health(self, self._counters)
         self._make_interfaces()
-        self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply))
+        self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply, self._check))
         self.get_logger().info(
             f"student ready: mode {self.mode}, {type(self.model).__name__}, "
             f"{self.learner.learned}/{self.learner.total} steps learned")
@@ -289,6 +298,12 @@ class StudentNode(Node):
             self.perform.motor_readout = _readout(value)
         elif name == "network_only":
             self.perform.network_only = bool(value)
+        elif name == "winner_rule":
+            self.winner.set(value)
+
+    def _check(self, name, value):
+        if name == "winner_rule":
+            self.winner.check(value)   # ValueError: the set is refused with its text
 
     # ---------------------------------------------------------- teacher steps
     def _put(self, part, stamp, value):
@@ -368,7 +383,8 @@ class StudentNode(Node):
     def save(self):
         if not self.out or not self.fitted():
             return
-        self.model.save(self.out)  # atomic: temporary file + rename
+        with self.winner.as_loaded():
+            self.model.save(self.out)  # atomic: temporary file + rename
         self.saved_at = self.learner.learned
         self.get_logger().info(f"saved {self.out} at step {self.saved_at}")
 

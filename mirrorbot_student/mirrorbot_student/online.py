@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import Counter, OrderedDict, deque
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,7 @@ from mirrorbot_sim.arena import step_events
 from mirrorbot_teacher.behaviours import EpisodeTracker
 
 from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
+from .models import RULES
 
 #: Steps per learned block.  Block boundaries are multiples of this count of steps learned,
 #: online and offline alike (a boundary decides when the rates, the sleep centres and the HM
@@ -419,3 +421,53 @@ class PerformLoop:
             self._acted = True
         self.last = (stamp, pose, action)
         return action, results
+
+
+class WinnerRule:
+    """The student's ``winner_rule`` parameter: the single layer's test-time winner, live.
+
+    ``winner_rule`` is an inference-only option (training never reads it), so a value set
+    while the student runs applies at once to recognition and performance; ``'model'`` is
+    the model's own option.  :meth:`as_loaded` puts the model's own back around a save, so
+    the saved model keeps it (as ``motor_readout`` and ``network_only`` are not saved).
+
+    Parameters
+    ----------
+    model : a student model; only the single layer has the option (``params['winner_rule']``).
+    """
+
+    #: the parameter's values: the model's own, or one of the single layer's rules
+    CHOICES = ("model", *RULES["winner_rule"].choices)
+
+    def __init__(self, model):
+        self.model = model
+        self.own_ = model.params.get("winner_rule")
+
+    def check(self, value):
+        """Raise ``ValueError`` (one line) for a value this model cannot take."""
+        if value not in self.CHOICES:
+            raise ValueError(f"parameter winner_rule={value!r} is not valid: expected one of "
+                             f"{list(self.CHOICES)}")
+        if value != "model" and self.own_ is None:
+            raise ValueError(f"parameter winner_rule={value!r} is not valid for the "
+                             f"{self.model.MODEL} model (a single-layer option): expected "
+                             "'model'")
+
+    def set(self, value):
+        """Use ``value``'s winner from now on (after :meth:`check`)."""
+        self.check(value)
+        if self.own_ is not None:
+            self.model.params["winner_rule"] = self.own_ if value == "model" else value
+
+    @contextmanager
+    def as_loaded(self):
+        """Within the block the model has its own winner rule (for saving it)."""
+        if self.own_ is None:
+            yield self.model
+            return
+        now = self.model.params["winner_rule"]
+        self.model.params["winner_rule"] = self.own_
+        try:
+            yield self.model
+        finally:
+            self.model.params["winner_rule"] = now
