@@ -29,6 +29,10 @@ def _one_line(res):
      "parameter motor_readout='softmax' is not valid"),
     ("/**/student:\n  ros__parameters:\n    network_only: \"yes\"\n",
      "parameter network_only has the wrong type: expected bool"),
+    ("/**/student:\n  ros__parameters:\n    winner_rule: cosine\n",
+     "parameter winner_rule='cosine' is not valid: expected one of"),
+    ("/**/student:\n  ros__parameters:\n    model: hierarchical\n    winner_rule: dot\n",
+     "parameter winner_rule='dot' is not valid for the hierarchical model"),
 ])
 def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     f = tmp_path / "params.yaml"
