@@ -225,6 +225,42 @@ def test_parameters_read_only_refused_dynamic_applied(system, probe):
     assert "pick" not in words and set(words) == {"go", "lift"}, words
 
 
+def test_lockstep_a_reset_of_one_robot_does_not_cost_another_its_step(system, probe):
+    """The teacher is reset while the student's answer to the step is still on its way: the
+    student's answer still moves the student (it used to be stale: the sim stepped at once)."""
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from std_srvs.srv import Trigger
+
+    from mirrorbot_ros import conv
+    from mirrorbot_sim.arena import Arena
+    from mirrorbot_sim.frame import FORWARD
+
+    system.start("sim", rate_hz=RATE, seed=1, log_every=0.0, lockstep=True,
+                 wait_for_teacher="always", wait_for_student="always")
+    poses = {r: probe.listen(PoseStamped, f"/{r}/pose") for r in ("teacher", "student")}
+    cmd = {r: probe.publisher(TwistStamped, f"/{r}/cmd_vel") for r in ("teacher", "student")}
+    assert probe.spin_until(lambda: poses["student"] and poses["teacher"], 30, system), \
+        system.report()
+    k = conv.stamp_to_ns(poses["student"][-1].header.stamp)
+    before = conv.pose_from_msg(poses["student"][-1])
+    assert probe.spin_until(lambda: all(c.get_subscription_count() for c in cmd.values()),
+                            30, system), system.report()   # no answer lost to discovery
+    cmd["teacher"].publish(conv.action_to_twist(FORWARD, k, RATE))
+    probe.spin_for(0.2)
+    probe.call(Trigger, "/teacher/reset", Trigger.Request())
+    cmd["student"].publish(conv.action_to_twist(FORWARD, k, RATE))
+
+    def after():
+        return [m for m in poses["student"] if conv.stamp_to_ns(m.header.stamp) > k]
+    assert probe.spin_until(after, 10, system), system.report()
+    arena = Arena()
+    arena.reset(pose=before)
+    expected, _ = arena.step(FORWARD)
+    assert conv.pose_from_msg(after()[0]) == pytest.approx(expected, abs=1e-9), (
+        before, expected, system.log("sim")[-800:])
+    assert "reset: teacher at" in system.log("sim")
+
+
 def test_teacher_and_language_run_on_sim_time(system, probe):
     loop = Loop(probe, system)
     loop.start(sim={"use_sim_time": True}, teacher={"use_sim_time": True},
