@@ -17,7 +17,7 @@ set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 N=2 PREFIX=s LOCKSTEP=false MODE=recognise WEIGHTS="" OUTDIR="" MODEL=single CONFIG=paper
-TOTAL=500000 SEED=0 EXIT_TRAINED=false TEACHER=1 EXTRA=()
+TOTAL=0 SEED=0 EXIT_TRAINED=false TEACHER=1 EXTRA=()
 while [ $# -gt 0 ]; do
     case "$1" in
         --students) N="$2"; shift 2 ;;

@@ -8,12 +8,13 @@
 #                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
 #                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
 #                         [--respawn]
+# --total-steps 0 (the default): the config's training length (500000; single best 1000000).
 # --respawn restarts a node that died (as launch's respawn=True does) instead of stopping
 # everything; the student restarts from its last save (--out) when there is one.
 set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
-LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=500000 SEED=0
+LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=0 SEED=0
 START="" TEACHER=1 STUDENT=1 EXTRA=() RESPAWN=0
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -30,7 +31,7 @@ while [ $# -gt 0 ]; do
         --no-student) STUDENT=0; shift ;;
         --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
         --respawn) RESPAWN=1; shift ;;
-        -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
         *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done

@@ -4,11 +4,12 @@
 # to OUT (default runs/online/student.npz); running it again carries on from that file.
 # When every step is learned the student saves and the whole system stops (exit status 0);
 # with --keep-serving the student says so and keeps serving (recognise / perform on request).
+# --steps 0 (the default): the config's training length (500000; single best 1000000).
 #   scripts/train_online.sh [--out FILE] [--steps N] [--som-steps N] [--model single|hierarchical]
 #                           [--config paper|best] [--seed N] [--keep-serving]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=runs/online/student.npz STEPS=500000 SOM=0 MODEL=single CONFIG=paper SEED=0 EXIT=true
+OUT=runs/online/student.npz STEPS=0 SOM=0 MODEL=single CONFIG=paper SEED=0 EXIT=true
 while [ $# -gt 0 ]; do
     case "$1" in
         --out) OUT="$2"; shift 2 ;;
@@ -18,7 +19,7 @@ while [ $# -gt 0 ]; do
         --config) CONFIG="$2"; shift 2 ;;
         --seed) SEED="$2"; shift 2 ;;
         --keep-serving) EXIT=false; shift ;;
-        -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
         *) echo "train_online.sh: unknown option $1" >&2; exit 2 ;;
     esac
 done

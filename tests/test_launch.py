@@ -286,7 +286,7 @@ def test_system_launch_defaults(launch_stub):
     assert _params(nodes["language"])[1] == {"seed": 0}
     student = _params(nodes["student"])[1]
     assert student == {"mode": "recognise", "model": "single", "config": "paper",
-                       "total_steps": 500000, "seed": 0}   # no weights/out: the node's ''
+                       "total_steps": 0, "seed": 0}   # no weights/out: the node's ''
 
 
 def test_system_launch_overrides(launch_stub):

@@ -334,10 +334,20 @@ def test_init_lists_exactly_the_config_hyperparameters(cls):
     for name in cls.PAPER:                           # the docstring documents every one
         assert f"\n    {name} : " in cls.__doc__, name
     best = cls(config="best")
-    assert best.get_params() == {**Mo.COMMON, "config": "best", **cls.PAPER, **cls.BEST}
+    assert best.get_params() == {**Mo.COMMON, "config": "best",
+                                 "total_steps": cls.TOTAL_STEPS["best"], **cls.PAPER, **cls.BEST}
+    assert cls().total_steps == cls.TOTAL_STEPS["paper"] == 500_000   # the paper's length
+    assert cls(config="best", total_steps=123).total_steps == 123      # a keyword beats it
     assert cls(config="best", recovery=0.0).recovery == 0.0    # a keyword beats the config
     copy = cls(**best.get_params())
     assert copy.get_params() == best.get_params() and dict(copy.params) == dict(best.params)
+
+
+def test_single_best_trains_twice_the_paper_length_by_default():
+    assert SingleLayerStudent(config="best").total_steps == 1_000_000
+    assert HierarchicalStudent(config="best").total_steps == 500_000
+    doc = "total_steps : an int >= 1, default 500000 ('best': 1000000)"
+    assert doc in SingleLayerStudent.__doc__
 
 
 def test_values_checked_when_training_starts_with_one_line_errors():

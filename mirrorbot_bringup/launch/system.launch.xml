@@ -13,7 +13,7 @@
   <arg name="config" default="paper" description="hyperparameters of a new student: paper | best (--config)"/>
   <arg name="weights" default="" description="student weights (.npz) to load; '' = a new model (--weights)"/>
   <arg name="out" default="" description="where the student saves its weights; '' = never (--out)"/>
-  <arg name="total_steps" default="500000" description="training length of a new student (--total-steps)"/>
+  <arg name="total_steps" default="0" description="training length of a new student (--total-steps; 0 = its config's)"/>
   <arg name="seed" default="0" description="seed of the sim, the language node and the student (--seed)"/>
   <arg name="lockstep" default="false" description="true: the sim steps as soon as the commanded robots answered (--lockstep)"/>
   <arg name="teacher" default="true" description="start the teacher and language nodes (false = --no-teacher)"/>

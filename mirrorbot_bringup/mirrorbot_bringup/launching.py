@@ -30,7 +30,7 @@ SYSTEM_ARGUMENTS = {
     'config': ('paper', 'hyperparameters of a new student: paper | best (--config)'),
     'weights': ('', "student weights (.npz) to load; '' = a new model (--weights)"),
     'out': ('', "where the student saves its weights; '' = never (--out)"),
-    'total_steps': ('500000', 'training length of a new student (--total-steps)'),
+    'total_steps': ('0', "training length of a new student (--total-steps; 0 = its config's)"),
     'seed': ('0', 'seed of the sim, the language node and the student (--seed)'),
     'lockstep': ('false', 'true: the sim steps as soon as the commanded robots answered '
                           '(--lockstep)'),

@@ -7,7 +7,7 @@
     mode: recognise          # train | recognise | perform | auto (settable at run time)
     save_every: 10000        # learned steps between saves to `out` (0 = only at shutdown)
     out: ""                  # where to save ('' = never)
-    total_steps: 500000      # training length of a new model
+    total_steps: 0           # training length of a new model (0 = its config's)
     seed: 0
     som_steps: 0             # hierarchical: SOM steps after the HM steps (0 = model default)
     block: 1000              # steps per learned block (= mirrorbot train --block)

@@ -87,8 +87,8 @@ PARAMS = (
     Param("save_every", 10000, "save the weights to out every this many learned steps "
           "(0 = only at shutdown)", low=0),
     Param("out", "", "where the weights are saved ('' = never saved)"),
-    Param("total_steps", 500000, "training length of a new model (its learning-rate schedule)",
-          read_only=True, low=1),
+    Param("total_steps", 0, "training length of a new model (its learning-rate schedule); 0 = "
+          "its config's (the paper's 500000; single 'best' 1000000)", read_only=True, low=0),
     Param("seed", 0, "seed of a new model", read_only=True, low=0),
     Param("som_steps", 0, "SOM training steps of a new hierarchical model, learned after its "
           "total_steps HM steps (0 = the model's default)", read_only=True, low=0),
@@ -132,8 +132,9 @@ def _readout(value):
 def _new_model(p):
     extra = {"som_steps": int(p["som_steps"])} if (
         p["som_steps"] > 0 and p["model"] == "hierarchical") else {}
-    return make_model(p["model"], config=p["config"], seed=int(p["seed"]),
-                      total_steps=int(p["total_steps"]), **extra)
+    if p["total_steps"] > 0:
+        extra["total_steps"] = int(p["total_steps"])
+    return make_model(p["model"], config=p["config"], seed=int(p["seed"]), **extra)
 
 
 class StudentNode(Node):

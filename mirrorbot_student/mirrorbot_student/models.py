@@ -331,7 +331,11 @@ def _parameters_doc(cls):
     lines = ["Parameters", "----------"]
     for name in (*COMMON, *cls.PAPER):
         r = RULES[name]
-        if name in COMMON:
+        if name == "total_steps":
+            best = cls.TOTAL_STEPS["best"]
+            default = repr(cls.TOTAL_STEPS["paper"]) + (
+                f" ('best': {best!r})" if best != cls.TOTAL_STEPS["paper"] else "")
+        elif name in COMMON:
             default = repr(COMMON[name])
         else:
             default = repr(cls.PAPER[name])
@@ -634,6 +638,8 @@ class _StudentBase:
     MODEL = None          # name in the weight file
     PAPER = {}            # hyperparameters as printed
     BEST = {}             # overrides of the 'best' configuration
+    #: default ``total_steps`` per config: the paper's "around 500000" unless measured better
+    TOTAL_STEPS = {"paper": COMMON["total_steps"], "best": COMMON["total_steps"]}
     ARRAYS = ()           # learned arrays saved to .npz
     CONSTRAINTS = ()      # rules of COMMON + PAPER (RULES)
 
@@ -657,7 +663,10 @@ class _StudentBase:
         if given["config"] == "best":
             defaults.update(self.BEST)
         for k in COMMON:
-            setattr(self, k, given[k])
+            v = given[k]
+            if k == "total_steps" and v is CONFIG_DEFAULT:
+                v = self.TOTAL_STEPS[given["config"]]
+            setattr(self, k, v)
         for k in self.PAPER:
             v = defaults[k] if given[k] is CONFIG_DEFAULT else given[k]
             setattr(self, k, RULES[k].normalise(v))
@@ -995,10 +1004,13 @@ class SingleLayerStudent(_StudentBase):
                 init_from_data=True, init_selection="condensed", init_order="principal",
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
                 cycle_escape=True)
+    #: 'best' trains 1M steps (fourteenth session): success as 500k's or better, fewer wall
+    #: contacts, on six evaluation seeds (docs/models.md "Twice the training")
+    TOTAL_STEPS = {"paper": COMMON["total_steps"], "best": 1_000_000}
     ARRAYS = ("w_bu_", "w_td_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
-    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+    def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
                  motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT,
                  sigma_wake=CONFIG_DEFAULT, sigma_sleep=CONFIG_DEFAULT, trunc=CONFIG_DEFAULT,
@@ -1561,7 +1573,7 @@ class HMAreaStudent(_HMOwner, _StudentBase):
     ARRAYS = ("w_bu_", "w_td_", "hm_n_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
-    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+    def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
                  motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT, beta=CONFIG_DEFAULT,
                  n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,
@@ -1679,7 +1691,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     som_key_sum_ = _area_array("som_area_", "key_sum_")
     som_key_count_ = _area_array("som_area_", "key_count_")
 
-    def __init__(self, config="paper", seed=0, total_steps=500_000, backend="auto", *,
+    def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
                  motor_boost=CONFIG_DEFAULT, anneal_fraction=CONFIG_DEFAULT, beta=CONFIG_DEFAULT,
                  n=CONFIG_DEFAULT, decay=CONFIG_DEFAULT, decay_mode=CONFIG_DEFAULT,

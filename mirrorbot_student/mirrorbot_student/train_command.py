@@ -21,6 +21,7 @@ import sys
 from mirrorbot_sim.constraints import seed_arg
 
 from .cliargs import parse_overrides, parse_seeds
+from .models import MODELS
 from .online import BLOCK
 from .training import train_one
 
@@ -34,7 +35,9 @@ def main(argv=None, load_bag=None):
     ap = argparse.ArgumentParser(prog="mirrorbot train", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", required=True, choices=("single", "hierarchical", "hm-pick"))
     ap.add_argument("--config", default="paper", choices=("paper", "best"))
-    ap.add_argument("--steps", type=int, default=500_000, help="training steps (paper: ~500,000)")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="training steps (default: the config's, the paper's ~500,000; single "
+                         "'best' 1,000,000)")
     ap.add_argument("--seed", type=seed_arg, default=0, help="training seed (weights and data)")
     ap.add_argument("--seeds", help="several seeds, e.g. 0-7 or 0,1,2 (parallel processes); "
                                     "--out is then a pattern containing {seed}")
@@ -63,6 +66,8 @@ def main(argv=None, load_bag=None):
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--out", required=True, help="weights file (.npz)")
     args = ap.parse_args(argv)
+    if args.steps is None:
+        args.steps = MODELS[args.model].TOTAL_STEPS[args.config]
     if args.steps <= 0:
         ap.error(f"--steps must be positive, got {args.steps}")
     if args.block <= 0:
