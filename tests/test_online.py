@@ -237,6 +237,38 @@ def _perform(loop, word, start, t0=0, **instruct):
     return results[0]
 
 
+def test_perform_loop_starts_where_the_robot_first_acts_after_a_teleport():
+    """The newest pose when the word comes can be out of date (the lock-step sim publishes a
+    teleported robot's new pose with the next step): the episode starts, and its goal is
+    judged, at the pose of its first action, as the offline episode from there."""
+    from mirrorbot_sim.arena import Arena
+    from mirrorbot_student.evaluate import network_only, student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+
+    model = load_model("bags/weights/single.npz")
+    docked = run_episode("pick", (0.0, 0.3, np.pi / 2), student_policy(model)).poses[-1]
+    start = (0.1, 0.2, 2.0)                              # where the sim put the robot since
+    with network_only(model):
+        offline = run_episode("pick", start, student_policy(model))
+    assert offline.success and offline.steps > 5
+    loop = PerformLoop(model, network_only=True)
+    loop.on_pose(0, tuple(docked))                        # the last pose heard: docked
+    assert loop.instruct("pick", ("go", "pick", "lift")) == []   # not "goal met at the start"
+    arena, pose, results, k = Arena(), start, [], 1
+    arena.reset(pose=start)
+    while not results:
+        action, results = loop.on_pose(k, pose)
+        if action is not None:
+            pose, _ = arena.step(action)
+        k += 1
+    (r,) = results
+    assert (r["success"], r["steps"]) == (offline.success, offline.steps)
+    # not moved since the word: a goal met where it stands ends at the next pose, 0 steps
+    loop.instruct("pick", ("go", "pick", "lift"))
+    action, (r,) = loop.on_pose(k, pose)
+    assert action is None and (r["steps"], r["end_reason"]) == (0, "goal")
+
+
 def test_perform_loop_network_only_performs_as_the_network_only_figures():
     """``network_only``: the behaviours started after it is set run without the controller
     memories, step for step as ``mirrorbot evaluate``'s network-only episodes; the model's

@@ -341,6 +341,7 @@ class PerformLoop:
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
+        self._told = None         # (word, cap, task id, network_only) of the running task
         self.repeated = False     # the last on_pose was a re-published, already answered pose
 
     def instruct(self, word, words, cap=None, network_only=False):
@@ -369,8 +370,8 @@ class PerformLoop:
         results += self.stop(f"new instruction {word!r}")
         task = (word, cap, self.next_id, bool(network_only))
         self.next_id += 1
-        if self.pose is not None:
-            results += self._start(task, self.pose)
+        if self.pose is not None:   # judged at the next pose: this one may be out of date
+            results += self._start(task, self.pose, judge=False)
         else:
             self.waiting = task
         return results
@@ -386,7 +387,7 @@ class PerformLoop:
                  "task": task_id, "network_only": not memory.controller_on,
                  "motor_readout": memory.motor_readout}]
 
-    def _start(self, task, pose):
+    def _start(self, task, pose, judge=True):
         word, cap, task_id, alone = task
         self.waiting = None
         cap = cap or self.cap
@@ -394,8 +395,21 @@ class PerformLoop:
         memory = self.model.new_memory(motor_readout=self.motor_readout,
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
+        self._told = task
         self._acted = False
-        return self.stop("goal met at the start") if self.task[1].done else []
+        return self.stop("goal met at the start") if judge and self.task[1].done else []
+
+    def _first_pose(self, pose):
+        """Before the first action: the behaviour starts where the robot is now.
+
+        The newest pose when the word came can be out of date (the robot was teleported and
+        the sim publishes its new pose with the next step), so the episode is judged from the
+        pose of its first action, as an offline episode from that start is.
+        """
+        if tuple(float(v) for v in pose) == tuple(self.task[1].start_pose):
+            return self.stop("goal met at the start") if self.task[1].done else []
+        told, self.task = self._told, None
+        return self._start(told, pose)
 
     def on_pose(self, stamp, pose):
         """The robot's pose at ``stamp``; returns ``(action or None, results)``.
@@ -414,6 +428,8 @@ class PerformLoop:
                 results += self.stop("done")
         if self.task is None and self.waiting is not None:
             results += self._start(self.waiting, pose)
+        elif self.task is not None and not self._acted:
+            results += self._first_pose(pose)
         action = None
         if self.task is not None:
             vision = np.asarray(vision_code_world(pose), np.float32)
