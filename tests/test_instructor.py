@@ -204,34 +204,34 @@ def test_timer_mode_applies_the_latest_command_and_a_move_starts_a_fresh_step():
     assert s.tick(0.1) == {"teacher": 3} and s.tick(0.2) == {}
     lock = Stepper(("teacher", "student"), True, 10.0, 0.25, {"teacher": "always"})
     lock.command("student", lock.stamp_ns, 1, 0.0)
-    assert lock.moved("teacher", 0.0) == {"student": 1, "teacher": None}
+    assert lock.moved("teacher") == {"student": 1, "teacher": None}
     with pytest.raises(ValueError):
         lock.set_wait("teacher", "sometimes")
 
 
 def test_lockstep_teleport_keeps_the_other_robots_step():
     # the demo's one live/offline mismatch: the teacher reset while the student had not yet
-    # answered; stepping at once left the student a step behind (its answer then stale)
+    # answered; the fresh step left the student a step behind (its answer then stale)
     both = {"teacher": "always", "student": "always"}
     s = Stepper(("teacher", "student"), True, 10.0, 0.25, both)
     s.sent(0.0)
-    s.command("teacher", s.stamp_ns, 2, 0.01)
-    assert s.moved("teacher", 0.02) is None                        # waits for the student
-    assert s.command("teacher", s.stamp_ns, 0, 0.03) is None and s.stale == 1  # old pose's
-    assert s.command("student", s.stamp_ns, 1, 0.04) == {"teacher": None, "student": 1}
+    old = s.stamp_ns
+    s.command("teacher", old, 2, 0.01)
+    assert s.moved("teacher") == {"teacher": None}             # at once: the new pose goes out
+    s.advanced(0.02)
+    assert s.unsent() == {"student"}                           # ... the student's is not re-sent
+    assert s.command("teacher", old, 0, 0.03) is None and s.stale == 1   # the old pose's
+    assert s.command("teacher", s.stamp_ns, 0, 0.03) is None
+    assert s.command("student", old, 1, 0.04) == {"teacher": 0, "student": 1}  # still counts
     s.advanced(0.04)
-    assert s.command("teacher", s.stamp_ns, 0, 0.05) is None       # held no more
-    assert s.command("student", s.stamp_ns, 3, 0.05) == {"teacher": 0, "student": 3}
-    s.advanced(0.05)
-    # a missing answer is re-published to the robots missing, not to the teleported one
-    s.moved("student", 0.06)
-    assert s.watchdog(0.4, {}) == ("republish", ["teacher"])
-    # everyone had answered "stay" (waiting for the tick): the teleport steps at once
+    assert s.unsent() == set()
+    assert s.command("student", step_to_ns(s.k - 1, 10.0), 3, 0.05) is None    # stale again
+    # everyone had answered "stay" (waiting for the tick): the teleport steps at once too
     s.command("teacher", s.stamp_ns, None, 0.5)
+    assert s.command("student", s.stamp_ns, None, 0.5) is None and s.idle is not None
+    assert s.moved("teacher") == {"teacher": None, "student": None}
     s.advanced(0.5)
-    s.command("teacher", s.stamp_ns, None, 0.51)
-    assert s.command("student", s.stamp_ns, None, 0.51) is None and s.idle is not None
-    assert s.moved("teacher", 0.52) == {"teacher": None, "student": None}
+    assert s.unsent() == set()
 
 
 SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"

@@ -248,15 +248,20 @@ def test_lockstep_a_reset_of_one_robot_does_not_cost_another_its_step(system, pr
     cmd["teacher"].publish(conv.action_to_twist(FORWARD, k, RATE))
     probe.spin_for(0.2)
     probe.call(Trigger, "/teacher/reset", Trigger.Request())
-    cmd["student"].publish(conv.action_to_twist(FORWARD, k, RATE))
+    cmd["student"].publish(conv.action_to_twist(FORWARD, k, RATE))   # the old stamp's answer
 
-    def after():
-        return [m for m in poses["student"] if conv.stamp_to_ns(m.header.stamp) > k]
-    assert probe.spin_until(after, 10, system), system.report()
+    def after(robot):
+        return [m for m in poses[robot] if conv.stamp_to_ns(m.header.stamp) > k]
+    # the reset began a new step at once: the teacher's new pose is out; answer it too
+    assert probe.spin_until(lambda: after("teacher"), 10, system), system.report()
+    k1 = conv.stamp_to_ns(after("teacher")[0].header.stamp)
+    cmd["teacher"].publish(conv.action_to_twist(FORWARD, k1, RATE))
+    assert probe.spin_until(lambda: after("student"), 10, system), system.report()
+    assert conv.stamp_to_ns(after("student")[0].header.stamp) > k1   # not re-sent at k1
     arena = Arena()
     arena.reset(pose=before)
     expected, _ = arena.step(FORWARD)
-    assert conv.pose_from_msg(after()[0]) == pytest.approx(expected, abs=1e-9), (
+    assert conv.pose_from_msg(after("student")[0]) == pytest.approx(expected, abs=1e-9), (
         before, expected, system.log("sim")[-800:])
     assert "reset: teacher at" in system.log("sim")
 

@@ -215,7 +215,8 @@ class SimNode(Node):
                 _, ev = self.arenas[r].step(a)
                 self.collisions[r] += int(ev.collision)
         self.stepper.advanced(time.monotonic())
-        self.publish_step()
+        unsent = self.stepper.unsent()      # after a teleport: they still answer the last stamp
+        self.publish_step([r for r in self.arenas if r not in unsent] if unsent else None)
 
     # ------------------------------------------------------------ callbacks
     def on_cmd(self, robot, msg):
@@ -239,8 +240,7 @@ class SimNode(Node):
         if decision[0] == "step":
             self.advance(decision[1])
         else:  # an answer is missing (a robot not up yet, holding, or a lost message)
-            # only to the robots missing (all when none is in the loop yet): a robot
-            # teleported in this step must not see its new pose under a stamp it may not answer
+            # only to the robots missing (all when none is in the loop yet)
             self.publish_step(decision[1] or None)
 
     def on_reset(self, robot, response):
@@ -268,9 +268,9 @@ class SimNode(Node):
             parse_start(value, name)  # ValueError: refused, nothing applied
 
     def move(self, robot, pose):
-        """Teleport ``robot``; it stays for the current step (its answers were to its old pose)."""
+        """Teleport ``robot``; a new step begins (commands for its old pose are void)."""
         pose = self.arenas[robot].reset(pose=pose)
-        self.advance(self.stepper.moved(robot, time.monotonic()))
+        self.advance(self.stepper.moved(robot))
         return pose
 
 

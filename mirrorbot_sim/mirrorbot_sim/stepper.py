@@ -19,8 +19,8 @@ Lock-step mode
     waits until ``0.9 / rate_hz`` s after the poses went out (an idle system does not
     spin).  If an answer is missing ``answer_timeout`` s after the poses went out, they
     are re-published (a lost message, a robot not up yet or holding): nothing deadlocks.
-    A robot teleported (a reset, a new start pose) stays for the current step; the others
-    keep theirs.
+    A teleport (a reset, a new start pose) steps at once under a fresh stamp; a robot that
+    had not answered the old stamp yet keeps that answer for the new one.
 """
 from __future__ import annotations
 
@@ -59,7 +59,8 @@ class Stepper:
         self.answers = {}           # lock-step: robot -> action (None = stay) for step k
         self.latest = {}            # timer mode: robot -> latest action
         self.idle = None            # lock-step: all-"stay" answers waiting for rate_hz
-        self.held = set()           # lock-step: robots teleported during step k (they stay)
+        self.carry = set()          # lock-step: robots whose answer to step k-1 counts for k
+        self._carry_next = set()
         self.sent_at = 0.0
         self.stale = 0              # answers for another stamp, ignored
         self.republished = 0
@@ -82,7 +83,7 @@ class Stepper:
     def advanced(self, now):
         """Step ``k+1``'s poses went out at ``now``."""
         self.k += 1
-        self.held.clear()
+        self.carry, self._carry_next = self._carry_next, set()
         self.sent_at = now
 
     def command(self, robot, stamp_ns, action, now):
@@ -90,7 +91,9 @@ class Stepper:
         if not self.lockstep:
             self.latest[robot] = action
             return None
-        if stamp_ns != self.stamp_ns or robot in self.held:
+        if robot in self.carry and stamp_ns == step_to_ns(self.k - 1, self.rate_hz):
+            stamp_ns = self.stamp_ns    # it stayed through the teleport step: same pose
+        if stamp_ns != self.stamp_ns:
             self.stale += 1
             return None
         if self.wait_for[robot] != "never":
@@ -137,21 +140,27 @@ class Stepper:
         self.republished += 1
         return ("republish", [r for r in need if r not in self.answers])
 
-    def moved(self, robot, now):
-        """``robot`` was teleported: the actions to step with at once, or None (not yet).
+    def moved(self, robot):
+        """``robot`` was teleported: the actions to step with at once (None in timer mode).
 
-        Its answers to step ``k`` were to its old pose: it stays for this step and its
-        further answers to ``k`` are ignored (stale).  The other robots keep step ``k``:
-        once every one in the loop answered, the sim steps as usual (at once if they all
-        had), so a teleport never costs another robot its step.  Timer mode: None.
+        The step gets a fresh stamp, so no answer to the old pose is applied to the new one,
+        and the teleported robot's new pose goes out at once.  A robot in the loop that had
+        not answered yet stays through this step with its pose unchanged: its answer to the
+        old stamp counts for the new one (:attr:`carry`) and its pose is not re-sent under
+        the new stamp (:meth:`unsent`), so a teleport never costs another robot its step.
         """
         self.latest.pop(robot, None)
         if not self.lockstep:
             return None
-        if self.idle is not None:   # everyone answered "stay": no reason to wait for the tick
+        if self.idle is not None:
             actions, self.idle = self.idle, None
-            actions[robot] = None
-            return actions
-        self.answers[robot] = None
-        self.held.add(robot)
-        return self._ready(now)
+        else:
+            actions, self.answers = self.answers, {}
+        self._carry_next = {r for r in self.robots
+                            if r != robot and self.in_loop[r] and r not in actions}
+        actions[robot] = None
+        return actions
+
+    def unsent(self):
+        """Robots whose pose of the current step is not published (they answer the last)."""
+        return set(self.carry)
