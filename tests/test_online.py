@@ -222,6 +222,20 @@ def test_perform_loop_read_out_override_applies_to_the_next_word_and_not_to_the_
     assert loop.task[2].rng_ is None                           # back to the model's argmax
 
 
+def _drive(loop, start, k=1):
+    """Feed ``loop`` the poses of an arena from ``start`` (stamps k, k+1, ...) until a result:
+    ``(results, last pose, next stamp)``."""
+    from mirrorbot_sim.arena import Arena
+    arena, pose, results = Arena(), start, []
+    arena.reset(pose=start)
+    while not results:
+        action, results = loop.on_pose(k, pose)
+        if action is not None:
+            pose, _ = arena.step(action)
+        k += 1
+    return results, pose, k
+
+
 def _perform(loop, word, start, t0=0, **instruct):
     """Run ``word`` through ``loop`` in an arena from ``start``; its result dict."""
     from mirrorbot_sim.arena import Arena
@@ -238,10 +252,9 @@ def _perform(loop, word, start, t0=0, **instruct):
 
 
 def test_perform_loop_starts_where_the_robot_first_acts_after_a_teleport():
-    """The newest pose when the word comes can be out of date (the lock-step sim publishes a
-    teleported robot's new pose with the next step): the episode starts, and its goal is
-    judged, at the pose of its first action, as the offline episode from there."""
-    from mirrorbot_sim.arena import Arena
+    """The newest pose when the word comes can be out of date (a teleport whose new pose is
+    still on its way): the episode starts, and its goal is judged, at the pose of its first
+    action, as the offline episode from there."""
     from mirrorbot_student.evaluate import network_only, student_policy
     from mirrorbot_teacher.behaviours import run_episode
 
@@ -254,14 +267,7 @@ def test_perform_loop_starts_where_the_robot_first_acts_after_a_teleport():
     loop = PerformLoop(model, network_only=True)
     loop.on_pose(0, tuple(docked))                        # the last pose heard: docked
     assert loop.instruct("pick", ("go", "pick", "lift")) == []   # not "goal met at the start"
-    arena, pose, results, k = Arena(), start, [], 1
-    arena.reset(pose=start)
-    while not results:
-        action, results = loop.on_pose(k, pose)
-        if action is not None:
-            pose, _ = arena.step(action)
-        k += 1
-    (r,) = results
+    (r,), pose, k = _drive(loop, start)
     assert (r["success"], r["steps"]) == (offline.success, offline.steps)
     # not moved since the word: a goal met where it stands ends at the next pose, 0 steps
     loop.instruct("pick", ("go", "pick", "lift"))
@@ -301,7 +307,6 @@ def test_perform_loop_network_only_performs_as_the_network_only_figures():
 
 
 def test_perform_loop_judges_a_synonym_by_its_behaviour():
-    from mirrorbot_sim.arena import Arena
     from mirrorbot_student.models import load_model
     from mirrorbot_student.online import PerformLoop
     from mirrorbot_student.vocabulary import Vocabulary
@@ -315,13 +320,7 @@ def test_perform_loop_judges_a_synonym_by_its_behaviour():
         loop.instruct("grab", vocab.all_words)
     loop.instruct("fetch", vocab.all_words)
     assert loop.task[1].word == "pick" and loop.task[0] == "fetch"   # pick's criteria
-    arena, pose, results, k = Arena(), start, [], 1
-    arena.reset(pose=start)
-    while not results:
-        action, results = loop.on_pose(k, pose)
-        if action is not None:
-            pose, _ = arena.step(action)
-        k += 1
+    results, _, _ = _drive(loop, start)
     assert results[0]["word"] == "fetch" and results[0]["steps"] > 0
 
 

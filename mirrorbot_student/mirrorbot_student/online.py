@@ -403,8 +403,8 @@ class PerformLoop:
         """Before the first action: the behaviour starts where the robot is now.
 
         The newest pose when the word came can be out of date (the robot was teleported and
-        the sim publishes its new pose with the next step), so the episode is judged from the
-        pose of its first action, as an offline episode from that start is.
+        its new pose is still on its way), so the episode is judged from the pose of its first
+        action, as an offline episode from that start is.
         """
         if tuple(float(v) for v in pose) == tuple(self.task[1].start_pose):
             return self.stop("goal met at the start") if self.task[1].done else []
