@@ -219,19 +219,19 @@ def test_lockstep_teleport_keeps_the_other_robots_step():
     s.command("teacher", old, 2, 0.01)
     assert s.moved("teacher") == {"teacher": None}             # at once: the new pose goes out
     s.advanced(0.02)
-    assert s.unsent() == {"student"}                           # ... the student's is not re-sent
+    assert s.carry == {"student"}                           # ... the student's is not re-sent
     assert s.command("teacher", old, 0, 0.03) is None and s.stale == 1   # the old pose's
     assert s.command("teacher", s.stamp_ns, 0, 0.03) is None
     assert s.command("student", old, 1, 0.04) == {"teacher": 0, "student": 1}  # still counts
     s.advanced(0.04)
-    assert s.unsent() == set()
+    assert s.carry == set()
     assert s.command("student", step_to_ns(s.k - 1, 10.0), 3, 0.05) is None    # stale again
     # everyone had answered "stay" (waiting for the tick): the teleport steps at once too
     s.command("teacher", s.stamp_ns, None, 0.5)
     assert s.command("student", s.stamp_ns, None, 0.5) is None and s.idle is not None
     assert s.moved("teacher") == {"teacher": None, "student": None}
     s.advanced(0.5)
-    assert s.unsent() == set()
+    assert s.carry == set()
 
 
 SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"

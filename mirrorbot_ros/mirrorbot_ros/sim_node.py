@@ -215,8 +215,8 @@ class SimNode(Node):
                 _, ev = self.arenas[r].step(a)
                 self.collisions[r] += int(ev.collision)
         self.stepper.advanced(time.monotonic())
-        unsent = self.stepper.unsent()      # after a teleport: they still answer the last stamp
-        self.publish_step([r for r in self.arenas if r not in unsent] if unsent else None)
+        carry = self.stepper.carry          # after a teleport: they still answer the last stamp
+        self.publish_step([r for r in self.arenas if r not in carry] if carry else None)
 
     # ------------------------------------------------------------ callbacks
     def on_cmd(self, robot, msg):

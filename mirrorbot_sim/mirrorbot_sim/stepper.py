@@ -59,7 +59,9 @@ class Stepper:
         self.answers = {}           # lock-step: robot -> action (None = stay) for step k
         self.latest = {}            # timer mode: robot -> latest action
         self.idle = None            # lock-step: all-"stay" answers waiting for rate_hz
-        self.carry = set()          # lock-step: robots whose answer to step k-1 counts for k
+        # lock-step, after a teleport: robots whose answer to step k-1 counts for k (their
+        # pose of step k is not published)
+        self.carry = set()
         self._carry_next = set()
         self.sent_at = 0.0
         self.stale = 0              # answers for another stamp, ignored
@@ -147,7 +149,8 @@ class Stepper:
         and the teleported robot's new pose goes out at once.  A robot in the loop that had
         not answered yet stays through this step with its pose unchanged: its answer to the
         old stamp counts for the new one (:attr:`carry`) and its pose is not re-sent under
-        the new stamp (:meth:`unsent`), so a teleport never costs another robot its step.
+        the new stamp (the sim skips :attr:`carry`), so a teleport never costs another robot
+        its step.
         """
         self.latest.pop(robot, None)
         if not self.lockstep:
@@ -160,7 +163,3 @@ class Stepper:
                             if r != robot and self.in_loop[r] and r not in actions}
         actions[robot] = None
         return actions
-
-    def unsent(self):
-        """Robots whose pose of the current step is not published (they answer the last)."""
-        return set(self.carry)

@@ -341,7 +341,6 @@ class PerformLoop:
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
-        self._told = None         # (word, cap, task id, network_only) of the running task
         self.repeated = False     # the last on_pose was a re-published, already answered pose
 
     def instruct(self, word, words, cap=None, network_only=False):
@@ -395,7 +394,6 @@ class PerformLoop:
         memory = self.model.new_memory(motor_readout=self.motor_readout,
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
-        self._told = task
         self._acted = False
         return self.stop("goal met at the start") if judge and self.task[1].done else []
 
@@ -406,10 +404,11 @@ class PerformLoop:
         its new pose is still on its way), so the episode is judged from the pose of its first
         action, as an offline episode from that start is.
         """
-        if tuple(float(v) for v in pose) == tuple(self.task[1].start_pose):
-            return self.stop("goal met at the start") if self.task[1].done else []
-        told, self.task = self._told, None
-        return self._start(told, pose)
+        word, tracker, memory, task_id = self.task
+        if tuple(float(v) for v in pose) != tuple(tracker.start_pose):
+            tracker = EpisodeTracker(tracker.word, pose, cap=tracker.cap)   # memory unused yet
+            self.task = (word, tracker, memory, task_id)
+        return self.stop("goal met at the start") if tracker.done else []
 
     def on_pose(self, stamp, pose):
         """The robot's pose at ``stamp``; returns ``(action or None, results)``.
