@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Part 1 of issue 16: does a wider vision Gaussian make the printed HM area sparse?
+
+    python scripts/probe_vision_width.py --vision-sigma 4 [--sigma-sleep 2.5] [--seed 0]
+        [--steps 500000] [--hm-only [--report 50000]] [--episodes 100] [--eval-seed 7]
+
+The paper prints the vision code's layout (36 + 36 + 24 units, a Gaussian of activation on
+each) but not the Gaussians' width; the package's code uses one unit spacing
+(``codes.VISION_SIGMA``).  The transfer ``r = e^{beta r^l} / (e^{beta r^l} + n)`` reads the
+input's scale: a wider Gaussian raises ||[vision, motor]|| (2.5 at width 1, 4.7 at width 4)
+and with it the linear input a matched row can reach, so beta 2, n 64 could give a sparse
+code on wider codes.  This probe sets the width for the whole process (training stream,
+test stream and the performing loop all code with it), trains the hierarchical ``paper``
+config (Eq. 2 as the delta rule, ``--sigma-sleep`` its sleep blob) and prints JSON lines:
+
+- ``--hm-only``: the HM area alone, the code's statistics on 6,000 steps of a fresh stream
+  (seed 999) every ``--report`` steps, as ``probe_sleep_blob.py`` prints them;
+- otherwise the whole model (HM, then the SOM, ``--steps`` each), the HM code's statistics
+  and ``mirrorbot evaluate``'s figures on ``--eval-seed`` (network only first).
+
+A probe, not a model option: the width is a module constant that the nodes, bags and shipped
+weights share, and weights trained here write no file (they would be read with the package's
+code).  NumPy only, no ROS.
+"""
+import argparse
+import json
+import time
+
+import numpy as np
+
+from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_student import codes
+
+
+def code_statistics(model, Z):
+    """The HM code's statistics on ``Z`` (T, 180), as in ``probe_sleep_blob.py``."""
+    from mirrorbot_student.models import M, V
+    r = model.hm_activation(Z[:, V], Z[:, M])
+    motor = model.hm_area_.motor(r)
+    above = (r > 0.5).sum(axis=1)
+    return dict(mean_rs=float(r.mean()), max_rs=float(r.max()),
+                units_above_half=float(above.mean()),
+                inputs_with_a_unit_above_half=float((above > 0).mean()),
+                distinct_strongest=int(len(np.unique(r.argmax(axis=1)))),
+                motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))))
+
+
+def _network_only(res):
+    perf = res["performance_network_only"]
+    return {w: {k: perf[w][k] for k in ("success_rate", "collisions_per_episode")}
+            for w in perf if isinstance(perf[w], dict) and "success_rate" in perf[w]}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vision-sigma", type=float, required=True,
+                    help="width of the vision Gaussians in unit spacings (the package: 1)")
+    ap.add_argument("--sigma-sleep", type=float, default=2.0)
+    ap.add_argument("--seed", type=seed_arg, default=0)
+    ap.add_argument("--steps", type=int, default=500_000)
+    ap.add_argument("--hm-only", action="store_true")
+    ap.add_argument("--report", type=int, default=50_000,
+                    help="--hm-only: print the statistics every N steps (a multiple of 5000)")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--eval-seed", type=seed_arg, default=7)
+    a = ap.parse_args(argv)
+    if not (np.isfinite(a.vision_sigma) and a.vision_sigma > 0):
+        ap.error(f"--vision-sigma must be a positive number, got {a.vision_sigma}")
+    if a.steps <= 0 or a.steps % 5000 or a.report <= 0 or a.report % 5000:
+        ap.error(f"--steps and --report must be positive multiples of 5000, "
+                 f"got {a.steps} and {a.report}")
+    codes.VISION_SIGMA = a.vision_sigma          # before anything is coded
+    from mirrorbot_student.models import HierarchicalStudent, encode_demos
+    from mirrorbot_student.training import fit_model, training_data
+    model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
+                                sigma_sleep=a.sigma_sleep)
+    recovery = model.params["recovery"]
+    Zt, _ = encode_demos(training_data("hierarchical", 6000, 999, recovery=recovery))
+    head = dict(vision_sigma=a.vision_sigma, sigma_sleep=a.sigma_sleep, seed=a.seed,
+                steps=a.steps, input_norm=float(np.linalg.norm(Zt[:, :100], axis=1).mean()))
+    t0 = time.time()
+    demos = training_data("hierarchical", a.steps, a.seed, recovery=recovery)
+    if a.hm_only:
+        Z, changed = encode_demos(demos)
+        model._initialise()
+        for s in range(0, a.steps, 5000):
+            model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])
+            if (s + 5000) % a.report == 0 or s + 5000 == a.steps:
+                print(json.dumps(dict(head, at_step=s + 5000, **code_statistics(model, Zt))),
+                      flush=True)
+        return
+    fit_model(model, demos, a.steps, None, progress=False)
+    from mirrorbot_student.evaluate import evaluate
+    res = evaluate(model, episodes=a.episodes, seed=a.eval_seed, with_ceiling=False)
+    print(json.dumps(dict(head, **code_statistics(model, Zt), eval_seed=a.eval_seed,
+                          episodes=a.episodes,
+                          step_recognition=res["recognition"]["step_accuracy"],
+                          success_network_only=_network_only(res),
+                          action_agreement=res["performance_network_only"].get(
+                              "action_agreement"),
+                          seconds=round(time.time() - t0, 1))))
+
+
+if __name__ == "__main__":
+    main()

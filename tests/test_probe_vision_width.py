@@ -1,0 +1,55 @@
+"""scripts/probe_vision_width.py: the width it is given reaches the code the HM area learns on.
+
+The probe's claim (docs/models.md, Part 1, "A wider vision Gaussian") compares HM codes
+learned on vision codes of other widths; here a short run checks that the training and test
+streams were coded with the probe's width (the input norm it reports), that the package's
+width is back afterwards, and that a width that is not a positive number is refused in one line.
+"""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import probe_vision_width  # noqa: E402
+
+from mirrorbot_student import codes  # noqa: E402
+
+
+def _norm(width):
+    """Mean ||[vision, motor]|| of a few poses coded with Gaussians ``width`` units wide."""
+    kept, codes.VISION_SIGMA = codes.VISION_SIGMA, width
+    try:
+        x = np.linspace(0.2, 1.8, 7)
+        y = np.linspace(-0.8, 0.8, 7)
+        v = codes.vision_code(x, y, np.zeros(7))
+    finally:
+        codes.VISION_SIGMA = kept
+    return float(np.linalg.norm(np.c_[v, np.ones(7)], axis=1).mean())
+
+
+def test_the_streams_are_coded_with_the_probes_width(monkeypatch, capsys):
+    monkeypatch.setattr(codes, "VISION_SIGMA", codes.VISION_SIGMA)   # restored after the test
+    width_1 = _norm(1.0)
+    probe_vision_width.main(["--vision-sigma", "3", "--hm-only", "--steps", "5000",
+                             "--report", "5000"])
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert row["vision_sigma"] == 3.0 and row["at_step"] == 5000
+    # a Gaussian 3 units wide sums about sqrt(3) times the squares of one 1 unit wide
+    assert row["input_norm"] > 1.5 * width_1
+    assert abs(row["input_norm"] - _norm(3.0)) < 0.15
+    assert 0.0 < row["mean_rs"] < 1.0 and row["units_above_half"] >= 0.0
+
+
+@pytest.mark.parametrize("width", ["0", "-1", "nan"])
+def test_a_width_that_is_not_positive_is_refused(width, capsys):
+    with pytest.raises(SystemExit) as e:
+        probe_vision_width.main(["--vision-sigma", width, "--hm-only"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--vision-sigma must be a positive number" in err
+    assert codes.VISION_SIGMA == 1.0
