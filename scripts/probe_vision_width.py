@@ -2,7 +2,8 @@
 """Part 1 of issue 16: does a wider vision Gaussian make the printed HM area sparse?
 
     python scripts/probe_vision_width.py --vision-sigma 4 [--sigma-sleep 2.5] [--seed 0]
-        [--steps 500000] [--hm-only [--report 50000]] [--episodes 100] [--eval-seed 7]
+        [--steps 500000] [--hm-stop N] [--hm-only [--report 50000]] [--episodes 100]
+        [--eval-seed 7]
 
 The paper prints the vision code's layout (36 + 36 + 24 units, a Gaussian of activation on
 each) but not the Gaussians' width; the package's code uses one unit spacing
@@ -16,7 +17,10 @@ config (Eq. 2 as the delta rule, ``--sigma-sleep`` its sleep blob) and prints JS
 - ``--hm-only``: the HM area alone, the code's statistics on 6,000 steps of a fresh stream
   (seed 999) every ``--report`` steps, as ``probe_sleep_blob.py`` prints them;
 - otherwise the whole model (HM, then the SOM, ``--steps`` each), the HM code's statistics
-  and ``mirrorbot evaluate``'s figures on ``--eval-seed`` (network only first).
+  and ``mirrorbot evaluate``'s figures on ``--eval-seed`` (network only first);
+- ``--hm-stop N``: the HM area learns only the first N steps of its ``--steps`` schedule (its
+  rates as at that point, no anneal), then the SOM learns its ``--steps`` on the frozen area:
+  a diagnostic that takes the code where it passes through the sparse window.
 
 A probe, not a model option: the width is a module constant that the nodes, bags and shipped
 weights share, and weights trained here write no file (they would be read with the package's
@@ -58,6 +62,8 @@ def main(argv=None):
     ap.add_argument("--sigma-sleep", type=float, default=2.0)
     ap.add_argument("--seed", type=seed_arg, default=0)
     ap.add_argument("--steps", type=int, default=500_000)
+    ap.add_argument("--hm-stop", type=int, default=None, metavar="N",
+                    help="stop the HM area after N steps of its schedule (a multiple of 5000)")
     ap.add_argument("--hm-only", action="store_true")
     ap.add_argument("--report", type=int, default=50_000,
                     help="--hm-only: print the statistics every N steps (a multiple of 5000)")
@@ -69,6 +75,9 @@ def main(argv=None):
     if a.steps <= 0 or a.steps % 5000 or a.report <= 0 or a.report % 5000:
         ap.error(f"--steps and --report must be positive multiples of 5000, "
                  f"got {a.steps} and {a.report}")
+    stop = a.steps if a.hm_stop is None else a.hm_stop
+    if not 0 < stop <= a.steps or stop % 5000:
+        ap.error(f"--hm-stop must be a positive multiple of 5000 up to --steps, got {stop}")
     codes.VISION_SIGMA = a.vision_sigma          # before anything is coded
     from mirrorbot_student.models import HierarchicalStudent, encode_demos
     from mirrorbot_student.training import fit_model, training_data
@@ -76,20 +85,26 @@ def main(argv=None):
                                 sigma_sleep=a.sigma_sleep)
     recovery = model.params["recovery"]
     Zt, _ = encode_demos(training_data("hierarchical", 6000, 999, recovery=recovery))
+    norm = float(np.linalg.norm(Zt[:, :100], axis=1).mean())      # ||[vision, motor]||
     head = dict(vision_sigma=a.vision_sigma, sigma_sleep=a.sigma_sleep, seed=a.seed,
-                steps=a.steps, input_norm=float(np.linalg.norm(Zt[:, :100], axis=1).mean()))
+                steps=a.steps, hm_stop=stop, input_norm=norm)
     t0 = time.time()
     demos = training_data("hierarchical", a.steps, a.seed, recovery=recovery)
-    if a.hm_only:
+    if a.hm_only or stop < a.steps:
         Z, changed = encode_demos(demos)
         model._initialise()
-        for s in range(0, a.steps, 5000):
-            model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])
-            if (s + 5000) % a.report == 0 or s + 5000 == a.steps:
+        for s in range(0, stop, 5000):
+            model.learn_block(Z[s:s + 5000], changed[s:s + 5000])
+            if a.hm_only and ((s + 5000) % a.report == 0 or s + 5000 == stop):
                 print(json.dumps(dict(head, at_step=s + 5000, **code_statistics(model, Zt))),
                       flush=True)
-        return
-    fit_model(model, demos, a.steps, None, progress=False)
+        if a.hm_only:
+            return
+        model.n_steps_seen_ = model.total_steps    # the HM phase ends here: on to the SOM
+        for s in range(0, a.steps, 5000):
+            model.learn_block(Z[s:s + 5000], changed[s:s + 5000])
+    else:
+        fit_model(model, demos, a.steps, None, progress=False)
     from mirrorbot_student.evaluate import evaluate
     res = evaluate(model, episodes=a.episodes, seed=a.eval_seed, with_ceiling=False)
     print(json.dumps(dict(head, **code_statistics(model, Zt), eval_seed=a.eval_seed,

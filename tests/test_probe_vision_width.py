@@ -53,3 +53,12 @@ def test_a_width_that_is_not_positive_is_refused(width, capsys):
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "--vision-sigma must be a positive number" in err
     assert codes.VISION_SIGMA == 1.0
+
+
+@pytest.mark.parametrize("stop", ["3000", "0", "505000"])
+def test_an_hm_stop_off_the_schedule_is_refused(stop, capsys):
+    with pytest.raises(SystemExit) as e:
+        probe_vision_width.main(["--vision-sigma", "2", "--hm-stop", stop])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--hm-stop must be a positive multiple of 5000 up to --steps" in err
