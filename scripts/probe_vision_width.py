@@ -37,16 +37,15 @@ from mirrorbot_student import codes
 
 
 def code_statistics(model, Z):
-    """The HM code's statistics on ``Z`` (T, 180), as in ``probe_sleep_blob.py``."""
+    """``probe_sleep_blob.py``'s statistics of the HM code on ``Z`` (T, 180), and one more.
+
+    ``inputs_with_a_unit_above_half``: the share of the inputs with a unit above 0.5.
+    """
+    from probe_sleep_blob import code_statistics as sleep_blob_statistics
     from mirrorbot_student.models import M, V
-    r = model.hm_activation(Z[:, V], Z[:, M])
-    motor = model.hm_area_.motor(r)
-    above = (r > 0.5).sum(axis=1)
-    return dict(mean_rs=float(r.mean()), max_rs=float(r.max()),
-                units_above_half=float(above.mean()),
-                inputs_with_a_unit_above_half=float((above > 0).mean()),
-                distinct_strongest=int(len(np.unique(r.argmax(axis=1)))),
-                motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))))
+    above = (model.hm_activation(Z[:, V], Z[:, M]) > 0.5).sum(axis=1)
+    return dict(sleep_blob_statistics(model, Z),
+                inputs_with_a_unit_above_half=float((above > 0).mean()))
 
 
 def _network_only(res):
