@@ -30,7 +30,8 @@ import numpy as np
 
 from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.constraints import seed_arg
-from mirrorbot_student.codes import encode, vision_code_world
+from mirrorbot_student.codes import encode
+from mirrorbot_student.evaluate import evaluate, network_only, student_policy
 from mirrorbot_teacher.behaviours import (WORDS, EpisodeTracker, run_episode,
                                           teacher_action)
 from mirrorbot_teacher.teacher_eval import loop_start_poses, loop_start_poses_all
@@ -96,15 +97,6 @@ def splice(Zt, Ct, Zd, Cd, n, share, pieces=50):
     return Z, C
 
 
-def student_for_episode(model):
-    """A factory of network-only student policies, one per episode."""
-    def make():
-        memory = model.new_memory(network_only=True)
-        return lambda word, pose: model.act(np.asarray(vision_code_world(pose), np.float32),
-                                            word, memory)
-    return make
-
-
 def train(seed, steps, at, share, episodes, only_off, overrides):
     """Single ``best`` trained with the aggregated rollouts; returns ``(model, rounds)``."""
     from mirrorbot_student.models import SingleLayerStudent, encode_demos
@@ -118,7 +110,8 @@ def train(seed, steps, at, share, episodes, only_off, overrides):
     rounds = []
     for r, (s, e) in enumerate(zip(cuts[:-1], cuts[1:])):
         starts = loop_start_poses_all(episodes, ROLLOUT_SEED_OFFSET + 1000 * r + seed)
-        Zd, Cd, info = rollout_steps(student_for_episode(model), starts, only_off)
+        with network_only(model):           # the network's own states: no controller memory
+            Zd, Cd, info = rollout_steps(lambda: student_policy(model), starts, only_off)
         Zs, Cs = splice(Z[s:], changed[s:], Zd, Cd, e - s, share)
         model.fit((Zs, Cs))
         rounds.append(dict(info, at_step=s, spliced=int(share * (e - s))))
@@ -126,13 +119,12 @@ def train(seed, steps, at, share, episodes, only_off, overrides):
 
 
 def diagnose(model, seed, episodes):
-    """'pick' contacts of ``model`` network only: what the teacher does in the state before."""
+    """'pick' contacts of ``model`` (call it inside ``network_only``): what the teacher does."""
     out = dict(episodes=episodes, episodes_with_contact=0, contacts=0,
                contacts_in_successful_episodes=0, teacher_takes_the_same_action=0,
                teacher_touches_a_wall_from_there=0)
-    make = student_for_episode(model)
     for p in loop_start_poses("pick", episodes, seed + 17 * 2):   # evaluate's 'pick' starts
-        policy, tracker, arena = make(), EpisodeTracker("pick", p), Arena()
+        policy, tracker, arena = student_policy(model), EpisodeTracker("pick", p), Arena()
         pose, hits = arena.reset(pose=tracker.start_pose), []
         while not tracker.done:
             before, action = pose, policy("pick", pose)
@@ -187,15 +179,16 @@ def main(argv=None):
                  f"{a.share} and {a.at}")
     if a.diagnose:
         from mirrorbot_student.models import load_model
-        print(json.dumps(dict(weights=a.diagnose, eval_seed=a.eval_seed,
-                              **diagnose(load_model(a.diagnose), a.eval_seed, a.eval_episodes))))
+        model = load_model(a.diagnose)
+        with network_only(model):
+            found = diagnose(model, a.eval_seed, a.eval_episodes)
+        print(json.dumps(dict(weights=a.diagnose, eval_seed=a.eval_seed, **found)))
         return
     t0 = time.time()
     model, rounds = train(a.seed, a.steps, a.at, a.share, a.episodes, a.only_off,
                           _overrides(a.set, ap))
     if a.out:
         model.save(a.out)
-    from mirrorbot_student.evaluate import evaluate
     res = evaluate(model, episodes=a.eval_episodes, seed=a.eval_seed, with_ceiling=False)
     perf = res["performance_network_only"]
     print(json.dumps(dict(
