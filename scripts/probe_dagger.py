@@ -19,8 +19,10 @@ the network-only figures on ``--eval-seed`` (``mirrorbot evaluate``'s).
 
 ``--diagnose`` runs a weights file's 'pick' episodes network only and, at each wall contact,
 asks what the teacher would have done in the state before it and whether the teacher, started
-there, touches a wall.  A probe, not a training option: the live student learns online from
-what it watches and cannot ask the teacher about its own states.  NumPy only, no ROS.
+there, touches a wall; for a single layer also which units win those states and what the
+teacher did in the training steps they win.  A probe, not a training option: the live
+student learns online from what it watches and cannot ask the teacher about its own states.
+NumPy only, no ROS.
 """
 import argparse
 import json
@@ -123,6 +125,7 @@ def diagnose(model, seed, episodes):
     out = dict(episodes=episodes, episodes_with_contact=0, contacts=0,
                contacts_in_successful_episodes=0, teacher_takes_the_same_action=0,
                teacher_touches_a_wall_from_there=0)
+    poses = []
     for p in loop_start_poses("pick", episodes, seed + 17 * 2):   # evaluate's 'pick' starts
         policy, tracker, arena = student_policy(model), EpisodeTracker("pick", p), Arena()
         pose, hits = arena.reset(pose=tracker.start_pose), []
@@ -139,7 +142,40 @@ def diagnose(model, seed, episodes):
             out["teacher_takes_the_same_action"] += int(teacher_action("pick", q) == a)
             out["teacher_touches_a_wall_from_there"] += int(
                 run_episode("pick", q, teacher_action).collisions > 0)
+            poses.append(q)
+    if poses and model.MODEL == "single":
+        out["units"] = contact_units(model, np.asarray(poses))
     return out
+
+
+def contact_units(model, poses, stream_steps=200_000, top=5):
+    """The single layer's winning units at the contacts, and the teacher's steps they win.
+
+    The winner with motor omitted (as the student performs), per contact pose; for each of the
+    ``top`` units winning the most contacts, how many of the teacher's 'pick' steps among the
+    first ``stream_steps`` of the model's training stream it wins (full input) and their
+    actions (forward, backward, right, left).
+    """
+    from mirrorbot_student.codes import language_code, vision_code_world
+    from mirrorbot_student.models import L, M, V, encode_demos
+    from mirrorbot_student.training import training_data
+    lang = np.tile(np.asarray(language_code("pick"), np.float32), (len(poses), 1))
+    vision = np.asarray(vision_code_world(poses), np.float32).reshape(len(poses), -1)
+    at_contact = model.hidden_activation(vision=vision, language=lang).argmax(axis=1)
+    d = training_data("single", stream_steps, model.seed, recovery=model.params["recovery"],
+                      recovery_run=model.params["recovery_run"])
+    Z, _ = encode_demos(d, stream_steps)
+    Z = Z[np.asarray(d["word"]).astype(str)[:len(Z)] == "pick"]
+    won = model.hidden_activation(vision=Z[:, V], motor=Z[:, M], language=Z[:, L]).argmax(1)
+    action = Z[:, M].argmax(axis=1)
+    units, counts = np.unique(at_contact, return_counts=True)
+    rows = []
+    for k in np.argsort(-counts, kind="stable")[:top]:
+        mine = won == units[k]
+        rows.append(dict(unit=int(units[k]), contacts=int(counts[k]),
+                         teacher_pick_steps_won=int(mine.sum()),
+                         their_actions=np.bincount(action[mine], minlength=4).tolist()))
+    return rows
 
 
 def _overrides(pairs, ap):

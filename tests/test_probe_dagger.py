@@ -64,3 +64,29 @@ def test_splice_keeps_the_length_and_the_order_of_both_streams():
     assert Z[0, 0] == 0 and Z[-1, 0] < 0                       # teacher piece first
     Z0, _ = splice(Zt, Ct, Zd[:0], Cd[:0], n=400, share=0.1)
     assert np.array_equal(Z0[:, 0], np.arange(400))            # nothing to add: the teacher's
+
+
+def test_contact_units_count_the_winners_and_the_teacher_steps_they_win():
+    from probe_dagger import contact_units
+
+    from mirrorbot_student.codes import language_code, vision_code_world
+    from mirrorbot_student.models import L, V, SingleLayerStudent, encode_demos
+    from mirrorbot_student.training import training_data
+    model = SingleLayerStudent(config="paper", seed=3, total_steps=4000, grid_shape=(4, 8))
+    d = training_data("single", 4000, 3)
+    model.fit(d)
+    poses = np.asarray(d["pose"])[np.asarray(d["word"]).astype(str) == "pick"][:60]
+    rows = contact_units(model, poses, stream_steps=3000, top=3)
+    lang = np.tile(np.asarray(language_code("pick"), np.float32), (len(poses), 1))
+    winners = model.hidden_activation(vision=np.asarray(vision_code_world(poses), np.float32),
+                                      language=lang).argmax(1)
+    counts = np.bincount(winners, minlength=32)
+    assert [r["contacts"] for r in rows] == sorted(counts[counts > 0], reverse=True)[:3]
+    stream = training_data("single", 3000, 3)               # the first steps of its stream
+    Z, _ = encode_demos(stream, 3000)
+    Z = Z[np.asarray(stream["word"]).astype(str)[:3000] == "pick"]
+    won = model.hidden_activation(vision=Z[:, V], motor=Z[:, M], language=Z[:, L])
+    for r in rows:
+        assert counts[r["unit"]] == r["contacts"]
+        assert r["teacher_pick_steps_won"] == int((won.argmax(1) == r["unit"]).sum())
+        assert sum(r["their_actions"]) == r["teacher_pick_steps_won"]
