@@ -2,7 +2,7 @@
 """Issue 16, Part 2: do the student's own states, labelled by the teacher, cut its wall contacts?
 
     python scripts/probe_dagger.py --seed 0 [--at 0.5] [--share 0.05] [--only-off]
-        [--episodes 200] [--set KEY=JSON ...] [--eval-seed 7] [--eval-episodes 200] [--out W.npz]
+        [--episodes 200] [--set KEY=VALUE ...] [--eval-seed 7] [--eval-episodes 200] [--out W.npz]
     python scripts/probe_dagger.py --diagnose W.npz --eval-seed 1201 [--eval-episodes 200]
 
 Single ``best`` drives into the front wall on 'pick' in states the teacher never visits
@@ -32,6 +32,7 @@ import numpy as np
 
 from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_student.cliargs import parse_overrides
 from mirrorbot_student.codes import encode
 from mirrorbot_student.evaluate import evaluate, network_only, student_policy
 from mirrorbot_teacher.behaviours import (WORDS, EpisodeTracker, run_episode,
@@ -84,7 +85,7 @@ def splice(Zt, Ct, Zd, Cd, n, share, pieces=50):
 
     Returns
     -------
-    Z : array (n, 180) ; changed : array (n,) bool
+    Z : array (n, 180) ; changed : array (n,) bool ; spliced : int -- aggregated steps in it.
     """
     nd = int(share * n) if len(Zd) else 0
     reps = -(-nd // max(len(Zd), 1))
@@ -96,7 +97,7 @@ def splice(Zt, Ct, Zd, Cd, n, share, pieces=50):
     order = [(Zt[i], Ct[i], Zd[j], Cd[j]) for i, j in zip(t_parts, d_parts)]
     Z = np.concatenate([z for zt, _, zd, _ in order for z in (zt, zd)])
     C = np.concatenate([c for _, ct, _, cd in order for c in (ct, cd)])
-    return Z, C
+    return Z, C, nd
 
 
 def train(seed, steps, at, share, episodes, only_off, overrides):
@@ -114,9 +115,9 @@ def train(seed, steps, at, share, episodes, only_off, overrides):
         starts = loop_start_poses_all(episodes, ROLLOUT_SEED_OFFSET + 1000 * r + seed)
         with network_only(model):           # the network's own states: no controller memory
             Zd, Cd, info = rollout_steps(lambda: student_policy(model), starts, only_off)
-        Zs, Cs = splice(Z[s:], changed[s:], Zd, Cd, e - s, share)
+        Zs, Cs, spliced = splice(Z[s:], changed[s:], Zd, Cd, e - s, share)
         model.fit((Zs, Cs))
-        rounds.append(dict(info, at_step=s, spliced=int(share * (e - s))))
+        rounds.append(dict(info, at_step=s, spliced=spliced))
     return model, rounds
 
 
@@ -178,21 +179,6 @@ def contact_units(model, poses, stream_steps=200_000, top=5):
     return rows
 
 
-def _overrides(pairs, ap):
-    out = {}
-    for item in pairs:
-        key, sep, value = item.partition("=")
-        try:
-            out[key] = json.loads(value) if sep else None
-        except json.JSONDecodeError:
-            ap.error(f"--set {item!r}: the value must be JSON, e.g. grid_shape=[24,48]")
-        if not sep:
-            ap.error(f"--set {item!r}: expected KEY=JSON")
-    if "grid_shape" in out:
-        out["grid_shape"] = tuple(out["grid_shape"])
-    return out
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=seed_arg, default=0)
@@ -202,7 +188,8 @@ def main(argv=None):
     ap.add_argument("--share", type=float, default=0.05)
     ap.add_argument("--only-off", action="store_true")
     ap.add_argument("--episodes", type=int, default=200, help="rollout episodes per word")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="a hyperparameter of single best (JSON value), as mirrorbot train's")
     ap.add_argument("--eval-seed", type=seed_arg, default=7)
     ap.add_argument("--eval-episodes", type=int, default=200)
     ap.add_argument("--out", help="also save the weights here")
@@ -221,8 +208,11 @@ def main(argv=None):
         print(json.dumps(dict(weights=a.diagnose, eval_seed=a.eval_seed, **found)))
         return
     t0 = time.time()
-    model, rounds = train(a.seed, a.steps, a.at, a.share, a.episodes, a.only_off,
-                          _overrides(a.set, ap))
+    try:
+        overrides = parse_overrides(a.set)
+    except ValueError as exc:
+        ap.error(str(exc))
+    model, rounds = train(a.seed, a.steps, a.at, a.share, a.episodes, a.only_off, overrides)
     if a.out:
         model.save(a.out)
     res = evaluate(model, episodes=a.eval_episodes, seed=a.eval_seed, with_ceiling=False)

@@ -78,15 +78,15 @@ def main(argv=None):
     if not 0 < stop <= a.steps or stop % 5000:
         ap.error(f"--hm-stop must be a positive multiple of 5000 up to --steps, got {stop}")
     codes.VISION_SIGMA = a.vision_sigma          # before anything is coded
-    from mirrorbot_student.models import HierarchicalStudent, encode_demos
+    from mirrorbot_student.models import M, V, HierarchicalStudent, encode_demos
     from mirrorbot_student.training import fit_model, training_data
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
                                 sigma_sleep=a.sigma_sleep)
     recovery = model.params["recovery"]
     Zt, _ = encode_demos(training_data("hierarchical", 6000, 999, recovery=recovery))
-    norm = float(np.linalg.norm(Zt[:, :100], axis=1).mean())      # ||[vision, motor]||
+    norm = float(np.linalg.norm(np.c_[Zt[:, V], Zt[:, M]], axis=1).mean())
     head = dict(vision_sigma=a.vision_sigma, sigma_sleep=a.sigma_sleep, seed=a.seed,
-                steps=a.steps, hm_stop=stop, input_norm=norm)
+                steps=a.steps, hm_stop=stop, input_norm=norm)     # ||[vision, motor]||
     t0 = time.time()
     demos = training_data("hierarchical", a.steps, a.seed, recovery=recovery)
     if a.hm_only or stop < a.steps:

@@ -55,14 +55,15 @@ def test_splice_keeps_the_length_and_the_order_of_both_streams():
     Ct = np.zeros(1000, bool)
     Zd = -1.0 - np.arange(7, dtype=np.float32)[:, None] * np.ones((1, 180), np.float32)
     Cd = np.ones(7, bool)
-    Z, C = splice(Zt, Ct, Zd, Cd, n=400, share=0.1, pieces=5)
-    assert Z.shape == (400, 180) and C.shape == (400,)
+    Z, C, spliced = splice(Zt, Ct, Zd, Cd, n=400, share=0.1, pieces=5)
+    assert Z.shape == (400, 180) and C.shape == (400,) and spliced == 40
     teacher, student = Z[Z[:, 0] >= 0, 0], Z[Z[:, 0] < 0, 0]
     assert np.array_equal(teacher, np.arange(360))            # the first 360, in order
     assert np.array_equal(student, np.resize(-1.0 - np.arange(7), 40))   # repeated in order
     assert C.sum() == 40
     assert Z[0, 0] == 0 and Z[-1, 0] < 0                       # teacher piece first
-    Z0, _ = splice(Zt, Ct, Zd[:0], Cd[:0], n=400, share=0.1)
+    Z0, _, none = splice(Zt, Ct, Zd[:0], Cd[:0], n=400, share=0.1)
+    assert none == 0
     assert np.array_equal(Z0[:, 0], np.arange(400))            # nothing to add: the teacher's
 
 
