@@ -96,6 +96,28 @@ def test_label_blocks_see_contiguous_units_where_the_hot_spot_index_does_not():
     assert scattered < 0.5 and all(q["blocks"] > 1 for q in per_s)
 
 
+def test_region_statistics_lists_every_hot_spot_of_a_word():
+    mass = _block_mass()
+    _, _, per = an.region_statistics(mass, SHAPE)
+    assert all(len(p["regions"]) == 1 for p in per)      # a uniform block: one hot spot
+    assert per[0]["regions"][0] == [per[0]["mass_share"], per[0]["area_share"]]
+    # word 0's wins piled 3 : 2 on two far corners of its block: two hot spots, the index
+    # counts the larger
+    g = np.zeros(SHAPE)
+    g[0, 0], g[-1, 3] = 3.0, 2.0
+    mass[0] = g.reshape(-1) / g.sum()
+    _, _, per = an.region_statistics(mass, SHAPE)
+    (m1, a1), (m2, a2) = per[0]["regions"]
+    assert m1 == pytest.approx(0.6) and m2 == pytest.approx(0.4)
+    assert per[0]["mass_share"] == m1 and per[0]["index"] == pytest.approx(m1 - a1)
+    assert 0 < a2 < a1 < 0.1
+    # the labels rank the hot spots by mass: the 2-share corner is the second (here the
+    # mass itself stands in for its smoothing, so each hot spot is its one unit)
+    lab, regions = an.hot_spots(mass[0], mass[0], SHAPE)
+    assert lab[0] == 1 and lab[(SHAPE[0] - 1) * SHAPE[1] + 3] == 2
+    assert np.count_nonzero(lab) == 2 and regions == [[0.6, 1 / 144], [0.4, 1 / 144]]
+
+
 class FakeSingle:
     """A 'single-layer' model whose winner depends on the word (language unit 0..2 set)."""
 

@@ -212,6 +212,30 @@ def stream_data(episodes, seed):
 
 
 # --------------------------------------------------------------------------- word regions
+def hot_spots(smoothed, mass, shape):
+    """A word's hot spots: the components of its smoothed mass's half-maximum region.
+
+    Parameters
+    ----------
+    smoothed : array (K,) -- S_w, the word's winning mass smoothed (:func:`region_statistics`).
+    mass : array (K,) -- m_w, the unsmoothed mass (sums to 1).
+    shape : (rows, cols), rows * cols = K.
+
+    Returns
+    -------
+    labels : int array (K,) -- 0 outside R_w = {k: S_w(k) >= max S_w / 2}, else the rank of
+        the unit's 8-connected component of R_w by the mass it holds (1 = C_w, the most).
+    regions : list of [mass share, area share] -- per component, in rank order.
+    """
+    lab, n = components(smoothed >= 0.5 * smoothed.max(), shape)
+    sums = np.bincount(lab, weights=mass, minlength=n + 1)[1:]
+    areas = np.bincount(lab, minlength=n + 1)[1:] / lab.size
+    order = np.argsort(-sums, kind="stable")            # ties: the first found, as argmax
+    rank = np.zeros(n + 1, np.int64)
+    rank[order + 1] = np.arange(1, n + 1)
+    return rank[lab], [[float(sums[c]), float(areas[c])] for c in order]
+
+
 def region_statistics(mass, shape, sigma=REGION_SIGMA):
     """Topography of word regions from the words' winning mass on a grid.
 
@@ -234,7 +258,9 @@ def region_statistics(mass, shape, sigma=REGION_SIGMA):
         Mean over word pairs of the histogram intersection sum_k min(S~_w(k), S~_v(k)) of the
         smoothed, renormalised maps (0 = disjoint regions, 1 = the same region).
     per_word : list of dict -- each word's ``index``, ``mass_share`` m_w(C_w),
-        ``area_share`` |C_w| / K.
+        ``area_share`` |C_w| / K, and ``regions``: every component of R_w as
+        ``[mass share, area share]``, most mass first (:func:`hot_spots`; a word whose wins
+        pile up in two places of its own block has two, and the index counts only the first).
     """
     m = np.asarray(mass, np.float64)
     G = envelope_matrix(shape, sigma, 0.0).astype(np.float64)      # (K, K) symmetric
@@ -243,13 +269,11 @@ def region_statistics(mass, shape, sigma=REGION_SIGMA):
     for w in range(len(m)):
         if S[w].max() <= 0:
             per.append({"index": float("nan"), "mass_share": float("nan"),
-                        "area_share": float("nan")})
+                        "area_share": float("nan"), "regions": []})
             continue
-        lab, n = components(S[w] >= 0.5 * S[w].max(), shape)
-        sums = np.bincount(lab, weights=m[w], minlength=n + 1)[1:]
-        c = int(np.argmax(sums)) + 1
-        ms, ar = float(sums[c - 1]), float(np.mean(lab == c))
-        per.append({"index": ms - ar, "mass_share": ms, "area_share": ar})
+        _, regions = hot_spots(S[w], m[w], shape)
+        ms, ar = regions[0]
+        per.append({"index": ms - ar, "mass_share": ms, "area_share": ar, "regions": regions})
     Sn = S / np.maximum(S.sum(axis=1, keepdims=True), 1e-300)
     ov = [float(np.minimum(Sn[i], Sn[j]).sum())
           for i in range(len(m)) for j in range(i + 1, len(m))]
