@@ -5,6 +5,8 @@
         [--decay-mode {inside,gated}] [--wake {mean,sample}] [--eq2-rule {delta,toward}]
         [--steps 100000] [--seed 0]
         [--test-steps 6000] [--test-seed 999] [--report 25000]
+    python scripts/probe_sleep_blob.py --weights W.npz [W.npz ...] [--test-steps 6000]
+        [--test-seed 999]
 
 Trains the HM area of the hierarchical ``paper`` config alone (beta 2, n 64, decay 0.015,
 Eq. 2 as the wake-sleep delta rule) with the sleep-phase hidden code r^r either as the
@@ -22,6 +24,9 @@ line, the statistics of the HM code r^s(vision, motor) on a fresh stream: its me
 maximum, the units above 0.5 per input, the number of distinct strongest units, and how
 often W^td r^s reconstructs the teacher's motor unit (``--report N``: also every N steps, a
 multiple of 5000, on the way; the statistics draw no sleep blobs, so the training is the same).
+``--weights``: no training; the same statistics of trained hierarchical weights on the teacher
+loop without perturbations, one JSON line per file (the whole model's HM area after
+``mirrorbot train``).
 
 A probe, not a model option: it runs the reference (NumPy) kernel with its ``blob``
 replaced, so it is slow (about 1 ms per step).  NumPy only, no ROS.
@@ -34,7 +39,7 @@ import numpy as np
 
 from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student import kernels
-from mirrorbot_student.models import HierarchicalStudent, M, V, encode_demos
+from mirrorbot_student.models import HierarchicalStudent, M, V, encode_demos, load_model
 from mirrorbot_student.training import training_data
 
 
@@ -56,6 +61,23 @@ def code_statistics(model, Z):
                 motor_reconstructed=float(np.mean(motor.argmax(1) == Z[:, M].argmax(1))))
 
 
+def weights_statistics(paths, test_steps, test_seed):
+    """One JSON-ready row per trained hierarchical weight file: :func:`code_statistics`."""
+    Zt = None
+    rows = []
+    for path in paths:
+        model = load_model(path)
+        if model.MODEL != "hierarchical":
+            raise ValueError(f"{path}: a {model.MODEL!r} model; --weights reads the HM area "
+                             "of a hierarchical one")
+        if Zt is None:
+            Zt, _ = encode_demos(training_data("hierarchical", test_steps, test_seed))
+        rows.append(dict(weights=str(path), config=model.config, seed=int(model.seed),
+                         n_steps_trained=int(model.n_steps_seen_),
+                         **code_statistics(model, Zt)))
+    return rows
+
+
 def blob_units(model, blob, sigma):
     """The sleep blob's mean size (200 draws) around a centre away from the grid's edges."""
     shape = tuple(model.params["grid_shape"])
@@ -65,7 +87,8 @@ def blob_units(model, blob, sigma):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--blob", choices=("threshold", "stochastic"), required=True)
+    ap.add_argument("--blob", choices=("threshold", "stochastic"))
+    ap.add_argument("--weights", nargs="+", help="trained hierarchical weights: no training")
     ap.add_argument("--sigma", type=float, default=2.0)
     ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
     ap.add_argument("--wake", choices=("mean", "sample"), default="mean")
@@ -77,6 +100,16 @@ def main(argv=None):
     ap.add_argument("--report", type=int, default=0,
                     help="also print the statistics every N steps (a multiple of 5000)")
     a = ap.parse_args(argv)
+    if a.weights:
+        try:
+            rows = weights_statistics(a.weights, a.test_steps, a.test_seed)
+        except (OSError, ValueError) as exc:
+            raise SystemExit(f"probe_sleep_blob: {exc}") from None
+        for r in rows:
+            print(json.dumps(r))
+        return
+    if a.blob is None:
+        ap.error("--blob is required (unless --weights)")
     if a.report < 0 or a.report % 5000:
         ap.error(f"--report must be a non-negative multiple of 5000, got {a.report}")
     if a.blob == "stochastic":
