@@ -2,7 +2,9 @@
 """Write the shipped demonstration bag ``bags/teacher_demo/`` from the teacher's loop.
 
 The teacher performs go -> pick -> lift -> go ... (``mirrorbot_teacher.sequencer.Sequencer``,
-default options, so the bag's steps are exactly ``demonstrations(n, seed)``) and every message
+default options, so the bag's steps are exactly ``demonstrations(n, seed)``; with
+``--recovery P`` its injected perturbations too, as the live teacher with that parameter
+records them) and every message
 is the one the live nodes publish for that step, built by the same ``rosconv`` helpers and
 serialised by ``rclpy.serialization`` (byte-identical CDR), as a lock-step run would record:
 
@@ -38,6 +40,12 @@ def main(argv=None):
                     help="MCAP chunk size (KiB, uncompressed; default 8192)")
     ap.add_argument("--out", default="bags/teacher_demo", help="bag directory")
     ap.add_argument("--force", action="store_true", help="replace an existing --out")
+    ap.add_argument("--recovery", type=float, default=0.0,
+                    help="the teacher's recovery perturbations, as its node's 'recovery' "
+                         "parameter: per-step probability of an injected random action "
+                         "(marker ns teacher_perturbation; the shipped bag has none)")
+    ap.add_argument("--recovery-run", type=float, default=1.0,
+                    help="mean length of each injected run (the node's 'recovery_run')")
     args = ap.parse_args(argv)
     if args.steps <= 0:
         ap.error(f"--steps must be > 0, got {args.steps}")
@@ -53,7 +61,11 @@ def main(argv=None):
     from mirrorbot_teacher.sequencer import Sequencer
 
     t0 = time.time()
-    seq = Sequencer(args.seed)
+    try:
+        seq = Sequencer(args.seed, perturb=args.recovery, perturb_run=args.recovery_run)
+    except ValueError as exc:
+        msg = str(exc).replace("perturb_run", "--recovery-run")
+        ap.error(msg.replace("perturb", "--recovery"))
     rate = args.rate_hz
     with bagio.BagWriter(args.out, force=args.force, level=args.level,
                          chunk_bytes=args.chunk_kib << 10) as w:
@@ -65,8 +77,6 @@ def main(argv=None):
         n_done = 0
         episode = None
         for k, step in enumerate(seq.steps(args.steps)):
-            if not step.teacher:
-                raise SystemExit("the demo bag is made without perturbation steps")
             ns = rosconv.step_to_ns(k, rate)
             stamp = rosconv.ns_to_stamp(ns)
             w.write("/clock", ns, serialize_message(Clock(clock=stamp)))
@@ -85,7 +95,8 @@ def main(argv=None):
             w.write("/teacher/cmd_vel", ns + 4,
                     serialize_message(rosconv.action_to_twist(step.action, stamp, rate)))
             w.write("/teacher/behaviour", ns + 5,
-                    serialize_message(rosconv.behaviour_marker(step.word, stamp, step.pose)))
+                    serialize_message(rosconv.behaviour_marker(step.word, stamp, step.pose,
+                                                               injected=not step.teacher)))
     info = bagio.bag_info(args.out)
     print(f"wrote {args.out}: {args.steps} steps, {info.message_count} messages, "
           f"{info.size / 2**20:.2f} MiB, {time.time() - t0:.0f} s", file=sys.stderr)

@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.stepper import Stepper, step_to_ns
-from mirrorbot_teacher.behaviours import STEP_CAP
+from mirrorbot_teacher.behaviours import STEP_CAP, fast_teacher_action
 from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
 from mirrorbot_teacher.performer import Performer
 
@@ -172,6 +172,58 @@ def test_performer_ends_episodes_with_one_report_each_and_applies_a_new_cap():
     perf.set_cap(None)
     r = perf.on_word("lift")
     assert r.statuses[0]["cap"] == STEP_CAP["lift"]
+
+
+def _answers_with_perturbations(perf, n, seed=2):
+    """Drive ``perf`` through ``n`` poses of a live arena, telling the loop's words in turn."""
+    arena = Arena()
+    arena.reset(seed=seed)
+    words = ["go", "pick", "lift"]
+    perf.on_word(words[0])
+    answers, told = [], 1
+    for k in range(n):
+        reply = perf.on_pose(k, arena.pose_)
+        if reply.ended:
+            reply = perf.on_word(words[told % 3]) if reply.answer is None else reply
+            told += 1
+        if reply.answer is not None:
+            answers.append(reply.answer)
+            arena.step(reply.answer.action)
+    return answers
+
+
+def test_performer_injects_recovery_perturbations_in_runs_and_flags_them():
+    plain = _answers_with_perturbations(Performer(session="S"), 400)
+    assert all(a.demonstrated for a in plain)
+    answers = _answers_with_perturbations(
+        Performer(session="S", perturb=0.2, perturb_run=3.0, seed=7), 1500)
+    injected = [a for a in answers if not a.demonstrated]
+    assert 0.2 < len(injected) / len(answers) < 0.6      # runs of mean 3 at 0.2 per step
+    # a demonstrated step is the behaviour's rule; an injected one is often not
+    assert all(a.action == fast_teacher_action(a.word, a.pose) for a in answers
+               if a.demonstrated)
+    assert sum(a.action != fast_teacher_action(a.word, a.pose) for a in injected) > 0.3 * len(
+        injected)
+    # injected steps come in runs of one action (counted within an episode)
+    runs, cur = [], None
+    for a in answers:
+        key = (a.episode, a.action)
+        if not a.demonstrated and cur is not None and cur[0] == key:
+            cur[1] += 1
+        else:
+            if cur is not None:
+                runs.append(cur[1])
+            cur = [key, 1] if not a.demonstrated else None
+    assert max(runs) >= 5 and 2.0 < sum(runs) / len(runs) < 5.0
+    # the same seed gives the same perturbations
+    again = _answers_with_perturbations(
+        Performer(session="S", perturb=0.2, perturb_run=3.0, seed=7), 1500)
+    assert [(a.action, a.demonstrated) for a in again] == [
+        (a.action, a.demonstrated) for a in answers]
+    with pytest.raises(ValueError, match="perturb"):
+        Performer(perturb=1.5)
+    with pytest.raises(ValueError, match="perturb_run"):
+        Performer(perturb=0.1, perturb_run=0.5)
 
 
 # ---------------------------------------------------------------- stepper

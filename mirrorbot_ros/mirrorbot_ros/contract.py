@@ -66,6 +66,13 @@ ROBOT_NS = {"teacher": "/teacher", "student": "/student"}
 NODE_NS = {"sim": "/", "teacher": "/teacher", "language": "/teacher", "student": "/student"}
 
 
+#: ``Marker.ns`` of the behaviour markers: a teacher step it demonstrated, a teacher step that
+#: was an injected recovery perturbation (its ``recovery`` parameter; the student learns
+#: only demonstrated steps, online and from a bag), and the student's recognised word.
+MARKER_NS = {"demonstrated": "teacher_behaviour", "injected": "teacher_perturbation",
+             "recognition": "student_recognition"}
+
+
 def node_fqn(node):
     """Return the fully qualified name of a node: ``student`` -> ``/student/student``.
 
@@ -121,7 +128,9 @@ TOPICS = (
     Topic("/teacher/word", STRING, "latched", "language", "teacher",
           "the behaviour the teacher is told to perform"),
     Topic("/teacher/behaviour", MARKER, "step", "teacher", "teacher",
-          "per answered pose: text = the word acted on, id = the teacher's episode number"),
+          "per answered pose: text = the word acted on, id = the teacher's episode number, "
+          "ns = teacher_behaviour (a demonstration) or teacher_perturbation (an injected "
+          "recovery perturbation: not learned)"),
     Topic("/teacher/behaviour_done", STRING, "event", "teacher", "teacher",
           "the word of a behaviour that just ended"),
     Topic("/teacher/status", STRING, "latched", "teacher", "loop",

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+from mirrorbot_ros.contract import MARKER_NS
 from mirrorbot_sim.arena import validate_pose
 from mirrorbot_sim.frame import (
     ACTION_NAMES, BACKWARD, FORWARD, HALF, N_ACTIONS, ROBOT_RADIUS, STEP_LENGTH,
@@ -251,14 +252,17 @@ def image_to_array(msg):
 
 
 # ---------------------------------------------------------------- markers
-def behaviour_marker(word, stamp, pose=None, frame_id=FRAME_ID):
-    """The ``/teacher/behaviour`` marker: TEXT_VIEW_FACING with ``text = word`` above the robot."""
+def behaviour_marker(word, stamp, pose=None, frame_id=FRAME_ID, injected=False):
+    """The ``/teacher/behaviour`` marker: TEXT_VIEW_FACING with ``text = word`` above the robot.
+
+    ``injected``: the step is an injected recovery perturbation (``ns``, ``MARKER_NS``).
+    """
     from visualization_msgs.msg import Marker
 
     m = Marker()
     m.header.stamp = ns_to_stamp(stamp) if isinstance(stamp, int) else stamp
     m.header.frame_id = frame_id
-    m.ns = "teacher_behaviour"
+    m.ns = MARKER_NS["injected" if injected else "demonstrated"]
     m.id = 0
     m.type = Marker.TEXT_VIEW_FACING
     m.action = Marker.ADD
@@ -269,6 +273,15 @@ def behaviour_marker(word, stamp, pose=None, frame_id=FRAME_ID):
     m.color.r = m.color.g = m.color.b = m.color.a = 1.0
     m.text = str(word)
     return m
+
+
+def marker_injected(msg):
+    """Whether a ``/teacher/behaviour`` marker marks an injected recovery perturbation.
+
+    Such a step is the teacher's motion but not its demonstration (``MARKER_NS``), so the
+    student pairs it and does not learn it.
+    """
+    return msg.ns == MARKER_NS["injected"]
 
 
 def marker_word(msg):

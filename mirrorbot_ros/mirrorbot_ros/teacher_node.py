@@ -8,7 +8,8 @@ holding while no behaviour runs), messages out:
 
 * ``word`` (latched ``String``): the word to perform, from anyone;
 * ``pose`` -> ``cmd_vel`` (``TwistStamped``) and ``behaviour`` (``Marker``, ``text`` = the
-  word acted on, ``id`` = the episode), stamped with the pose's stamp;
+  word acted on, ``id`` = the episode, ``ns`` = demonstrated or an injected recovery
+  perturbation, ``contract.MARKER_NS``), stamped with the pose's stamp;
 * ``behaviour_done`` (``String``, the word) once per ended behaviour;
 * ``status`` (latched ``String``, JSON): the teacher's id, episode, word and state at
   every transition (idle at start-up) -- what the instructor follows.
@@ -29,7 +30,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker
 
 from mirrorbot_ros import conv
-from mirrorbot_ros.contract import NODE_NS
+from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
     EVENT_QOS, LATCHED_QOS, STEP_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
@@ -46,6 +47,15 @@ PARAMS = (
     VOCABULARY_PARAM,
     Param("step_cap", 0, "episode step cap for every word; 0 = the behaviour's own STEP_CAP; "
           "a change applies at once (to the running behaviour too)", low=0),
+    Param("recovery", 0.0, "recovery demonstrations: per-step probability of answering with a "
+          "random action instead (marked ns=teacher_perturbation, not learned), from which the "
+          "teacher then demonstrates the way back; the offline trainer's 'recovery' option "
+          "(best: single 0.1, hierarchical 0.2)", read_only=True, low=0.0, high=1.0),
+    Param("recovery_run", 1.0, "mean number of steps an injected action is repeated (a run "
+          "ends with its episode); the trainer's 'recovery_run' (hierarchical best: 3)",
+          read_only=True, low=1.0),
+    Param("seed", 0, "seed of the recovery perturbations' random stream", read_only=True,
+          low=0),
 )
 
 
@@ -57,7 +67,9 @@ class TeacherNode(Node):
         p = declare_params(self, PARAMS)
         self.rate_hz = float(p["rate_hz"])
         self.performer = Performer(cap=int(p["step_cap"]) or None,
-                                   vocabulary=vocabulary_from_param(p["vocabulary"]))
+                                   vocabulary=vocabulary_from_param(p["vocabulary"]),
+                                   perturb=float(p["recovery"]),
+                                   perturb_run=float(p["recovery_run"]), seed=int(p["seed"]))
         self.health = Health(self)        # /diagnostics; warnings per cause with a count
         self.warnings = self.health.log
         self.marker = conv.behaviour_marker("", 0)
@@ -71,7 +83,9 @@ class TeacherNode(Node):
         self.publish_status(self.performer.status())
         vocab = self.performer.vocabulary
         words = list(WORDS) if vocab is None else list(vocab.all_words)
-        self.get_logger().info(f"teacher {self.performer.session} ready; words {words}, "
+        rec = (f", recovery {p['recovery']} in runs of {p['recovery_run']}"
+               if p["recovery"] else "")
+        self.get_logger().info(f"teacher {self.performer.session} ready; words {words}{rec}, "
                                f"waiting on {self.resolve_topic_name('word')}")
 
     def _apply(self, name, value):
@@ -121,6 +135,7 @@ class TeacherNode(Node):
         self.cmd_pub.publish(conv.action_to_twist(a.action, stamp, self.rate_hz))
         m = self.marker  # one marker object, updated in place (building one costs ~60 us)
         m.header.stamp, m.text, m.id = stamp, a.word, a.episode
+        m.ns = MARKER_NS["demonstrated" if a.demonstrated else "injected"]
         m.pose.position.x, m.pose.position.y = float(a.pose[0]), float(a.pose[1])
         self.marker_pub.publish(m)
 

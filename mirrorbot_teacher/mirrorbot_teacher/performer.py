@@ -22,14 +22,22 @@
   ``episode`` number (1, 2, ...), the ``word``, ``state`` (``idle`` | ``running`` |
   ``ended``) and, once ended, ``end_reason``, ``success``, ``steps``; the step ``cap``.
   The instructor follows these reports (:mod:`mirrorbot_teacher.instructor`).
+* **Recovery perturbations** (``perturb`` > 0, the live counterpart of the loop's
+  recovery demonstrations): a step's answer is then sometimes a random action, repeated
+  for a run (:class:`~mirrorbot_teacher.sequencer.Perturbation`, the loop's rule), and
+  marked ``demonstrated=False``; the teacher demonstrates the way back from where it
+  leads. The student learns only the demonstrated steps.
 """
 from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from mirrorbot_sim.arena import step_events
 from mirrorbot_teacher.behaviours import STEP_CAP, EpisodeTracker, check_word, fast_teacher_action
+from mirrorbot_teacher.sequencer import Perturbation
 
 
 @dataclass
@@ -41,6 +49,8 @@ class Answer:
     action: int
     word: str
     episode: int
+    #: False for an injected recovery perturbation (not a demonstration)
+    demonstrated: bool = True
 
 
 @dataclass
@@ -70,9 +80,18 @@ class Performer:
         The words naming the behaviours (``mirrorbot_student.vocabulary.Vocabulary``, or any
         object with its ``behaviour_of(word)``); None: each behaviour is named by itself.
         A told word is performed as its behaviour; the markers and reports carry the word.
+    perturb : float
+        Per-step probability of answering with a random action instead (a recovery
+        perturbation, ``Answer.demonstrated`` False); 0 = never (no random draw at all).
+    perturb_run : float
+        Mean number of steps such an action is repeated (>= 1); a run ends with its episode.
+    seed : int, optional
+        Seeds the perturbations' generator (``np.random.default_rng``).
     """
 
-    def __init__(self, cap=None, session=None, vocabulary=None):
+    def __init__(self, cap=None, session=None, vocabulary=None, perturb=0.0, perturb_run=1.0,
+                 seed=None):
+        self.perturbation = Perturbation(perturb, perturb_run, np.random.default_rng(seed))
         self.cap = cap
         self.session = session or uuid.uuid4().hex[:8]
         self.vocabulary = vocabulary
@@ -169,6 +188,7 @@ class Performer:
         self.tracker = EpisodeTracker(behaviour, pose, cap=self.cap_of(behaviour))
         self.word = word
         self.last_in_episode = False
+        self.perturbation.reset()
         self.episode += 1
         reply.statuses.append(self.status())
         if self.tracker.done:  # goal already met at the start (a 0-step episode)
@@ -181,7 +201,10 @@ class Performer:
         reply.statuses.append(self.status())
 
     def _answer(self, stamp_ns, pose):
-        action = fast_teacher_action(self.tracker.word, pose)   # the behaviour's rule
-        self.last = Answer(stamp_ns, pose, action, self.word, self.episode)
+        action = self.perturbation.draw()
+        demonstrated = action is None
+        if demonstrated:
+            action = fast_teacher_action(self.tracker.word, pose)   # the behaviour's rule
+        self.last = Answer(stamp_ns, pose, action, self.word, self.episode, demonstrated)
         self.last_in_episode = True
         return self.last

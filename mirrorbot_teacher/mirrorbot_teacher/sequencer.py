@@ -57,6 +57,48 @@ from mirrorbot_sim.frame import fast_coded_state
 from .behaviours import WORDS, EpisodeTracker, action_table
 
 
+class Perturbation:
+    """Recovery perturbations: which steps get a random action instead of the teacher's.
+
+    The one rule of the loop (:class:`Sequencer`) and of the live teacher
+    (:class:`mirrorbot_teacher.performer.Performer`), drawn from the caller's generator.
+
+    Parameters
+    ----------
+    p : float
+        Per-step probability of starting a perturbation, in [0, 1].
+    run : float
+        Mean number of steps the injected action is repeated (>= 1; 1 = single steps).
+    rng : np.random.Generator
+        The caller's generator (the loop's one generator keeps its stream as it was).
+    """
+
+    def __init__(self, p, run, rng):
+        if not 0.0 <= float(p) <= 1.0:
+            raise ValueError(f"perturb must be a probability in [0, 1], got {p!r}")
+        if not float(run) >= 1.0:
+            raise ValueError(f"perturb_run must be a mean run length >= 1, got {run!r}")
+        self.p, self.run, self.rng_ = float(p), float(run), rng
+        self._left, self._action = 0, None
+
+    def reset(self):
+        """End a running perturbation (a run ends with its episode)."""
+        self._left = 0
+
+    def draw(self):
+        """The injected action of this step (0..3), or None: the teacher acts."""
+        if self._left > 0:
+            self._left -= 1
+            return self._action
+        if self.p > 0.0 and self.rng_.random() < self.p:
+            action = int(self.rng_.integers(4))
+            if self.run > 1.0:      # no draw at 1: the streams of before stay as they were
+                self._left = int(self.rng_.geometric(1.0 / self.run)) - 1
+                self._action = action
+            return action
+        return None
+
+
 @dataclass(frozen=True)
 class DemoStep:
     """One step of the loop.
@@ -133,11 +175,8 @@ class Sequencer:
 
     def __init__(self, seed=None, p_restart=0.1, perturb=0.0, start_pose=None, words=WORDS,
                  vocabulary=None, perturb_run=1.0):
-        for name, p in (("p_restart", p_restart), ("perturb", perturb)):
-            if not 0.0 <= float(p) <= 1.0:
-                raise ValueError(f"{name} must be a probability in [0, 1], got {p!r}")
-        if not float(perturb_run) >= 1.0:
-            raise ValueError(f"perturb_run must be a mean run length >= 1, got {perturb_run!r}")
+        if not 0.0 <= float(p_restart) <= 1.0:
+            raise ValueError(f"p_restart must be a probability in [0, 1], got {p_restart!r}")
         words = tuple(words)
         if not words or any(w not in WORDS for w in words):
             raise ValueError(f"words must be a non-empty sequence of {WORDS}, got {words!r}")
@@ -147,10 +186,10 @@ class Sequencer:
         self.p_restart = float(p_restart)
         self.perturb = float(perturb)
         self.perturb_run = float(perturb_run)
-        self._perturb_left, self._perturb_action = 0, None
         self.start_pose = None if start_pose is None else validate_pose(start_pose, "start_pose")
         self.words = words
         self.rng_ = np.random.default_rng(seed)
+        self._perturbation = Perturbation(perturb, perturb_run, self.rng_)
         self.pose_ = self.start_pose if self.start_pose is not None else random_pose(self.rng_)
         self.completed_ = []
         self._word_index = -1
@@ -165,7 +204,7 @@ class Sequencer:
             self._said_count = {w: 0 for w in words}
 
     def _start_next_episode(self):
-        self._perturb_left = 0              # a perturbation run ends with its episode
+        self._perturbation.reset()          # a perturbation run ends with its episode
         self._word_index = (self._word_index + 1) % len(self.words)
         word = self.words[self._word_index]
         restart = (
@@ -206,16 +245,10 @@ class Sequencer:
             self._start_next_episode()
         tr = self._tracker
         pose = self.pose_
-        if self._perturb_left > 0:
-            action, teacher = self._perturb_action, False
-            self._perturb_left -= 1
-        elif self.perturb > 0.0 and self.rng_.random() < self.perturb:
-            action, teacher = int(self.rng_.integers(4)), False
-            if self.perturb_run > 1.0:      # no draw at 1: the streams of before stay as they were
-                self._perturb_left = int(self.rng_.geometric(1.0 / self.perturb_run)) - 1
-                self._perturb_action = action
-        else:
-            action, teacher = int(self._tables[tr.word][self._state]), True
+        action = self._perturbation.draw()
+        teacher = action is None
+        if teacher:
+            action = int(self._tables[tr.word][self._state])
         t = tr.steps
         X, Y, th, collided = fast_step(*pose, validate_action(action))
         self.pose_ = (X, Y, th)
