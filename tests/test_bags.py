@@ -491,3 +491,41 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "recovery=0.1 of the best config does not apply" in r.stderr
     assert load_model(tmp_path / "b.npz").params["recovery"] == 0.0
+
+
+def test_injected_recovery_steps_are_paired_counted_and_not_learned(tmp_path):
+    """A bag of a teacher with recovery perturbations (the node's 'recovery' parameter): its
+    demonstrated steps are the loop's demonstrations with that option, the injected steps are
+    counted before the step they precede, and training learns the demonstrations only."""
+    from mirrorbot_student.models import encode_demos, load_model, make_model
+    from mirrorbot_student.online import StreamLearner
+    from mirrorbot_teacher.sequencer import demonstrations
+
+    bag = make_bag(tmp_path / "rec", 800, seed=2, recovery=0.2, recovery_run=2.0)
+    demos = bagio.load_demonstrations(bag)
+    full = demonstrations(800, seed=2, perturb=0.2, perturb_run=2.0, include_perturbations=True)
+    teacher = full["teacher"]
+    m = int(teacher.sum())
+    assert 0 < 800 - m and len(demos["pose"]) == m
+    np.testing.assert_array_equal(demos["action"], full["action"][teacher])
+    np.testing.assert_array_equal(demos["word"], full["word"][teacher])
+    np.testing.assert_array_equal(demos["motor_changed"],
+                                  demonstrations(m, seed=2, perturb=0.2, perturb_run=2.0)[
+                                      "motor_changed"])
+    # injected steps before each demonstrated one, counted on the loop's own flags
+    before = np.diff(np.r_[0, np.cumsum(~teacher)[teacher]])
+    np.testing.assert_array_equal(demos["injected_before"], before)
+    out = tmp_path / "rec.npz"
+    r = subprocess.run([sys.executable, "-m", "mirrorbot_ros.cli", "train", "--model", "single",
+                        "--steps", str(m), "--seed", "5", "--bag", str(bag), "--backend",
+                        "reference", "--no-progress", "--out", str(out)],
+                       capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
+    trained = load_model(out)
+    assert trained.training_["teacher_injected_steps"] == int(before.sum()) > 0
+    assert trained.params["recovery"] == 0.0          # the trainer injected nothing itself
+    ref = make_model("single", config="paper", seed=5, total_steps=m, backend="reference")
+    StreamLearner(ref).add_encoded(*encode_demos(demonstrations(
+        m, seed=2, perturb=0.2, perturb_run=2.0), m)).flush()
+    for name in ref.ARRAYS:
+        np.testing.assert_array_equal(getattr(trained, name), getattr(ref, name), err_msg=name)

@@ -44,6 +44,32 @@ def test_steps_one_by_one_equal_the_offline_stream(demos, name, config, total, e
         assert np.array_equal(a, b)
 
 
+def test_injected_steps_are_counted_alike_one_by_one_and_encoded(demos):
+    """The teacher's injected perturbations watched before learned steps: the same count in
+    training_ online (one by one) and offline (encoded), none for steps past the total, and
+    the weights those of the demonstrations alone."""
+    from mirrorbot_student.models import encode_demos
+
+    rng = np.random.default_rng(0)
+    before = rng.integers(0, 3, 2500)
+    online = make_model("single", config="paper", seed=2, total_steps=2000)
+    learner = StreamLearner(online, block=700)
+    for step, k in zip(_steps(demos, 0, 2500), before):    # 500 past the total: ignored
+        learner.add(*step, injected_before=int(k))
+    learner.flush()
+    offline = make_model("single", config="paper", seed=2, total_steps=2000)
+    Z, changed = encode_demos(demos, 2500)
+    StreamLearner(offline, block=700).add_encoded(Z, changed, injected_before=before).flush()
+    plain = make_model("single", config="paper", seed=2, total_steps=2000)
+    StreamLearner(plain, block=700).add_encoded(Z, changed).flush()
+    want = int(before[:2000].sum())
+    assert online.training_["teacher_injected_steps"] == want
+    assert offline.training_["teacher_injected_steps"] == want
+    assert "teacher_injected_steps" not in plain.training_
+    for a, b, c in zip(_arrays(online), _arrays(offline), _arrays(plain)):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
 def test_a_student_restarted_from_its_save_ends_as_one_never_stopped(demos, tmp_path):
     """Resume exactly: step count, rate schedule, random generator and motor-change state."""
     def fresh():

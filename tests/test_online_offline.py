@@ -50,12 +50,14 @@ def _wait_exit(system, name, timeout):
     return system.procs[name].returncode
 
 
-@pytest.mark.parametrize("model,config,total,extra", [
-    ("single", "best", 6000, {}),                       # data init from the first 5000 steps
-    ("hierarchical", "best", 1500, {"som_steps": 1500}),  # HM phase, then the SOM phase live
+@pytest.mark.parametrize("model,config,total,extra,teacher", [
+    # data init from the first 5000 steps; a teacher demonstrating recoveries (the student
+    # learns only its demonstrated steps, online and from the bag)
+    ("single", "best", 6000, {}, {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
+    ("hierarchical", "best", 1500, {"som_steps": 1500}, {}),  # HM, then the SOM phase live
 ])
 def test_online_student_equals_offline_student_on_the_recording(system, probe, tmp_path, model,
-                                                                config, total, extra):
+                                                                config, total, extra, teacher):
     from mirrorbot_ros.processes import CLI
     from mirrorbot_student.models import load_model
 
@@ -70,7 +72,7 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         system.wait_log("student", "student ready", 120)
         _wait_text(tmp_path / "record.log", "recording /teacher/behaviour ", recorder, 60)
         system.start("sim", lockstep=True, seed=4, log_every=0.0)
-        system.start("teacher")
+        system.start("teacher", **teacher)
         # The teacher demonstrates once it is told a word, and it is told only when the
         # sim's and the teacher's writers and the student's readers report each other
         # matched (a volatile reader matched late misses what came before; a fixed sleep
@@ -98,5 +100,9 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     if model == "hierarchical":        # the SOM keys compared above are learned, not zeros
         assert a.som_key_count_.sum() == 0.2 * extra["som_steps"]
-    assert a.params["recovery"] == b.params["recovery"] == 0.0   # neither had recovery demos
+    # the trainer injected nothing itself; the teacher's injected steps were skipped alike
+    assert a.params["recovery"] == b.params["recovery"] == 0.0
+    injected = a.training_.get("teacher_injected_steps", 0)
+    assert injected == b.training_.get("teacher_injected_steps", 0)
+    assert (injected > 0) == bool(teacher)
     assert a.training_["block"] == b.training_["block"] == block

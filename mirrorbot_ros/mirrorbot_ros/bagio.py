@@ -955,7 +955,10 @@ def load_demonstrations(bag_dir):
         the step's command; without that topic, a new run where the word changes);
         ``t`` (n,) int64 step within the run; ``teacher`` (n,) bool (all True: a bag holds
         what the teacher did); ``motor_changed`` (n,) bool (recomputed from the action
-        sequence, as ``demonstrations()`` defines it); plus ``stamp_ns`` (n,) int64.
+        sequence, as ``demonstrations()`` defines it); plus ``stamp_ns`` (n,) int64 and
+        ``injected_before`` (n,) int64: the steps the teacher injected as recovery
+        perturbations (markers ``ns = teacher_perturbation``) since the previous step. Those
+        are left out, as the online student leaves them out.
 
     Raises
     ------
@@ -972,6 +975,7 @@ def load_demonstrations(bag_dir):
         if types[topic] != want:
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
     from mirrorbot_ros import conv as rosconv
+    from mirrorbot_student.online import INJECTED
 
     poses, actions, words, cmd_log = {}, {}, {}, {}
     done_log = []
@@ -989,13 +993,16 @@ def load_demonstrations(bag_dir):
                 actions[stamp] = rosconv.twist_to_action(msg)
                 cmd_log[stamp] = t_ns
             else:
-                words[stamp] = rosconv.marker_word(msg)
+                words[stamp] = INJECTED if rosconv.marker_injected(msg) else \
+                    rosconv.marker_word(msg)
         except (ValueError, AssertionError, struct.error, IndexError) as exc:
             raise BagError(f"{info.path}: a {topic} message is not a valid {msgtype} of the "
                            f"topic contract: {exc}") from None
     # A stop (all-zero twist) is no demonstrated action, so no training step.
-    stamps = np.array(sorted(s for s in set(poses) & set(actions) & set(words)
+    paired = np.array(sorted(s for s in set(poses) & set(actions) & set(words)
                              if actions[s] is not None), dtype=np.int64)
+    injected = np.array([words[s] == INJECTED for s in paired], dtype=bool)
+    stamps = paired[~injected]
     if stamps.size == 0:
         raise BagError(f"{info.path}: no complete training step (pose, cmd_vel and behaviour "
                        "marker with equal header.stamp)")
@@ -1014,7 +1021,8 @@ def load_demonstrations(bag_dir):
     start_idx = np.maximum.accumulate(np.where(first, np.arange(len(episode)), 0))
     return {"pose": pose, "action": action, "word": word, "episode": episode,
             "t": np.arange(len(episode)) - start_idx, "teacher": np.ones(len(episode), bool),
-            "motor_changed": motor_changed(action), "stamp_ns": stamps}
+            "motor_changed": motor_changed(action), "stamp_ns": stamps,
+            "injected_before": np.diff(np.r_[0, np.cumsum(injected)[~injected]]).astype(np.int64)}
 
 
 def motor_changed(action):

@@ -53,7 +53,7 @@ from visualization_msgs.msg import Marker
 
 from mirrorbot_interfaces.srv import Recognise
 from mirrorbot_ros import conv
-from mirrorbot_ros.contract import NODE_NS
+from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
@@ -65,7 +65,7 @@ from mirrorbot_student.codes import (
 )
 from mirrorbot_student.models import RULES, load_model, make_model
 from mirrorbot_student.online import (
-    BLOCK, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
+    BLOCK, INJECTED, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
 )
 
 #: What ``_decoded`` returns for a message that does not decode (None is a valid stop).
@@ -157,6 +157,7 @@ class StudentNode(Node):
         self.saved_at = self.learner.learned
         self.complete_said = False
         self.pairer = StampPairer(int(p["buffer"]))
+        self.injected = 0     # the teacher's injected perturbations since the last learned step
         self.episodes = EpisodeAnswers(int(p["buffer"]), self.words)
         self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None,
                                    vocabulary=self.vocabulary,
@@ -206,9 +207,10 @@ class StudentNode(Node):
         params = self.model.params
         if params.get("recovery", 0.0) and self.learner.learned == 0:
             self.get_logger().warn(
-                f"recovery={params['recovery']} of the {self.model.config} config does not "
-                "apply online (the live teacher demonstrates no perturbed states); "
-                "saved as recovery=0")
+                f"recovery={params['recovery']} of the {self.model.config} config is the "
+                "offline trainer's: online, the teacher's own 'recovery' parameter injects the "
+                "perturbations (their steps are skipped and counted in the weights' "
+                "teacher_injected_steps); saved as recovery=0")
             params["recovery"] = 0.0
             params["recovery_run"] = 1.0
         if params.get("init_from_data") and self.learner.learned == 0:
@@ -312,6 +314,12 @@ class StudentNode(Node):
         step = self.pairer.put(part, stamp, value, need_word)
         if step is None or step.action is None:
             return  # incomplete, or a stop command: no demonstration
+        if step.word == INJECTED:
+            # the teacher's motion but not its demonstration: counted with the next learned
+            # step (as a bag counts it), neither learned nor recognised
+            if self.learning():
+                self.injected += 1
+            return
         if self.learning():
             self.learn(step)
         elif self.recognising():
@@ -350,7 +358,7 @@ class StudentNode(Node):
         stamp = conv.stamp_to_ns(msg.header.stamp)
         # before the pairing: completing the triple may recognise the step at once
         self.episodes.marker(stamp, int(msg.id))
-        self._put("word", stamp, word)
+        self._put("word", stamp, INJECTED if conv.marker_injected(msg) else word)
 
     def on_teacher_done(self, _msg):
         if self.recognising():
@@ -358,7 +366,8 @@ class StudentNode(Node):
 
     # ---------------------------------------------------------- train
     def learn(self, step):
-        if self.learner.add(step.pose, step.action, step.word):
+        injected, self.injected = self.injected, 0
+        if self.learner.add(step.pose, step.action, step.word, injected_before=injected):
             self._after_block()
         if self.publish_activations:
             self.publish_views(vision_code_world(step.pose)[None], step.stamp,
@@ -400,7 +409,7 @@ class StudentNode(Node):
         word, _conf = decode_word(act, self.words)
         self.word_pub.publish(String(data=str(word)))
         marker = conv.behaviour_marker(str(word), step.stamp, step.pose)
-        marker.ns = "student_recognition"
+        marker.ns = MARKER_NS["recognition"]
         self.recog_pub.publish(marker)
         self._publish_answers(self.episodes.step(step.stamp, act))
         if self.publish_activations:

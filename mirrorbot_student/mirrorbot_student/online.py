@@ -27,6 +27,11 @@ from mirrorbot_teacher.behaviours import EpisodeTracker
 from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
 from .models import RULES
 
+#: The word part of a teacher step that was an injected recovery perturbation (the live
+#: teacher's ``recovery`` parameter), not a demonstration: paired like any step, so its pose
+#: and command are used up, then counted and not learned (online and from a bag alike).
+INJECTED = "<injected perturbation>"
+
 #: Steps per learned block.  Block boundaries are multiples of this count of steps learned,
 #: online and offline alike (a boundary decides when the rates, the sleep centres and the HM
 #: area's sparseness are refreshed, so both paths must cut the stream in the same places).
@@ -54,6 +59,10 @@ class StreamLearner:
     total : int
         Steps after which learning ends (``model.n_training_steps``: HM + SOM steps for the
         hierarchical model).
+
+    The injected recovery perturbations watched before the learned steps (their
+    ``injected_before`` counts) are summed in ``model.training_["teacher_injected_steps"]``
+    (absent while none).
     """
 
     def __init__(self, model, block=BLOCK, init_block=None):
@@ -73,6 +82,7 @@ class StreamLearner:
         # encoder the offline path uses (its float rounding differs from the one-pose path)
         self._raw = []
         self._n = 0
+        self._injected = 0        # injected steps watched before the buffered ones
         # the previous step's action (the motor-change flag of the next step) is saved with
         # the model, so a student restarted from its save goes on exactly
         self._prev_action = getattr(model, "training_", {}).get("prev_action")
@@ -100,16 +110,18 @@ class StreamLearner:
                 + self.init_block + self.block
         return min(end, self.total)
 
-    def add(self, pose, action, word):
+    def add(self, pose, action, word, injected_before=0):
         """Take one demonstration step (world pose, action 0..3, word).
 
         Returns True if a block was learned.
 
         Steps past :attr:`total` are ignored.  The motor-change flag (5x wake rate) compares
         with the previous step of the stream, as ``sequencer.demonstrations`` does.
+        ``injected_before``: the injected perturbation steps watched since the previous one.
         """
         if self.learned + self._n >= self.total:
             return False
+        self._injected += int(injected_before)
         self._raw.append((self._n, pose, int(action), word))
         self._changed[self._n] = self._prev_action is not None and action != self._prev_action
         self._prev_action = action
@@ -119,13 +131,18 @@ class StreamLearner:
             return True
         return False
 
-    def add_encoded(self, Z, motor_changed, progress=None):
-        """Learn an encoded stream ``Z (n, 180)``, ``motor_changed (n,)`` (the offline path)."""
+    def add_encoded(self, Z, motor_changed, progress=None, injected_before=None):
+        """Learn an encoded stream ``Z (n, 180)``, ``motor_changed (n,)`` (the offline path).
+
+        ``injected_before (n,)``: per step, as in :meth:`add` (None: none).
+        """
         Z = np.asarray(Z, np.float32)
         changed = np.asarray(motor_changed, bool)
         i = 0
         while i < len(Z) and not self.complete:
             k = min(len(Z) - i, self._boundary() - self.learned - self._n)
+            if injected_before is not None:
+                self._injected += int(np.sum(injected_before[i:i + k]))
             self._Z[self._n:self._n + k] = Z[i:i + k]
             self._changed[self._n:self._n + k] = changed[i:i + k]
             self._n += k
@@ -152,6 +169,9 @@ class StreamLearner:
         self.learned = int(self.model.n_steps_seen_)
         info = self.model.training_
         info["prev_action"] = self._prev_action
+        if self._injected:
+            info["teacher_injected_steps"] = info.get("teacher_injected_steps", 0) + self._injected
+            self._injected = 0
         # a digest of every learned step, so two students can tell whether they saw the same
         # stream (and a difference of weights is then one of arithmetic, not of data)
         h = hashlib.sha1(bytes.fromhex(info.get("stream_sha1", "")))

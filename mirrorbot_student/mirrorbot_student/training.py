@@ -72,13 +72,16 @@ def training_data(model_name, steps, seed, bag=None, recovery=0.0, epochs=1, loa
                          f"{exc}") from None
 
 
-def learn_stream(model, Z, changed, progress=None, block=None):
-    """Learn the encoded stream with the online learner, reading it again while it is short."""
+def learn_stream(model, Z, changed, progress=None, block=None, injected_before=None):
+    """Learn the encoded stream with the online learner, reading it again while it is short.
+
+    ``injected_before``: per step, the teacher's injected perturbations before it (a bag).
+    """
     kw = {} if block is None else {"block": int(block)}
     learner = StreamLearner(model, **kw)
     while not learner.complete:
         before = learner.learned + learner.pending
-        learner.add_encoded(Z, changed, progress)
+        learner.add_encoded(Z, changed, progress, injected_before)
         if learner.learned + learner.pending == before:
             break  # an empty stream
     learner.flush()
@@ -86,14 +89,16 @@ def learn_stream(model, Z, changed, progress=None, block=None):
 
 
 def _no_recovery_from_bag(model, config):
-    """A bag holds the demonstrations it recorded: no perturbed states can be added.
+    """A bag holds the demonstrations it recorded: the trainer adds no perturbed states.
 
-    The weight file must not claim they were.
+    The weight file must not claim it did. (The recorded teacher's own injected
+    perturbations, its ``recovery`` parameter, are skipped and counted in
+    ``training_["teacher_injected_steps"]``.)
     """
     if model.params.get("recovery", 0.0):
         print(f"mirrorbot train: --bag: recovery={model.params['recovery']} of the {config} "
-              "config does not apply (the bag's demonstrations are used as recorded); saved as "
-              "recovery=0", file=sys.stderr)
+              "config does not apply (the bag's demonstrations are used as recorded, the "
+              "teacher's injected steps skipped); saved as recovery=0", file=sys.stderr)
         model.params["recovery"] = 0.0
         model.params["recovery_run"] = 1.0
 
@@ -131,7 +136,9 @@ def fit_model(model, demos, steps, bag, progress=True, block=None):
             if bar is not None:
                 bar.update(learned - done["n"])
             done["n"] = learned
-        learn_stream(model, Z, changed, tick, block)
+        injected = demos.get("injected_before")
+        learn_stream(model, Z, changed, tick, block,
+                     None if injected is None else np.asarray(injected)[:len(Z)])
     if bar:
         bar.close()
     return n_total
