@@ -7,7 +7,7 @@
 #                         [--out FILE] [--model single|hierarchical] [--config paper|best]
 #                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
 #                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
-#                         [--respawn]
+#                         [--teacher-arg NAME:=VALUE ...] [--respawn]
 # --total-steps 0 (the default): the config's training length (500000; single best 1000000).
 # --respawn restarts a node that died (as launch's respawn=True does) instead of stopping
 # everything; the student restarts from its last save (--out) when there is one.
@@ -15,7 +15,7 @@ set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=0 SEED=0
-START="" TEACHER=1 STUDENT=1 EXTRA=() RESPAWN=0
+START="" TEACHER=1 STUDENT=1 EXTRA=() TEXTRA=() RESPAWN=0
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) LOCKSTEP=true; shift ;;
@@ -30,6 +30,7 @@ while [ $# -gt 0 ]; do
         --no-teacher) TEACHER=0; shift ;;
         --no-student) STUDENT=0; shift ;;
         --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
+        --teacher-arg) TEXTRA+=(-p "$2"); shift 2 ;;   # e.g. recovery:=0.1
         --respawn) RESPAWN=1; shift ;;
         -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
         *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
@@ -57,7 +58,7 @@ start_sim() {
     [ -n "$START" ] && sim+=(-p "student_start:=$START")
     start sim sim --ros-args "${sim[@]}"
 }
-start_teacher() { start teacher teacher; }
+start_teacher() { start teacher teacher ${TEXTRA[@]+--ros-args "${TEXTRA[@]}"}; }
 start_language() { start language language --ros-args -p seed:="$SEED"; }
 if [ "$STUDENT" = 1 ]; then
     start_student

@@ -28,10 +28,16 @@ def test_train_online_sh_learns_every_step_and_stops(ros_env, tmp_path):
 
     out = tmp_path / "student.npz"
     env = dict(ros_env, LOGDIR=str(tmp_path / "logs"))
-    res = _script("train_online.sh", "--out", str(out), "--steps", "1500", env=env)
+    res = _script("train_online.sh", "--out", str(out), "--steps", "1500", "--recovery", "0.2",
+                  "--recovery-run", "2", env=env)
     assert res.returncode == 0, res.stderr[-3000:]
     assert "training complete; stopping" in res.stderr, res.stderr[-3000:]
-    assert load_model(out).n_steps_seen_ == 1500
+    assert "recovery 0.2, runs of 2.0" in res.stderr
+    trained = load_model(out)
+    assert trained.n_steps_seen_ == 1500
+    # the teacher injected recovery perturbations (about 0.2 x 2 per step), and the student
+    # learned its 1500 demonstrated steps around them
+    assert 300 < trained.training_["teacher_injected_steps"] < 1500
     assert (tmp_path / "logs" / "ros_log").is_dir()             # an absolute LOGDIR is kept
     bad = _script("train_online.sh", "--epochs", "3", env=env, timeout=30)
     assert bad.returncode == 2 and "unknown option --epochs" in bad.stderr
