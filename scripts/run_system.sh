@@ -7,7 +7,9 @@
 #                         [--out FILE] [--model single|hierarchical] [--config paper|best]
 #                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
 #                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
-#                         [--teacher-arg NAME:=VALUE ...] [--respawn]
+#                         [--recovery P] [--recovery-run R] [--respawn]
+# --recovery P: the teacher's recovery demonstrations (its 'recovery' parameter: injected random
+# actions per step, in runs of mean --recovery-run R); default none, the plain loop.
 # --total-steps 0 (the default): the config's training length (500000; single best 1000000).
 # --respawn restarts a node that died (as launch's respawn=True does) instead of stopping
 # everything; the student restarts from its last save (--out) when there is one.
@@ -15,7 +17,7 @@ set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=0 SEED=0
-START="" TEACHER=1 STUDENT=1 EXTRA=() TEXTRA=() RESPAWN=0
+START="" TEACHER=1 STUDENT=1 EXTRA=() RESPAWN=0 REC=0.0 RUN=1.0
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) LOCKSTEP=true; shift ;;
@@ -30,9 +32,10 @@ while [ $# -gt 0 ]; do
         --no-teacher) TEACHER=0; shift ;;
         --no-student) STUDENT=0; shift ;;
         --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
-        --teacher-arg) TEXTRA+=(-p "$2"); shift 2 ;;   # e.g. recovery:=0.1
+        --recovery) REC="$2"; shift 2 ;;
+        --recovery-run) RUN="$2"; shift 2 ;;
         --respawn) RESPAWN=1; shift ;;
-        -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
         *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -58,7 +61,12 @@ start_sim() {
     [ -n "$START" ] && sim+=(-p "student_start:=$START")
     start sim sim --ros-args "${sim[@]}"
 }
-start_teacher() { start teacher teacher ${TEXTRA[@]+--ros-args "${TEXTRA[@]}"}; }
+# ROS parameters are typed: the teacher's recovery options are doubles, so 2 is passed as 2.0
+as_float() { case "$1" in *.*|*[eE]*) echo "$1" ;; *) echo "$1.0" ;; esac; }
+start_teacher() {
+    start teacher teacher --ros-args -p recovery:="$(as_float "$REC")" \
+        -p recovery_run:="$(as_float "$RUN")" -p seed:="$SEED"
+}
 start_language() { start language language --ros-args -p seed:="$SEED"; }
 if [ "$STUDENT" = 1 ]; then
     start_student

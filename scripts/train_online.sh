@@ -38,9 +38,6 @@ p = make_model('$MODEL', config='$CONFIG').params
 print(p.get('recovery', 0.0), p.get('recovery_run', 1.0))")
     REC="${REC:-$CREC}" RUN="${RUN:-$CRUN}"
 fi
-# ROS parameters are typed: the teacher's are doubles, so 2 is passed as 2.0
-as_float() { case "$1" in *.*|*[eE]*) echo "$1" ;; *) echo "$1.0" ;; esac; }
-REC=$(as_float "$REC") RUN=$(as_float "$RUN")
 echo "== the teacher demonstrates recoveries: recovery $REC, runs of $RUN" >&2
 W=()
 [ -f "$OUT" ] && W=(--weights "$OUT") && echo "== carrying on from $OUT" >&2
@@ -49,4 +46,4 @@ scripts/run_system.sh --lockstep --mode train --out "$OUT" --model "$MODEL" --co
     --total-steps "$STEPS" --seed "$SEED" ${W[@]+"${W[@]}"} --student-arg save_every:=10000 \
     --student-arg som_steps:="$SOM" --student-arg exit_when_trained:="$EXIT" \
     --student-arg publish_activations:=false \
-    --teacher-arg recovery:="$REC" --teacher-arg recovery_run:="$RUN" --teacher-arg seed:="$SEED"
+    --recovery "$REC" --recovery-run "$RUN"

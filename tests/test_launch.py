@@ -284,6 +284,7 @@ def test_system_launch_defaults(launch_stub):
         assert n.kwargs["ros_arguments"] == ["--log-level", "info"]
     assert _params(nodes["sim"])[1] == {"lockstep": False, "seed": 0}
     assert _params(nodes["language"])[1] == {"seed": 0}
+    assert _params(nodes["teacher"])[1] == {"recovery": 0.0, "recovery_run": 1.0, "seed": 0}
     student = _params(nodes["student"])[1]
     assert student == {"mode": "recognise", "model": "single", "config": "paper",
                        "total_steps": 0, "seed": 0}   # no weights/out: the node's ''
@@ -311,6 +312,11 @@ def test_system_launch_overrides(launch_stub):
         _run(mod.generate_launch_description(), lockstep="maybe")
     with pytest.raises(ValueError, match="seed"):
         _run(mod.generate_launch_description(), seed="x")
+    live = {a.kwargs["executable"]: a for a in _run(mod.generate_launch_description(),
+                                                    recovery="0.1", recovery_run="3", seed="4")}
+    assert _params(live["teacher"])[1] == {"recovery": 0.1, "recovery_run": 3.0, "seed": 4}
+    with pytest.raises(ValueError, match="recovery"):
+        _run(mod.generate_launch_description(), recovery="often")
 
 
 def test_classroom_launch_namespaces_the_students(launch_stub, tmp_path):

@@ -32,7 +32,7 @@ def test_train_online_sh_learns_every_step_and_stops(ros_env, tmp_path):
                   "--recovery-run", "2", env=env)
     assert res.returncode == 0, res.stderr[-3000:]
     assert "training complete; stopping" in res.stderr, res.stderr[-3000:]
-    assert "recovery 0.2, runs of 2.0" in res.stderr
+    assert "recovery 0.2, runs of 2" in res.stderr
     trained = load_model(out)
     assert trained.n_steps_seen_ == 1500
     # the teacher injected recovery perturbations (about 0.2 x 2 per step), and the student

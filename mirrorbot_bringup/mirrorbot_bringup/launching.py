@@ -31,7 +31,8 @@ SYSTEM_ARGUMENTS = {
     'weights': ('', "student weights (.npz) to load; '' = a new model (--weights)"),
     'out': ('', "where the student saves its weights; '' = never (--out)"),
     'total_steps': ('0', "training length of a new student (--total-steps; 0 = its config's)"),
-    'seed': ('0', 'seed of the sim, the language node and the student (--seed)'),
+    'seed': ('0', "seed of the sim, the teacher's perturbations, the language node and the "
+                  'student (--seed)'),
     'lockstep': ('false', 'true: the sim steps as soon as the commanded robots answered '
                           '(--lockstep)'),
     'student_start': ('', "the student robot's start pose '[x, y, phi]' (m, m, deg); "
@@ -41,6 +42,11 @@ SYSTEM_ARGUMENTS = {
     'respawn': ('false', 'restart a node that exits (launch respawn=True)'),
     'respawn_delay': ('2.0', 'seconds before a node is restarted (with respawn:=true)'),
     'log_level': ('info', 'ROS log level of every node: debug | info | warn | error'),
+    'recovery': ('0.0', "the teacher's recovery demonstrations: per-step probability of an "
+                        "injected random action (its recovery parameter; best trains offline "
+                        "with 0.1 single, 0.2 hierarchical; --recovery)"),
+    'recovery_run': ('1.0', "mean length of an injected run (the teacher's recovery_run; "
+                            "hierarchical best: 3.0; --recovery-run)"),
 }
 
 #: The arguments of classroom.launch.py: the system's, with N students instead of one.
@@ -49,7 +55,8 @@ del CLASSROOM_ARGUMENTS['out'], CLASSROOM_ARGUMENTS['student']
 CLASSROOM_ARGUMENTS.update({
     'students': ('2', 'number of students; student i runs in namespace <prefix>i'),
     'prefix': ('s', 'namespace prefix of the students: s1, s2, ...'),
-    'seed': ('0', 'seed of the sim and the language node; student i gets seed + i'),
+    'seed': ('0', "seed of the sim, the teacher's perturbations and the language node; "
+                  'student i gets seed + i'),
     'out_dir': ('', "folder where student i saves <prefix>i.npz; '' = never"),
 })
 
@@ -78,6 +85,14 @@ def integer(name, text):
         return int(str(text).strip())
     except ValueError:
         raise ValueError(f'launch argument {name}: not an integer: {text!r}') from None
+
+
+def number(name, text):
+    """The float a launch argument's text means; ``ValueError`` naming the argument if none."""
+    try:
+        return float(str(text).strip())
+    except ValueError:
+        raise ValueError(f'launch argument {name}: not a number: {text!r}') from None
 
 
 def pose(text):
@@ -144,8 +159,11 @@ def sim_node(values, students=None):
 
 
 def teacher_nodes(values):
-    """The teacher and the language node (its ``seed`` from the argument)."""
-    return [node('teacher', values, [params_file('teacher')]),
+    """The teacher (its recovery perturbations and their seed) and the language node."""
+    teacher = {'recovery': number('recovery', values['recovery']),
+               'recovery_run': number('recovery_run', values['recovery_run']),
+               'seed': integer('seed', values['seed'])}
+    return [node('teacher', values, [params_file('teacher'), teacher]),
             node('language', values,
                  [params_file('language'), {'seed': integer('seed', values['seed'])}])]
 
