@@ -27,3 +27,7 @@ forget() {
     for pid in "${PIDS[@]}"; do [ "$pid" != "$1" ] && alive+=("$pid"); done
     PIDS=("${alive[@]}")
 }
+
+# ROS parameters are typed: a double parameter (the teacher's recovery, recovery_run) is
+# refused an integer, so 2 is passed as 2.0
+as_float() { case "$1" in *.*|*[eE]*) echo "$1" ;; *) echo "$1.0" ;; esac; }

@@ -10,6 +10,7 @@
 #                            [--out-dir DIR] [--model single|hierarchical] [--config paper|best]
 #                            [--total-steps N] [--seed N] [--exit-when-trained]
 #                            [--student-arg NAME:=VALUE ...] [--no-teacher]
+#                            [--recovery P] [--recovery-run R]
 # Student i gets seed SEED+i and, with --out-dir, saves DIR/<prefix>i.npz.  Command one with
 # `mirrorbot say pick --ns /s2` (or --action for the Perform action).  With --exit-when-trained
 # (train mode) each student saves and exits once trained; the classroom stops when all have.
@@ -17,7 +18,7 @@ set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 N=2 PREFIX=s LOCKSTEP=false MODE=recognise WEIGHTS="" OUTDIR="" MODEL=single CONFIG=paper
-TOTAL=0 SEED=0 EXIT_TRAINED=false TEACHER=1 EXTRA=()
+TOTAL=0 SEED=0 EXIT_TRAINED=false TEACHER=1 EXTRA=() REC=0.0 RUN=1.0
 while [ $# -gt 0 ]; do
     case "$1" in
         --students) N="$2"; shift 2 ;;
@@ -33,7 +34,9 @@ while [ $# -gt 0 ]; do
         --exit-when-trained) EXIT_TRAINED=true; shift ;;
         --student-arg) EXTRA+=(-p "$2"); shift 2 ;;
         --no-teacher) TEACHER=0; shift ;;
-        -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+        --recovery) REC="$2"; shift 2 ;;           # the teacher's recovery demonstrations
+        --recovery-run) RUN="$2"; shift 2 ;;
+        -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
         *) echo "run_classroom.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -69,7 +72,8 @@ for ns in "${STUDENTS[@]}"; do
 done
 start sim sim --ros-args -p lockstep:="$LOCKSTEP" -p seed:="$SEED" -p "robots:=[$ROBOTS]"
 if [ "$TEACHER" = 1 ]; then
-    start teacher teacher
+    start teacher teacher --ros-args -p recovery:="$(as_float "$REC")" \
+        -p recovery_run:="$(as_float "$RUN")" -p seed:="$SEED"
     # The teacher demonstrates once the language node tells it a word: first wait until every
     # student hears the teacher's topics (matched endpoints on /diagnostics), so none misses
     # the first demonstrations (a volatile reader matched late does).

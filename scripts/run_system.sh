@@ -61,8 +61,6 @@ start_sim() {
     [ -n "$START" ] && sim+=(-p "student_start:=$START")
     start sim sim --ros-args "${sim[@]}"
 }
-# ROS parameters are typed: the teacher's recovery options are doubles, so 2 is passed as 2.0
-as_float() { case "$1" in *.*|*[eE]*) echo "$1" ;; *) echo "$1.0" ;; esac; }
 start_teacher() {
     start teacher teacher --ros-args -p recovery:="$(as_float "$REC")" \
         -p recovery_run:="$(as_float "$RUN")" -p seed:="$SEED"
