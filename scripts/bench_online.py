@@ -6,7 +6,9 @@
 
 Starts the recorder, a student in train mode (exit_when_trained), the lock-step sim, the
 teacher and the language node as separate processes over DDS (a domain of its own,
-loopback only); when the student has learned every step it saves and exits.  Then a
+loopback only); when the student has learned every step it saves and exits.  The teacher
+demonstrates recoveries as the config's offline trainer does (``--recovery`` /
+``--recovery-run`` override it; 0 = the plain loop).  Then a
 second student is trained offline (`mirrorbot train --bag`) on the recording with the
 same seed and block, both are evaluated on a fresh evaluation seed, and the JSON holds
 both evaluations, whether the weights are identical, the online throughput and the
@@ -55,7 +57,8 @@ def run_live(args, work, env):
         while "recording /teacher/behaviour " not in (work / "logs" / "record.log").read_text():
             time.sleep(0.2)
         system.start("sim", lockstep=True, seed=args.seed + 1000, log_every=10.0)
-        system.start("teacher")
+        system.start("teacher", recovery=float(args.recovery),
+                     recovery_run=float(args.recovery_run), seed=args.seed)
         system.wait_log("teacher", " ready; words", 120)
         time.sleep(2.0)   # every writer has matched the recorder and the student
         t0 = time.monotonic()
@@ -87,12 +90,25 @@ def main(argv=None):
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--json", required=True)
     ap.add_argument("--keep", help="keep the bag and weights in this folder")
+    ap.add_argument("--recovery", type=float,
+                    help="the teacher's recovery parameter (default: the config's)")
+    ap.add_argument("--recovery-run", type=float,
+                    help="the teacher's recovery_run (default: the config's)")
     args = ap.parse_args(argv)
     import numpy as np
 
     from mirrorbot_ros.processes import CLI
     from mirrorbot_student.evaluate import evaluate
-    from mirrorbot_student.models import load_model
+    from mirrorbot_student.models import load_model, make_model
+
+    own = make_model(args.model, config=args.config).params
+    if args.recovery is None:
+        args.recovery = own.get("recovery", 0.0)
+    if args.recovery_run is None:
+        args.recovery_run = own.get("recovery_run", 1.0)
+    if not (0.0 <= args.recovery <= 1.0 and args.recovery_run >= 1.0):
+        ap.error(f"--recovery must be in [0, 1] and --recovery-run >= 1, got "
+                 f"{args.recovery}, {args.recovery_run}")
 
     work = Path(args.keep or tempfile.mkdtemp(prefix="mirrorbot-online-"))
     (work / "logs").mkdir(parents=True, exist_ok=True)
@@ -116,6 +132,8 @@ def main(argv=None):
     out = {"model": args.model, "config": args.config, "steps": args.steps,
            "som_steps": args.som_steps if args.model == "hierarchical" else 0,
            "seed": args.seed, "eval_seed": args.eval_seed, "episodes": args.episodes,
+           "teacher_recovery": args.recovery, "teacher_recovery_run": args.recovery_run,
+           "teacher_injected_steps": a.training_.get("teacher_injected_steps", 0),
            "identical_weights": identical, "same_stream": same_stream,
            "max_figure_difference": diff,
            "online_steps_per_s": round(a.n_steps_seen_ / seconds, 1),
