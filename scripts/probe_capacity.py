@@ -19,6 +19,7 @@ import sys
 import numpy as np
 
 from mirrorbot_student.codes import VISION, WORDS, vision_code_world
+from mirrorbot_student.evaluate import start_pose_seed
 from mirrorbot_student.models import condensed_set, encode_demos
 from mirrorbot_teacher.behaviours import run_episode
 from mirrorbot_teacher.sequencer import demonstrations
@@ -59,8 +60,7 @@ def success(policy, episodes, seed):
     """{word: success rate, collisions per episode} of a memoryless ``policy``, closed loop."""
     out = {}
     for i, w in enumerate(WORDS):
-        # the start states of evaluate.evaluate_performance
-        starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
+        starts = loop_start_poses(w, episodes, start_pose_seed(i, seed))
         res = [run_episode(w, p, policy) for p in starts]
         out[w] = {"success_rate": float(np.mean([r.success for r in res])),
                   "collisions_per_episode": float(np.mean([r.collisions for r in res]))}

@@ -34,7 +34,7 @@ from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student.cliargs import parse_overrides
 from mirrorbot_student.codes import encode
-from mirrorbot_student.evaluate import evaluate, network_only, student_policy
+from mirrorbot_student.evaluate import evaluate, network_only, start_pose_seed, student_policy
 from mirrorbot_teacher.behaviours import (WORDS, EpisodeTracker, run_episode,
                                           teacher_action)
 from mirrorbot_teacher.teacher_eval import loop_start_poses, loop_start_poses_all
@@ -127,7 +127,7 @@ def diagnose(model, seed, episodes):
                contacts_in_successful_episodes=0, teacher_takes_the_same_action=0,
                teacher_touches_a_wall_from_there=0)
     poses = []
-    for p in loop_start_poses("pick", episodes, seed + 17 * 2):   # evaluate's 'pick' starts
+    for p in loop_start_poses("pick", episodes, start_pose_seed(1, seed)):
         policy, tracker, arena = student_policy(model), EpisodeTracker("pick", p), Arena()
         pose, hits = arena.reset(pose=tracker.start_pose), []
         while not tracker.done:

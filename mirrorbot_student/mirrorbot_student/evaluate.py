@@ -245,6 +245,14 @@ def student_policy(model, word=None, seed=None):
     return policy
 
 
+def start_pose_seed(word_index, seed):
+    """Seed of the start poses of the ``word_index``-th performed word (0 = 'go').
+
+    The one rule of :func:`evaluate_performance` and of the probes that replay its episodes.
+    """
+    return int(seed) + 17 * (int(word_index) + 1)
+
+
 def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
                          vocabulary=None):
     """Closed-loop success per word and the per-state action agreement with the teacher.
@@ -262,7 +270,7 @@ def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
     lcode = {w: np.asarray(language_code(w), np.float32) for w in said}
 
     for i, w, spoken in _performed(words, vocabulary):
-        starts = loop_start_poses(w, episodes, seed + 17 * (i + 1))
+        starts = loop_start_poses(w, episodes, start_pose_seed(i, seed))
         s_res = []
         for j, p in enumerate(starts):
             # one read-out stream per episode: the same episode draws the same, whatever ran

@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Issue 16, Part 2: how a student's network-only episodes of one word fail.
+
+    python scripts/probe_failures.py --weights W.npz --word go [--episodes 200] [--seed 7]
+        [--json F]
+
+Runs ``--episodes`` episodes of ``--word`` from the start poses ``mirrorbot evaluate --seed``
+uses for that word, network only (no controller memory), and sorts the failures by how they
+end: a **turn cycle** (the last :data:`CYCLE` actions alternate turn right / turn left, the
+two-step loop the ``no_turn_reversal`` memory stops), **stuck** (the last :data:`CYCLE`
+actions each hit a wall), or **other**. Prints one JSON object: the counts, the episodes' end
+reasons and, per failure, its start pose, its steps, how many of its actions the teacher would
+have taken differently, and its last actions (F, B, R, L). NumPy only, no ROS.
+"""
+import argparse
+import json
+from collections import Counter
+
+from mirrorbot_sim.arena import Arena
+from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_student.evaluate import network_only, start_pose_seed, student_policy
+from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, teacher_action
+from mirrorbot_teacher.teacher_eval import loop_start_poses
+
+#: Trailing actions that decide the kind of failure.
+CYCLE = 8
+#: One letter per motor action (FORWARD, BACKWARD, TURN_RIGHT, TURN_LEFT).
+LETTERS = "FBRL"
+
+
+def kind_of_failure(actions, hits):
+    """``'turn cycle'``, ``'stuck'`` or ``'other'`` from an episode's actions and wall hits."""
+    tail, tail_hits = list(actions[-CYCLE:]), list(hits[-CYCLE:])
+    if len(tail) == CYCLE and all(a in (2, 3) for a in tail) and all(
+            x != y for x, y in zip(tail, tail[1:])):
+        return "turn cycle"
+    if len(tail_hits) == CYCLE and all(tail_hits):
+        return "stuck"
+    return "other"
+
+
+def run(model, word, pose):
+    """One network-only episode: (tracker, actions, wall hits, actions unlike the teacher's)."""
+    policy, tracker, arena = student_policy(model), EpisodeTracker(word, pose), Arena()
+    pose, actions, hits, off = arena.reset(pose=tracker.start_pose), [], [], 0
+    while not tracker.done:
+        action = policy(word, pose)
+        off += int(action != teacher_action(word, pose))
+        pose, events = arena.step(action)
+        tracker.update(pose, events)
+        actions.append(action)
+        hits.append(bool(events.collision))
+    return tracker, actions, hits, off
+
+
+def failures(model, word, episodes, seed):
+    """The report of :func:`main` for one word (call it inside ``network_only``)."""
+    ends, kinds, listed = Counter(), Counter(), []
+    for p in loop_start_poses(word, episodes, start_pose_seed(WORDS.index(word), seed)):
+        tracker, actions, hits, off = run(model, word, p)
+        ends[f"{'success' if tracker.success else 'failure'}: {tracker.end_reason}"] += 1
+        if tracker.success:
+            continue
+        kind = kind_of_failure(actions, hits)
+        kinds[kind] += 1
+        listed.append(dict(start_pose=[round(float(v), 3) for v in p], steps=len(actions),
+                           unlike_teacher=off, kind=kind,
+                           last=''.join(LETTERS[a] for a in actions[-2 * CYCLE:])))
+    return dict(word=word, episodes=episodes, eval_seed=seed,
+                success_rate=float(1.0 - sum(kinds.values()) / max(episodes, 1)),
+                ends=dict(ends), failures=dict(kinds), listed=listed)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--weights", required=True)
+    ap.add_argument("--word", choices=WORDS, default="go")
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--seed", type=seed_arg, default=7)
+    ap.add_argument("--json", help="also write the report to this file")
+    a = ap.parse_args(argv)
+    if a.episodes < 1:
+        raise SystemExit(f"probe_failures: --episodes must be >= 1, got {a.episodes}")
+    from mirrorbot_student.models import load_model
+    try:
+        model = load_model(a.weights)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"probe_failures: {a.weights}: {exc}") from None
+    with network_only(model):
+        report = dict(weights=a.weights, **failures(model, a.word, a.episodes, a.seed))
+    text = json.dumps(report)
+    print(text)
+    if a.json:
+        with open(a.json, "w") as fh:
+            fh.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,52 @@
+"""scripts/probe_failures.py: how network-only episodes fail (turn cycles, stuck, other).
+
+The probe's claim (docs/models.md, "Recovery runs with half as much training again") is that
+single `best`'s 'go' failures are left-right turn cycles until the step cap. Here hand-made
+action sequences check the sorting, a real run checks that the counts add up, and a bad
+weights file is refused in one line.
+"""
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import probe_failures as probe  # noqa: E402
+
+F, B, R, L = range(4)
+
+
+@pytest.mark.parametrize("actions, hits, kind", [
+    ([F, F] + [R, L] * 4, [False] * 10, "turn cycle"),
+    ([L, R] * 4, [False] * 8, "turn cycle"),
+    ([F] * 8, [True] * 8, "stuck"),
+    ([B] * 9, [False] + [True] * 8, "stuck"),
+    ([R] * 8, [False] * 8, "other"),             # turning one way only is no cycle
+    ([R, L, R, L, F, R, L, R], [False] * 8, "other"),
+    ([F] * 8, [True] * 7 + [False], "other"),
+    ([R, L, R], [False] * 3, "other"),            # too short to tell
+])
+def test_failures_are_sorted_by_their_last_actions(actions, hits, kind):
+    assert probe.kind_of_failure(actions, hits) == kind
+
+
+def test_the_counts_of_a_real_run_add_up(capsys):
+    weights = ROOT / "bags" / "weights" / "single.npz"
+    assert probe.main(["--weights", str(weights), "--word", "go", "--episodes", "4",
+                       "--seed", "3"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert sum(report["ends"].values()) == 4
+    failed = sum(n for end, n in report["ends"].items() if end.startswith("failure"))
+    assert sum(report["failures"].values()) == failed == len(report["listed"])
+    assert report["success_rate"] == pytest.approx(1 - failed / 4)
+    assert all(set(f["last"]) <= set("FBRL") for f in report["listed"])
+
+
+def test_a_missing_weights_file_is_refused_in_one_line(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        probe.main(["--weights", str(tmp_path / "none.npz")])
+    msg = str(exc.value)
+    assert msg.startswith("probe_failures: ") and "none.npz" in msg and "\n" not in msg
