@@ -30,13 +30,11 @@ import time
 
 import numpy as np
 
-from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student.cliargs import parse_overrides
 from mirrorbot_student.codes import encode
 from mirrorbot_student.evaluate import evaluate, network_only, start_pose_seed, student_policy
-from mirrorbot_teacher.behaviours import (WORDS, EpisodeTracker, run_episode,
-                                          teacher_action)
+from mirrorbot_teacher.behaviours import WORDS, run_episode, teacher_action
 from mirrorbot_teacher.teacher_eval import loop_start_poses, loop_start_poses_all
 
 #: The network-only figures printed per word (``evaluate``'s names).
@@ -128,17 +126,11 @@ def diagnose(model, seed, episodes):
                teacher_touches_a_wall_from_there=0)
     poses = []
     for p in loop_start_poses("pick", episodes, start_pose_seed(1, seed)):
-        policy, tracker, arena = student_policy(model), EpisodeTracker("pick", p), Arena()
-        pose, hits = arena.reset(pose=tracker.start_pose), []
-        while not tracker.done:
-            before, action = pose, policy("pick", pose)
-            pose, events = arena.step(action)
-            tracker.update(pose, events)
-            if events.collision:
-                hits.append((before, action))
+        res = run_episode("pick", p, student_policy(model))
+        hits = [(res.poses[k], res.actions[k]) for k in np.flatnonzero(res.hits)]
         out["episodes_with_contact"] += bool(hits)
         out["contacts"] += len(hits)
-        out["contacts_in_successful_episodes"] += len(hits) * int(tracker.success)
+        out["contacts_in_successful_episodes"] += len(hits) * int(res.success)
         for q, a in hits:
             out["teacher_takes_the_same_action"] += int(teacher_action("pick", q) == a)
             out["teacher_touches_a_wall_from_there"] += int(

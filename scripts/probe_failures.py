@@ -16,10 +16,9 @@ import argparse
 import json
 from collections import Counter
 
-from mirrorbot_sim.arena import Arena
 from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student.evaluate import network_only, start_pose_seed, student_policy
-from mirrorbot_teacher.behaviours import WORDS, EpisodeTracker, teacher_action
+from mirrorbot_teacher.behaviours import WORDS, run_episode, teacher_action
 from mirrorbot_teacher.teacher_eval import loop_start_poses
 
 #: Trailing actions that decide the kind of failure.
@@ -40,32 +39,25 @@ def kind_of_failure(actions, hits):
 
 
 def run(model, word, pose):
-    """One network-only episode: (tracker, actions, wall hits, actions unlike the teacher's)."""
-    policy, tracker, arena = student_policy(model), EpisodeTracker(word, pose), Arena()
-    pose, actions, hits, off = arena.reset(pose=tracker.start_pose), [], [], 0
-    while not tracker.done:
-        action = policy(word, pose)
-        off += int(action != teacher_action(word, pose))
-        pose, events = arena.step(action)
-        tracker.update(pose, events)
-        actions.append(action)
-        hits.append(bool(events.collision))
-    return tracker, actions, hits, off
+    """One network-only episode: its ``run_episode`` result, the actions unlike the teacher's."""
+    res = run_episode(word, pose, student_policy(model))
+    off = sum(int(a != teacher_action(word, q)) for q, a in zip(res.poses[:-1], res.actions))
+    return res, off
 
 
 def failures(model, word, episodes, seed):
     """The report of :func:`main` for one word (call it inside ``network_only``)."""
     ends, kinds, listed = Counter(), Counter(), []
     for p in loop_start_poses(word, episodes, start_pose_seed(WORDS.index(word), seed)):
-        tracker, actions, hits, off = run(model, word, p)
-        ends[f"{'success' if tracker.success else 'failure'}: {tracker.end_reason}"] += 1
-        if tracker.success:
+        res, off = run(model, word, p)
+        ends[f"{'success' if res.success else 'failure'}: {res.end_reason}"] += 1
+        if res.success:
             continue
-        kind = kind_of_failure(actions, hits)
+        kind = kind_of_failure(res.actions, res.hits)
         kinds[kind] += 1
-        listed.append(dict(start_pose=[round(float(v), 3) for v in p], steps=len(actions),
+        listed.append(dict(start_pose=[round(float(v), 3) for v in p], steps=int(res.steps),
                            unlike_teacher=off, kind=kind,
-                           last=''.join(LETTERS[a] for a in actions[-2 * CYCLE:])))
+                           last=''.join(LETTERS[a] for a in res.actions[-2 * CYCLE:])))
     return dict(word=word, episodes=episodes, eval_seed=seed,
                 success_rate=float(1.0 - sum(kinds.values()) / max(episodes, 1)),
                 ends=dict(ends), failures=dict(kinds), listed=listed)

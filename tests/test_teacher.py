@@ -99,9 +99,12 @@ def test_go_end_condition_and_collision_criterion():
     r = run_episode("go", (0.0, 0.0, 0.0), lambda w, p: FORWARD)
     assert r.end_reason == "cap" and not r.success and r.steps == STEP_CAP["go"]
     assert r.collisions > 0
+    # each step's wall hit is recorded: the last steps press into the wall, none before it
+    assert r.hits.shape == (r.steps,) and r.hits.sum() == r.collisions and r.hits[-1]
+    assert not r.hits[0]
     # The teacher from the same pose: forward to the wall, turns, ends clear of it.
     r = run_episode("go", (0.0, 0.0, 0.0), teacher_action)
-    assert r.success and r.collisions == 0
+    assert r.success and r.collisions == 0 and not r.hits.any()
     assert FORWARD in r.actions and r.actions[-1] in (TURN_LEFT, TURN_RIGHT)
     assert free_distance(*r.poses[-1]) >= B.GO_D_CLEAR - 0.1
     # Turning in the open does not count as having turned at a wall.

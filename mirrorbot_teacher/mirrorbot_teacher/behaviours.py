@@ -260,6 +260,8 @@ class EpisodeResult:
     success : bool
     steps, collisions : int
     end_reason : {'goal', 'cap'}
+    hits : ndarray of bool, shape (steps,), optional
+        Whether each step's action hit a wall (its ``Events.collision``).
     """
 
     word: str
@@ -269,6 +271,7 @@ class EpisodeResult:
     steps: int
     collisions: int
     end_reason: str
+    hits: np.ndarray | None = None
 
 
 @dataclass
@@ -381,17 +384,18 @@ def run_episode(word, start_pose, policy, cap=None):
     tracker = EpisodeTracker(word, start_pose, cap=cap)
     arena = Arena()
     pose = arena.reset(pose=tracker.start_pose)
-    poses, actions = [pose], []
+    poses, actions, hits = [pose], [], []
     while not tracker.done:
         action = validate_action(policy(word, pose))
         pose, events = arena.step(action)
         poses.append(pose)
         actions.append(action)
+        hits.append(bool(events.collision))
         tracker.update(pose, events)
     return EpisodeResult(word=word, poses=np.asarray(poses, dtype=float),
                          actions=np.asarray(actions, dtype=int), success=tracker.success,
                          steps=tracker.steps, collisions=tracker.collisions,
-                         end_reason=tracker.end_reason)
+                         end_reason=tracker.end_reason, hits=np.asarray(hits, dtype=bool))
 
 
 __all__ = [
