@@ -69,12 +69,10 @@ class WordedSequencer(sequencer.Sequencer):
         super().__init__(*args, **kwargs)
         self._perturbation = WordedPerturbation(self.perturb, self.RUNS, self.rng_)
 
-    def step(self):
-        """One step of the loop; the perturbation knows which behaviour it falls in."""
-        while self._tracker is None or self._tracker.done:
-            self._start_next_episode()
+    def _start_next_episode(self):
+        """Start the next episode; its perturbations take that behaviour's run length."""
+        super()._start_next_episode()
         self._perturbation.word = self._tracker.word
-        return super().step()
 
 
 def main(argv=None):
