@@ -5,7 +5,8 @@
    teacher's), it recognises the live teacher as offline does, and performs ``pick`` through
    ``mirrorbot say --ns /lab/s7 --action`` exactly as the offline episode.
 2. Two students in ``/s1`` and ``/s2`` perform different words at the same time, each on its
-   own robot, and each result equals the offline ``run_episode`` from the same start.
+   own robot, and each result equals the offline ``run_episode`` from the same start, also
+   when the sim re-publishes poses all the time (every step answered twice).
 3. Three students learn online from the one live teacher at once; each ends with the
    weights that offline training on a recording of the same run gives (same seed), bit for
    bit, and each recognises far above chance.
@@ -135,7 +136,11 @@ def test_a_student_remapped_into_lab_s7_works_unchanged(system, probe, weights):
     assert bad.returncode == 2 and "not a robot namespace" in bad.stderr, bad.stderr
 
 
-def test_two_students_perform_different_words_at_once_each_as_offline(system, probe, weights):
+# 0.5 ms: the sim re-publishes poses all the time, so students answer many steps twice (CI
+# once failed when one slow answer did that: the repeated answer counted for the next step)
+@pytest.mark.parametrize("answer_timeout", [0.25, 0.0005], ids=["default", "re-published"])
+def test_two_students_perform_different_words_at_once_each_as_offline(system, probe, weights,
+                                                                      answer_timeout):
     from action_msgs.msg import GoalStatus
 
     from mirrorbot_student.models import load_model
@@ -146,7 +151,7 @@ def test_two_students_perform_different_words_at_once_each_as_offline(system, pr
         system.start(ns.strip("/"), node="student", ns=ns, mode="perform", weights=str(weights),
                      publish_activations=False)
     system.start("sim", lockstep=True, seed=3, robots=["teacher", "s1", "s2"], s1_start=start1,
-                 s2_start=start2, log_every=0.0)
+                 s2_start=start2, log_every=0.0, answer_timeout=answer_timeout)
     probe.wait_matched({"/s1/student": {"publishers/s1/pose": 1},
                         "/s2/student": {"publishers/s2/pose": 1}})
     # both goals out before either ends: the two robots act in the same lock-step steps

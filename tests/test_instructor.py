@@ -286,6 +286,29 @@ def test_lockstep_teleport_keeps_the_other_robots_step():
     assert s.carry == set()
 
 
+def test_lockstep_an_answer_during_an_all_stay_step_joins_it_not_the_next():
+    # CI's one failure: a slow robot's pose was re-published, so it answered an all-"stay" step
+    # twice; the second answer was kept for the next step, which then went on without the
+    # robot's real answer (its move lost, and its own tracker counted a wall hit)
+    s = Stepper(("s1", "s2", "s3"), True, 10.0, 0.25, {"s1": "always", "s2": "always"})
+    s.sent(0.0)
+    s.command("s1", s.stamp_ns, None, 0.01)
+    assert s.command("s2", s.stamp_ns, None, 0.3) is None and s.idle is not None
+    assert s.command("s2", s.stamp_ns, None, 0.31) is None      # the re-published pose's
+    assert s.tick(0.35) == {"s1": None, "s2": None}
+    s.advanced(0.35)
+    assert s.answers == {}
+    assert s.command("s1", s.stamp_ns, 1, 0.36) is None          # s2's answer is awaited
+    assert s.command("s2", s.stamp_ns, 2, 0.37) == {"s1": 1, "s2": 2}
+    s.advanced(0.37)
+    # a robot joining the loop while the others' "stay" waits for the tick: its move goes at once
+    s.command("s1", s.stamp_ns, None, 0.38)
+    assert s.command("s2", s.stamp_ns, None, 0.38) is None and s.idle is not None
+    assert s.command("s3", s.stamp_ns, 3, 0.39) == {"s1": None, "s2": None, "s3": 3}
+    s.advanced(0.39)
+    assert s.idle is None and s.answers == {} and s.in_loop["s3"]
+
+
 SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"
 
 

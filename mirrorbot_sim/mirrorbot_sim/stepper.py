@@ -17,7 +17,9 @@ Lock-step mode
     something publishes its ``cmd_vel`` (and once it answered the current stamp).  An
     answer for another stamp is stale and ignored.  If every answer is "stay" the step
     waits until ``0.9 / rate_hz`` s after the poses went out (an idle system does not
-    spin).  If an answer is missing ``answer_timeout`` s after the poses went out, they
+    spin); an answer that comes meanwhile (a repeated one, or a robot joining the loop)
+    joins that step, and a move makes it go at once.  No answer ever counts for the next
+    step.  If an answer is missing ``answer_timeout`` s after the poses went out, they
     are re-published (a lost message, a robot not up yet or holding): nothing deadlocks.
     A teleport (a reset, a new start pose) steps at once under a fresh stamp; a robot that
     had not answered the old stamp yet keeps that answer for the new one.
@@ -85,6 +87,7 @@ class Stepper:
     def advanced(self, now):
         """Step ``k+1``'s poses went out at ``now``."""
         self.k += 1
+        self.answers = {}           # answers to step k never count for k+1
         self.carry, self._carry_next = self._carry_next, set()
         self.sent_at = now
 
@@ -104,14 +107,30 @@ class Stepper:
         return self._ready(now)
 
     def _ready(self, now):
+        if self.idle is not None:
+            return self._join_idle()
         need = [r for r in self.robots if self.in_loop[r]]
-        if not need or not all(r in self.answers for r in need) or self.idle is not None:
+        if not need or not all(r in self.answers for r in need):
             return None
         actions, self.answers = self.answers, {}
         self.answer_wait += now - self.sent_at
         if all(a is None for a in actions.values()):
             self.idle = actions     # nobody moves: this step waits for rate_hz (tick)
             return None
+        return actions
+
+    def _join_idle(self):
+        """An answer to a step already decided "stay" joins that step, never the next one.
+
+        It is a repeated answer (its pose was re-published) or a robot's first (it joins the
+        loop); kept in :attr:`answers` it would count for step ``k+1`` before the robot saw
+        that pose, and the step would go on without its real answer.  A move goes at once.
+        """
+        self.idle.update(self.answers)
+        self.answers = {}
+        if all(a is None for a in self.idle.values()):
+            return None
+        actions, self.idle = self.idle, None
         return actions
 
     def tick(self, now):
