@@ -235,7 +235,9 @@ def test_lockstep_a_reset_of_one_robot_does_not_cost_another_its_step(system, pr
     from mirrorbot_sim.arena import Arena
     from mirrorbot_sim.frame import FORWARD
 
-    system.start("sim", rate_hz=RATE, seed=1, log_every=0.0, lockstep=True,
+    # answer_timeout 2 s: no re-publication inside the exchange below, however slow the machine
+    # (at the default 0.25 s a slow probe could see the student's pose re-sent under k1)
+    system.start("sim", rate_hz=RATE, seed=1, log_every=0.0, lockstep=True, answer_timeout=2.0,
                  wait_for_teacher="always", wait_for_student="always")
     poses = {r: probe.listen(PoseStamped, f"/{r}/pose") for r in ("teacher", "student")}
     cmd = {r: probe.publisher(TwistStamped, f"/{r}/cmd_vel") for r in ("teacher", "student")}
