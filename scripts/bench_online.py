@@ -100,15 +100,17 @@ def main(argv=None):
     from mirrorbot_ros.processes import CLI
     from mirrorbot_student.evaluate import evaluate
     from mirrorbot_student.models import load_model, make_model
+    from mirrorbot_teacher.sequencer import check_perturbation
 
     own = make_model(args.model, config=args.config).params
     if args.recovery is None:
         args.recovery = own.get("recovery", 0.0)
     if args.recovery_run is None:
         args.recovery_run = own.get("recovery_run", 1.0)
-    if not (0.0 <= args.recovery <= 1.0 and args.recovery_run >= 1.0):
-        ap.error(f"--recovery must be in [0, 1] and --recovery-run >= 1, got "
-                 f"{args.recovery}, {args.recovery_run}")
+    try:
+        check_perturbation(args.recovery, args.recovery_run, ("--recovery", "--recovery-run"))
+    except ValueError as exc:
+        ap.error(str(exc))
 
     work = Path(args.keep or tempfile.mkdtemp(prefix="mirrorbot-online-"))
     (work / "logs").mkdir(parents=True, exist_ok=True)

@@ -58,14 +58,14 @@ def main(argv=None):
 
     from mirrorbot_ros import conv as rosconv
     from mirrorbot_ros import bagio
-    from mirrorbot_teacher.sequencer import Sequencer
+    from mirrorbot_teacher.sequencer import Sequencer, check_perturbation
 
-    t0 = time.time()
     try:
-        seq = Sequencer(args.seed, perturb=args.recovery, perturb_run=args.recovery_run)
+        check_perturbation(args.recovery, args.recovery_run, ("--recovery", "--recovery-run"))
     except ValueError as exc:
-        msg = str(exc).replace("perturb_run", "--recovery-run")
-        ap.error(msg.replace("perturb", "--recovery"))
+        ap.error(str(exc))
+    t0 = time.time()
+    seq = Sequencer(args.seed, perturb=args.recovery, perturb_run=args.recovery_run)
     rate = args.rate_hz
     with bagio.BagWriter(args.out, force=args.force, level=args.level,
                          chunk_bytes=args.chunk_kib << 10) as w:

@@ -67,7 +67,7 @@ class WordedSequencer(sequencer.Sequencer):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self._perturbation = WordedPerturbation(self.perturb, self.RUNS, self.rng_)
+        self._perturbation = WordedPerturbation(self._perturbation.p, self.RUNS, self.rng_)
 
     def _start_next_episode(self):
         """Start the next episode; its perturbations take that behaviour's run length."""

@@ -493,6 +493,21 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
     assert load_model(tmp_path / "b.npz").params["recovery"] == 0.0
 
 
+@pytest.mark.parametrize("flag,value,expected", [
+    ("--recovery", "1.5", "a probability in [0, 1]"),
+    ("--recovery-run", "0.5", "a mean run length >= 1")])
+def test_make_demo_bag_refuses_a_bad_recovery_flag_by_its_name(tmp_path, capsys, flag, value,
+                                                               expected):
+    import make_demo_bag
+
+    with pytest.raises(SystemExit) as exc:
+        make_demo_bag.main(["--steps", "10", "--out", str(tmp_path / "bad"), flag, value])
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    want = f"{flag} must be {expected}, got {float(value)!r}"
+    assert exc.value.code == 2 and last.endswith(want), last
+    assert not (tmp_path / "bad").exists()
+
+
 def test_injected_recovery_steps_are_paired_counted_and_not_learned(tmp_path):
     """A bag of a teacher with recovery perturbations (the node's 'recovery' parameter): its
     demonstrated steps are the loop's demonstrations with that option, the injected steps are

@@ -57,6 +57,17 @@ from mirrorbot_sim.frame import fast_coded_state
 from .behaviours import WORDS, EpisodeTracker, action_table
 
 
+def check_perturbation(p, run, names=("perturb", "perturb_run")):
+    """ValueError naming the parameter (``names``: how the caller calls them) if out of range.
+
+    ``p`` is a per-step probability in [0, 1]; ``run`` a mean run length >= 1.
+    """
+    if not 0.0 <= float(p) <= 1.0:
+        raise ValueError(f"{names[0]} must be a probability in [0, 1], got {p!r}")
+    if not float(run) >= 1.0:
+        raise ValueError(f"{names[1]} must be a mean run length >= 1, got {run!r}")
+
+
 class Perturbation:
     """Recovery perturbations: which steps get a random action instead of the teacher's.
 
@@ -74,10 +85,7 @@ class Perturbation:
     """
 
     def __init__(self, p, run, rng):
-        if not 0.0 <= float(p) <= 1.0:
-            raise ValueError(f"perturb must be a probability in [0, 1], got {p!r}")
-        if not float(run) >= 1.0:
-            raise ValueError(f"perturb_run must be a mean run length >= 1, got {run!r}")
+        check_perturbation(p, run)
         self.p, self.run, self.rng_ = float(p), float(run), rng
         self._left, self._action = 0, None
 
@@ -184,8 +192,6 @@ class Sequencer:
             raise ValueError(f"the loop must start with 'go', got {words!r}")
         self.seed = seed
         self.p_restart = float(p_restart)
-        self.perturb = float(perturb)
-        self.perturb_run = float(perturb_run)
         self.start_pose = None if start_pose is None else validate_pose(start_pose, "start_pose")
         self.words = words
         self.rng_ = np.random.default_rng(seed)
