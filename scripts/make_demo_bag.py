@@ -28,6 +28,46 @@ import sys
 import time
 
 
+def write_stream(w, seq, args):
+    """Write the loop's steps to the open bag ``w`` (the topics as the live teacher's)."""
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros import bagio
+
+    rate = args.rate_hz
+    for topic, msgtype in bagio.TEACHER_TOPICS.items():
+        w.add_topic(topic, msgtype)
+    w.write(
+        "/arena/target", 0, serialize_message(rosconv.pose_to_msg(rosconv.target_pose(), 0))
+    )
+    n_done = 0
+    episode = None
+    for k, step in enumerate(seq.steps(args.steps)):
+        ns = rosconv.step_to_ns(k, rate)
+        stamp = rosconv.ns_to_stamp(ns)
+        w.write("/clock", ns, serialize_message(Clock(clock=stamp)))
+        w.write("/teacher/pose", ns, serialize_message(rosconv.pose_to_msg(step.pose, stamp)))
+        if k % args.markers_every == 0:
+            w.write("/arena/markers", ns + 1, serialize_message(
+                rosconv.arena_markers(step.pose, None, stamp)))
+        # Behaviours that ended since the last step (incl. 0-step ones), then the new word.
+        while n_done < len(seq.completed_) and seq.completed_[n_done].episode < step.episode:
+            w.write("/teacher/behaviour_done", ns + 2,
+                    serialize_message(String(data=seq.completed_[n_done].word)))
+            n_done += 1
+        if step.episode != episode:
+            episode = step.episode
+            w.write("/teacher/word", ns + 3, serialize_message(String(data=step.word)))
+        w.write("/teacher/cmd_vel", ns + 4,
+                serialize_message(rosconv.action_to_twist(step.action, stamp, rate)))
+        w.write("/teacher/behaviour", ns + 5,
+                serialize_message(rosconv.behaviour_marker(step.word, stamp, step.pose,
+                                                           injected=not step.teacher)))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=300_000, help="demonstration steps")
@@ -52,11 +92,6 @@ def main(argv=None):
     if args.markers_every <= 0:
         ap.error(f"--markers-every must be > 0, got {args.markers_every}")
 
-    from rclpy.serialization import serialize_message
-    from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import String
-
-    from mirrorbot_ros import conv as rosconv
     from mirrorbot_ros import bagio
     from mirrorbot_teacher.sequencer import Sequencer, check_perturbation
 
@@ -66,37 +101,13 @@ def main(argv=None):
         ap.error(str(exc))
     t0 = time.time()
     seq = Sequencer(args.seed, perturb=args.recovery, perturb_run=args.recovery_run)
-    rate = args.rate_hz
-    with bagio.BagWriter(args.out, force=args.force, level=args.level,
-                         chunk_bytes=args.chunk_kib << 10) as w:
-        for topic, msgtype in bagio.TEACHER_TOPICS.items():
-            w.add_topic(topic, msgtype)
-        w.write(
-            "/arena/target", 0, serialize_message(rosconv.pose_to_msg(rosconv.target_pose(), 0))
-        )
-        n_done = 0
-        episode = None
-        for k, step in enumerate(seq.steps(args.steps)):
-            ns = rosconv.step_to_ns(k, rate)
-            stamp = rosconv.ns_to_stamp(ns)
-            w.write("/clock", ns, serialize_message(Clock(clock=stamp)))
-            w.write("/teacher/pose", ns, serialize_message(rosconv.pose_to_msg(step.pose, stamp)))
-            if k % args.markers_every == 0:
-                w.write("/arena/markers", ns + 1, serialize_message(
-                    rosconv.arena_markers(step.pose, None, stamp)))
-            # Behaviours that ended since the last step (incl. 0-step ones), then the new word.
-            while n_done < len(seq.completed_) and seq.completed_[n_done].episode < step.episode:
-                w.write("/teacher/behaviour_done", ns + 2,
-                        serialize_message(String(data=seq.completed_[n_done].word)))
-                n_done += 1
-            if step.episode != episode:
-                episode = step.episode
-                w.write("/teacher/word", ns + 3, serialize_message(String(data=step.word)))
-            w.write("/teacher/cmd_vel", ns + 4,
-                    serialize_message(rosconv.action_to_twist(step.action, stamp, rate)))
-            w.write("/teacher/behaviour", ns + 5,
-                    serialize_message(rosconv.behaviour_marker(step.word, stamp, step.pose,
-                                                               injected=not step.teacher)))
+    try:
+        with bagio.BagWriter(args.out, force=args.force, level=args.level,
+                             chunk_bytes=args.chunk_kib << 10) as w:
+            write_stream(w, seq, args)
+    except bagio.BagError as exc:
+        print(f"make_demo_bag: {exc}", file=sys.stderr)
+        return 1
     info = bagio.bag_info(args.out)
     print(f"wrote {args.out}: {args.steps} steps, {info.message_count} messages, "
           f"{info.size / 2**20:.2f} MiB, {time.time() - t0:.0f} s", file=sys.stderr)

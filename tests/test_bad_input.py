@@ -93,3 +93,83 @@ def test_a_negative_seed_is_refused_by_name(ros_env, args):
 def test_say_network_only_without_action_is_one_line(ros_env):
     line = _one_line(_run(["say", "go", "--network-only"], ros_env))
     assert line.startswith("mirrorbot say: --network-only needs --action"), line
+
+
+def _blocked(tmp_path):
+    """A path whose parent is a regular file: no user (root neither) can write there."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    return blocker / "out"
+
+
+@pytest.mark.parametrize("args", [
+    ["train", "--model", "single", "--steps", "2000", "--out", "{out}.npz"],
+    ["train", "--model", "single", "--steps", "2000", "--seeds", "0-1", "--out",
+     "{out}_{{seed}}.npz"],
+    ["evaluate", "--weights", "bags/weights/single.npz", "--out", "{out}.json"],
+    ["analyse", "--weights", "bags/weights/single.npz", "--out", "{out}.json"],
+    ["figures", "--weights", "bags/weights/single.npz", "--out", "{out}"],
+    ["train-pick", "--out", "{out}.npz"],
+])
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, ros_env, args):
+    """Training, evaluating or rendering for minutes must not end in a traceback at the save."""
+    out = _blocked(tmp_path)
+    res = _run([a.format(out=out) for a in args], ros_env)
+    last = res.stderr.strip().splitlines()[-1]
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert "--out " in last and f": cannot write there ({out.parent} is a file, not a folder)" \
+        in last, last
+    assert not res.stdout.strip(), res.stdout      # nothing trained or evaluated
+
+
+def test_a_directory_as_the_weight_file_is_refused_by_name(tmp_path, ros_env):
+    res = _run(["train", "--model", "single", "--steps", "2000", "--out", str(tmp_path)],
+               ros_env)
+    last = res.stderr.strip().splitlines()[-1]
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert last.endswith(f"--out {tmp_path}: is a directory, expected a file name"), last
+
+
+def test_train_checks_every_output_before_training_any(tmp_path, monkeypatch, capsys):
+    from mirrorbot_student import train_command
+
+    calls = []
+    monkeypatch.setattr(train_command, "train_one", lambda **kw: calls.append(kw))
+    (tmp_path / "1").write_text("seed 1's folder is a file")
+    with pytest.raises(SystemExit) as exc:
+        train_command.main(["--model", "single", "--steps", "10", "--seeds", "0-1",
+                            "--out", f"{tmp_path}/{{seed}}/w.npz"])
+    assert exc.value.code == 2 and calls == []      # seed 0's could be written: not trained
+    assert f"--out {tmp_path}/1/w.npz: cannot write there" in capsys.readouterr().err
+    train_command.main(["--model", "single", "--steps", "10", "--out", str(tmp_path / "0/w.npz")])
+    assert [c["out"] for c in calls] == [str(tmp_path / "0/w.npz")]
+    assert list((tmp_path / "0").iterdir()) == []   # the check leaves no file behind
+
+
+def test_record_into_a_place_it_cannot_write_is_one_line(tmp_path, ros_env):
+    res = _run(["record", "--out", str(_blocked(tmp_path)), "--duration", "1"], ros_env)
+    lines = [x for x in res.stderr.splitlines() if x.strip()]
+    assert res.returncode == 1 and len(lines) == 1, res.stderr
+    assert lines[0].startswith("mirrorbot record: ") and "cannot write a bag there" in lines[0]
+
+
+def test_an_os_error_of_any_command_is_one_line(monkeypatch, capsys):
+    """The dispatcher's net: a full disk or a vanished file never shows a traceback."""
+    import types
+
+    from mirrorbot_ros import cli
+
+    def fail(argv):
+        raise OSError(28, "No space left on device", "/data/w.npz")
+
+    monkeypatch.setitem(sys.modules, "fake_command", types.SimpleNamespace(main=fail))
+    monkeypatch.setitem(cli.COMMANDS, "fake", ("fake_command", "a test command"))
+    assert cli.main(["fake"]) == 1
+    assert capsys.readouterr().err == "mirrorbot fake: No space left on device: /data/w.npz\n"
+
+
+def test_a_student_out_it_cannot_write_is_refused_at_start_up(tmp_path, ros_env):
+    out = _blocked(tmp_path) / "w.npz"
+    line = _one_line(_run(["student", "--ros-args", "-p", f"out:={out}"], ros_env))
+    assert line == (f"mirrorbot student: parameter out {out}: cannot write there "
+                    f"({out.parent.parent} is a file, not a folder)"), line

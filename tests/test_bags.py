@@ -508,6 +508,19 @@ def test_make_demo_bag_refuses_a_bad_recovery_flag_by_its_name(tmp_path, capsys,
     assert not (tmp_path / "bad").exists()
 
 
+def test_make_demo_bag_over_an_existing_bag_is_one_line_and_keeps_it(tmp_path, capsys):
+    import make_demo_bag
+
+    out = tmp_path / "bag"
+    assert make_demo_bag.main(["--steps", "20", "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    assert make_demo_bag.main(["--steps", "30", "--seed", "1", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err == f"make_demo_bag: {out}: exists already; pass --force to replace it\n", err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
 def test_injected_recovery_steps_are_paired_counted_and_not_learned(tmp_path):
     """A bag of a teacher with recovery perturbations (the node's 'recovery' parameter): its
     demonstrated steps are the loop's demonstrations with that option, the injected steps are

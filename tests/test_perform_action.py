@@ -155,3 +155,35 @@ def test_recognise_and_save_services(system, probe, weights, tmp_path):  # noqa:
                      timeout=300)
     assert res.returncode == 0, res.stderr
     assert system.stop("student", signal.SIGTERM) == 0
+
+
+def test_a_failed_save_keeps_the_student_serving_and_the_old_file(system, probe, weights,
+                                                                  tmp_path):  # noqa: F811
+    """The folder of ``out`` vanishes under a running student: /student/save says why, the
+    node lives on, a bad new ``out`` is refused, a good one saves."""
+    import shutil
+
+    from std_srvs.srv import Trigger
+
+    from mirrorbot_student.models import load_model
+
+    folder = tmp_path / "weights"
+    out = folder / "w.npz"
+    system.start("student", mode="recognise", weights=str(weights), out=str(out),
+                 publish_activations=False)
+    s = probe.call(Trigger, "/student/save", Trigger.Request(), 30)
+    assert s.success and s.message == str(out), s.message
+    shutil.rmtree(folder)
+    folder.write_text("a file where the folder was")
+    s = probe.call(Trigger, "/student/save", Trigger.Request())
+    assert not s.success and s.message.startswith(f"could not save {out}: "), s.message
+    assert folder.read_text() == "a file where the folder was"
+    r = probe.set_param("student", "out", str(folder / "other.npz"))
+    assert not r.successful and "cannot write there" in r.reason, r.reason
+    good = tmp_path / "good" / "w.npz"
+    assert probe.set_param("student", "out", str(good)).successful
+    s = probe.call(Trigger, "/student/save", Trigger.Request())
+    assert s.success and s.message == str(good), s.message
+    assert load_model(good).n_steps_seen_ == load_model(weights).n_steps_seen_
+    assert system.alive("student")
+    assert system.stop("student", signal.SIGTERM) == 0

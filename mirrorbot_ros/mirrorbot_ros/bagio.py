@@ -452,7 +452,12 @@ class BagWriter:
     def open(self):
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-        self.out.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.partial.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f"{self.out}: cannot write a bag there ({exc.strerror or exc})") \
+                from None
         if self.partial.exists():
             if not self.force:
                 raise BagError(f"{self.partial}: a partial bag from an earlier run is in the "
@@ -466,7 +471,11 @@ class BagWriter:
         writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
         if self.compression == "zstd":
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        writer.open()
+        try:
+            writer.open()
+        except OSError as exc:
+            raise BagError(f"{self.partial}: cannot write a bag there ({exc.strerror or exc})") \
+                from None
         self._writer = writer
         return self
 

@@ -68,6 +68,11 @@ def main(argv=None):
         # The reader went away (e.g. `mirrorbot code ... | head`): stop quietly, as Unix tools do.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:
+        # The machine, not the code (a full disk, a file gone, no permission): one line.
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"mirrorbot {name}: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

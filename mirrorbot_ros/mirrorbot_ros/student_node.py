@@ -60,6 +60,7 @@ from mirrorbot_ros.rosutil import (
     EVENT_QOS, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
     request_stop, robot_ns, run_node, vocabulary_from_param,
 )
+from mirrorbot_sim.constraints import check_output
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
 )
@@ -144,6 +145,8 @@ class StudentNode(Node):
         super().__init__("student", namespace=NODE_NS["student"])
         p = declare_params(self, PARAMS)
         self.mode, self.out = p["mode"], p["out"]
+        if self.out:                # hours of online learning must not end in a failed save
+            check_output(self.out, "parameter out")     # ValueError: a one-line exit
         self.save_every, self.exit_when_trained = int(p["save_every"]), p["exit_when_trained"]
         self.publish_activations = bool(p["publish_activations"])
         self.act_period = 1.0 / p["activations_hz"] if p["activations_hz"] > 0 else float("inf")
@@ -155,6 +158,7 @@ class StudentNode(Node):
         self.words = WORDS if self.vocabulary is None else self.vocabulary.all_words
         self.learner = StreamLearner(self.model, block=int(p["block"]))
         self.saved_at = self.learner.learned
+        self.save_failed = ""
         self.complete_said = False
         self.pairer = StampPairer(int(p["buffer"]))
         self.injected = 0     # the teacher's injected perturbations since the last learned step
@@ -307,6 +311,8 @@ class StudentNode(Node):
     def _check(self, name, value):
         if name == "winner_rule":
             self.winner.check(value)   # ValueError: the set is refused with its text
+        elif name == "out" and value:
+            check_output(value, "parameter out")
 
     # ---------------------------------------------------------- teacher steps
     def _put(self, part, stamp, value):
@@ -391,12 +397,24 @@ class StudentNode(Node):
                                    "keeps serving (recognise / perform on request)")
 
     def save(self):
+        """Save the weights to ``out``; False (logged, throttled) if that failed.
+
+        A failed save (the disk full, the folder gone) keeps the node learning and serving
+        and the weights in memory; the previous file stays intact and the next save retries.
+        """
         if not self.out or not self.fitted():
-            return
-        with self.winner.as_loaded():
-            self.model.save(self.out)  # atomic: temporary file + rename
+            return False
+        try:
+            with self.winner.as_loaded():
+                self.model.save(self.out)  # atomic: temporary file + rename
+        except OSError as exc:
+            self.save_failed = f"could not save {self.out}: {exc.strerror or exc}"
+            self.get_logger().error(f"{self.save_failed}; the weights stay in memory, the next "
+                                    "save tries again", throttle_duration_sec=30.0)
+            return False
         self.saved_at = self.learner.learned
         self.get_logger().info(f"saved {self.out} at step {self.saved_at}")
+        return True
 
     # ---------------------------------------------------------- recognise
     def recognise(self, step):
@@ -492,8 +510,8 @@ class StudentNode(Node):
                                 "parameter out is empty: set out to a .npz path first")
             return response
         self.learner.flush()
-        self.save()
-        response.success, response.message = True, self.out
+        response.success = self.save()
+        response.message = self.out if response.success else self.save_failed
         return response
 
     def _publish_results(self, results):

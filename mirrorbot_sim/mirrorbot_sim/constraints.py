@@ -31,9 +31,11 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import tempfile
 from dataclasses import dataclass
 
-__all__ = ["Rule", "check", "rule_table", "seed_arg"]
+__all__ = ["Rule", "check", "rule_table", "seed_arg", "check_output"]
 
 _TYPE_NAMES = {bool: ("a bool", "bools"), int: ("an int", "ints"), float: ("a float", "floats"),
                str: ("a string", "strings")}
@@ -202,3 +204,40 @@ def seed_arg(text):
     if value is None or value < 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative integer seed, got {text!r}")
     return value
+
+
+def check_output(path, flag="--out", directory=False):
+    """Check before a command's work that ``path`` can be written; returns ``path``.
+
+    A command that trains, evaluates or renders for minutes must not lose that work to an
+    output it cannot write, so it calls this first.  The directory (``path`` itself when
+    ``directory``, else its parent) is created as the writer would create it, and a
+    temporary file is made and removed in it.  Raises a one-line ``ValueError`` naming
+    ``flag``, the path and what is wrong.
+
+    >>> check_output("/proc/x.npz")
+    Traceback (most recent call last):
+    ...
+    ValueError: --out /proc/x.npz: cannot write there (No such file or directory)
+    """
+    text = os.fspath(path)
+    if not text:
+        raise ValueError(f"{flag}: expected a path, got ''")
+    if os.path.isdir(text) and not directory:
+        raise ValueError(f"{flag} {text}: is a directory, expected a file name")
+    if os.path.exists(text) and directory and not os.path.isdir(text):
+        raise ValueError(f"{flag} {text}: is a file, expected a directory")
+    where = os.path.abspath(text) if directory else os.path.dirname(os.path.abspath(text))
+    existing = where
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise ValueError(f"{flag} {text}: cannot write there ({existing} is a file, not a folder)")
+    try:
+        os.makedirs(where, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp_check_", dir=where)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise ValueError(f"{flag} {text}: cannot write there ({exc.strerror or exc})") from None
+    return text

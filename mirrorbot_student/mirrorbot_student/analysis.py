@@ -36,11 +36,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
 
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 
 from .models import L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
 
@@ -911,7 +912,6 @@ def annotate_figures(result, fig_dir):
     -------
     list of written paths.
     """
-    import os
     from .figures import annotate_png
     written = []
     for stem, metrics in FIGURE_METRICS.items():
@@ -958,6 +958,16 @@ def main(argv=None):
         ap.error("--weights is required (or --summarise)")
     if args.episodes <= 0 or args.shuffles <= 0:
         ap.error("--episodes and --shuffles must be positive")
+    try:                                # before the analysis, which they would lose
+        if args.out:
+            check_output(args.out)
+        if args.annotate:
+            if not os.path.isdir(args.annotate):
+                raise ValueError(f"--annotate {args.annotate}: no such directory (expected "
+                                 "the --out folder of 'mirrorbot figures')")
+            check_output(args.annotate, "--annotate", directory=True)
+    except ValueError as exc:
+        ap.error(str(exc))
     from .models import load_model
     try:
         model = load_model(args.weights)

@@ -38,7 +38,7 @@ import time
 
 import numpy as np
 
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 
 from .models import (LANGUAGE_SIZE, MEMORY_OPTIONS, MOTOR_SIZE, RULES, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M)
@@ -524,6 +524,8 @@ def main(argv=None):
     from .cliargs import parse_overrides
     try:
         overrides = parse_overrides(args.set)
+        if args.out:
+            check_output(args.out)      # before the evaluation, which it would lose
     except ValueError as exc:
         ap.error(str(exc))
     try:

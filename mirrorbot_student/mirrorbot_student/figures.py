@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 
 #: Resolution of every PNG (pixel size = figsize * DPI exactly: no tight bounding box).
 DPI = 100
@@ -1326,6 +1326,10 @@ def main(argv=None):
     for name in ("episodes", "curve_steps", "curve_points"):
         if getattr(args, name) is not None and getattr(args, name) <= 0:
             ap.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
+    try:                                # before rendering, which it would lose
+        check_output(args.out, directory=True)
+    except ValueError as exc:
+        ap.error(str(exc))
     start = FIG7_START
     if args.start is not None:
         from mirrorbot_sim.arena import validate_pose

@@ -18,7 +18,7 @@ import json
 import os
 import sys
 
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 
 from .cliargs import parse_overrides, parse_seeds
 from .models import MODELS
@@ -85,6 +85,13 @@ def main(argv=None, load_bag=None):
         ap.error(f"--epochs must be >= 1, got {args.epochs}")
     if args.epochs > 1 and args.bag is None:
         ap.error("--epochs goes with --bag (the teacher loop makes as many steps as asked)")
+    if seeds is not None and "{seed}" not in args.out:
+        ap.error("with --seeds, --out must contain '{seed}', e.g. runs/single_{seed}.npz")
+    try:    # before training: a weight file that cannot be written would lose the run
+        for s in seeds or [args.seed]:
+            check_output(args.out.format(seed=s) if seeds else args.out)
+    except ValueError as exc:
+        ap.error(str(exc))
     common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
                   overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
                   epochs=args.epochs, load_bag=load_bag, block=args.block)
@@ -96,8 +103,6 @@ def main(argv=None, load_bag=None):
                           evaluate_episodes=args.eval_episodes or 0, **common)
             print(json.dumps(s))
             return 0
-        if "{seed}" not in args.out:
-            ap.error("with --seeds, --out must contain '{seed}', e.g. runs/single_{seed}.npz")
         episodes = 100 if args.eval_episodes is None else args.eval_episodes
         jobs = [dict(common, seed=s, out=args.out.format(seed=s), progress=False,
                      evaluate_episodes=episodes) for s in seeds]

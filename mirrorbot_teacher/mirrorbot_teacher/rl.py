@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from mirrorbot_sim.arena import docked, random_pose, step_world
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 from mirrorbot_sim.frame import (
     N_ACTIONS, N_PHI, N_X, N_Y, perceived_bins, perceived_to_world, world_to_perceived,
 )
@@ -252,6 +252,10 @@ def main(argv=None):
     parser.add_argument("--pool-size", type=int, default=PickQLearner().pool_size,
                         help="loop start states pre-computed with the teacher's go")
     args = parser.parse_args(argv)
+    try:                                # before training, which it would lose
+        check_output(args.out)
+    except ValueError as exc:
+        parser.error(str(exc))
     learner = PickQLearner(seed=args.seed, n_steps=args.steps, n_robots=args.robots,
                            pool_size=args.pool_size)
     try:
