@@ -52,7 +52,10 @@ def main(patterns):
         for f in files:
             try:
                 with open(f) as fh:
-                    runs.append(json.load(fh))
+                    run = json.load(fh)
+                if not isinstance(run, dict):
+                    raise ValueError(f"expected a JSON object, got {type(run).__name__}")
+                runs.append(run)
             except (OSError, ValueError) as exc:
                 print(
                     f"summarise_runs: {f} is not an evaluation JSON file ({exc})", file=sys.stderr
@@ -66,7 +69,7 @@ def main(patterns):
         for _, runs in columns:
             try:
                 vals = [float(get(r)) for r in runs]
-            except (KeyError, TypeError):
+            except (AttributeError, KeyError, TypeError):
                 cells.append("-")
                 continue
             cells.append(f"{sum(vals) / len(vals):.3f} ({min(vals):.2f})")

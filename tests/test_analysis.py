@@ -371,6 +371,21 @@ def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
     )
 
 
+@pytest.mark.parametrize("text,expect", [
+    ('{"model":', "not a readable JSON file (Expecting value"),
+    ("[1, 2]", "not an 'analyse --out' file (expected an object with model, config,"),
+    ('{"model": "single", "config": "best"}', "expected an object with word_regions, mirror,"),
+])
+def test_summarise_refuses_a_file_that_is_no_analysis_in_one_line(tmp_path, capsys, text,
+                                                                  expect):
+    bad = tmp_path / "bad.json"
+    bad.write_text(text)
+    assert an.main(["--summarise", str(bad)]) == 2
+    out, err = capsys.readouterr()
+    assert not out and err.count("\n") == 1, err
+    assert err.startswith(f"mirrorbot analyse: --summarise {bad}: ") and expect in err, err
+
+
 def test_annotate_figures_writes_numbers_beside_the_figure(tmp_path):
     import matplotlib
     matplotlib.use("Agg")

@@ -845,6 +845,21 @@ def _fmt(x, nd=3):
     return "—" if x is None else f"{x:.{nd}f}"
 
 
+def _load_result(path):
+    """One ``analyse --out`` file, checked; a one-line ValueError naming it if it is not one."""
+    try:
+        with open(path) as f:
+            r = json.load(f)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--summarise {path}: not a readable JSON file ({exc})") from None
+    missing = [k for k in ("model", "config", *METRICS)
+               if not isinstance(r, dict) or not isinstance(r.get(k), (str, dict))]
+    if missing:
+        raise ValueError(f"--summarise {path}: not an 'analyse --out' file (expected an object "
+                         f"with {', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''})")
+    return r
+
+
 def summarise(results):
     """Markdown rows (one per metric and model/config) with mean +- spread over the results.
 
@@ -948,10 +963,11 @@ def main(argv=None):
                     help="instead: a markdown table over several 'analyse --out' files")
     args = ap.parse_args(argv)
     if args.summarise:
-        rs = []
-        for p in args.summarise:
-            with open(p) as f:
-                rs.append(json.load(f))
+        try:
+            rs = [_load_result(p) for p in args.summarise]
+        except ValueError as exc:
+            print(f"mirrorbot analyse: {exc}", file=sys.stderr)
+            return 2
         print(summarise(rs))
         return 0
     if not args.weights:
