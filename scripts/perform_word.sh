@@ -10,7 +10,11 @@ source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
 ALONE=false
 if [ "${1:-}" = "--network-only" ]; then ALONE=true; shift; fi
-WORD="${1:?usage: perform_word.sh [--network-only] WORD [WEIGHTS] [START]}"
+if [ -z "${1:-}" ]; then
+    echo "perform_word.sh: expected a WORD (usage: perform_word.sh [--network-only] WORD [WEIGHTS] [START])" >&2
+    exit 2
+fi
+WORD="$1"
 W="${2:-bags/weights/single.npz}"
 START="${3:-[1.0, 0.0, 0.0]}"
 [ -f "$W" ] || { echo "perform_word.sh: no weights at $W" >&2; exit 1; }
