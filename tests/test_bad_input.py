@@ -110,6 +110,7 @@ def _blocked(tmp_path):
     ["analyse", "--weights", "bags/weights/single.npz", "--out", "{out}.json"],
     ["figures", "--weights", "bags/weights/single.npz", "--out", "{out}"],
     ["train-pick", "--out", "{out}.npz"],
+    ["experiment", "synonyms", "--steps", "1000", "--seeds", "0", "--out", "{out}"],
 ])
 def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, ros_env, args):
     """Training, evaluating or rendering for minutes must not end in a traceback at the save."""

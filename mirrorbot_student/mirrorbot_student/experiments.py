@@ -49,7 +49,7 @@ import time
 
 import numpy as np
 
-from mirrorbot_sim.constraints import seed_arg
+from mirrorbot_sim.constraints import check_output, seed_arg
 
 #: Units of the winner-coding layer per model (single: hidden layer; hierarchical: SOM area).
 SIZES = {"single": (192, 384, 768, 1536), "hierarchical": (144, 289, 576, 1156)}
@@ -590,6 +590,7 @@ def main(argv=None):
         cells = make_grid(tuple(m.strip() for m in args.models.split(",")), configs, sizes,
                           _ints(args.seeds, "seeds"), args.steps, args.episodes, args.eval_seed,
                           controller=args.with_controller)
+        check_output(args.out, directory=True)  # before the grid: its cells are saved there
     except ValueError as exc:
         ap.error(str(exc))
     if not args.summary_only:
