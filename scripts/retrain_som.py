@@ -8,13 +8,17 @@ A full ``mirrorbot train`` with another ``som_grid`` draws different HM sleep ce
 SOM's initial weights come from the same generator, before them), so it changes the HM
 area too; this script copies the HM arrays from ``--weights``, builds a copy of its
 hyperparameters with the ``--set`` overrides, and trains only its SOM on the training
-stream ``mirrorbot train`` gives that seed (HM frozen, section 5.3). With no ``--set`` it
-gives back the SOM of ``--weights`` (to float rounding). NumPy only, no ROS.
+stream ``mirrorbot train`` gives that seed, in the trainer's blocks (``online.BLOCK`` steps:
+the SOM's schedule steps with the block, so other blocks give another map) with the HM frozen
+(section 5.3). With no ``--set`` it gives back the SOM of ``--weights`` exactly (a file
+trained with the default ``--block``). ``--block N`` trains it in other blocks.  NumPy only,
+no ROS.
 """
 import argparse
 
 from mirrorbot_student.cliargs import parse_overrides
 from mirrorbot_student.models import HierarchicalStudent, encode_demos, load_model
+from mirrorbot_student.online import BLOCK
 from mirrorbot_student.training import training_data
 
 
@@ -24,7 +28,11 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="where to save the model with the new SOM")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="hyperparameter override for the new SOM (repeatable)")
+    ap.add_argument("--block", type=int, default=BLOCK,
+                    help=f"steps per learned block (default {BLOCK}, as mirrorbot train)")
     a = ap.parse_args(argv)
+    if a.block <= 0:
+        ap.error(f"--block must be positive, got {a.block}")
     src = load_model(a.weights)
     if src.MODEL != "hierarchical":
         ap.error(f"--weights: a hierarchical model is needed, got {src.MODEL!r}")
@@ -39,8 +47,8 @@ def main(argv=None):
     for name in ("w_bu_", "w_td_", "hm_n_"):
         getattr(model, name)[...] = getattr(src, name)
     model.n_steps_seen_ = model.total_steps
-    for s in range(0, min(len(Z), model.som_total_steps), 5000):
-        model._learn_som(Z[s:s + 5000])
+    for s in range(0, min(len(Z), model.som_total_steps), a.block):
+        model._learn_som(Z[s:s + a.block])
     model.save(a.out)
     print(f"saved {a.out}: SOM {tuple(model.params['som_grid'])} on the HM area of {a.weights}")
 
