@@ -174,3 +174,27 @@ def test_a_student_out_it_cannot_write_is_refused_at_start_up(tmp_path, ros_env)
     line = _one_line(_run(["student", "--ros-args", "-p", f"out:={out}"], ros_env))
     assert line == (f"mirrorbot student: parameter out {out}: cannot write there "
                     f"({out.parent.parent} is a file, not a folder)"), line
+
+
+def test_check_output_tries_the_file_name_itself(tmp_path):
+    """A name the file system refuses (too long) fails at the check, not at the save."""
+    from mirrorbot_sim.constraints import check_output
+
+    with pytest.raises(ValueError, match=r": cannot write there \(File name too long\)$"):
+        check_output(tmp_path / ("x" * 300 + ".npz"))
+    ok = tmp_path / "w.npz"
+    assert check_output(ok) == str(ok)
+    assert list(tmp_path.iterdir()) == []        # nothing left behind, the name not taken
+
+
+@pytest.mark.parametrize("node,param,expect", [
+    ("sim", "rate_hz:=1e308",
+     "parameter rate_hz=1e+308 is not valid: expected a number <= 1000.0"),
+    ("language", "reset_timeout:=1e308",
+     "parameter reset_timeout=1e+308 is not valid: expected a number <= 3600.0"),
+    ("student", "activations_hz:=.nan", "parameter activations_hz=nan is not valid: expected a "
+     "finite number"),
+])
+def test_a_rate_or_duration_beyond_what_a_timer_takes_is_one_line(ros_env, node, param, expect):
+    line = _one_line(_run([node, "--ros-args", "-p", param], ros_env))
+    assert line == f"mirrorbot {node}: {expect}", line

@@ -204,7 +204,12 @@ def test_parameters_read_only_refused_dynamic_applied(system, probe):
     for node, name, value, why in (("language", "p_restart", 1.5, "<= 1.0"),
                                    ("language", "words", ["go", "dance"], "expected a list"),
                                    ("teacher", "step_cap", -1, ">= 0"),
-                                   ("sim", "wait_for_teacher", "sometimes", "one of")):
+                                   ("sim", "wait_for_teacher", "sometimes", "one of"),
+                                   ("sim", "markers_hz", float("nan"), "a finite number"),
+                                   ("language", "p_restart", float("nan"), "a finite number"),
+                                   ("teacher", "rate_hz", float("inf"), "read-only"),
+                                   ("language", "reset_timeout", 1e308, "<= 3600.0"),
+                                   ("sim", "markers_hz", 1e308, "<= 1000.0")):
         res = probe.set_param(node, name, value)
         assert not res.successful and why in res.reason, (node, name, res.reason)
     # a dynamic one takes effect: the teacher's step cap (today's 'accepted and ignored')
@@ -299,3 +304,16 @@ def test_config_files_set_only_declared_parameters_with_valid_values(name):
     for k, v in values.items():
         check_choice(params[k], v)
         assert type(v) is type(params[k].default) or params[k].dynamic, (k, v)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf"), [0.5, float("nan")]])
+def test_a_non_finite_number_is_never_a_setting(value):
+    """NaN passes every bound check (all comparisons are false) and inf turns a rate into a busy
+    timer, so no parameter takes either, whatever its bounds."""
+    from mirrorbot_ros.rosutil import Param, check_choice
+
+    for p in (Param("rate", 1.0, "a rate", low=0.0, low_open=True),
+              Param("share", 0.5, "a share", low=0.0, high=1.0), Param("free", 0.0, "any")):
+        with pytest.raises(ValueError, match=r"is not valid: expected a finite number$"):
+            check_choice(p, value)
+    check_choice(Param("free", 0.0, "any"), 1e308)          # large but finite: bounds decide

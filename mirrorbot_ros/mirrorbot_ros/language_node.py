@@ -30,8 +30,8 @@ from std_srvs.srv import Trigger
 from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    LATCHED_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback, run_node,
-    steady_timer, vocabulary_from_param,
+    LATCHED_QOS, MAX_HZ, MAX_SECONDS, VOCABULARY_PARAM, Param, declare_params, param_callback,
+    run_node, steady_timer, vocabulary_from_param,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.instructor import Instructor, Note, Reset, Tell
@@ -49,15 +49,15 @@ PARAMS = (
           low=0.0, high=1.0),
     Param("seed", 0, "seed of the restart draws", read_only=True, low=0),
     Param("reset_timeout", 1.0, "seconds to wait for the sim's reset before going on",
-          low=0.0, low_open=True),
+          low=0.0, low_open=True, high=MAX_SECONDS),
     Param("episodes", 0, "stop instructing after this many behaviours (0 = forever)", low=0),
     Param("rate_hz", 10.0, "the sim's step rate: the timeout is the behaviour's step cap at "
-          "this rate plus margin", read_only=True, low=0.0, low_open=True),
+          "this rate plus margin", read_only=True, low=0.0, low_open=True, high=MAX_HZ),
     Param("margin", 2.0, "seconds added to the step cap before the word is re-issued (alone: "
-          "while the teacher holds after a behaviour)", low=0.0),
+          "while the teacher holds after a behaviour)", low=0.0, high=MAX_SECONDS),
     Param("start_wait", 3.0, "seconds to wait for the teacher's status before telling the "
           "first word while no teacher is known (one that is known is waited for the "
-          "re-issue timeout)", read_only=True, low=0.0),
+          "re-issue timeout)", read_only=True, low=0.0, high=MAX_SECONDS),
 )
 
 

@@ -16,6 +16,7 @@ save), and returns an exit code.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -82,6 +83,13 @@ def robot_ns(ns):
 
 
 # ---------------------------------------------------------------- parameters
+#: Upper bounds of the rate (Hz) and duration (s) parameters: a timer of a faster rate is a
+#: busy loop (1e308 Hz is a period of 0 ns) and a longer one overflows rclpy's int64
+#: nanoseconds (1e308 s crashed the language node's reset timer); no setting needs more.
+MAX_HZ = 1000.0
+MAX_SECONDS = 3600.0
+
+
 @dataclass(frozen=True)
 class Param:
     """One ROS parameter of a node: name, default, description (shown by ``--help``).
@@ -168,6 +176,11 @@ def _constraint_text(p):
 
 def check_choice(param, value):
     """Raise ``ValueError`` if ``value`` breaks ``param``'s constraints (one line, naming it)."""
+    items = value if isinstance(value, (list, tuple)) else [value]
+    if any(isinstance(v, float) and not math.isfinite(v) for v in items):
+        # NaN passes every comparison and inf makes a rate a busy loop: never a setting
+        raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a finite "
+                         "number")
     if param.choices and param.each:
         items = value if isinstance(value, (list, tuple)) else [value]
         bad = [v for v in items if v not in param.choices]

@@ -38,8 +38,8 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    CLOCK_QOS, LATCHED_QOS, STEP_QOS, Param, declare_params, param_callback, robot_ns, run_node,
-    steady_timer,
+    CLOCK_QOS, LATCHED_QOS, MAX_HZ, MAX_SECONDS, STEP_QOS, Param, declare_params, param_callback,
+    robot_ns, run_node, steady_timer,
 )
 from mirrorbot_sim.arena import Arena, random_pose, validate_pose
 from mirrorbot_sim.frame import perceived_to_world
@@ -51,11 +51,11 @@ SUMMARY = ("The arena simulator: teacher and student robots, their poses, /clock
 PARAMS = (
     Param("rate_hz", 10.0, "steps per second in timer mode; sim time advances 1/rate_hz per "
           "step in both modes and the twist magnitudes are one step per 1/rate_hz",
-          read_only=True, low=0.0, low_open=True),
+          read_only=True, low=0.0, low_open=True, high=MAX_HZ),
     Param("lockstep", False, "advance as soon as every commanded robot answered the current "
           "pose stamp instead of on a timer", read_only=True),
     Param("answer_timeout", 0.25, "lock-step: seconds to wait for an answer before the poses "
-          "are re-published", read_only=True, low=0.0, low_open=True),
+          "are re-published", read_only=True, low=0.0, low_open=True, high=MAX_SECONDS),
     Param("robots", ["teacher", "student"], "the robots, one namespace each (teacher, s2, "
           "lab/s7: relative to the sim's namespace; /x: absolute), the teacher first; robot R "
           "gets R/pose, R/cmd_vel, R/reset and the parameters <key>_start and wait_for_<key> "
@@ -63,9 +63,9 @@ PARAMS = (
     Param("seed", 0, "seed of the random start poses (and of later resets)", read_only=True,
           low=0),
     Param("markers_hz", 10.0, "maximum rate of /arena/markers (wall clock); 0 = only at start",
-          low=0.0),
+          low=0.0, high=MAX_HZ),
     Param("log_every", 10.0, "seconds between progress log lines (steps, steps/s); 0 = never",
-          low=0.0),
+          low=0.0, high=MAX_SECONDS),
 )
 #: The parameters every robot gets, ``<robot>`` = its key (``s2``, ``lab_s7``).
 ROBOT_PARAMS = (

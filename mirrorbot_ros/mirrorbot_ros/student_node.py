@@ -57,7 +57,7 @@ from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
+    EVENT_QOS, MAX_HZ, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
     request_stop, robot_ns, run_node, vocabulary_from_param,
 )
 from mirrorbot_sim.constraints import check_output
@@ -98,9 +98,10 @@ PARAMS = (
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
           "(else say so and keep serving)"),
     Param("publish_activations", True, "publish the activations/* live views"),
-    Param("activations_hz", 5.0, "maximum rate of the activation images (wall clock)", low=0.0),
+    Param("activations_hz", 5.0, "maximum rate of the activation images (wall clock)", low=0.0,
+          high=MAX_HZ),
     Param("rate_hz", 10.0, "the sim's step rate: sets the twist magnitudes; must match the sim",
-          read_only=True, low=0.0, low_open=True),
+          read_only=True, low=0.0, low_open=True, high=MAX_HZ),
     Param("step_cap", 0, "step cap of a performed behaviour; 0 = the behaviour's STEP_CAP",
           low=0),
     Param("motor_readout", "model", "which motor unit a performed step executes: the model's "

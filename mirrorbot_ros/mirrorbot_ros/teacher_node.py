@@ -33,8 +33,8 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, LATCHED_QOS, STEP_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
-    run_node, vocabulary_from_param,
+    EVENT_QOS, LATCHED_QOS, MAX_HZ, STEP_QOS, VOCABULARY_PARAM, Param, declare_params,
+    param_callback, run_node, vocabulary_from_param,
 )
 from mirrorbot_teacher.behaviours import WORDS
 from mirrorbot_teacher.performer import Performer
@@ -43,7 +43,8 @@ PROG = "mirrorbot teacher"
 SUMMARY = "The teacher: performs go / pick / lift from its pose, told on /teacher/word."
 PARAMS = (
     Param("rate_hz", 10.0, "the sim's step rate: sets the twist magnitudes (one step per "
-          "1/rate_hz s); must match the sim", read_only=True, low=0.0, low_open=True),
+          "1/rate_hz s); must match the sim", read_only=True, low=0.0, low_open=True,
+          high=MAX_HZ),
     VOCABULARY_PARAM,
     Param("step_cap", 0, "episode step cap for every word; 0 = the behaviour's own STEP_CAP; "
           "a change applies at once (to the running behaviour too)", low=0),

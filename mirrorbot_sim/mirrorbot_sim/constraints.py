@@ -238,6 +238,10 @@ def check_output(path, flag="--out", directory=False):
         fd, tmp = tempfile.mkstemp(prefix=".tmp_check_", dir=where)
         os.close(fd)
         os.unlink(tmp)
+        if not directory and not os.path.exists(text):
+            # the name itself too (a name too long for the file system fails only here)
+            os.close(os.open(text, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+            os.unlink(text)
     except OSError as exc:
         raise ValueError(f"{flag} {text}: cannot write there ({exc.strerror or exc})") from None
     return text
