@@ -191,6 +191,24 @@ def test_bad_weight_files_rejected(tmp_path):
         load_model(bad)
 
 
+@pytest.mark.parametrize("field,value,expect", [
+    ("n_steps_seen", -5, "metadata 'n_steps_seen' is -5, expected an int >= 0"),
+    ("n_steps_seen", "abc", "metadata 'n_steps_seen' is 'abc', expected an int >= 0"),
+    ("n_steps_seen", True, "metadata 'n_steps_seen' is True, expected an int >= 0"),
+    ("params", [1, 2], "metadata 'params' is list, expected an object of hyperparameters"),
+    ("training", "x", "metadata 'training' is str, expected an object"),
+])
+def test_edited_metadata_is_refused_in_one_line(tmp_path, field, value, expect):
+    """The checksum covers the arrays; an edited metadata field is caught by its type."""
+    Z, ch = synthetic(60)
+    p = SingleLayerStudent(total_steps=60, **SMALL).fit((Z, ch)).save(tmp_path / "w.npz")
+    bad = tmp_path / "bad.npz"
+    _rewrite(p, bad, edit_meta=lambda m: m.update({field: value}))
+    with pytest.raises(ValueError) as e:
+        load_model(bad)
+    assert str(e.value) == f"{bad}: {expect}"
+
+
 def test_short_real_training_beats_chance(real_demos):
     """A short run on the real teacher loop recognises and acts clearly above chance."""
     from mirrorbot_student.evaluate import evaluate_recognition, _episode_ids

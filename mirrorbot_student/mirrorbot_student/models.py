@@ -1913,6 +1913,22 @@ LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key"
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_", "w_td_omitted_")
 
 
+def _check_meta_fields(path, meta):
+    """The metadata fields ``load_model`` reads, of the types it needs (one-line ValueError).
+
+    The checksum covers the arrays only, so an edited metadata entry is caught here.
+    """
+    if not isinstance(meta.get("params"), dict):
+        raise ValueError(f"{path}: metadata 'params' is {type(meta.get('params')).__name__}, "
+                         "expected an object of hyperparameters")
+    steps = meta.get("n_steps_seen")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise ValueError(f"{path}: metadata 'n_steps_seen' is {steps!r}, expected an int >= 0")
+    if not isinstance(meta.get("training", {}), dict):
+        raise ValueError(f"{path}: metadata 'training' is "
+                         f"{type(meta.get('training')).__name__}, expected an object")
+
+
 def load_model(path):
     """Load a model saved with ``save``; picks the class from the file.
 
@@ -1944,6 +1960,7 @@ def load_model(path):
         raise ValueError(f"{path}: model {model!r} needs arrays {missing}, the file lacks them")
     if _checksum({k: data[k] for k in cls.ARRAYS if k in data}) != meta.get("checksum"):
         raise ValueError(f"{path}: checksum mismatch -- the weights are corrupted or were edited")
+    _check_meta_fields(path, meta)
     # a file written before a hyperparameter existed was trained as its old behaviour
     params = {**{k: v for k, v in LEGACY_DEFAULTS.items() if k in cls.PAPER}, **meta["params"]}
     try:
