@@ -9,7 +9,8 @@ SOM's initial weights come from the same generator, before them), so it changes 
 area too; this script copies the HM arrays from ``--weights``, builds a copy of its
 hyperparameters with the ``--set`` overrides, and trains only its SOM on the training
 stream ``mirrorbot train`` gives that seed, in the trainer's blocks (``online.BLOCK`` steps:
-the SOM's schedule steps with the block, so other blocks give another map) with the HM frozen
+each block's HM code is one matrix product whose float rounding depends on the block's size,
+and the SOM's winner search can amplify that into another map) with the HM frozen
 (section 5.3). With no ``--set`` it gives back the SOM of ``--weights`` exactly (a file
 trained with the default ``--block``). ``--block N`` trains it in other blocks.  NumPy only,
 no ROS.

@@ -450,14 +450,18 @@ class BagWriter:
         return False
 
     def open(self):
+        try:
+            self._writer = self._open_writer()
+        except OSError as exc:      # no folder, no permission, a file in the way, a full disk
+            raise BagError(f"{self.partial}: cannot write a bag there ({exc.strerror or exc})") \
+                from None
+        return self
+
+    def _open_writer(self):
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
-        try:
-            self.out.parent.mkdir(parents=True, exist_ok=True)
-            self.partial.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise BagError(f"{self.out}: cannot write a bag there ({exc.strerror or exc})") \
-                from None
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        self.partial.parent.mkdir(parents=True, exist_ok=True)
         if self.partial.exists():
             if not self.force:
                 raise BagError(f"{self.partial}: a partial bag from an earlier run is in the "
@@ -471,13 +475,8 @@ class BagWriter:
         writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
         if self.compression == "zstd":
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        try:
-            writer.open()
-        except OSError as exc:
-            raise BagError(f"{self.partial}: cannot write a bag there ({exc.strerror or exc})") \
-                from None
-        self._writer = writer
-        return self
+        writer.open()
+        return writer
 
     def add_topic(self, topic, msgtype, qos_profiles=None, msgdef=None, rihs01=None):
         """Register a topic (once); returns its connection.

@@ -182,7 +182,6 @@ def check_choice(param, value):
         raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a finite "
                          "number")
     if param.choices and param.each:
-        items = value if isinstance(value, (list, tuple)) else [value]
         bad = [v for v in items if v not in param.choices]
         if bad or not isinstance(value, (list, tuple)):
             raise ValueError(f"parameter {param.name}={value!r} is not valid: expected a list "

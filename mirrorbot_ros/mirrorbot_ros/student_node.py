@@ -159,7 +159,6 @@ class StudentNode(Node):
         self.words = WORDS if self.vocabulary is None else self.vocabulary.all_words
         self.learner = StreamLearner(self.model, block=int(p["block"]))
         self.saved_at = self.learner.learned
-        self.save_failed = ""
         self.complete_said = False
         self.pairer = StampPairer(int(p["buffer"]))
         self.injected = 0     # the teacher's injected perturbations since the last learned step
@@ -398,24 +397,24 @@ class StudentNode(Node):
                                    "keeps serving (recognise / perform on request)")
 
     def save(self):
-        """Save the weights to ``out``; False (logged, throttled) if that failed.
+        """Save the weights to ``out``; the reason (logged, throttled) if that failed, else None.
 
         A failed save (the disk full, the folder gone) keeps the node learning and serving
         and the weights in memory; the previous file stays intact and the next save retries.
         """
         if not self.out or not self.fitted():
-            return False
+            return None
         try:
             with self.winner.as_loaded():
                 self.model.save(self.out)  # atomic: temporary file + rename
         except OSError as exc:
-            self.save_failed = f"could not save {self.out}: {exc.strerror or exc}"
-            self.get_logger().error(f"{self.save_failed}; the weights stay in memory, the next "
-                                    "save tries again", throttle_duration_sec=30.0)
-            return False
+            failed = f"could not save {self.out}: {exc.strerror or exc}"
+            self.get_logger().error(f"{failed}; the weights stay in memory, the next save "
+                                    "tries again", throttle_duration_sec=30.0)
+            return failed
         self.saved_at = self.learner.learned
         self.get_logger().info(f"saved {self.out} at step {self.saved_at}")
-        return True
+        return None
 
     # ---------------------------------------------------------- recognise
     def recognise(self, step):
@@ -511,8 +510,8 @@ class StudentNode(Node):
                                 "parameter out is empty: set out to a .npz path first")
             return response
         self.learner.flush()
-        response.success = self.save()
-        response.message = self.out if response.success else self.save_failed
+        failed = self.save()
+        response.success, response.message = failed is None, failed or self.out
         return response
 
     def _publish_results(self, results):
