@@ -48,6 +48,17 @@ def test_other_blocks_or_a_set_change_only_the_som(trained, tmp_path):
     assert load_model(tmp_path / "g.npz").w_som_.shape[0] == 49
 
 
+def test_a_som_seed_draws_another_map_and_repeats(trained, tmp_path):
+    for f in ("s1.npz", "s1b.npz"):
+        retrain_som.main(["--weights", str(trained), "--out", str(tmp_path / f),
+                          "--som-seed", "1"])
+    a, b, c = (load_model(p) for p in (trained, tmp_path / "s1.npz", tmp_path / "s1b.npz"))
+    assert np.array_equal(a.w_bu_, b.w_bu_) and np.array_equal(a.w_td_, b.w_td_)
+    assert not np.allclose(a.w_som_, b.w_som_, atol=1e-3)
+    for name in ("w_som_", "som_key_sum_", "som_key_count_"):
+        assert np.array_equal(getattr(b, name), getattr(c, name)), name
+
+
 def test_a_bad_block_is_refused_by_name(trained, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         retrain_som.main(["--weights", str(trained), "--out", str(tmp_path / "x.npz"),
