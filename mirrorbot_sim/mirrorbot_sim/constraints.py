@@ -211,9 +211,10 @@ def check_output(path, flag="--out", directory=False):
 
     A command that trains, evaluates or renders for minutes must not lose that work to an
     output it cannot write, so it calls this first.  The directory (``path`` itself when
-    ``directory``, else its parent) is created as the writer would create it, and a
-    temporary file is made and removed in it.  Raises a one-line ``ValueError`` naming
-    ``flag``, the path and what is wrong.
+    ``directory``, else its parent) is created as the writer would create it, a temporary
+    file is made and removed in it (the writers save atomically through one), and a file name
+    that does not exist yet is itself created and removed (a name too long fails only there).
+    Raises a one-line ``ValueError`` naming ``flag``, the path and what is wrong.
 
     >>> check_output("/proc/x.npz")
     Traceback (most recent call last):
