@@ -62,6 +62,10 @@ SOM_24 = dict(som_grid=(24, 24), som_sigma=(12.0, 0.1, 0.01))
 #: sigma 2, since the fifteenth issue-16 session; the hierarchical scenarios cover that rule).
 HM_TOWARD = dict(eq2_rule="toward", sigma_sleep=1.0)
 SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5), som_sigma=SOM_24["som_sigma"])
+#: One SOM map, as 'best' had when the digests were recorded (it learns three and keeps one
+#: since the twenty-second issue-16 session): map 0 and the HM area are the same with three
+#: maps (the others have their own generators); the choice has its own tests (test_som_maps.py).
+ONE_MAP = dict(som_maps=1)
 
 #: name -> (class, constructor kwargs, how to train)
 SCENARIOS = {
@@ -69,21 +73,23 @@ SCENARIOS = {
     "single-best-fit": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "fit"),
     "hier-paper-fit": (Mo.HierarchicalStudent, dict(config="paper", total_steps=1500), "fit"),
     "hier-best-fit": (
-        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24), "fit"
+        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24, **ONE_MAP), "fit"
     ),
     "hmpick-paper-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=1200, **HM_TOWARD),
                          "fit-dict"),
     "hmpick-best-fit": (Mo.HMAreaStudent, dict(config="best", total_steps=1200), "fit-dict"),
     "single-best-blocks": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "blocks"),
     "hier-best-blocks": (
-        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24), "blocks"
+        Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24, **ONE_MAP),
+        "blocks"
     ),
     "hmpick-best-blocks": (Mo.HMAreaStudent, dict(config="best", total_steps=3000), "blocks"),
     "single-small-partial": (
         Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL), "partial"
     ),
     "hier-small-partial": (
-        Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H), "partial"
+        Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H, **ONE_MAP),
+        "partial"
     ),
     "single-variants-fit": (
         Mo.SingleLayerStudent,
@@ -99,8 +105,8 @@ SCENARIOS = {
         "fit",
     ),
     "hier-short-fit": (
-        Mo.HierarchicalStudent, dict(config="best", total_steps=3500, som_steps=None, **SMALL_H),
-        "fit"
+        Mo.HierarchicalStudent,
+        dict(config="best", total_steps=3500, som_steps=None, **SMALL_H, **ONE_MAP), "fit"
     ),
 }
 

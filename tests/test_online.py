@@ -24,7 +24,8 @@ def _arrays(m):
 
 @pytest.mark.parametrize("name,config,total,extra", [
     ("single", "best", 6000, {}), ("single", "paper", 6000, {}),
-    ("hierarchical", "best", 3000, {"som_steps": 3000}),
+    # three SOM maps ('best'), the map choice after the last SOM step: a short practice
+    ("hierarchical", "best", 3000, {"som_steps": 3000, "som_validation_episodes": 3}),
 ])
 def test_steps_one_by_one_equal_the_offline_stream(demos, name, config, total, extra):
     from mirrorbot_student.models import encode_demos

@@ -54,7 +54,8 @@ def _wait_exit(system, name, timeout):
     # data init from the first 5000 steps; a teacher demonstrating recoveries (the student
     # learns only its demonstrated steps, online and from the bag)
     ("single", "best", 6000, {}, {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
-    ("hierarchical", "best", 1500, {"som_steps": 1500}, {}),  # HM, then the SOM phase live
+    # HM, then the SOM phase live, then the choice among the three SOM maps (a short practice)
+    ("hierarchical", "best", 1500, {"som_steps": 1500, "som_validation_episodes": 3}, {}),
 ])
 def test_online_student_equals_offline_student_on_the_recording(system, probe, tmp_path, model,
                                                                 config, total, extra, teacher):
@@ -82,6 +83,8 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         system.start("language", seed=4)
         assert _wait_exit(system, "student", 240) == 0
         assert "training complete" in system.log("student")
+        if model == "hierarchical":     # the node says which map the learner kept, and why
+            assert " of 3 kept: network-only success go/pick/lift" in system.log("student")
     finally:
         if recorder.poll() is None:
             os.killpg(recorder.pid, signal.SIGINT)
@@ -100,6 +103,9 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     if model == "hierarchical":        # the SOM keys compared above are learned, not zeros
         assert a.som_key_count_.sum() == 0.2 * extra["som_steps"]
+        # both chose among three maps (som_validation_ above, and so the map kept) when the
+        # SOM steps ended
+        assert a.som_map_choice() is not None and a.som_others_w_.shape[0] == 2
     # the trainer injected nothing itself; the teacher's injected steps were skipped alike
     assert a.params["recovery"] == b.params["recovery"] == 0.0
     injected = a.training_.get("teacher_injected_steps", 0)

@@ -18,7 +18,8 @@ import retrain_som  # noqa: E402
 from mirrorbot_student.models import load_model  # noqa: E402
 from mirrorbot_student.training import train_one  # noqa: E402
 
-SMALL = {"som_grid": (6, 6), "som_sigma": (3.0, 0.1, 0.01), "grid_shape": (8, 8)}
+#: one SOM map: the probe compares maps on one HM area, map by map
+SMALL = {"som_grid": (6, 6), "som_sigma": (3.0, 0.1, 0.01), "grid_shape": (8, 8), "som_maps": 1}
 
 
 @pytest.fixture(scope="module")

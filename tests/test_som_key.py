@@ -13,7 +13,8 @@ from mirrorbot_student.evaluate import apply_inference_options
 from mirrorbot_student.models import HierarchicalStudent, LEGACY_ARRAYS, SOMArea, load_model
 from mirrorbot_teacher.sequencer import demonstrations
 
-SMALL = dict(config="best", total_steps=1200, grid_shape=(8, 8), som_grid=(5, 5))
+SMALL = dict(config="best", total_steps=1200, grid_shape=(8, 8), som_grid=(5, 5),
+             som_validation_episodes=2)
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,7 @@ def demos():
 
 
 def test_keys_are_the_mean_motor_omitted_code_of_each_units_fine_phase_wins(demos, monkeypatch):
-    model = HierarchicalStudent(**SMALL)
+    model = HierarchicalStudent(**{**SMALL, "som_maps": 1})   # the SOM rule's calls: one map's
     won = []
     kernels = Mo.get_kernels(model.backend)
     real = kernels.train_som

@@ -93,6 +93,11 @@ PARAMS = (
     Param("seed", 0, "seed of a new model", read_only=True, low=0),
     Param("som_steps", 0, "SOM training steps of a new hierarchical model, learned after its "
           "total_steps HM steps (0 = the model's default)", read_only=True, low=0),
+    Param("som_maps", 0, "SOM maps a new hierarchical model learns side by side; with more "
+          "than one it keeps the map it performs best with in its own practice when the SOM "
+          "steps end (0 = the model's default: paper 1, best 3)", read_only=True, low=0),
+    Param("som_validation_episodes", 0, "practice episodes per word in that choice (0 = the "
+          "model's default, 200)", read_only=True, low=0),
     Param("block", BLOCK, "steps per learned block (the offline trainer's --block: equal "
           "values give equal weights)", read_only=True, low=1),
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
@@ -131,9 +136,13 @@ def _readout(value):
     return None if value == "model" else value
 
 
+#: Parameters of a new hierarchical model only, each passed on when > 0 (0 = the model's default).
+HIERARCHICAL_ONLY = ("som_steps", "som_maps", "som_validation_episodes")
+
+
 def _new_model(p):
-    extra = {"som_steps": int(p["som_steps"])} if (
-        p["som_steps"] > 0 and p["model"] == "hierarchical") else {}
+    extra = {k: int(p[k]) for k in HIERARCHICAL_ONLY
+             if p["model"] == "hierarchical" and p[k] > 0}
     if p["total_steps"] > 0:
         extra["total_steps"] = int(p["total_steps"])
     return make_model(p["model"], config=p["config"], seed=int(p["seed"]), **extra)
@@ -386,6 +395,7 @@ class StudentNode(Node):
             self.save()
         if self.learner.complete and not self.complete_said:
             self.complete_said = True
+            self._say_map_choice()
             if learned != self.saved_at:
                 self.save()
             if self.exit_when_trained and self.mode == "train":
@@ -395,6 +405,17 @@ class StudentNode(Node):
                 return
             self.get_logger().info(f"training complete: {learned} steps learned; the node "
                                    "keeps serving (recognise / perform on request)")
+
+    def _say_map_choice(self):
+        """Log which SOM map a hierarchical model with ``som_maps`` > 1 kept, and why."""
+        choice = getattr(self.model, "som_map_choice", lambda: None)()
+        if choice is None:
+            return
+        rows = ", ".join("/".join(f"{v:.2f}" for v in row) for row in choice["success"])
+        self.get_logger().info(
+            f"SOM map {choice['draw']} of {len(choice['success'])} kept: network-only "
+            f"success {'/'.join(choice['words'])} in {choice['episodes']} practice episodes "
+            f"per word (validation seed {choice['validation_seed']}): {rows}")
 
     def save(self):
         """Save the weights to ``out``; the reason (logged, throttled) if that failed, else None.

@@ -42,6 +42,7 @@ from mirrorbot_sim.constraints import check_output, seed_arg
 
 from .models import (LANGUAGE_SIZE, MEMORY_OPTIONS, MOTOR_SIZE, RULES, VISION_SIZE, WORDS,
                      encode_demos, load_model, V, M)
+from .practice import start_pose_seed, student_policy  # noqa: F401  (the probes import them here)
 
 #: Training steps of the k-NN ceiling classifier (>= 100k as required).
 CEILING_TRAIN_STEPS = 120_000
@@ -228,31 +229,6 @@ def evaluate_recognition(model, Z, y, episode, vocabulary=None):
             "words": list(WORDS), "n_steps": int(len(y)), "n_episodes": n_ep}
 
 
-def student_policy(model, word=None, seed=None):
-    """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
-
-    The policy perceives the world pose through the vision code and carries the model's
-    :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
-    ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour).
-    ``seed``: of the sampled read-out (``motor_readout="sample"``), so an evaluation repeats.
-    """
-    from .codes import vision_code_world
-    memory = model.new_memory(seed)
-
-    def policy(behaviour, pose):
-        return model.act(np.asarray(vision_code_world(pose), np.float32), word or behaviour,
-                         memory)
-    return policy
-
-
-def start_pose_seed(word_index, seed):
-    """Seed of the start poses of the ``word_index``-th performed word (0 = 'go').
-
-    The one rule of :func:`evaluate_performance` and of the probes that replay its episodes.
-    """
-    return int(seed) + 17 * (int(word_index) + 1)
-
-
 def evaluate_performance(model, demos, Z, episodes, seed, words=WORDS, bar=None,
                          vocabulary=None):
     """Closed-loop success per word and the per-state action agreement with the teacher.
@@ -417,6 +393,9 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, voc
         "eval_seed": seed,
         "episodes": episodes,
     }
+    if getattr(model, "som_map_choice", None) is not None and model.som_map_choice():
+        # which of its SOM maps the model kept, by its own practice (validation, not this seed)
+        res["som_map_choice"] = model.som_map_choice()
     if vocabulary is not None:
         res["vocabulary"] = vocabulary.to_dict()
     if model.MODEL == "hm-pick":

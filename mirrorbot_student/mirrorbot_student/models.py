@@ -50,6 +50,7 @@ from . import kernels as _ref_kernels
 from .codes import (  # noqa: F401  (WORDS and the sizes are re-exported for the callers)
     INPUT_SIZE, LANGUAGE, LANGUAGE_SIZE, MOTOR, MOTOR_SIZE, VISION, VISION_SIZE, WORDS,
 )
+from .practice import VALIDATION_SEED_OFFSET, practice_success
 
 #: Version of the weight-file format and of the learning code that writes it.
 CODE_VERSION = 1
@@ -285,6 +286,14 @@ RULES = rule_table((
          description="Scale of the language part of the SOM input."),
     Rule("som_mask_omitted", bool,
          description="The SOM winner ignores the omitted part instead of matching zeros."),
+    Rule("som_maps", int, low=1,
+         description="SOM maps learned side by side on the same blocks (map 0 from rng_, "
+                     "map k >= 1 from default_rng(k)); with more than one, when the SOM "
+                     "schedule ends the model keeps the map with the highest mean network-only "
+                     "success in its own practice (som_validation_episodes closed-loop episodes "
+                     "per word from the validation seed 100000 + seed) and stores the others."),
+    Rule("som_validation_episodes", int, low=1,
+         description="With som_maps > 1: practice episodes per word in each map's validation."),
     Rule("som_key", bool,
          description="Performing, the SOM winner is matched on each unit's key -- the mean "
                      "motor-omitted HM code of the inputs it won in the fine phase -- instead "
@@ -1489,6 +1498,27 @@ class SOMArea:
         return self.w_som_[k, LANGUAGE_SIZE:]
 
 
+def _others_array(name):
+    """A hierarchical model's array ``som_others_<name>`` (M - 1, ...): its other SOM maps'."""
+    def get(self):
+        others = self.__dict__.get("som_others_")
+        if others is None:
+            raise AttributeError(f"som_others_{name}")
+        shape = getattr(self.som_area_, name).shape
+        if not others:
+            return np.zeros((0, *shape), np.float32)
+        return np.stack([getattr(a, name) for a in others])
+
+    def put(self, value):
+        others = self.__dict__["som_others_"]
+        if len(value) != len(others):
+            raise ValueError(f"som_others_{name}: {len(value)} maps given, the model has "
+                             f"{len(others)}")
+        for a, v in zip(others, value):
+            setattr(a, name, np.ascontiguousarray(v, dtype=np.float32))
+    return property(get, put, doc=f"``som_others_``' ``{name}`` stacked, (som_maps - 1, ...)")
+
+
 def _area_array(area, name):
     """A model attribute ``name`` that is the array of the same name of its ``area``."""
     def get(self):
@@ -1686,7 +1716,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     transpose; performance = HM from vision alone -> SOM winner from [language, HM] -> the
     winner's HM pattern -> motor through W^td.  The SOM also keeps, per unit, the mean
     vision-only HM code of the inputs it won in its fine phase (its key; ``som_key`` matches
-    the performance winner on it); the keys never change the weights.
+    the performance winner on it); the keys never change the weights.  With ``som_maps`` > 1
+    several maps learn side by side on the same blocks and, when the SOM schedule ends, the
+    model keeps the one it performs best with in its own practice (:meth:`_choose_som_map`,
+    online and offline alike).
 
     <<parameters>>
 
@@ -1696,8 +1729,17 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         Its arrays are also the model's ``w_bu_`` (H, 100), ``w_td_`` (100, H) and
         ``hm_n_`` (2,) (H = rows * cols of ``grid_shape``).
     som_area_ : SOMArea
-        Its ``w_som_`` (K, 80 + H) is also the model's (K = rows * cols of ``som_grid``), and
-        so are its keys' ``som_key_sum_`` (K, H) and ``som_key_count_`` (K,).
+        The map the model answers with.  Its ``w_som_`` (K, 80 + H) is also the model's
+        (K = rows * cols of ``som_grid``), and so are its keys' ``som_key_sum_`` (K, H) and
+        ``som_key_count_`` (K,).
+    som_others_ : list of SOMArea
+        The other ``som_maps - 1`` maps, learned on the same blocks: draws 1 .. M - 1 until
+        the choice, then the draws not chosen, in draw order.  Their arrays stacked are
+        ``som_others_w_`` (M - 1, K, 80 + H), ``som_others_key_sum_`` (M - 1, K, H) and
+        ``som_others_key_count_`` (M - 1, K).
+    som_validation_ : ndarray float32, shape (M, 3)
+        Each map's network-only success per word in the model's practice, in draw order
+        (-1 until the choice; -1 for good with one map); :meth:`som_map_choice`.
     n_steps_seen_ : int
         Steps learned: HM steps, then SOM steps (SOM step = ``n_steps_seen_ - total_steps``).
     rng_ : numpy.random.Generator
@@ -1708,7 +1750,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     >>> from mirrorbot_teacher.sequencer import demonstrations
     >>> demos = demonstrations(2000, seed=0)
     >>> model = HierarchicalStudent(config="best", total_steps=2000, grid_shape=(8, 8),
-    ...                             som_grid=(6, 6)).fit(demos)
+    ...                             som_grid=(6, 6), som_validation_episodes=5).fit(demos)
     >>> model.w_bu_.shape, model.w_som_.shape, model.n_steps_seen_
     ((64, 100), (36, 144), 4000)
     >>> Z, _ = encode_demos(demos)
@@ -1722,19 +1764,25 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     PAPER = dict(HMAreaStudent.HM_PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
                  som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=True,
-                 som_key=False)
+                 som_key=False, som_maps=1, som_validation_episodes=200)
     # a larger SOM area than printed: with the keys, 1024 units place enough prototypes for
     # 'pick' (24 x 24: 0.90, 32 x 32: 0.96 on the same HM areas); recovery perturbations as
     # runs (mean 3 steps), so the teacher also shows the way back from the walls the memoryless
     # student used to press against (docs/models.md)
+    # three SOM maps, the student keeps the one it performs best with: the stream decides the
+    # map and about one map in 16 loses a word the HM area can do (docs/models.md)
     BEST = dict(HMAreaStudent.HM_BEST, som_mask_omitted=True, som_key=True, som_grid=(32, 32),
-                som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0)
-    ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_")
+                som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0, som_maps=3)
+    ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_",
+              "som_others_w_", "som_others_key_sum_", "som_others_key_count_", "som_validation_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
     w_som_ = _area_array("som_area_", "w_som_")
     som_key_sum_ = _area_array("som_area_", "key_sum_")
     som_key_count_ = _area_array("som_area_", "key_count_")
+    som_others_w_ = _others_array("w_som_")
+    som_others_key_sum_ = _others_array("key_sum_")
+    som_others_key_count_ = _others_array("key_count_")
 
     def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
@@ -1751,7 +1799,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  som_coarse_fraction=CONFIG_DEFAULT, som_trunc=CONFIG_DEFAULT,
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
                  som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT,
-                 som_key=CONFIG_DEFAULT, **unknown):
+                 som_key=CONFIG_DEFAULT, som_maps=CONFIG_DEFAULT,
+                 som_validation_episodes=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     @property
@@ -1776,6 +1825,16 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         self.hm_area_.init_weights(self.rng_)
         self.som_area_ = SOMArea(self.params)
         self.som_area_.init_weights(self.rng_, self.n_hidden)
+        # the other maps have their own generators, so rng_ (the HM area's sleep centres)
+        # runs as with one map: map 0 and the HM area are those som_maps=1 learns
+        self.som_others_ = []
+        for k in range(1, int(self.params["som_maps"])):
+            area = SOMArea(self.params)
+            area.init_weights(np.random.default_rng(k), self.n_hidden)
+            self.som_others_.append(area)
+        # -1: no practice yet (a success rate is >= 0)
+        self.som_validation_ = np.full((int(self.params["som_maps"]), len(WORDS)), -1.0,
+                                       np.float32)
 
     def _learn(self, Z, changed):
         """Online: the first total_steps steps train the HM area, the next som_steps the SOM."""
@@ -1788,11 +1847,63 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             self._learn_som(Z)
 
     def _learn_som(self, Z):
+        """Every SOM map on the block (HM frozen); the map choice once the schedule ends."""
         t0 = self.n_steps_seen_ - self.total_steps
         r = self.hm_activation(Z[:, V], Z[:, M])
-        self.som_area_.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels,
-                             r_key=lambda steps: self.hm_activation(Z[steps][:, V]))
+        keys = {}
+
+        def r_key(steps):               # the same fine-phase steps for every map: coded once
+            if "r" not in keys:
+                keys["r"] = self.hm_activation(Z[steps][:, V])
+            return keys["r"]
+        for area in (self.som_area_, *self.som_others_):
+            area.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels, r_key=r_key)
         self.n_steps_seen_ += len(Z)
+        if (self.som_others_ and self.n_steps_seen_ >= self.n_training_steps
+                and (self.som_validation_ < 0).all()):
+            self._choose_som_map()
+
+    def _choose_som_map(self):
+        """Keep the SOM map the student performs best with in its own practice (``som_maps``).
+
+        Each map performs ``som_validation_episodes`` episodes per word, network only, from
+        the start states of the validation seed (``VALIDATION_SEED_OFFSET + seed``, never an
+        evaluation seed).  The success rates, shape (som_maps, 3) in draw order, become
+        ``som_validation_``; the map with the highest mean becomes ``som_area_`` (on a tie
+        the earlier draw) and the others stay in ``som_others_``, in draw order.  Why
+        practice and not per-state agreement: a map that loses a word is invisible in the
+        agreement (0.967 against 0.960-0.974) and plain in closed-loop success (docs/models.md).
+        """
+        maps = [self.som_area_, *self.som_others_]
+        seed = VALIDATION_SEED_OFFSET + int(self.seed or 0)
+        scores = np.empty((len(maps), len(WORDS)), np.float32)
+        try:
+            for k, area in enumerate(maps):
+                self.som_area_ = area
+                scores[k] = practice_success(self, WORDS, self.params["som_validation_episodes"],
+                                             seed)
+        finally:
+            self.som_area_ = maps[0]
+        chosen = int(np.argmax(scores.mean(axis=1)))
+        self.som_validation_ = scores
+        self.som_area_ = maps[chosen]
+        self.som_others_ = maps[:chosen] + maps[chosen + 1:]
+
+    def som_map_choice(self):
+        """The map choice of ``som_maps`` > 1 as a dict, or None before it (or with one map).
+
+        ``{"draw": k, "validation_seed", "episodes", "success": [[go, pick, lift] per draw]}``
+        (``draw`` the chosen map's index in draw order: 0 is the generator's, k the
+        ``default_rng(k)`` draw).
+        """
+        self._check_fitted()
+        if len(self.som_validation_) < 2 or (self.som_validation_ < 0).any():
+            return None
+        return {"draw": int(np.argmax(self.som_validation_.mean(axis=1))),
+                "validation_seed": VALIDATION_SEED_OFFSET + int(self.seed or 0),
+                "episodes": int(self.params["som_validation_episodes"]),
+                "words": list(WORDS),
+                "success": [[round(float(v), 4) for v in row] for row in self.som_validation_]}
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """HM area on the stream, then the SOM on the same stream (HM frozen)."""
@@ -1906,11 +2017,13 @@ def _read_weight_file(path):
 #: before they existed (a file without the key was trained so).
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
                    "recovery_run": 1.0, "init_block": 5000, "motor_readout": "argmax",
-                   "omitted_readout": False}
+                   "omitted_readout": False, "som_maps": 1}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights; no read-out was
-#: learned, so ``omitted_readout`` is off, from LEGACY_DEFAULTS).
-LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_", "w_td_omitted_")
+#: learned, so ``omitted_readout`` is off, from LEGACY_DEFAULTS; one SOM map, ``som_maps``
+#: 1 from LEGACY_DEFAULTS, so no other maps and no validation).
+LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_", "w_td_omitted_", "som_others_w_",
+                 "som_others_key_sum_", "som_others_key_count_", "som_validation_")
 
 
 def _check_meta_fields(path, meta):

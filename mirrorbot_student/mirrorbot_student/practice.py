@@ -1,0 +1,105 @@
+# Copyright 2026 MirrorBot developers
+# SPDX-License-Identifier: Apache-2.0
+"""The student's practice: closed-loop episodes in the arena, judged by the teacher's criteria.
+
+Shared by the evaluation (``mirrorbot evaluate``'s performance blocks) and by the learner
+itself: the hierarchical model with ``som_maps`` > 1 keeps the SOM map it performs best
+with in these episodes (:meth:`~mirrorbot_student.models.HierarchicalStudent`), so the
+choice and the figures run the same episodes from the same start states.
+
+A model is used through ``new_memory`` and ``act`` only, so this module imports the arena
+and the teacher's behaviours but not :mod:`mirrorbot_student.models` (no import cycle).
+No ROS.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mirrorbot_sim.arena import Arena, validate_action
+from mirrorbot_teacher.behaviours import EpisodeTracker
+from mirrorbot_teacher.teacher_eval import loop_start_poses
+
+from .codes import language_code, vision_code_world
+
+#: Validation seed = VALIDATION_SEED_OFFSET + training seed: the start states of the learner's
+#: own practice (``som_maps``), never an evaluation seed (small integers).
+VALIDATION_SEED_OFFSET = 100_000
+
+
+def student_policy(model, word=None, seed=None, network_only=False):
+    """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
+
+    The policy perceives the world pose through the vision code and carries the model's
+    :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
+    ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour).
+    ``seed``: of the sampled read-out (``motor_readout="sample"``), so an evaluation repeats.
+    ``network_only``: without the controller memories whatever the model's options.
+    """
+    memory = model.new_memory(seed, network_only=True) if network_only else model.new_memory(seed)
+
+    def policy(behaviour, pose):
+        return model.act(np.asarray(vision_code_world(pose), np.float32), word or behaviour,
+                         memory)
+    return policy
+
+
+def start_pose_seed(word_index, seed):
+    """Seed of the start poses of the ``word_index``-th performed word (0 = 'go').
+
+    The one rule of the evaluation's performance tests, of the learner's practice and of
+    the probes that replay their episodes.
+    """
+    return int(seed) + 17 * (int(word_index) + 1)
+
+
+def practice_success(model, words, episodes, seed, network_only=True):
+    """Success rate per word of ``model`` performing from the loop's start states.
+
+    Word ``words[i]`` is performed from ``loop_start_poses(word, episodes,
+    start_pose_seed(i, seed))`` -- the states ``mirrorbot evaluate --seed`` uses -- each
+    episode with its own memory and read-out stream ``(seed, i, j)``, and judged by the
+    teacher's ``EpisodeTracker`` as ``behaviours.run_episode`` judges.  The episodes of a word
+    step together (:func:`run_together`): one batched ``perform`` per step instead of one per
+    episode and step, so a validation of 200 episodes per word takes seconds.
+
+    Returns
+    -------
+    ndarray float32, shape (len(words),)
+    """
+    out = np.empty(len(words), np.float32)
+    for i, w in enumerate(words):
+        starts = loop_start_poses(w, int(episodes), start_pose_seed(i, seed))
+        memories = [model.new_memory((seed, i, j), network_only=network_only)
+                    for j in range(len(starts))]
+        out[i] = np.mean([t.success for t in run_together(model, w, starts, memories)])
+    return out
+
+
+def run_together(model, word, starts, memories):
+    """Episodes of ``word`` from each start pose, stepped together; their trackers.
+
+    Every live episode's vision code (``vision_code_world``, as in :func:`student_policy`)
+    goes into one ``model.perform`` call per step and its own ``memories[j]`` chooses the
+    executed action, so each episode runs as ``run_episode(word, start, student_policy(...))``
+    does.  (The one difference: a row of a batched product may round apart from the same
+    row computed alone, which can flip a near-tie.)
+
+    Returns
+    -------
+    list of behaviours.EpisodeTracker
+        Finished, in the order of ``starts``.
+    """
+    trackers = [EpisodeTracker(word, p) for p in starts]
+    arenas = [Arena() for _ in starts]
+    poses = [a.reset(pose=t.start_pose) for a, t in zip(arenas, trackers)]
+    language = np.asarray(language_code(word), np.float32)[None, :]
+    live = [j for j, t in enumerate(trackers) if not t.done]
+    while live:
+        vision = np.stack([np.asarray(vision_code_world(poses[j]), np.float32) for j in live])
+        motor = model.perform(vision, np.repeat(language, len(live), axis=0))
+        for k, j in enumerate(live):
+            action = validate_action(memories[j].choose(motor[k], vision[k]))
+            poses[j], events = arenas[j].step(action)
+            trackers[j].update(poses[j], events)
+        live = [j for j in live if not trackers[j].done]
+    return trackers
