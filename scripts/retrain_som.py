@@ -16,7 +16,9 @@ and the SOM's winner search can amplify that into another map) with the HM froze
 trained with the default ``--block``). ``--block N`` trains it in other blocks;
 ``--som-seed S`` draws the SOM's initial weights from ``default_rng(S)`` instead of the
 model's generator: another map on the same HM area and stream, so that a SOM setting can be
-judged over several maps, not one draw.  NumPy only, no ROS.
+judged over several maps, not one draw.  A model with ``som_maps`` > 1 learns all its maps
+again and chooses among them again (``--som-seed`` replaces map 0's initial weights); ``--set
+som_maps=1`` learns one map.  NumPy only, no ROS.
 """
 import argparse
 
