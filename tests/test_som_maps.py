@@ -163,3 +163,22 @@ def test_practice_runs_the_evaluations_network_only_episodes():
     # the same episodes; a batched product may round a near-tie apart (at most one episode)
     for w, s in zip(Mo.WORDS, got):
         assert abs(ev[w]["success_rate"] - float(s)) <= 1 / 20 + 1e-9, w
+
+
+def test_the_choice_practises_the_words_the_model_was_taught():
+    from mirrorbot_student.codes import language_code
+    shipped = load_model(SHIPPED)
+    keyed = (shipped.w_som_, shipped.som_key_sum_, shipped.som_key_count_)
+    m = _with_maps(shipped, [keyed, keyed], episodes=2)
+    m.training_ = {"vocabulary": {"words": {"go": ["go", "run"], "pick": ["fetch"],
+                                            "lift": ["lift"]}}}
+    said, perform = set(), m.perform
+
+    def listening(vision, language):
+        said.update(bytes(np.asarray(row, np.float32).tobytes()) for row in language)
+        return perform(vision, language)
+    m.perform = listening
+    m._choose_som_map()
+    codes = {w: np.asarray(language_code(w), np.float32).tobytes()
+             for w in ("go", "run", "fetch", "lift", "pick")}
+    assert said == {codes[w] for w in ("go", "run", "fetch", "lift")}   # never 'pick'

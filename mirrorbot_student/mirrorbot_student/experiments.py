@@ -258,9 +258,11 @@ def run_cell(cell, out=None, save_weights=True, backend="auto"):
         os.environ.setdefault(var, "1")
     t0 = time.time()
     vocabulary = vocabulary_of(cell["condition"])
+    # one SOM map, as when the grid was measured: the cells compare SOM sizes, not map choices
+    one_map = {"som_maps": 1} if cell["model"] == "hierarchical" else {}
     model = make_model(cell["model"], config=cell["config"], seed=cell["seed"],
                        total_steps=cell["steps"], backend=backend,
-                       **size_overrides(cell["model"], cell["units"]))
+                       **size_overrides(cell["model"], cell["units"]), **one_map)
     demos = training_data(cell["model"], cell["steps"], cell["seed"], None,
                           model.params.get("recovery", 0.0), vocabulary=vocabulary,
                           recovery_run=model.params.get("recovery_run", 1.0))

@@ -291,7 +291,8 @@ RULES = rule_table((
                      "map k >= 1 from default_rng(k)); with more than one, when the SOM "
                      "schedule ends the model keeps the map with the highest mean network-only "
                      "success in its own practice (som_validation_episodes closed-loop episodes "
-                     "per word from the validation seed 100000 + seed) and stores the others."),
+                     f"per word from the validation seed {VALIDATION_SEED_OFFSET} + seed) and "
+                     "stores the others."),
     Rule("som_validation_episodes", int, low=1,
          description="With som_maps > 1: practice episodes per word in each map's validation."),
     Rule("som_key", bool,
@@ -1868,20 +1869,24 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
 
         Each map performs ``som_validation_episodes`` episodes per word, network only, from
         the start states of the validation seed (``VALIDATION_SEED_OFFSET + seed``, never an
-        evaluation seed).  The success rates, shape (som_maps, 3) in draw order, become
-        ``som_validation_``; the map with the highest mean becomes ``som_area_`` (on a tie
-        the earlier draw) and the others stay in ``som_others_``, in draw order.  Why
-        practice and not per-state agreement: a map that loses a word is invisible in the
-        agreement (0.967 against 0.960-0.974) and plain in closed-loop success (docs/models.md).
+        evaluation seed), each behaviour by the words it was taught (``training_["vocabulary"]``,
+        recorded before learning by ``train_one`` and the student node; else its name).  The
+        success rates, shape (som_maps, 3) in draw order, become ``som_validation_``; the map
+        with the highest mean becomes ``som_area_`` (on a tie the earlier draw) and the others
+        stay in ``som_others_``, in draw order.  Why practice and not per-state agreement: a
+        map that loses a word is invisible in the agreement (0.967 against 0.960-0.974) and
+        plain in closed-loop success (docs/models.md).
         """
         maps = [self.som_area_, *self.som_others_]
         seed = VALIDATION_SEED_OFFSET + int(self.seed or 0)
+        # the words it learned (a vocabulary the trainer or the node recorded before learning)
+        said = getattr(self, "training_", {}).get("vocabulary", {}).get("words")
         scores = np.empty((len(maps), len(WORDS)), np.float32)
         try:
             for k, area in enumerate(maps):
                 self.som_area_ = area
                 scores[k] = practice_success(self, WORDS, self.params["som_validation_episodes"],
-                                             seed)
+                                             seed, said=said)
         finally:
             self.som_area_ = maps[0]
         chosen = int(np.argmax(scores.mean(axis=1)))

@@ -52,13 +52,16 @@ def start_pose_seed(word_index, seed):
     return int(seed) + 17 * (int(word_index) + 1)
 
 
-def practice_success(model, words, episodes, seed, network_only=True):
-    """Success rate per word of ``model`` performing from the loop's start states.
+def practice_success(model, words, episodes, seed, network_only=True, said=None):
+    """Success rate per behaviour of ``model`` performing from the loop's start states.
 
-    Word ``words[i]`` is performed from ``loop_start_poses(word, episodes,
+    Behaviour ``words[i]`` is performed from ``loop_start_poses(word, episodes,
     start_pose_seed(i, seed))`` -- the states ``mirrorbot evaluate --seed`` uses -- each
     episode with its own memory and read-out stream ``(seed, i, j)``, and judged by the
-    teacher's ``EpisodeTracker`` as ``behaviours.run_episode`` judges.  The episodes of a word
+    teacher's ``EpisodeTracker`` as ``behaviours.run_episode`` judges.  ``said``: the words
+    naming each behaviour (``{behaviour: [words]}``, a vocabulary's ``words``); each is
+    performed from the behaviour's start states and the rate is over all of them (None: the
+    behaviour's own name).  The episodes of a word
     step together (:func:`run_together`): one batched ``perform`` per step instead of one per
     episode and step, so a validation of 200 episodes per word takes seconds.
 
@@ -69,14 +72,19 @@ def practice_success(model, words, episodes, seed, network_only=True):
     out = np.empty(len(words), np.float32)
     for i, w in enumerate(words):
         starts = loop_start_poses(w, int(episodes), start_pose_seed(i, seed))
-        memories = [model.new_memory((seed, i, j), network_only=network_only)
-                    for j in range(len(starts))]
-        out[i] = np.mean([t.success for t in run_together(model, w, starts, memories)])
+        wins = []
+        for spoken in (said or {}).get(w, [w]):
+            memories = [model.new_memory((seed, i, j), network_only=network_only)
+                        for j in range(len(starts))]
+            wins += [t.success for t in run_together(model, w, starts, memories, spoken)]
+        out[i] = np.mean(wins)
     return out
 
 
-def run_together(model, word, starts, memories):
-    """Episodes of ``word`` from each start pose, stepped together; their trackers.
+def run_together(model, word, starts, memories, spoken=None):
+    """Episodes of behaviour ``word`` from each start pose, stepped together; their trackers.
+
+    ``spoken``: the word said (a synonym, judged by ``word``'s criteria; None: ``word``).
 
     Every live episode's vision code (``vision_code_world``, as in :func:`student_policy`)
     goes into one ``model.perform`` call per step and its own ``memories[j]`` chooses the
@@ -92,7 +100,7 @@ def run_together(model, word, starts, memories):
     trackers = [EpisodeTracker(word, p) for p in starts]
     arenas = [Arena() for _ in starts]
     poses = [a.reset(pose=t.start_pose) for a, t in zip(arenas, trackers)]
-    language = np.asarray(language_code(word), np.float32)[None, :]
+    language = np.asarray(language_code(spoken or word), np.float32)[None, :]
     live = [j for j, t in enumerate(trackers) if not t.done]
     while live:
         vision = np.stack([np.asarray(vision_code_world(poses[j]), np.float32) for j in live])

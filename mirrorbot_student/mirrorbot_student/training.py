@@ -170,11 +170,13 @@ def train_one(model_name, config, steps, seed, out, bag=None, overrides=None, ba
                           load_bag, vocabulary=vocabulary,
                           recovery_run=model.params.get("recovery_run", 1.0))
     t1 = time.time()
+    if vocabulary is not None and not vocabulary.is_default:
+        # the words it learns, so a student node loading the weights knows them (and the
+        # hierarchical model's map choice practises them), recorded before learning as the
+        # student node does
+        model.training_ = dict(getattr(model, "training_", {}), vocabulary=vocabulary.to_dict())
     n_total = fit_model(model, demos, steps, bag, progress, block)
     t2 = time.time()
-    if vocabulary is not None and not vocabulary.is_default:
-        # the words it learned, so a student node loading the weights knows them
-        model.training_ = dict(getattr(model, "training_", {}), vocabulary=vocabulary.to_dict())
     model.save(out)
     work = int(getattr(model, "n_steps_seen_", n_total))
     summary = {"out": os.fspath(out), "model": model_name, "config": config, "seed": seed,
