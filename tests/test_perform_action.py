@@ -135,13 +135,16 @@ def test_recognise_and_save_services(system, probe, weights, tmp_path):  # noqa:
                  publish_activations=False)
     r = probe.call(Recognise, "/student/recognise", Recognise.Request(last_n=0), 30)
     assert not r.success and "no teacher step" in r.message      # nothing watched yet
+    from visualization_msgs.msg import Marker
+    # listening before the teacher starts, and waiting for its words too: a reader matched
+    # late missed every word once (the recognition answers had arrived, the words not)
+    recog = probe.listen(Marker, "/student/recognition")
+    truth = probe.listen(Marker, "/teacher/behaviour")
     system.start("sim", lockstep=True, seed=2, log_every=0.0)
     system.start("teacher")
     system.start("language", seed=2)
-    from visualization_msgs.msg import Marker
-    recog = probe.listen(Marker, "/student/recognition")
-    truth = probe.listen(Marker, "/teacher/behaviour")
-    assert probe.spin_until(lambda: len(recog) >= 60, 60, system), system.report()
+    assert probe.spin_until(lambda: len(recog) >= 60 and len(truth) >= 40, 90, system), (
+        system.report())
     r = probe.call(Recognise, "/student/recognise", Recognise.Request(last_n=10))
     assert r.success and r.steps == 10 and r.word in ("go", "pick", "lift"), r
     assert 0.0 <= r.confidence <= 1.0
