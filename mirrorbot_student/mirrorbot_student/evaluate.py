@@ -393,9 +393,10 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, voc
         "eval_seed": seed,
         "episodes": episodes,
     }
-    if getattr(model, "som_map_choice", None) is not None and model.som_map_choice():
+    choice = getattr(model, "som_map_choice", lambda: None)()
+    if choice is not None:
         # which of its SOM maps the model kept, by its own practice (validation, not this seed)
-        res["som_map_choice"] = model.som_map_choice()
+        res["som_map_choice"] = choice
     if vocabulary is not None:
         res["vocabulary"] = vocabulary.to_dict()
     if model.MODEL == "hm-pick":

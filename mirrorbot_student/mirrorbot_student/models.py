@@ -1861,24 +1861,35 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             area.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels, r_key=r_key)
         self.n_steps_seen_ += len(Z)
         if (self.som_others_ and self.n_steps_seen_ >= self.n_training_steps
-                and (self.som_validation_ < 0).all()):
+                and not self._som_validated()):
             self._choose_som_map()
+
+    def _som_validated(self):
+        return bool((self.som_validation_ >= 0).all())     # -1: no practice yet
+
+    def _som_kept_draw(self):
+        """The draw with the highest mean practice success (the earlier one on a tie)."""
+        return int(np.argmax(self.som_validation_.mean(axis=1)))
+
+    @property
+    def som_validation_seed(self):
+        """Seed of the start states of the map choice's practice (never an evaluation seed)."""
+        return VALIDATION_SEED_OFFSET + int(self.seed or 0)
 
     def _choose_som_map(self):
         """Keep the SOM map the student performs best with in its own practice (``som_maps``).
 
         Each map performs ``som_validation_episodes`` episodes per word, network only, from
-        the start states of the validation seed (``VALIDATION_SEED_OFFSET + seed``, never an
-        evaluation seed), each behaviour by the words it was taught (``training_["vocabulary"]``,
-        recorded before learning by ``train_one`` and the student node; else its name).  The
-        success rates, shape (som_maps, 3) in draw order, become ``som_validation_``; the map
-        with the highest mean becomes ``som_area_`` (on a tie the earlier draw) and the others
-        stay in ``som_others_``, in draw order.  Why practice and not per-state agreement: a
-        map that loses a word is invisible in the agreement (0.967 against 0.960-0.974) and
-        plain in closed-loop success (docs/models.md).
+        the start states of :attr:`som_validation_seed` (never an evaluation seed), each
+        behaviour by the words it was taught (``training_["vocabulary"]``, recorded before
+        learning by ``train_one`` and the student node; else its name).  The success rates,
+        shape (som_maps, 3) in draw order, become ``som_validation_``; the map with the
+        highest mean becomes ``som_area_`` (on a tie the earlier draw) and the others stay in
+        ``som_others_``, in draw order.  Why practice and not per-state agreement: a map that
+        loses a word is invisible in the agreement (0.967 against 0.960-0.974) and plain in
+        closed-loop success (docs/models.md).
         """
         maps = [self.som_area_, *self.som_others_]
-        seed = VALIDATION_SEED_OFFSET + int(self.seed or 0)
         # the words it learned (a vocabulary the trainer or the node recorded before learning)
         said = getattr(self, "training_", {}).get("vocabulary", {}).get("words")
         scores = np.empty((len(maps), len(WORDS)), np.float32)
@@ -1886,11 +1897,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             for k, area in enumerate(maps):
                 self.som_area_ = area
                 scores[k] = practice_success(self, WORDS, self.params["som_validation_episodes"],
-                                             seed, said=said)
+                                             self.som_validation_seed, said=said)
         finally:
             self.som_area_ = maps[0]
-        chosen = int(np.argmax(scores.mean(axis=1)))
         self.som_validation_ = scores
+        chosen = self._som_kept_draw()
         self.som_area_ = maps[chosen]
         self.som_others_ = maps[:chosen] + maps[chosen + 1:]
 
@@ -1902,10 +1913,9 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         ``default_rng(k)`` draw).
         """
         self._check_fitted()
-        if len(self.som_validation_) < 2 or (self.som_validation_ < 0).any():
+        if len(self.som_validation_) < 2 or not self._som_validated():
             return None
-        return {"draw": int(np.argmax(self.som_validation_.mean(axis=1))),
-                "validation_seed": VALIDATION_SEED_OFFSET + int(self.seed or 0),
+        return {"draw": self._som_kept_draw(), "validation_seed": self.som_validation_seed,
                 "episodes": int(self.params["som_validation_episodes"]),
                 "words": list(WORDS),
                 "success": [[round(float(v), 4) for v in row] for row in self.som_validation_]}

@@ -26,16 +26,15 @@ from .codes import language_code, vision_code_world
 VALIDATION_SEED_OFFSET = 100_000
 
 
-def student_policy(model, word=None, seed=None, network_only=False):
+def student_policy(model, word=None, seed=None):
     """``policy(word, pose) -> action`` of ``model`` for ONE closed-loop episode.
 
     The policy perceives the world pose through the vision code and carries the model's
     :class:`~mirrorbot_student.models.ActionMemory` (make a new policy for every episode).
     ``word``: say this word whatever the behaviour asked (a synonym judged by its behaviour).
     ``seed``: of the sampled read-out (``motor_readout="sample"``), so an evaluation repeats.
-    ``network_only``: without the controller memories whatever the model's options.
     """
-    memory = model.new_memory(seed, network_only=True) if network_only else model.new_memory(seed)
+    memory = model.new_memory(seed)
 
     def policy(behaviour, pose):
         return model.act(np.asarray(vision_code_world(pose), np.float32), word or behaviour,
@@ -61,9 +60,9 @@ def practice_success(model, words, episodes, seed, network_only=True, said=None)
     teacher's ``EpisodeTracker`` as ``behaviours.run_episode`` judges.  ``said``: the words
     naming each behaviour (``{behaviour: [words]}``, a vocabulary's ``words``); each is
     performed from the behaviour's start states and the rate is over all of them (None: the
-    behaviour's own name).  The episodes of a word
-    step together (:func:`run_together`): one batched ``perform`` per step instead of one per
-    episode and step, so a validation of 200 episodes per word takes seconds.
+    behaviour's own name).  The episodes of a word step together (:func:`run_together`):
+    one batched ``perform`` per step instead of one per episode and step, so a validation of
+    200 episodes per word takes seconds.
 
     Returns
     -------
