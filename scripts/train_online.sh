@@ -6,7 +6,7 @@
 # with --keep-serving the student says so and keeps serving (recognise / perform on request).
 # --steps 0 (the default): the config's training length (500000; single best 1000000).
 # The teacher demonstrates recoveries as the config's offline trainer does (its recovery and
-# recovery_run: best 0.1 single, 0.2 in runs of 3 hierarchical; paper none); --recovery P
+# recovery_run: best 0.1 single, 0.2 hierarchical, in runs of 3; paper none); --recovery P
 # [--recovery-run R] sets them instead (0: the plain loop).
 #   scripts/train_online.sh [--out FILE] [--steps N] [--som-steps N] [--model single|hierarchical]
 #                           [--config paper|best] [--seed N] [--recovery P] [--recovery-run R]

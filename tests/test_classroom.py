@@ -190,7 +190,8 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
         for i, ns in enumerate(names, 1):
             system.start(ns, node="student", ns=f"/{ns}", mode="train", config="best",
                          total_steps=total, seed=i, block=block, out=str(tmp_path / f"{ns}.npz"),
-                         save_every=0, exit_when_trained=True, publish_activations=False)
+                         save_every=0, exit_when_trained=True, publish_activations=False,
+                         candidate_validation_episodes=3)
         for ns in names:
             system.wait_log(ns, "student ready", 120)
         system.start("sim", lockstep=True, seed=4, robots=["teacher", *names], log_every=0.0)
@@ -216,7 +217,7 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
         res = system.run("train", "--model", "single", "--config", "best", "--bag", str(bag),
                          "--steps", str(total), "--seed", str(i), "--block", str(block),
                          "--no-progress", "--out", str(tmp_path / f"{ns}-offline.npz"),
-                         timeout=300)
+                         "--set", "candidate_validation_episodes=3", timeout=300)
         assert res.returncode == 0, res.stderr
         a, b = load_model(tmp_path / f"{ns}.npz"), load_model(tmp_path / f"{ns}-offline.npz")
         assert a.training_["stream_sha1"] == b.training_["stream_sha1"], ns   # the same steps

@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_student.codes import LANGUAGE, MOTOR, VISION
 from mirrorbot_student.models import (SingleLayerStudent, condensed_selection, condensed_set,
-                                      encode_demos, principal_grid_order)
+                                      encode_demos, principal_axes, principal_grid_order)
 from mirrorbot_teacher.sequencer import demonstrations
 
 
@@ -127,6 +127,33 @@ def test_principal_order_puts_alike_rows_side_by_side():
         X, rng.permutation(48), (4, 12))
     with pytest.raises(ValueError, match="needs 48 rows"):
         principal_grid_order(X[:47], (4, 12))
+
+
+def test_principal_axes_are_the_svds_and_the_same_whatever_the_blas_threads():
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(300, 12)) * np.linspace(3, 0.2, 12)
+    Xc = X - X.mean(axis=0)
+    got = principal_axes(Xc, 2)
+    _, _, vt = np.linalg.svd(Xc, full_matrices=False)
+    for a, b in zip(got, vt[:2]):
+        assert abs(abs(float(a @ b)) - 1.0) < 1e-9           # the same axis, up to its sign
+    # the units a real first block starts, in processes with one and two BLAS threads: with
+    # the SVD their order differed between them (training seed 41, twenty-third session)
+    import subprocess
+    import sys
+    code = ("import hashlib; from mirrorbot_student.models import *; "
+            "from mirrorbot_student.training import training_data; "
+            "Z, _ = encode_demos(training_data('single', 6000, 41, None, 0.1, 1, None)); "
+            "m = make_model('single', config='best', seed=41, candidates=1); m._initialise(); "
+            "m._init_from_block(Z[:5000]); "
+            "print(hashlib.sha1(m.w_td_.tobytes()).hexdigest())")
+    orders = set()
+    for threads in ("1", "2"):
+        env = {**__import__("os").environ, "OMP_NUM_THREADS": threads,
+               "OPENBLAS_NUM_THREADS": threads}
+        orders.add(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                  capture_output=True, text=True).stdout)
+    assert len(orders) == 1
 
 
 def test_best_single_layer_starts_topographic():

@@ -78,6 +78,10 @@ def test_evaluate_json_has_every_figure(tiny_weights, tmp_path, monkeypatch):
             assert p[w]["steps_ratio"] > 0
     assert net["action_agreement"] == r["performance"]["action_agreement"]
     assert r["mirror"]["overlap"] > r["mirror"]["mismatched_baseline"]
+    # which of its three layers the 'best' learner kept, by its practice on its validation seed
+    choice = r["candidate_choice"]
+    assert choice["validation_seed"] == 100_000 and len(choice["success"]) == 3
+    assert 0 <= choice["draw"] < 3 and "som_map_choice" not in r
     # the ceiling is cached: a second call reads the file
     assert list(tmp_path.glob("ceiling_*.json"))
     json.dumps(r)
@@ -162,7 +166,9 @@ def test_sampled_readout_evaluation_repeats_and_draws(tiny_weights):
     poses = [(x, y, t) for x in (-0.6, 0.0, 0.6) for y in (-0.6, 0.0, 0.6) for t in (0, 2)]
     motors = [m.perform(np.asarray(vision_code_world(p), np.float32)[None], lang)[0]
               for p in poses]
-    i = next(i for i, mo in enumerate(motors) if (mo > 0).sum() >= 2)   # two units to draw
+    # two units to draw, each with a share of at least 5 % (300 draws miss one < 1e-6 times)
+    i = next(i for i, mo in enumerate(motors)
+             if (mo > 0).sum() >= 2 and (mo[mo > 0] / mo[mo > 0].sum()).min() >= 0.05)
     pol = E.student_policy(m, seed=(5, 0, 0))
     acts = {pol("go", poses[i]) for _ in range(300)}
     assert acts == set(np.nonzero(motors[i] > 0)[0].tolist())   # every positive unit, no other

@@ -83,8 +83,9 @@ def test_shapes_nonnegative_and_deterministic(cls, kw):
     b = cls(seed=3, total_steps=200, backend="reference", **kw).fit((Z, ch))
     c = cls(seed=4, total_steps=200, backend="reference", **kw).fit((Z, ch))
     for k in cls.ARRAYS:
-        # som_validation_ is the map choice's record (-1: no practice yet), not a weight
-        assert k == "som_validation_" or np.all(getattr(a, k) >= 0)
+        # som_validation_ / candidate_validation_ are the choices' records (-1: no practice
+        # yet), not weights
+        assert k.endswith("_validation_") or np.all(getattr(a, k) >= 0)
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
     assert not np.array_equal(a.w_bu_, c.w_bu_)
     H = a.n_hidden

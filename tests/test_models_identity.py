@@ -66,11 +66,15 @@ SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5), som_sigma=SOM_24["som_sigma"]
 #: since the twenty-second issue-16 session): map 0 and the HM area are the same with three
 #: maps (the others have their own generators); the choice has its own tests (test_som_maps.py).
 ONE_MAP = dict(som_maps=1)
+#: Likewise one single layer (single 'best' learns three and keeps one since the twenty-third
+#: session): layer 0 is the same with three layers; the choice is tested in test_candidates.py.
+ONE_LAYER = dict(candidates=1)
 
 #: name -> (class, constructor kwargs, how to train)
 SCENARIOS = {
     "single-paper-fit": (Mo.SingleLayerStudent, dict(config="paper", total_steps=3000), "fit"),
-    "single-best-fit": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "fit"),
+    "single-best-fit": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000, **ONE_LAYER),
+                        "fit"),
     "hier-paper-fit": (Mo.HierarchicalStudent, dict(config="paper", total_steps=1500), "fit"),
     "hier-best-fit": (
         Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24, **ONE_MAP), "fit"
@@ -78,14 +82,17 @@ SCENARIOS = {
     "hmpick-paper-fit": (Mo.HMAreaStudent, dict(config="paper", total_steps=1200, **HM_TOWARD),
                          "fit-dict"),
     "hmpick-best-fit": (Mo.HMAreaStudent, dict(config="best", total_steps=1200), "fit-dict"),
-    "single-best-blocks": (Mo.SingleLayerStudent, dict(config="best", total_steps=3000), "blocks"),
+    "single-best-blocks": (
+        Mo.SingleLayerStudent, dict(config="best", total_steps=3000, **ONE_LAYER), "blocks"
+    ),
     "hier-best-blocks": (
         Mo.HierarchicalStudent, dict(config="best", total_steps=1500, **SOM_24, **ONE_MAP),
         "blocks"
     ),
     "hmpick-best-blocks": (Mo.HMAreaStudent, dict(config="best", total_steps=3000), "blocks"),
     "single-small-partial": (
-        Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL), "partial"
+        Mo.SingleLayerStudent, dict(config="best", total_steps=250, **SMALL, **ONE_LAYER),
+        "partial"
     ),
     "hier-small-partial": (
         Mo.HierarchicalStudent, dict(config="best", total_steps=150, **SMALL_H, **ONE_MAP),
@@ -93,7 +100,8 @@ SCENARIOS = {
     ),
     "single-variants-fit": (
         Mo.SingleLayerStudent,
-        dict(config="best", total_steps=2000, sigma_wake_start=2.0, eq2_sign="printed", **SMALL),
+        dict(config="best", total_steps=2000, sigma_wake_start=2.0, eq2_sign="printed", **SMALL,
+             **ONE_LAYER),
         "fit"
     ),
     "hm-outside-fit": (
@@ -138,8 +146,10 @@ EXPECTED = {
     # learned block (fit's first chunk, the online learner's first block), no longer from
     # the whole data set, so that online and offline learning are one path; and again (issue
     # 16): 'best' picks them by the condensed nearest-neighbour rule (init_selection) and
-    # lays them on the grid by their principal components (init_order)
-    'single-best-fit': '316812bfd5b8701569df74d2',
+    # lays them on the grid by their principal components (init_order); and again (twenty-third
+    # issue-16 session): those components by a power iteration that no BLAS thread count
+    # changes, in place of the SVD (the units' grid order differs in this scenario)
+    'single-best-fit': '8167f407dfccc5f34adc965c',
     'single-paper-fit': '747bd8bac8fed43e9bb721e2',
     'single-small-partial': '70fe9d63cb6bbb81beb5b1c1',
     'single-variants-fit': '6ecd662da43b95edc87afeda',   # re-recorded: as single-best-fit

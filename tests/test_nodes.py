@@ -274,7 +274,8 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
     out = tmp_path / "online.npz"
     total = 8000   # best: the first block is 5000 steps (its units are drawn from them)
     params = dict(mode="train", model="single", config="best", total_steps=total,
-                  out=str(out), save_every=1000, publish_activations=False)
+                  out=str(out), save_every=1000, publish_activations=False,
+                  candidate_validation_episodes=3)      # the layers' choice: a short practice
     words = probe.listen(String, "/teacher/word")
     system.start("student", **params)
     system.start("sim", lockstep=True, seed=5, log_every=0.0)

@@ -23,7 +23,8 @@ def _arrays(m):
 
 
 @pytest.mark.parametrize("name,config,total,extra", [
-    ("single", "best", 6000, {}), ("single", "paper", 6000, {}),
+    # the choice among three layers when total_steps end: a short practice
+    ("single", "best", 6000, {"candidate_validation_episodes": 3}), ("single", "paper", 6000, {}),
     # three SOM maps ('best'), the map choice after the last SOM step: a short practice
     ("hierarchical", "best", 3000, {"som_steps": 3000, "som_validation_episodes": 3}),
 ])
@@ -74,7 +75,9 @@ def test_injected_steps_are_counted_alike_one_by_one_and_encoded(demos):
 def test_a_student_restarted_from_its_save_ends_as_one_never_stopped(demos, tmp_path):
     """Resume exactly: step count, rate schedule, random generator and motor-change state."""
     def fresh():
-        return make_model("single", config="best", seed=4, total_steps=6000)
+        # the three candidate layers too, and their choice at the end (a short practice)
+        return make_model("single", config="best", seed=4, total_steps=6000,
+                          candidate_validation_episodes=3)
 
     straight = fresh()
     learner = StreamLearner(straight, block=500)
@@ -116,7 +119,9 @@ def test_init_block_draws_the_units_from_a_longer_first_block(demos, monkeypatch
                         lambda self, block: (seen.append(len(block)), init(self, block)))
 
     def fresh():
-        return make_model("single", config="best", seed=1, total_steps=7000, init_block=6500)
+        # one layer: each of 'best''s three candidates draws its units from the same block
+        return make_model("single", config="best", seed=1, total_steps=7000, init_block=6500,
+                          candidates=1)
 
     online = fresh()
     learner = StreamLearner(online, block=1000)
@@ -128,7 +133,7 @@ def test_init_block_draws_the_units_from_a_longer_first_block(demos, monkeypatch
     assert seen == [6500, 6500]                  # the units drawn from 6500 steps, both ways
     for a_, b_ in zip(_arrays(online), _arrays(offline)):
         assert np.array_equal(a_, b_)
-    default = make_model("single", config="best", seed=1, total_steps=7000)
+    default = make_model("single", config="best", seed=1, total_steps=7000, candidates=1)
     default.fit((Z, changed))
     assert seen[-1] == 5000                      # the default, as before the option
     fresh().fit((Z, changed), chunk=1000)

@@ -6,6 +6,7 @@ the teacher's topics and a student learns online; a second student is trained of
 files must hold identical arrays, bit for bit.
 """
 import os
+import re
 import signal
 import subprocess
 import time
@@ -52,8 +53,10 @@ def _wait_exit(system, name, timeout):
 
 @pytest.mark.parametrize("model,config,total,extra,teacher", [
     # data init from the first 5000 steps; a teacher demonstrating recoveries (the student
-    # learns only its demonstrated steps, online and from the bag)
-    ("single", "best", 6000, {}, {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
+    # learns only its demonstrated steps, online and from the bag); then the choice among
+    # the three candidate layers (a short practice)
+    ("single", "best", 6000, {"candidate_validation_episodes": 3},
+     {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
     # HM, then the SOM phase live, then the choice among the three SOM maps (a short practice)
     ("hierarchical", "best", 1500, {"som_steps": 1500, "som_validation_episodes": 3}, {}),
 ])
@@ -83,8 +86,10 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         system.start("language", seed=4)
         assert _wait_exit(system, "student", 240) == 0
         assert "training complete" in system.log("student")
-        if model == "hierarchical":     # the node says which map the learner kept, and why
-            assert " of 3 kept: network-only success go/pick/lift" in system.log("student")
+        # the node says which map / layer the learner kept, and why
+        what = "SOM map" if model == "hierarchical" else "candidate layer"
+        assert re.search(what + r" \d of 3 kept: network-only success go/pick/lift",
+                         system.log("student"))
     finally:
         if recorder.poll() is None:
             os.killpg(recorder.pid, signal.SIGINT)
@@ -106,6 +111,8 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         # both chose among three maps (som_validation_ above, and so the map kept) when the
         # SOM steps ended
         assert a.som_map_choice() is not None and a.som_others_w_.shape[0] == 2
+    else:                              # likewise among three layers when total_steps ended
+        assert a.candidate_choice() is not None and a.candidates_w_td_.shape[0] == 2
     # the trainer injected nothing itself; the teacher's injected steps were skipped alike
     assert a.params["recovery"] == b.params["recovery"] == 0.0
     injected = a.training_.get("teacher_injected_steps", 0)

@@ -22,7 +22,7 @@
   <arg name="respawn_delay" default="2.0" description="seconds before a node is restarted (with respawn:=true)"/>
   <arg name="log_level" default="info" description="ROS log level of every node: debug | info | warn | error"/>
   <arg name="recovery" default="0.0" description="the teacher's recovery demonstrations: per-step probability of an injected random action (its recovery parameter; best trains offline with 0.1 single, 0.2 hierarchical; --recovery)"/>
-  <arg name="recovery_run" default="1.0" description="mean length of an injected run (the teacher's recovery_run; hierarchical best: 3.0; --recovery-run)"/>
+  <arg name="recovery_run" default="1.0" description="mean length of an injected run (the teacher's recovery_run; best: 3.0; --recovery-run)"/>
 
   <node pkg="mirrorbot_ros" exec="sim" name="sim" output="screen" respawn="$(var respawn)" respawn_delay="$(var respawn_delay)" ros_args="--log-level $(var log_level)">
     <param from="$(find-pkg-share mirrorbot_bringup)/config/sim.yaml"/>

@@ -46,7 +46,7 @@ SYSTEM_ARGUMENTS = {
                         "injected random action (its recovery parameter; best trains offline "
                         "with 0.1 single, 0.2 hierarchical; --recovery)"),
     'recovery_run': ('1.0', "mean length of an injected run (the teacher's recovery_run; "
-                            "hierarchical best: 3.0; --recovery-run)"),
+                            "best: 3.0; --recovery-run)"),
 }
 
 #: The arguments of classroom.launch.py: the system's, with N students instead of one.

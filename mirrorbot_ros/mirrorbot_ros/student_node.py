@@ -98,6 +98,12 @@ PARAMS = (
           "steps end (0 = the model's default: paper 1, best 3)", read_only=True, low=0),
     Param("som_validation_episodes", 0, "practice episodes per word in that choice (0 = the "
           "model's default, 200)", read_only=True, low=0),
+    Param("candidates", 0, "single layers a new single-layer model learns side by side on "
+          "the stream; with more than one it keeps the layer it performs best with in its own "
+          "practice when its total_steps are learned (0 = the model's default: paper 1, best "
+          "3)", read_only=True, low=0),
+    Param("candidate_validation_episodes", 0, "practice episodes per word in that choice (0 = "
+          "the model's default, 200)", read_only=True, low=0),
     Param("block", BLOCK, "steps per learned block (the offline trainer's --block: equal "
           "values give equal weights)", read_only=True, low=1),
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
@@ -136,13 +142,13 @@ def _readout(value):
     return None if value == "model" else value
 
 
-#: Parameters of a new hierarchical model only, each passed on when > 0 (0 = the model's default).
-HIERARCHICAL_ONLY = ("som_steps", "som_maps", "som_validation_episodes")
+#: Parameters of a new model of one kind only, each passed on when > 0 (0 = the model's default).
+MODEL_ONLY = {"hierarchical": ("som_steps", "som_maps", "som_validation_episodes"),
+              "single": ("candidates", "candidate_validation_episodes")}
 
 
 def _new_model(p):
-    extra = {k: int(p[k]) for k in HIERARCHICAL_ONLY
-             if p["model"] == "hierarchical" and p[k] > 0}
+    extra = {k: int(p[k]) for k in MODEL_ONLY.get(p["model"], ()) if p[k] > 0}
     if p["total_steps"] > 0:
         extra["total_steps"] = int(p["total_steps"])
     return make_model(p["model"], config=p["config"], seed=int(p["seed"]), **extra)
@@ -407,15 +413,14 @@ class StudentNode(Node):
                                    "keeps serving (recognise / perform on request)")
 
     def _say_map_choice(self):
-        """Log which SOM map a hierarchical model with ``som_maps`` > 1 kept, and why."""
-        choice = getattr(self.model, "som_map_choice", lambda: None)()
-        if choice is None:
-            return
-        rows = ", ".join("/".join(f"{v:.2f}" for v in row) for row in choice["success"])
-        self.get_logger().info(
-            f"SOM map {choice['draw']} of {len(choice['success'])} kept: network-only "
-            f"success {'/'.join(choice['words'])} in {choice['episodes']} practice episodes "
-            f"per word (validation seed {choice['validation_seed']}): {rows}")
+        """Log which SOM map (``som_maps`` > 1) or single layer (``candidates`` > 1) was kept."""
+        for name, choice in self.model.choices().items():
+            what = "SOM map" if name == "som_map_choice" else "candidate layer"
+            rows = ", ".join("/".join(f"{v:.2f}" for v in row) for row in choice["success"])
+            self.get_logger().info(
+                f"{what} {choice['draw']} of {len(choice['success'])} kept: network-only "
+                f"success {'/'.join(choice['words'])} in {choice['episodes']} practice "
+                f"episodes per word (validation seed {choice['validation_seed']}): {rows}")
 
     def save(self):
         """Save the weights to ``out``; the reason (logged, throttled) if that failed, else None.

@@ -393,10 +393,9 @@ def evaluate(model, episodes=100, seed=1, with_ceiling=True, progress=False, voc
         "eval_seed": seed,
         "episodes": episodes,
     }
-    choice = getattr(model, "som_map_choice", lambda: None)()
-    if choice is not None:
-        # which of its SOM maps the model kept, by its own practice (validation, not this seed)
-        res["som_map_choice"] = choice
+    # which of its SOM maps / candidate layers the model kept, by its own practice (a
+    # validation seed, not this one)
+    res.update(model.choices())
     if vocabulary is not None:
         res["vocabulary"] = vocabulary.to_dict()
     if model.MODEL == "hm-pick":

@@ -258,8 +258,9 @@ def run_cell(cell, out=None, save_weights=True, backend="auto"):
         os.environ.setdefault(var, "1")
     t0 = time.time()
     vocabulary = vocabulary_of(cell["condition"])
-    # one SOM map, as when the grid was measured: the cells compare SOM sizes, not map choices
-    one_map = {"som_maps": 1} if cell["model"] == "hierarchical" else {}
+    # one SOM map / one single layer, as when the grid was measured: the cells compare sizes,
+    # not the learner's choices among draws
+    one_map = {"hierarchical": {"som_maps": 1}, "single": {"candidates": 1}}.get(cell["model"], {})
     model = make_model(cell["model"], config=cell["config"], seed=cell["seed"],
                        total_steps=cell["steps"], backend=backend,
                        **size_overrides(cell["model"], cell["units"]), **one_map)

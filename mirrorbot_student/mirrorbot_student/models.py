@@ -177,6 +177,10 @@ def decode_word(activation80):
 
 
 # --------------------------------------------------------------------------- hyperparameter rules
+#: Candidate k >= 1 of a single layer with ``candidates`` > 1 is seeded seed + this * k: the
+#: layer a trainer run with that seed would learn on the same stream (docs/models.md).
+CANDIDATE_SEED_STEP = 1000
+
 #: Every hyperparameter of every model, declared once (see ``mirrorbot_sim.constraints``).
 #: A class's ``CONSTRAINTS`` are the rules of its own names.  They are checked when the
 #: model is initialised -- on the first ``fit`` / ``partial_fit`` / ``learn_block`` (the
@@ -295,6 +299,18 @@ RULES = rule_table((
                      "stores the others."),
     Rule("som_validation_episodes", int, low=1,
          description="With som_maps > 1: practice episodes per word in each map's validation."),
+    Rule("candidates", int, low=1,
+         description="Single layers learned side by side on the same blocks (candidate 0 from "
+                     "rng_, candidate k >= 1 a layer seeded seed + "
+                     f"{CANDIDATE_SEED_STEP} k: units, data initialisation and sleep "
+                     "centres of its own); with more than one, when total_steps are learned the "
+                     "model keeps the layer with the highest mean network-only success in its "
+                     "own practice (candidate_validation_episodes closed-loop episodes per word "
+                     f"from the validation seed {VALIDATION_SEED_OFFSET} + seed) and stores "
+                     "the others."),
+    Rule("candidate_validation_episodes", int, low=1,
+         description="With candidates > 1: practice episodes per word in each layer's "
+                     "validation."),
     Rule("som_key", bool,
          description="Performing, the SOM winner is matched on each unit's key -- the mean "
                      "motor-omitted HM code of the inputs it won in the fine phase -- instead "
@@ -582,6 +598,39 @@ def condensed_selection(X, y, n, rng, groups=None, sweeps=5):
     return rng.permutation(np.r_[np.asarray(keep, dtype=np.int64), fill])
 
 
+def principal_axes(Xc, k, tol=1e-14, max_iter=100_000):
+    """The first ``k`` principal axes of the centred rows ``Xc`` (N, D): array (k, D), unit rows.
+
+    Power iteration with deflation on the covariance, every product elementwise and every
+    sum by ``ndarray.sum`` (an order fixed by the array's shape), none by BLAS / LAPACK: a
+    multi-threaded BLAS sums in an order that depends on its thread count (and its kernels
+    on the CPU), and the SVD's last bits then differed between ``OMP_NUM_THREADS=1`` and
+    ``2``, enough to swap two units on the grid and so train another model from the same
+    seed and stream (twenty-third session).  Here the same inputs give the same axes
+    whatever the threads.
+    """
+    Xc = np.asarray(Xc, dtype=np.float64)
+    C = np.empty((Xc.shape[1], Xc.shape[1]))
+    for i in range(Xc.shape[1]):
+        C[i] = (Xc * Xc[:, i:i + 1]).sum(axis=0)
+    axes = []
+    for _ in range(min(k, C.shape[0])):
+        v = np.full(C.shape[0], C.shape[0] ** -0.5)
+        for _ in range(max_iter):
+            w = (C * v[None, :]).sum(axis=1)
+            norm = np.sqrt((w * w).sum())
+            if norm == 0:
+                break
+            w = w / norm
+            done = np.abs(w - v).max() < tol
+            v = w
+            if done:
+                break
+        axes.append(v)
+        C = C - ((C * v[None, :]).sum(axis=1) * v).sum() * v[:, None] * v[None, :]
+    return np.array(axes)
+
+
 def principal_grid_order(X, grid_shape):
     """Lay the rows of ``X`` on a grid in the order of their first two principal components.
 
@@ -606,12 +655,11 @@ def principal_grid_order(X, grid_shape):
         raise ValueError(f"principal_grid_order needs {R * C} rows for a {R}x{C} grid, "
                          f"got {X.shape[0]}")
     Xc = X - X.mean(axis=0)
-    _, _, vt = np.linalg.svd(Xc, full_matrices=False)
-    vt = vt[:2]
-    # a component's sign is arbitrary (LAPACK builds differ): make its largest entry positive,
-    # and round, so that every machine lays the units out alike
+    vt = principal_axes(Xc, 2)
+    # a component's sign is arbitrary: make its largest entry positive, and round, so that
+    # every machine lays the units out alike
     vt = vt * np.sign(vt[np.arange(len(vt)), np.argmax(np.abs(vt), axis=1)])[:, None]
-    pcs = np.round(Xc @ vt.T, 6)
+    pcs = np.round(np.stack([(Xc * v[None, :]).sum(axis=1) for v in vt], axis=1), 6)
     if pcs.shape[1] < 2:
         pcs = np.c_[pcs, np.zeros(len(pcs))]
     order = np.empty(R * C, dtype=np.int64)
@@ -897,11 +945,24 @@ class _StudentBase:
         v = _check_vec("vision", vision, VISION_SIZE, False)
         return _execute(self.perform(v[None], lang[None])[0], v, memory)
 
+    def choices(self):
+        """What the learner chose among its draws, by its own practice: ``{name: dict}``.
+
+        ``{"som_map_choice": ...}`` (hierarchical, ``som_maps`` > 1) or ``{"candidate_choice":
+        ...}`` (single layer, ``candidates`` > 1) once made; ``{}`` otherwise.
+        """
+        return {}
+
     # -- persistence -----------------------------------------------------------
+    def _other_generators(self):
+        """Generators besides ``rng_`` that training draws from (saved with the weights)."""
+        return []
+
     def _meta(self):
         return {"model": self.MODEL, "code_version": CODE_VERSION, "params": self.get_params(),
                 "input_layout": INPUT_LAYOUT, "n_steps_seen": int(self.n_steps_seen_),
                 "rng_state": self.rng_.bit_generator.state,
+                "other_rng_states": [g.bit_generator.state for g in self._other_generators()],
                 "shapes": {k: list(getattr(self, k).shape) for k in self.ARRAYS},
                 # how it was trained (stream, blocks, what a config option became): a dict
                 # the trainers fill in, saved as is
@@ -1013,15 +1074,21 @@ class SingleLayerStudent(_StudentBase):
                  modality_weights=(1.0, 1.0, 1.0), winner_rule="dot", sigma_wake_start=None,
                  recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
                  init_order="random", init_block=5000, no_turn_reversal=False,
-                 cycle_escape=False, motor_readout="argmax")
+                 cycle_escape=False, motor_readout="argmax", candidates=1,
+                 candidate_validation_episodes=200)
+    # recovery perturbations as runs (mean 3 steps), so the teacher also shows the way back
+    # from the walls the student pressed against, and three layers on that stream, of which the
+    # student keeps the one it performs best with: runs alone cut the wall contacts but left
+    # one training seed in three with a weak 'go'; another layer on the same stream does not
+    # have it (twenty-third session, docs/models.md "Three candidate layers")
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
-                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, no_turn_reversal=True,
-                cycle_escape=True)
+                sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, recovery_run=3.0,
+                no_turn_reversal=True, cycle_escape=True, candidates=3)
     #: 'best' trains 1M steps (fourteenth session): success as 500k's or better, fewer wall
     #: contacts, on six evaluation seeds (docs/models.md "Twice the training")
     TOTAL_STEPS = {"paper": COMMON["total_steps"], "best": 1_000_000}
-    ARRAYS = ("w_bu_", "w_td_")
+    ARRAYS = ("w_bu_", "w_td_", "candidates_w_bu_", "candidates_w_td_", "candidate_validation_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
     def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
@@ -1034,7 +1101,9 @@ class SingleLayerStudent(_StudentBase):
                  init_from_data=CONFIG_DEFAULT,
                  init_selection=CONFIG_DEFAULT, init_order=CONFIG_DEFAULT,
                  init_block=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
-                 cycle_escape=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT, **unknown):
+                 cycle_escape=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT,
+                 candidates=CONFIG_DEFAULT, candidate_validation_episodes=CONFIG_DEFAULT,
+                 **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1043,6 +1112,123 @@ class SingleLayerStudent(_StudentBase):
         w = self.rng_.random((H, INPUT_SIZE)).astype(np.float32)
         self.w_bu_ = w / np.linalg.norm(w, axis=1, keepdims=True)
         self.w_td_ = (self.rng_.random((INPUT_SIZE, H)) * p["init_td"]).astype(np.float32)
+        # each other candidate is a whole layer with its own generator, so rng_ runs as with
+        # one candidate: candidate 0 is what candidates=1 learns
+        self.candidates_ = [
+            SingleLayerStudent(**{**self.get_params(), "candidates": 1,
+                                  "seed": self._candidate_seed(k)})
+            for k in range(1, int(p["candidates"]))]
+        for c in self.candidates_:
+            c._initialise()
+        # -1: no practice yet (a success rate is >= 0)
+        self.candidate_validation_ = np.full((int(p["candidates"]), len(WORDS)), -1.0,
+                                             np.float32)
+
+    def _candidate_seed(self, k):
+        return None if self.seed is None else int(self.seed) + CANDIDATE_SEED_STEP * k
+
+    candidates_w_bu_ = property(
+        lambda self: self._stacked("w_bu_"), lambda self, v: self._unstack("w_bu_", v),
+        doc="The other candidates' W^bu stacked, (candidates - 1, H, 180).")
+    candidates_w_td_ = property(
+        lambda self: self._stacked("w_td_"), lambda self, v: self._unstack("w_td_", v),
+        doc="The other candidates' W^td stacked, (candidates - 1, 180, H).")
+
+    def _stacked(self, name):
+        others = self.__dict__.get("candidates_")
+        if others is None:
+            raise AttributeError(f"candidates_{name}")
+        if not others:
+            return np.zeros((0, *getattr(self, name).shape), np.float32)
+        return np.stack([getattr(c, name) for c in others])
+
+    def _unstack(self, name, value):
+        others = self.__dict__["candidates_"]
+        if len(value) != len(others):
+            raise ValueError(f"candidates_{name}: {len(value)} layers given, the model has "
+                             f"{len(others)}")
+        for c, v in zip(others, value):
+            setattr(c, name, np.ascontiguousarray(v, dtype=np.float32))
+            c._proto = None
+
+    def _other_generators(self):
+        return [c.rng_ for c in self.candidates_]
+
+    def set_params(self, **params):
+        """As :meth:`_StudentBase.set_params`; the other candidates take the same values."""
+        super().set_params(**params)
+        for c in self.__dict__.get("candidates_", []):
+            c.set_params(**{k: v for k, v in params.items() if k not in ("seed", "candidates")})
+        return self
+
+    def learn_block(self, Z, motor_changed):
+        """As :meth:`_StudentBase.learn_block`, every candidate layer on the same block.
+
+        With ``candidates`` > 1, once ``total_steps`` are learned the model keeps the layer
+        it performs best with in its own practice (:meth:`_choose_candidate`), online and
+        offline alike.
+        """
+        super().learn_block(Z, motor_changed)
+        for c in self.candidates_:
+            c.learn_block(Z, motor_changed)
+        if (self.candidates_ and self.n_steps_seen_ >= self.total_steps
+                and not self._candidates_validated()):
+            self._choose_candidate()
+        return self
+
+    def _candidates_validated(self):
+        return bool((self.candidate_validation_ >= 0).all())     # -1: no practice yet
+
+    def _kept_candidate(self):
+        """The draw with the highest mean practice success (the earlier one on a tie)."""
+        return int(np.argmax(self.candidate_validation_.mean(axis=1)))
+
+    @property
+    def validation_seed(self):
+        """Seed of the start states of the candidates' practice (never an evaluation seed)."""
+        return VALIDATION_SEED_OFFSET + int(self.seed or 0)
+
+    def _choose_candidate(self):
+        """Keep the candidate layer the student performs best with in its own practice.
+
+        Each layer performs ``candidate_validation_episodes`` episodes per word, network
+        only, from the start states of :attr:`validation_seed` (never an evaluation seed),
+        each behaviour by the words it was taught (``training_["vocabulary"]``, else its
+        name), as :meth:`HierarchicalStudent._choose_som_map` does.  The success rates,
+        shape (candidates, 3) in draw order, become ``candidate_validation_``; the layer with
+        the highest mean becomes the model's ``w_bu_`` / ``w_td_`` and generator (on a tie
+        the earlier draw) and the others stay in ``candidates_``, in draw order.
+        """
+        layers = [self, *self.candidates_]
+        said = getattr(self, "training_", {}).get("vocabulary", {}).get("words")
+        episodes = self.params["candidate_validation_episodes"]
+        self.candidate_validation_ = np.stack([
+            practice_success(m, WORDS, episodes, self.validation_seed, said=said)
+            for m in layers]).astype(np.float32)
+        state = [(m.w_bu_, m.w_td_, m.rng_) for m in layers]
+        kept = state.pop(self._kept_candidate())
+        for m, (w_bu, w_td, rng) in zip(layers, [kept, *state]):
+            m.w_bu_, m.w_td_, m.rng_, m._proto = w_bu, w_td, rng, None
+
+    def candidate_choice(self):
+        """The choice of ``candidates`` > 1 as a dict, or None before it (or with one layer).
+
+        ``{"draw": k, "validation_seed", "episodes", "words", "success": [[go, pick, lift]
+        per draw]}`` (``draw`` the kept layer's index in draw order: 0 is the generator's, k
+        the layer seeded seed + CANDIDATE_SEED_STEP k).
+        """
+        self._check_fitted()
+        if len(self.candidate_validation_) < 2 or not self._candidates_validated():
+            return None
+        return {"draw": self._kept_candidate(), "validation_seed": self.validation_seed,
+                "episodes": int(self.params["candidate_validation_episodes"]),
+                "words": list(WORDS),
+                "success": [[round(float(v), 4) for v in row]
+                            for row in self.candidate_validation_]}
+
+    def choices(self):
+        choice = self.candidate_choice()
+        return {} if choice is None else {"candidate_choice": choice}
 
     @property
     def n_hidden(self):
@@ -1920,6 +2106,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                 "words": list(WORDS),
                 "success": [[round(float(v), 4) for v in row] for row in self.som_validation_]}
 
+    def choices(self):
+        choice = self.som_map_choice()
+        return {} if choice is None else {"som_map_choice": choice}
+
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """HM area on the stream, then the SOM on the same stream (HM frozen)."""
         Z, changed = self._encoded(demos, n_steps)
@@ -2032,13 +2222,15 @@ def _read_weight_file(path):
 #: before they existed (a file without the key was trained so).
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
                    "recovery_run": 1.0, "init_block": 5000, "motor_readout": "argmax",
-                   "omitted_readout": False, "som_maps": 1}
+                   "omitted_readout": False, "som_maps": 1, "candidates": 1}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights; no read-out was
 #: learned, so ``omitted_readout`` is off, from LEGACY_DEFAULTS; one SOM map, ``som_maps``
-#: 1 from LEGACY_DEFAULTS, so no other maps and no validation).
+#: 1 from LEGACY_DEFAULTS, so no other maps and no validation; likewise one single layer,
+#: ``candidates`` 1).
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_", "w_td_omitted_", "som_others_w_",
-                 "som_others_key_sum_", "som_others_key_count_", "som_validation_")
+                 "som_others_key_sum_", "som_others_key_count_", "som_validation_",
+                 "candidates_w_bu_", "candidates_w_td_", "candidate_validation_")
 
 
 def _check_meta_fields(path, meta):
@@ -2106,8 +2298,18 @@ def load_model(path):
         setattr(obj, k, np.ascontiguousarray(data[k], dtype=np.float32))
     obj.n_steps_seen_ = int(meta["n_steps_seen"])
     obj.training_ = dict(meta.get("training", {}))
+    others = obj._other_generators()
+    states = meta.get("other_rng_states", [])
+    if not isinstance(states, list) or len(states) != len(others):
+        raise ValueError(f"{path}: metadata 'other_rng_states' holds "
+                         f"{len(states) if isinstance(states, list) else states!r} generator "
+                         f"states, the model's hyperparameters need {len(others)}")
     try:
         obj.rng_.bit_generator.state = meta["rng_state"]
+        for g, state in zip(others, states):
+            g.bit_generator.state = state
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: unreadable generator state ({_one_line(exc)})") from None
+    for c in getattr(obj, "candidates_", []):       # the other layers are where the model is
+        c.n_steps_seen_ = obj.n_steps_seen_
     return obj

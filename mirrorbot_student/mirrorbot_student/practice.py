@@ -4,8 +4,9 @@
 
 Shared by the evaluation (``mirrorbot evaluate``'s performance blocks) and by the learner
 itself: the hierarchical model with ``som_maps`` > 1 keeps the SOM map it performs best
-with in these episodes (:meth:`~mirrorbot_student.models.HierarchicalStudent`), so the
-choice and the figures run the same episodes from the same start states.
+with in these episodes (:meth:`~mirrorbot_student.models.HierarchicalStudent`), the single
+layer with ``candidates`` > 1 the layer, so the choices and the figures run the same
+episodes from the same start states.
 
 A model is used through ``new_memory`` and ``act`` only, so this module imports the arena
 and the teacher's behaviours but not :mod:`mirrorbot_student.models` (no import cycle).
@@ -22,7 +23,7 @@ from mirrorbot_teacher.teacher_eval import loop_start_poses
 from .codes import language_code, vision_code_world
 
 #: Validation seed = VALIDATION_SEED_OFFSET + training seed: the start states of the learner's
-#: own practice (``som_maps``), never an evaluation seed (small integers).
+#: own practice (``som_maps``, ``candidates``), never an evaluation seed (small integers).
 VALIDATION_SEED_OFFSET = 100_000
 
 

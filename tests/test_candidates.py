@@ -1,0 +1,171 @@
+"""Several single layers and the student's choice among them (``candidates``, issue 16).
+
+With ``candidates`` = K the single-layer model learns K layers on the same blocks (layer 0
+from its own generator, layer k as a model seeded ``seed + CANDIDATE_SEED_STEP * k``) and,
+once its ``total_steps`` are learned, keeps the layer with the highest mean network-only
+success in its own practice (``practice_success`` on the validation seed).  These tests
+check that layer 0 is what one layer learns and layer k the model of seed + 1000 k, that the
+kept layer is the best one by practice computed alone, that a restart or a save changes
+nothing, that old files load as one layer and that bad files are refused in one line.
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mirrorbot_student import models as Mo
+from mirrorbot_student.models import CANDIDATE_SEED_STEP, SingleLayerStudent, load_model
+from mirrorbot_student.online import StreamLearner
+from mirrorbot_student.practice import VALIDATION_SEED_OFFSET, practice_success
+from mirrorbot_student.training import learn_stream
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "bags" / "weights" / "single.npz"
+SMALL = dict(config="best", total_steps=3000, grid_shape=(8, 12), init_block=1000,
+             candidate_validation_episodes=2)
+
+
+@pytest.fixture(scope="module")
+def stream():
+    from mirrorbot_teacher.sequencer import demonstrations
+    return Mo.encode_demos(demonstrations(3000, seed=8))
+
+
+def _layers_in_draw_order(m, name="w_td_"):
+    """The model's layers' ``name`` in draw order (undoing the choice's placement)."""
+    others = list(getattr(m, "candidates_" + name))
+    choice = m.candidate_choice()
+    k = 0 if choice is None else choice["draw"]
+    return others[:k] + [getattr(m, name)] + others[k:]
+
+
+def test_layer_zero_is_one_layer_and_layer_k_the_model_of_seed_plus_1000k(stream):
+    three = SingleLayerStudent(**SMALL, seed=2)
+    learn_stream(three, *stream, block=500)
+    assert three.params["candidates"] == 3 and three.candidate_choice() is not None
+    for k in range(3):
+        alone = SingleLayerStudent(**SMALL, candidates=1, seed=2 + CANDIDATE_SEED_STEP * k)
+        learn_stream(alone, *stream, block=500)
+        assert alone.candidate_choice() is None
+        for name in ("w_bu_", "w_td_"):
+            assert np.array_equal(_layers_in_draw_order(three, name)[k], getattr(alone, name))
+    layers = _layers_in_draw_order(three)
+    assert not np.allclose(layers[1], layers[0], atol=1e-3)
+
+
+def _with_layers(source, layers, episodes=10):
+    """A model with ``source``'s hyperparameters and the layers (W^bu, W^td) ``layers``."""
+    m = SingleLayerStudent(**{**source.get_params(), "candidates": len(layers),
+                              "candidate_validation_episodes": episodes})
+    m._initialise()
+    m.w_bu_, m.w_td_ = (a.copy() for a in layers[0])
+    if len(layers) > 1:
+        m.candidates_w_bu_ = np.stack([w_bu for w_bu, _ in layers[1:]])
+        m.candidates_w_td_ = np.stack([w_td for _, w_td in layers[1:]])
+    m.n_steps_seen_ = m.total_steps
+    return m
+
+
+def _shuffled(good):
+    """A layer that has lost its actions: the units' motor parts shuffled among them."""
+    w_td = good.w_td_.copy()
+    w_td[Mo.M] = w_td[Mo.M][:, np.random.default_rng(0).permutation(w_td.shape[1])]
+    return good.w_bu_, w_td
+
+
+def test_the_kept_layer_is_the_best_by_practice_computed_alone():
+    good = load_model(SHIPPED)
+    bad, kept = _shuffled(good), (good.w_bu_, good.w_td_)
+    m = _with_layers(good, [bad, kept, kept])           # draws 0 (bad), 1 and 2 (the same)
+    m._choose_candidate()
+    seed = VALIDATION_SEED_OFFSET + good.seed
+    alone = [practice_success(_with_layers(good, [lay]), Mo.WORDS, 10, seed)
+             for lay in (bad, kept, kept)]
+    np.testing.assert_array_equal(m.candidate_validation_, np.stack(alone))
+    assert alone[1].mean() > alone[0].mean() + 0.3      # the shuffled layer is plainly worse
+    choice = m.candidate_choice()
+    assert choice["draw"] == 1                          # the better; on a tie the earlier draw
+    assert m.choices() == {"candidate_choice": choice}
+    assert np.array_equal(m.w_td_, good.w_td_)
+    assert np.array_equal(m.candidates_w_td_[0], bad[1])    # the others in draw order
+    assert np.array_equal(m.candidates_w_td_[1], good.w_td_)
+    assert choice["validation_seed"] == seed and choice["episodes"] == 10
+    v, lang = np.zeros((1, Mo.VISION_SIZE), np.float32), np.zeros((1, 80), np.float32)
+    np.testing.assert_array_equal(m.perform(v, lang), good.perform(v, lang))
+
+
+def test_a_restart_mid_training_and_the_save_after_the_choice_change_nothing(stream, tmp_path):
+    straight = SingleLayerStudent(**SMALL, seed=4)
+    learn_stream(straight, *stream, block=500)
+    first = SingleLayerStudent(**SMALL, seed=4)
+    learner = StreamLearner(first, block=500)
+    Z, ch = stream
+    learner.add_encoded(Z[:2000], ch[:2000])
+    assert learner.learned == 2000 and first.candidate_choice() is None
+    first.save(tmp_path / "mid.npz")
+    resumed = load_model(tmp_path / "mid.npz")
+    learn_stream(resumed, Z[2000:], ch[2000:], block=500)
+    resumed.save(tmp_path / "end.npz")
+    again = load_model(tmp_path / "end.npz")
+    for name in SingleLayerStudent.ARRAYS:
+        assert np.array_equal(getattr(straight, name), getattr(again, name)), name
+    assert again.candidate_choice() == straight.candidate_choice() is not None
+    assert [g.bit_generator.state for g in again._other_generators()] == \
+        [g.bit_generator.state for g in straight._other_generators()]
+
+
+def test_a_file_from_before_the_option_loads_as_one_layer():
+    m = load_model(SHIPPED)                             # trained before candidates existed
+    assert m.params["candidates"] == 1
+    assert m.candidates_w_bu_.shape == (0, *m.w_bu_.shape)
+    assert m.candidate_choice() is None and m.choices() == {}
+
+
+def _edited(path, tmp_path, edit):
+    with np.load(path) as f:
+        data = {k: f[k] for k in f.files}
+    meta = json.loads(str(data.pop("meta")))
+    edit(meta)
+    np.savez(tmp_path / "edited.npz", meta=np.array(json.dumps(meta)), **data)
+    with pytest.raises(ValueError) as exc:
+        load_model(tmp_path / "edited.npz")
+    assert "\n" not in str(exc.value)
+    return str(exc.value)
+
+
+def test_a_bad_number_of_layers_is_refused_in_one_line(tmp_path):
+    with pytest.raises(ValueError) as exc:
+        SingleLayerStudent(candidates=0)._initialise()
+    assert "candidates" in str(exc.value) and "\n" not in str(exc.value)
+    shipped = load_model(SHIPPED)
+    kept = (shipped.w_bu_, shipped.w_td_)
+    path = _with_layers(shipped, [kept, kept]).save(tmp_path / "two.npz")
+    msg = _edited(path, tmp_path, lambda meta: meta["params"].update(candidates=3))
+    assert "candidates_w_bu_" in msg and "(1, " in msg  # the file holds one other layer, not two
+    msg = _edited(path, tmp_path, lambda meta: meta.update(other_rng_states=[]))
+    assert "other_rng_states" in msg and "need 1" in msg
+
+
+def test_the_choice_practises_the_words_the_model_was_taught():
+    from mirrorbot_student.codes import language_code
+    shipped = load_model(SHIPPED)
+    kept = (shipped.w_bu_, shipped.w_td_)
+    m = _with_layers(shipped, [kept, kept], episodes=2)
+    m.training_ = {"vocabulary": {"words": {"go": ["go", "run"], "pick": ["fetch"],
+                                            "lift": ["lift"]}}}
+    said = set()
+
+    def listening(model):
+        perform = model.perform
+
+        def heard(vision, language):
+            said.update(bytes(np.asarray(row, np.float32).tobytes()) for row in language)
+            return perform(vision, language)
+        model.perform = heard
+    for layer in (m, *m.candidates_):
+        listening(layer)
+    m._choose_candidate()
+    codes = {w: np.asarray(language_code(w), np.float32).tobytes()
+             for w in ("go", "run", "fetch", "lift", "pick")}
+    assert said == {codes[w] for w in ("go", "run", "fetch", "lift")}   # never 'pick'
