@@ -50,6 +50,7 @@ from . import kernels as _ref_kernels
 from .codes import (  # noqa: F401  (WORDS and the sizes are re-exported for the callers)
     INPUT_SIZE, LANGUAGE, LANGUAGE_SIZE, MOTOR, MOTOR_SIZE, VISION, VISION_SIZE, WORDS,
 )
+from . import practice
 from .practice import VALIDATION_SEED_OFFSET, practice_success
 
 #: Version of the weight-file format and of the learning code that writes it.
@@ -1177,16 +1178,12 @@ class SingleLayerStudent(_StudentBase):
         return self
 
     def _candidates_validated(self):
-        return bool((self.candidate_validation_ >= 0).all())     # -1: no practice yet
-
-    def _kept_candidate(self):
-        """The draw with the highest mean practice success (the earlier one on a tie)."""
-        return int(np.argmax(self.candidate_validation_.mean(axis=1)))
+        return practice.validated(self.candidate_validation_)
 
     @property
     def validation_seed(self):
         """Seed of the start states of the candidates' practice (never an evaluation seed)."""
-        return VALIDATION_SEED_OFFSET + int(self.seed or 0)
+        return practice.validation_seed(self.seed)
 
     def _choose_candidate(self):
         """Keep the candidate layer the student performs best with in its own practice.
@@ -1200,13 +1197,11 @@ class SingleLayerStudent(_StudentBase):
         the earlier draw) and the others stay in ``candidates_``, in draw order.
         """
         layers = [self, *self.candidates_]
-        said = getattr(self, "training_", {}).get("vocabulary", {}).get("words")
-        episodes = self.params["candidate_validation_episodes"]
-        self.candidate_validation_ = np.stack([
-            practice_success(m, WORDS, episodes, self.validation_seed, said=said)
-            for m in layers]).astype(np.float32)
+        self.candidate_validation_ = practice.practise_draws(
+            layers, self.params["candidate_validation_episodes"], self.validation_seed,
+            said=practice.taught_words(self))
         state = [(m.w_bu_, m.w_td_, m.rng_) for m in layers]
-        kept = state.pop(self._kept_candidate())
+        kept = state.pop(practice.kept_draw(self.candidate_validation_))
         for m, (w_bu, w_td, rng) in zip(layers, [kept, *state]):
             m.w_bu_, m.w_td_, m.rng_, m._proto = w_bu, w_td, rng, None
 
@@ -1218,13 +1213,8 @@ class SingleLayerStudent(_StudentBase):
         the layer seeded seed + CANDIDATE_SEED_STEP k).
         """
         self._check_fitted()
-        if len(self.candidate_validation_) < 2 or not self._candidates_validated():
-            return None
-        return {"draw": self._kept_candidate(), "validation_seed": self.validation_seed,
-                "episodes": int(self.params["candidate_validation_episodes"]),
-                "words": list(WORDS),
-                "success": [[round(float(v), 4) for v in row]
-                            for row in self.candidate_validation_]}
+        return practice.choice_record(self.candidate_validation_, self.seed,
+                                      self.params["candidate_validation_episodes"])
 
     def choices(self):
         choice = self.candidate_choice()
@@ -2051,16 +2041,12 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             self._choose_som_map()
 
     def _som_validated(self):
-        return bool((self.som_validation_ >= 0).all())     # -1: no practice yet
-
-    def _som_kept_draw(self):
-        """The draw with the highest mean practice success (the earlier one on a tie)."""
-        return int(np.argmax(self.som_validation_.mean(axis=1)))
+        return practice.validated(self.som_validation_)
 
     @property
     def som_validation_seed(self):
         """Seed of the start states of the map choice's practice (never an evaluation seed)."""
-        return VALIDATION_SEED_OFFSET + int(self.seed or 0)
+        return practice.validation_seed(self.seed)
 
     def _choose_som_map(self):
         """Keep the SOM map the student performs best with in its own practice (``som_maps``).
@@ -2077,7 +2063,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         """
         maps = [self.som_area_, *self.som_others_]
         # the words it learned (a vocabulary the trainer or the node recorded before learning)
-        said = getattr(self, "training_", {}).get("vocabulary", {}).get("words")
+        said = practice.taught_words(self)
         scores = np.empty((len(maps), len(WORDS)), np.float32)
         try:
             for k, area in enumerate(maps):
@@ -2087,7 +2073,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         finally:
             self.som_area_ = maps[0]
         self.som_validation_ = scores
-        chosen = self._som_kept_draw()
+        chosen = practice.kept_draw(scores)
         self.som_area_ = maps[chosen]
         self.som_others_ = maps[:chosen] + maps[chosen + 1:]
 
@@ -2099,12 +2085,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         ``default_rng(k)`` draw).
         """
         self._check_fitted()
-        if len(self.som_validation_) < 2 or not self._som_validated():
-            return None
-        return {"draw": self._som_kept_draw(), "validation_seed": self.som_validation_seed,
-                "episodes": int(self.params["som_validation_episodes"]),
-                "words": list(WORDS),
-                "success": [[round(float(v), 4) for v in row] for row in self.som_validation_]}
+        return practice.choice_record(self.som_validation_, self.seed,
+                                      self.params["som_validation_episodes"])
 
     def choices(self):
         choice = self.som_map_choice()

@@ -20,7 +20,7 @@ from mirrorbot_sim.arena import Arena, validate_action
 from mirrorbot_teacher.behaviours import EpisodeTracker
 from mirrorbot_teacher.teacher_eval import loop_start_poses
 
-from .codes import language_code, vision_code_world
+from .codes import WORDS, language_code, vision_code_world
 
 #: Validation seed = VALIDATION_SEED_OFFSET + training seed: the start states of the learner's
 #: own practice (``som_maps``, ``candidates``), never an evaluation seed (small integers).
@@ -111,3 +111,43 @@ def run_together(model, word, starts, memories, spoken=None):
             trackers[j].update(poses[j], events)
         live = [j for j in live if not trackers[j].done]
     return trackers
+
+
+# -- the learner's choice among its draws (som_maps, candidates): one rule for both models --
+def validation_seed(seed):
+    """Seed of the start states of a learner's own practice (never an evaluation seed)."""
+    return VALIDATION_SEED_OFFSET + int(seed or 0)
+
+
+def taught_words(model):
+    """The words ``model`` was taught per behaviour (its recorded vocabulary), or None."""
+    return getattr(model, "training_", {}).get("vocabulary", {}).get("words")
+
+
+def practise_draws(draws, episodes, seed, said=None):
+    """Success per word of each draw (a model), shape (len(draws), 3), as ``practice_success``."""
+    return np.stack([practice_success(m, WORDS, episodes, seed, said=said)
+                     for m in draws]).astype(np.float32)
+
+
+def validated(scores):
+    """True once every draw has practised (-1: not yet; a success rate is >= 0)."""
+    return bool((np.asarray(scores) >= 0).all())
+
+
+def kept_draw(scores):
+    """The draw with the highest mean practice success (the earlier one on a tie)."""
+    return int(np.argmax(np.asarray(scores).mean(axis=1)))
+
+
+def choice_record(scores, seed, episodes):
+    """The choice as a dict, or None before it (or with one draw).
+
+    ``{"draw": k, "validation_seed", "episodes", "words", "success": [[go, pick, lift] per
+    draw]}`` (``draw``: the kept one's index in draw order).
+    """
+    if len(scores) < 2 or not validated(scores):
+        return None
+    return {"draw": kept_draw(scores), "validation_seed": validation_seed(seed),
+            "episodes": int(episodes), "words": list(WORDS),
+            "success": [[round(float(v), 4) for v in row] for row in scores]}
