@@ -26,7 +26,8 @@ def synthetic(n=400, seed=0):
     return Z, np.r_[False, a[1:] != a[:-1]]
 
 
-SMALL = dict(grid_shape=(4, 6))
+# a short practice for the choice among three layers (single `best`): these tests are not about it
+SMALL = dict(grid_shape=(4, 6), candidate_validation_episodes=3)
 SMALL_H = dict(grid_shape=(6, 6), som_grid=(4, 4))
 
 
