@@ -1028,6 +1028,35 @@ def _checksum(arrays):
     return h.hexdigest()
 
 
+def _stacked_array(others, name, kept, what):
+    """A model array: ``name`` of each draw in the model's list ``others``, stacked.
+
+    Shape ``(len(others), *kept(model).shape)`` (``kept`` gives the kept draw's array, the
+    shape of an empty stack); assigning puts one array back into each draw (and drops its
+    cached read-out).  ``what`` names the draws in the error.  The other SOM maps
+    (``som_maps``) and the other single layers (``candidates``) are saved so.
+    """
+    label = f"{others.rstrip('_')}_{name}"
+
+    def get(self):
+        draws = self.__dict__.get(others)
+        if draws is None:
+            raise AttributeError(label)
+        if not draws:
+            return np.zeros((0, *kept(self).shape), np.float32)
+        return np.stack([getattr(d, name) for d in draws])
+
+    def put(self, value):
+        draws = self.__dict__[others]
+        if len(value) != len(draws):
+            raise ValueError(f"{label}: {len(value)} {what} given, the model has "
+                             f"{len(draws)}")
+        for d, v in zip(draws, value):
+            setattr(d, name, np.ascontiguousarray(v, dtype=np.float32))
+            d.__dict__.pop("_proto", None)
+    return property(get, put, doc=f"``{others}``' ``{name}`` stacked, (draws - 1, ...)")
+
+
 # --------------------------------------------------------------------------- single layer
 @_document
 class SingleLayerStudent(_StudentBase):
@@ -1128,29 +1157,9 @@ class SingleLayerStudent(_StudentBase):
     def _candidate_seed(self, k):
         return None if self.seed is None else int(self.seed) + CANDIDATE_SEED_STEP * k
 
-    candidates_w_bu_ = property(
-        lambda self: self._stacked("w_bu_"), lambda self, v: self._unstack("w_bu_", v),
-        doc="The other candidates' W^bu stacked, (candidates - 1, H, 180).")
-    candidates_w_td_ = property(
-        lambda self: self._stacked("w_td_"), lambda self, v: self._unstack("w_td_", v),
-        doc="The other candidates' W^td stacked, (candidates - 1, 180, H).")
-
-    def _stacked(self, name):
-        others = self.__dict__.get("candidates_")
-        if others is None:
-            raise AttributeError(f"candidates_{name}")
-        if not others:
-            return np.zeros((0, *getattr(self, name).shape), np.float32)
-        return np.stack([getattr(c, name) for c in others])
-
-    def _unstack(self, name, value):
-        others = self.__dict__["candidates_"]
-        if len(value) != len(others):
-            raise ValueError(f"candidates_{name}: {len(value)} layers given, the model has "
-                             f"{len(others)}")
-        for c, v in zip(others, value):
-            setattr(c, name, np.ascontiguousarray(v, dtype=np.float32))
-            c._proto = None
+    # the other candidates' W^bu (candidates - 1, H, 180) and W^td (candidates - 1, 180, H)
+    candidates_w_bu_ = _stacked_array("candidates_", "w_bu_", lambda m: m.w_bu_, "layers")
+    candidates_w_td_ = _stacked_array("candidates_", "w_td_", lambda m: m.w_td_, "layers")
 
     def _other_generators(self):
         return [c.rng_ for c in self.candidates_]
@@ -1675,27 +1684,6 @@ class SOMArea:
         return self.w_som_[k, LANGUAGE_SIZE:]
 
 
-def _others_array(name):
-    """A hierarchical model's array ``som_others_<name>`` (M - 1, ...): its other SOM maps'."""
-    def get(self):
-        others = self.__dict__.get("som_others_")
-        if others is None:
-            raise AttributeError(f"som_others_{name}")
-        shape = getattr(self.som_area_, name).shape
-        if not others:
-            return np.zeros((0, *shape), np.float32)
-        return np.stack([getattr(a, name) for a in others])
-
-    def put(self, value):
-        others = self.__dict__["som_others_"]
-        if len(value) != len(others):
-            raise ValueError(f"som_others_{name}: {len(value)} maps given, the model has "
-                             f"{len(others)}")
-        for a, v in zip(others, value):
-            setattr(a, name, np.ascontiguousarray(v, dtype=np.float32))
-    return property(get, put, doc=f"``som_others_``' ``{name}`` stacked, (som_maps - 1, ...)")
-
-
 def _area_array(area, name):
     """A model attribute ``name`` that is the array of the same name of its ``area``."""
     def get(self):
@@ -1957,9 +1945,11 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     w_som_ = _area_array("som_area_", "w_som_")
     som_key_sum_ = _area_array("som_area_", "key_sum_")
     som_key_count_ = _area_array("som_area_", "key_count_")
-    som_others_w_ = _others_array("w_som_")
-    som_others_key_sum_ = _others_array("key_sum_")
-    som_others_key_count_ = _others_array("key_count_")
+    som_others_w_ = _stacked_array("som_others_", "w_som_", lambda m: m.som_area_.w_som_, "maps")
+    som_others_key_sum_ = _stacked_array("som_others_", "key_sum_",
+                                         lambda m: m.som_area_.key_sum_, "maps")
+    som_others_key_count_ = _stacked_array("som_others_", "key_count_",
+                                           lambda m: m.som_area_.key_count_, "maps")
 
     def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
                  grid_shape=CONFIG_DEFAULT, eta=CONFIG_DEFAULT, eps=CONFIG_DEFAULT,
