@@ -1182,33 +1182,26 @@ class SingleLayerStudent(_StudentBase):
         for c in self.candidates_:
             c.learn_block(Z, motor_changed)
         if (self.candidates_ and self.n_steps_seen_ >= self.total_steps
-                and not self._candidates_validated()):
+                and not practice.validated(self.candidate_validation_)):
             self._choose_candidate()
         return self
-
-    def _candidates_validated(self):
-        return practice.validated(self.candidate_validation_)
-
-    @property
-    def validation_seed(self):
-        """Seed of the start states of the candidates' practice (never an evaluation seed)."""
-        return practice.validation_seed(self.seed)
 
     def _choose_candidate(self):
         """Keep the candidate layer the student performs best with in its own practice.
 
         Each layer performs ``candidate_validation_episodes`` episodes per word, network
-        only, from the start states of :attr:`validation_seed` (never an evaluation seed),
-        each behaviour by the words it was taught (``training_["vocabulary"]``, else its
-        name), as :meth:`HierarchicalStudent._choose_som_map` does.  The success rates,
-        shape (candidates, 3) in draw order, become ``candidate_validation_``; the layer with
+        only, from the start states of ``practice.validation_seed(seed)`` (never an
+        evaluation seed), each behaviour by the words it was taught
+        (``training_["vocabulary"]``, else its name), as
+        :meth:`HierarchicalStudent._choose_som_map` does.  The success rates, shape
+        (candidates, 3) in draw order, become ``candidate_validation_``; the layer with
         the highest mean becomes the model's ``w_bu_`` / ``w_td_`` and generator (on a tie
         the earlier draw) and the others stay in ``candidates_``, in draw order.
         """
         layers = [self, *self.candidates_]
         self.candidate_validation_ = practice.practise_draws(
-            layers, self.params["candidate_validation_episodes"], self.validation_seed,
-            said=practice.taught_words(self))
+            layers, self.params["candidate_validation_episodes"],
+            practice.validation_seed(self.seed), said=practice.taught_words(self))
         state = [(m.w_bu_, m.w_td_, m.rng_) for m in layers]
         kept = state.pop(practice.kept_draw(self.candidate_validation_))
         for m, (w_bu, w_td, rng) in zip(layers, [kept, *state]):
@@ -2027,22 +2020,14 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             area.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels, r_key=r_key)
         self.n_steps_seen_ += len(Z)
         if (self.som_others_ and self.n_steps_seen_ >= self.n_training_steps
-                and not self._som_validated()):
+                and not practice.validated(self.som_validation_)):
             self._choose_som_map()
-
-    def _som_validated(self):
-        return practice.validated(self.som_validation_)
-
-    @property
-    def som_validation_seed(self):
-        """Seed of the start states of the map choice's practice (never an evaluation seed)."""
-        return practice.validation_seed(self.seed)
 
     def _choose_som_map(self):
         """Keep the SOM map the student performs best with in its own practice (``som_maps``).
 
         Each map performs ``som_validation_episodes`` episodes per word, network only, from
-        the start states of :attr:`som_validation_seed` (never an evaluation seed), each
+        the start states of ``practice.validation_seed(seed)`` (never an evaluation seed), each
         behaviour by the words it was taught (``training_["vocabulary"]``, recorded before
         learning by ``train_one`` and the student node; else its name).  The success rates,
         shape (som_maps, 3) in draw order, become ``som_validation_``; the map with the
@@ -2059,7 +2044,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             for k, area in enumerate(maps):
                 self.som_area_ = area
                 scores[k] = practice_success(self, WORDS, self.params["som_validation_episodes"],
-                                             self.som_validation_seed, said=said)
+                                             practice.validation_seed(self.seed), said=said)
         finally:
             self.som_area_ = maps[0]
         self.som_validation_ = scores
