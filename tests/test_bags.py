@@ -485,7 +485,8 @@ def test_epochs_pass_over_the_bag_again(tmp_path):
     # best asks for recovery demonstrations, which a recorded bag cannot hold: said, and the
     # weight file records what was done
     r = subprocess.run(
-        cmd + ["--bag", str(bag), "--config", "best", "--out", str(tmp_path / "b.npz")],
+        cmd + ["--bag", str(bag), "--config", "best", "--out", str(tmp_path / "b.npz"),
+               "--set", "candidate_validation_episodes=2"],      # a short practice
         capture_output=True, text=True, env={**os.environ}
     )
     assert r.returncode == 0, r.stderr

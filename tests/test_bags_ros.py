@@ -297,13 +297,16 @@ def test_replay_shipped_bag_into_recognising_student(ros_env, tmp_path):
         assert wait_for(tmp_path / "student.log", "student ready", 60), \
             (tmp_path / "student.log").read_text()
         assert wait_for(tmp_path / "listen.log", "ready", 30)
+        # only the topics the student reads: --wait-subscribers waits for a reader on every
+        # played topic, and nothing here reads /teacher/word (it waited out its 30 s)
         r = subprocess.run(MB + ["play", str(SHIPPED), "--rate", str(rate), "--start-offset",
                                  str(offset_s), "--duration", str(duration_s), "--topics",
                                  "/teacher/pose", "/teacher/cmd_vel", "/teacher/behaviour",
-                                 "/teacher/behaviour_done", "/teacher/word",
-                                 "--wait-subscribers", "30", "--delay", "1"],
+                                 "/teacher/behaviour_done", "--wait-subscribers", "30",
+                                 "--delay", "1"],
                            env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
+        assert "no subscriber" not in r.stderr, r.stderr     # every topic was read
         listener.wait(100)
     finally:
         stop(listener, signal.SIGKILL)

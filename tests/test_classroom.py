@@ -180,7 +180,7 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
     from mirrorbot_student.models import encode_demos, load_model
     from mirrorbot_teacher.behaviours import WORDS
 
-    total, block, bag = 6000, 500, tmp_path / "bag"
+    total, block, bag = 3000, 500, tmp_path / "bag"     # best: the first block 2000 steps
     names = ["s1", "s2", "s3"]
     with open(tmp_path / "record.log", "w") as log:
         recorder = subprocess.Popen([*CLI, "record", "--out", str(bag), "--wait", "0"],
@@ -191,7 +191,7 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
             system.start(ns, node="student", ns=f"/{ns}", mode="train", config="best",
                          total_steps=total, seed=i, block=block, out=str(tmp_path / f"{ns}.npz"),
                          save_every=0, exit_when_trained=True, publish_activations=False,
-                         candidate_validation_episodes=3)
+                         candidate_validation_episodes=3, init_block=2000)
         for ns in names:
             system.wait_log(ns, "student ready", 120)
         system.start("sim", lockstep=True, seed=4, robots=["teacher", *names], log_every=0.0)
@@ -217,7 +217,8 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
         res = system.run("train", "--model", "single", "--config", "best", "--bag", str(bag),
                          "--steps", str(total), "--seed", str(i), "--block", str(block),
                          "--no-progress", "--out", str(tmp_path / f"{ns}-offline.npz"),
-                         "--set", "candidate_validation_episodes=3", timeout=300)
+                         "--set", "candidate_validation_episodes=3", "--set", "init_block=2000",
+                         timeout=300)
         assert res.returncode == 0, res.stderr
         a, b = load_model(tmp_path / f"{ns}.npz"), load_model(tmp_path / f"{ns}-offline.npz")
         assert a.training_["stream_sha1"] == b.training_["stream_sha1"], ns   # the same steps

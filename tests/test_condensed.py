@@ -85,7 +85,8 @@ def test_best_single_layer_starts_as_a_condensed_set_of_its_first_block():
 def test_a_file_from_before_the_option_loads_as_trained(tmp_path):
     import json
     from mirrorbot_student.models import LEGACY_DEFAULTS, load_model
-    fresh = SingleLayerStudent(config="best", total_steps=100, grid_shape=(4, 4))
+    fresh = SingleLayerStudent(config="best", total_steps=100, grid_shape=(4, 4),
+                               candidate_validation_episodes=2)     # a short practice
     fresh.fit(demonstrations(200, seed=1))
     new = fresh.save(tmp_path / "new.npz")
     assert load_model(new).params["init_selection"] == "condensed"

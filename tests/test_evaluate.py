@@ -52,7 +52,8 @@ def test_eval_stream_counts_episodes():
 def tiny_weights(tmp_path_factory):
     from mirrorbot_teacher.sequencer import demonstrations
     p = tmp_path_factory.mktemp("w") / "single.npz"
-    SingleLayerStudent(config="best", seed=0, total_steps=8000).fit(
+    SingleLayerStudent(config="best", seed=0, total_steps=8000,
+                       candidate_validation_episodes=5).fit(      # a short practice
         demonstrations(8000, seed=11)).save(p)
     return p
 

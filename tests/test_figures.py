@@ -193,7 +193,8 @@ def test_maps_with_a_tiny_range_are_stretched_and_flat_maps_labelled():
 def test_traces_and_curve_show_the_network_alone_beside_the_memory(tmp_path, monkeypatch):
     """A model with controller memories: fig07 and fig14 lead with the network-only figures."""
     demos = demonstrations(2000, seed=4243)
-    m = SingleLayerStudent(config="best", total_steps=2000, seed=0, grid_shape=(8, 12))
+    m = SingleLayerStudent(config="best", total_steps=2000, seed=0, grid_shape=(8, 12),
+                           candidate_validation_episodes=3)    # a short practice
     assert m.params["cycle_escape"] and m.params["no_turn_reversal"]
     path = m.fit(demos).save(tmp_path / "best.npz")
     only = [f for f in figures.FIGURES if f.stem in ("fig07_traces", "fig14_training_curve")]

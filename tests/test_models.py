@@ -26,9 +26,10 @@ def synthetic(n=400, seed=0):
     return Z, np.r_[False, a[1:] != a[:-1]]
 
 
-# a short practice for the choice among three layers (single `best`): these tests are not about it
+# a short practice for the choice among three layers (single `best`) and among three SOM maps
+# (hierarchical `best`): these tests are not about it
 SMALL = dict(grid_shape=(4, 6), candidate_validation_episodes=3)
-SMALL_H = dict(grid_shape=(6, 6), som_grid=(4, 4))
+SMALL_H = dict(grid_shape=(6, 6), som_grid=(4, 4), som_validation_episodes=3)
 
 
 def test_rate_schedule_linear_tail():
@@ -216,7 +217,8 @@ def test_short_real_training_beats_chance(real_demos):
     """A short run on the real teacher loop recognises and acts clearly above chance."""
     from mirrorbot_student.evaluate import evaluate_recognition, _episode_ids
     from mirrorbot_teacher.sequencer import demonstrations
-    m = SingleLayerStudent(config="best", seed=0, total_steps=30_000).fit(real_demos)
+    m = SingleLayerStudent(config="best", seed=0, total_steps=30_000,
+                           candidate_validation_episodes=20).fit(real_demos)   # short practice
     test = demonstrations(3000, seed=7)
     Z, _ = Mo.encode_demos(test)
     y = np.array([Mo.WORDS.index(str(w)) for w in test["word"]])

@@ -272,9 +272,9 @@ def test_online_training_through_topics_beats_chance_and_resumes(system, probe, 
     from mirrorbot_student.models import encode_demos, load_model
 
     out = tmp_path / "online.npz"
-    total = 8000   # best: the first block is 5000 steps (its units are drawn from them)
+    total = 4000   # best: the first block is init_block steps (its units are drawn from them)
     params = dict(mode="train", model="single", config="best", total_steps=total,
-                  out=str(out), save_every=1000, publish_activations=False,
+                  out=str(out), save_every=1000, publish_activations=False, init_block=2000,
                   candidate_validation_episodes=3)      # the layers' choice: a short practice
     words = probe.listen(String, "/teacher/word")
     system.start("student", **params)

@@ -52,10 +52,10 @@ def _wait_exit(system, name, timeout):
 
 
 @pytest.mark.parametrize("model,config,total,extra,teacher", [
-    # data init from the first 5000 steps; a teacher demonstrating recoveries (the student
-    # learns only its demonstrated steps, online and from the bag); then the choice among
-    # the three candidate layers (a short practice)
-    ("single", "best", 6000, {"candidate_validation_episodes": 3},
+    # data init from the first 2000 steps (a first block longer than the others); a teacher
+    # demonstrating recoveries (the student learns only its demonstrated steps, online and
+    # from the bag); then the choice among the three candidate layers (a short practice)
+    ("single", "best", 3000, {"candidate_validation_episodes": 3, "init_block": 2000},
      {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
     # HM, then the SOM phase live, then the choice among the three SOM maps (a short practice)
     ("hierarchical", "best", 1500, {"som_steps": 1500, "som_validation_episodes": 3}, {}),
@@ -119,3 +119,5 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
     assert injected == b.training_.get("teacher_injected_steps", 0)
     assert (injected > 0) == bool(teacher)
     assert a.training_["block"] == b.training_["block"] == block
+    if "init_block" in extra:      # the node's parameter reached the model, as --set did
+        assert a.training_["init_block"] == b.training_["init_block"] == extra["init_block"]

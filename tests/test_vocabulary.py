@@ -126,7 +126,8 @@ def test_training_and_evaluation_take_the_vocabulary(tmp_path):
     v = Vocabulary.from_spec(SPEC + "@random:0")
     out = tmp_path / "s.npz"
     s = train_one("single", "best", 3000, 0, str(out), progress=False, vocabulary=v,
-                  overrides={"grid_shape": (8, 12)})
+                  overrides={"grid_shape": (8, 12),      # a short practice for the choice
+                             "candidate_validation_episodes": 3})
     assert s["vocabulary"] == v.to_dict()
     model = load_model(out)
     r = evaluate(model, episodes=2, seed=1, with_ceiling=False, vocabulary=v)

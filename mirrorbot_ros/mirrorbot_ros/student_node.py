@@ -104,6 +104,10 @@ PARAMS = (
           "3)", read_only=True, low=0),
     Param("candidate_validation_episodes", 0, "practice episodes per word in that choice (0 = "
           "the model's default, 200)", read_only=True, low=0),
+    Param("init_block", 0, "with init_from_data (single 'best'), the first block of a new "
+          "single-layer model: its units are drawn from this many first live steps (0 = the "
+          "model's default, 5000; the offline trainer's --set init_block=N: equal values give "
+          "equal weights)", read_only=True, low=0),
     Param("block", BLOCK, "steps per learned block (the offline trainer's --block: equal "
           "values give equal weights)", read_only=True, low=1),
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
@@ -144,7 +148,7 @@ def _readout(value):
 
 #: Parameters of a new model of one kind only, each passed on when > 0 (0 = the model's default).
 MODEL_ONLY = {"hierarchical": ("som_steps", "som_maps", "som_validation_episodes"),
-              "single": ("candidates", "candidate_validation_episodes")}
+              "single": ("candidates", "candidate_validation_episodes", "init_block")}
 
 
 def _new_model(p):

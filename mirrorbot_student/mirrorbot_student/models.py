@@ -1087,9 +1087,12 @@ class SingleLayerStudent(_StudentBase):
     --------
     >>> from mirrorbot_teacher.sequencer import demonstrations
     >>> demos = demonstrations(2000, seed=0)
-    >>> model = SingleLayerStudent(config="best", total_steps=2000, grid_shape=(8, 12)).fit(demos)
+    >>> model = SingleLayerStudent(config="best", total_steps=2000, grid_shape=(8, 12),
+    ...                            candidate_validation_episodes=5).fit(demos)
     >>> model.w_bu_.shape, model.w_td_.shape, model.n_steps_seen_
     ((96, 180), (180, 96), 2000)
+    >>> model.candidate_choice()["draw"] in (0, 1, 2)       # the layer kept of three
+    True
     >>> Z, motor_changed = encode_demos(demos)
     >>> word, confidence = model.recognise_word(Z[0, :96], Z[0, 96:100])
     >>> word in WORDS
