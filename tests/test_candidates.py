@@ -22,8 +22,9 @@ from mirrorbot_student.training import learn_stream
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "bags" / "weights" / "single.npz"
+# three layers (best's five are the same mechanism, and two layers more would only cost time)
 SMALL = dict(config="best", total_steps=3000, grid_shape=(8, 12), init_block=1000,
-             candidate_validation_episodes=2)
+             candidate_validation_episodes=2, candidates=3)
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +45,9 @@ def test_layer_zero_is_one_layer_and_layer_k_the_model_of_seed_plus_1000k(stream
     three = SingleLayerStudent(**SMALL, seed=2)
     learn_stream(three, *stream, block=500)
     assert three.params["candidates"] == 3 and three.candidate_choice() is not None
+    assert SingleLayerStudent(config="best").params["candidates"] == 5      # best's own
     for k in range(3):
-        alone = SingleLayerStudent(**SMALL, candidates=1, seed=2 + CANDIDATE_SEED_STEP * k)
+        alone = SingleLayerStudent(**{**SMALL, "candidates": 1}, seed=2 + CANDIDATE_SEED_STEP * k)
         learn_stream(alone, *stream, block=500)
         assert alone.candidate_choice() is None
         for name in ("w_bu_", "w_td_"):

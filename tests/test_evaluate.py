@@ -79,10 +79,10 @@ def test_evaluate_json_has_every_figure(tiny_weights, tmp_path, monkeypatch):
             assert p[w]["steps_ratio"] > 0
     assert net["action_agreement"] == r["performance"]["action_agreement"]
     assert r["mirror"]["overlap"] > r["mirror"]["mismatched_baseline"]
-    # which of its three layers the 'best' learner kept, by its practice on its validation seed
+    # which of its five layers the 'best' learner kept, by its practice on its validation seed
     choice = r["candidate_choice"]
-    assert choice["validation_seed"] == 100_000 and len(choice["success"]) == 3
-    assert 0 <= choice["draw"] < 3 and "som_map_choice" not in r
+    assert choice["validation_seed"] == 100_000 and len(choice["success"]) == 5
+    assert 0 <= choice["draw"] < 5 and "som_map_choice" not in r
     # the ceiling is cached: a second call reads the file
     assert list(tmp_path.glob("ceiling_*.json"))
     json.dumps(r)

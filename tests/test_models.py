@@ -26,7 +26,7 @@ def synthetic(n=400, seed=0):
     return Z, np.r_[False, a[1:] != a[:-1]]
 
 
-# a short practice for the choice among three layers (single `best`) and among three SOM maps
+# a short practice for the choice among five layers (single `best`) and among three SOM maps
 # (hierarchical `best`): these tests are not about it
 SMALL = dict(grid_shape=(4, 6), candidate_validation_episodes=3)
 SMALL_H = dict(grid_shape=(6, 6), som_grid=(4, 4), som_validation_episodes=3)

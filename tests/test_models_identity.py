@@ -66,8 +66,9 @@ SMALL_H = dict(grid_shape=(8, 8), som_grid=(5, 5), som_sigma=SOM_24["som_sigma"]
 #: since the twenty-second issue-16 session): map 0 and the HM area are the same with three
 #: maps (the others have their own generators); the choice has its own tests (test_som_maps.py).
 ONE_MAP = dict(som_maps=1)
-#: Likewise one single layer (single 'best' learns three and keeps one since the twenty-third
-#: session): layer 0 is the same with three layers; the choice is tested in test_candidates.py.
+#: Likewise one single layer (single 'best' learns several and keeps one: three since the
+#: twenty-third session, five since the twenty-fourth): layer 0 is the same with any number of
+#: layers; the choice is tested in test_candidates.py.
 ONE_LAYER = dict(candidates=1)
 
 #: name -> (class, constructor kwargs, how to train)

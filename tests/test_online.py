@@ -23,7 +23,7 @@ def _arrays(m):
 
 
 @pytest.mark.parametrize("name,config,total,extra", [
-    # the choice among three layers when total_steps end: a short practice
+    # the choice among five layers when total_steps end: a short practice
     ("single", "best", 6000, {"candidate_validation_episodes": 3}), ("single", "paper", 6000, {}),
     # three SOM maps ('best'), the map choice after the last SOM step: a short practice
     ("hierarchical", "best", 3000, {"som_steps": 3000, "som_validation_episodes": 3}),
@@ -75,7 +75,7 @@ def test_injected_steps_are_counted_alike_one_by_one_and_encoded(demos):
 def test_a_student_restarted_from_its_save_ends_as_one_never_stopped(demos, tmp_path):
     """Resume exactly: step count, rate schedule, random generator and motor-change state."""
     def fresh():
-        # the three candidate layers too, and their choice at the end (a short practice)
+        # the five candidate layers too, and their choice at the end (a short practice)
         return make_model("single", config="best", seed=4, total_steps=6000,
                           candidate_validation_episodes=3)
 
@@ -119,7 +119,7 @@ def test_init_block_draws_the_units_from_a_longer_first_block(demos, monkeypatch
                         lambda self, block: (seen.append(len(block)), init(self, block)))
 
     def fresh():
-        # one layer: each of 'best''s three candidates draws its units from the same block
+        # one layer: each of 'best''s five candidates draws its units from the same block
         return make_model("single", config="best", seed=1, total_steps=7000, init_block=6500,
                           candidates=1)
 

@@ -54,7 +54,7 @@ def _wait_exit(system, name, timeout):
 @pytest.mark.parametrize("model,config,total,extra,teacher", [
     # data init from the first 2000 steps (a first block longer than the others); a teacher
     # demonstrating recoveries (the student learns only its demonstrated steps, online and
-    # from the bag); then the choice among the three candidate layers (a short practice)
+    # from the bag); then the choice among the five candidate layers (a short practice)
     ("single", "best", 3000, {"candidate_validation_episodes": 3, "init_block": 2000},
      {"recovery": 0.1, "recovery_run": 2.0, "seed": 5}),
     # HM, then the SOM phase live, then the choice among the three SOM maps (a short practice)
@@ -87,8 +87,8 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         assert _wait_exit(system, "student", 240) == 0
         assert "training complete" in system.log("student")
         # the node says which map / layer the learner kept, and why
-        what = "SOM map" if model == "hierarchical" else "candidate layer"
-        assert re.search(what + r" \d of 3 kept: network-only success go/pick/lift",
+        what = "SOM map \\d of 3" if model == "hierarchical" else "candidate layer \\d of 5"
+        assert re.search(what + r" kept: network-only success go/pick/lift",
                          system.log("student"))
     finally:
         if recorder.poll() is None:
@@ -111,8 +111,8 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         # both chose among three maps (som_validation_ above, and so the map kept) when the
         # SOM steps ended
         assert a.som_map_choice() is not None and a.som_others_w_.shape[0] == 2
-    else:                              # likewise among three layers when total_steps ended
-        assert a.candidate_choice() is not None and a.candidates_w_td_.shape[0] == 2
+    else:                              # likewise among five layers when total_steps ended
+        assert a.candidate_choice() is not None and a.candidates_w_td_.shape[0] == 4
     # the trainer injected nothing itself; the teacher's injected steps were skipped alike
     assert a.params["recovery"] == b.params["recovery"] == 0.0
     injected = a.training_.get("teacher_injected_steps", 0)

@@ -101,7 +101,7 @@ PARAMS = (
     Param("candidates", 0, "single layers a new single-layer model learns side by side on "
           "the stream; with more than one it keeps the layer it performs best with in its own "
           "practice when its total_steps are learned (0 = the model's default: paper 1, best "
-          "3)", read_only=True, low=0),
+          "5)", read_only=True, low=0),
     Param("candidate_validation_episodes", 0, "practice episodes per word in that choice (0 = "
           "the model's default, 200)", read_only=True, low=0),
     Param("init_block", 0, "with init_from_data (single 'best'), the first block of a new "

@@ -1110,14 +1110,16 @@ class SingleLayerStudent(_StudentBase):
                  cycle_escape=False, motor_readout="argmax", candidates=1,
                  candidate_validation_episodes=200)
     # recovery perturbations as runs (mean 3 steps), so the teacher also shows the way back
-    # from the walls the student pressed against, and three layers on that stream, of which the
+    # from the walls the student pressed against, and five layers on that stream, of which the
     # student keeps the one it performs best with: runs alone cut the wall contacts but left
     # one training seed in three with a weak 'go'; another layer on the same stream does not
-    # have it (twenty-third session, docs/models.md "Three candidate layers")
+    # have it (twenty-third session, docs/models.md "Three candidate layers"); with three
+    # layers one seed's kept 'go' stayed below 0.90, with five its fourth layer is kept
+    # (twenty-fourth session, "Five candidate layers")
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, recovery_run=3.0,
-                no_turn_reversal=True, cycle_escape=True, candidates=3)
+                no_turn_reversal=True, cycle_escape=True, candidates=5)
     #: 'best' trains 1M steps (fourteenth session): success as 500k's or better, fewer wall
     #: contacts, on six evaluation seeds (docs/models.md "Twice the training")
     TOTAL_STEPS = {"paper": COMMON["total_steps"], "best": 1_000_000}
