@@ -58,7 +58,7 @@ def test_sigkill_each_node_with_respawn_the_loop_resumes(ros_env, tmp_path):
     env = dict(ros_env, LOGDIR=str(tmp_path / "logs"))
     script = subprocess.Popen(
         ["bash", str(ROOT / "scripts/run_system.sh"), "--lockstep", "--mode", "train", "--out",
-         str(out), "--total-steps", "300000", "--respawn", "--student-arg", "save_every:=1000",
+         str(out), "--total-steps", "300000", "--respawn", "--student-arg", "save_every:=500",
          "--student-arg", "publish_activations:=false"], env=env, cwd=ROOT,
         stdout=open(tmp_path / "script.log", "w"), stderr=subprocess.STDOUT,
         start_new_session=True)
@@ -72,7 +72,7 @@ def test_sigkill_each_node_with_respawn_the_loop_resumes(ros_env, tmp_path):
     order = ["student", "teacher", "sim", "language"]
     rng.shuffle(order)
     try:
-        _wait(lambda: _saved_steps(out) >= 1000, 120, "a first save", log)
+        _wait(lambda: _saved_steps(out) >= 500, 120, "a first save", log)
         for name in order:
             time.sleep(rng.uniform(0.5, 3.0))        # a seeded random moment
             pids = _node_pids(script.pid)
@@ -82,8 +82,9 @@ def test_sigkill_each_node_with_respawn_the_loop_resumes(ros_env, tmp_path):
             old = pids[name]
             _wait(lambda n=name, o=old: _node_pids(script.pid).get(n) not in (None, o), 30,
                   f"{name} respawned", log)
-            # the loop resumes: the student learns on (a save at least 2000 steps later)
-            _wait(lambda b=before: _saved_steps(out) >= b + 2000, 90,
+            # the loop resumes: the student learns on (a save at least two save periods
+            # later, so at least one period of steps was learned after the kill)
+            _wait(lambda b=before: _saved_steps(out) >= b + 1000, 90,
                   f"the loop resumed after {name} was killed", log)
             assert script.poll() is None, log()
         text = (tmp_path / "logs" / "student.log").read_text()

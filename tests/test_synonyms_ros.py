@@ -54,7 +54,7 @@ def test_the_live_loop_speaks_synonyms_and_the_student_understands_them(system, 
     weights = tmp_path / "synonyms.npz"
     res = system.run("train", "--model", "single", "--config", "best", "--steps", "60000",
                      "--seed", "2", "--vocabulary", SYNONYMS + "@random", "--no-progress",
-                     "--set", "candidate_validation_episodes=20",
+                     "--set", "candidates=1",     # one layer: the choice is not tested here
                      "--out", str(weights), timeout=300)
     assert res.returncode == 0, res.stderr
     model = load_model(weights)
