@@ -1091,8 +1091,8 @@ class SingleLayerStudent(_StudentBase):
     ...                            candidate_validation_episodes=5).fit(demos)
     >>> model.w_bu_.shape, model.w_td_.shape, model.n_steps_seen_
     ((96, 180), (180, 96), 2000)
-    >>> model.candidate_choice()["draw"] in (0, 1, 2)       # the layer kept of three
-    True
+    >>> model.params["candidates"], model.candidate_choice()["draw"] in range(5)   # kept of five
+    (5, True)
     >>> Z, motor_changed = encode_demos(demos)
     >>> word, confidence = model.recognise_word(Z[0, :96], Z[0, 96:100])
     >>> word in WORDS
