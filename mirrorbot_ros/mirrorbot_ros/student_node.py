@@ -64,7 +64,9 @@ from mirrorbot_sim.constraints import check_output
 from mirrorbot_student.codes import (
     WORDS, decode_word, language_code, motor_code, vision_code_world,
 )
-from mirrorbot_student.models import RULES, load_model, make_model
+from mirrorbot_student.models import (
+    RULES, HierarchicalStudent, SingleLayerStudent, load_model, make_model,
+)
 from mirrorbot_student.online import (
     BLOCK, INJECTED, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
 )
@@ -76,6 +78,15 @@ SUMMARY = "The student: learns from the live teacher, recognises its behaviours,
 MODES = ("train", "recognise", "perform", "auto")
 #: The motor_readout parameter's values: the model's own option, or one of the models' read-outs.
 READOUTS = ("model", *RULES["motor_readout"].choices)
+
+
+def _default(cls, name):
+    """A model option's default for a description: 'paper P, best B', or P when they agree."""
+    paper = cls.PAPER[name]
+    best = cls.BEST.get(name, paper)
+    return f"{paper}" if best == paper else f"paper {paper}, best {best}"
+
+
 PARAMS = (
     Param("model", "single", "model to build when no weights are loaded",
           choices=("single", "hierarchical"), read_only=True),
@@ -95,19 +106,22 @@ PARAMS = (
           "total_steps HM steps (0 = the model's default)", read_only=True, low=0),
     Param("som_maps", 0, "SOM maps a new hierarchical model learns side by side; with more "
           "than one it keeps the map it performs best with in its own practice when the SOM "
-          "steps end (0 = the model's default: paper 1, best 3)", read_only=True, low=0),
+          "steps end (0 = the model's default: "
+          f"{_default(HierarchicalStudent, 'som_maps')})", read_only=True, low=0),
     Param("som_validation_episodes", 0, "practice episodes per word in that choice (0 = the "
-          "model's default, 200)", read_only=True, low=0),
+          f"model's default, {_default(HierarchicalStudent, 'som_validation_episodes')})",
+          read_only=True, low=0),
     Param("candidates", 0, "single layers a new single-layer model learns side by side on "
           "the stream; with more than one it keeps the layer it performs best with in its own "
-          "practice when its total_steps are learned (0 = the model's default: paper 1, best "
-          "5)", read_only=True, low=0),
+          "practice when its total_steps are learned (0 = the model's default: "
+          f"{_default(SingleLayerStudent, 'candidates')})", read_only=True, low=0),
     Param("candidate_validation_episodes", 0, "practice episodes per word in that choice (0 = "
-          "the model's default, 200)", read_only=True, low=0),
+          f"the model's default, {_default(SingleLayerStudent, 'candidate_validation_episodes')})",
+          read_only=True, low=0),
     Param("init_block", 0, "with init_from_data (single 'best'), the first block of a new "
           "single-layer model: its units are drawn from this many first live steps (0 = the "
-          "model's default, 5000; the offline trainer's --set init_block=N: equal values give "
-          "equal weights)", read_only=True, low=0),
+          f"model's default, {_default(SingleLayerStudent, 'init_block')}; the offline trainer's "
+          "--set init_block=N: equal values give equal weights)", read_only=True, low=0),
     Param("block", BLOCK, "steps per learned block (the offline trainer's --block: equal "
           "values give equal weights)", read_only=True, low=1),
     Param("exit_when_trained", False, "train mode: save and exit once every step is learned "
