@@ -174,6 +174,67 @@ def test_word_regions_hm_pick_not_measurable():
     assert r["verdict"] == an.NOT_MEASURABLE and "language" in r["reason"]
 
 
+class FakeWeights(FakeSingle):
+    """FakeSingle with W^td: each word's own language units read from its block of units.
+
+    ``stripes``: the test stream is won only in a block's first and third columns (the
+    units between are won by no test step), while the weights still cover the whole block.
+    """
+
+    def __init__(self, topographic=True, seed=0, stripes=False):
+        super().__init__(topographic, seed)
+        from mirrorbot_student.codes import word_only_units
+        self.w_td_ = np.zeros((INPUT_SIZE, self.K), np.float32)
+        for b, units in zip(self.blocks, word_only_units(WORDS)):
+            self.w_td_[L.start + units[:, None], b[None, :]] = 1.0
+        if stripes:
+            self.blocks = [b[(b % SHAPE[1]) % 2 == 0] for b in self.blocks]
+
+
+def test_word_weights_confirmed_for_blocks_refuted_when_scattered():
+    good = an.word_weights(FakeWeights(True), rng(2), n_shuffles=50)
+    assert good["verdict"] == an.CONFIRMED and good["value"] > good["baseline"]["hi"]
+    assert good["details"]["area"] == "hidden area"
+    assert good["details"]["overlap"] < good["details"]["overlap_baseline"]["lo"]
+    assert good["details"]["own_blocks"]["mass_share"] == pytest.approx(1.0)
+    bad = an.word_weights(FakeWeights(False, seed=3), rng(2), n_shuffles=50)
+    assert bad["verdict"] == an.REFUTED
+    assert bad["baseline"]["lo"] <= bad["value"] <= bad["baseline"]["hi"]
+
+
+def test_word_weights_count_the_units_no_test_step_wins():
+    # the same blocks, won by the test stream in two columns apart: the winning-mass
+    # reading breaks each word into stripes, the weights (as Fig. 8 draws them) do not
+    Z, words = _word_stream()
+    model = FakeWeights(True, stripes=True)
+    wins = an.word_regions(model, Z, words, rng(2), n_shuffles=20)
+    weights = an.word_weights(model, rng(2), n_shuffles=20)
+    assert wins["details"]["own_blocks"]["mass_share"] < 0.6
+    assert all(w["blocks"] == 2 for w in wins["details"]["own_blocks"]["per_word"].values())
+    assert weights["details"]["own_blocks"]["mass_share"] == pytest.approx(1.0)
+    assert all(w["blocks"] == 1 for w in weights["details"]["own_blocks"]["per_word"].values())
+    assert weights["verdict"] == an.CONFIRMED
+
+
+def test_word_weights_hierarchical_reads_the_som_weights_and_not_measurable_cases():
+    class SOM:
+        MODEL = "hierarchical"
+
+        def __init__(self, w_som):
+            self.w_som_ = w_som
+            self.params = {"som_grid": SHAPE, "grid_shape": (2, 2)}
+    w = FakeWeights(True).w_td_[L].T                     # (K, 80): unit k -> language units
+    r = an.word_weights(SOM(np.c_[w, np.zeros((len(w), 4))]), rng(2), n_shuffles=20)
+    assert r["verdict"] == an.CONFIRMED and r["details"]["area"] == "SOM area"
+    none = an.word_weights(SOM(np.zeros((len(w), 84))), rng(2), n_shuffles=5)
+    assert none["verdict"] == an.NOT_MEASURABLE and "no positive weight" in none["reason"]
+
+    class HM:
+        MODEL = "hm-pick"
+    r = an.word_weights(HM(), rng())
+    assert r["verdict"] == an.NOT_MEASURABLE and "language" in r["reason"]
+
+
 # --------------------------------------------------------------------------- innervation
 class FakeHM:
     """An HM area with linear activation r = z @ W^bu.T (hand-made weights)."""

@@ -393,3 +393,15 @@ def test_batch_codes_write_into_out():
     assert np.all(z[:, codes.MOTOR] == -1.0)  # untouched
     with pytest.raises(ValueError, match="out must"):
         codes.vision_code_world(pose, out=np.zeros((2, 96), np.float32))
+
+
+def test_word_only_units_are_on_for_their_word_alone():
+    on = np.stack([codes.language_code(w) > 0 for w in codes.WORDS])
+    units = codes.word_only_units()
+    assert len(units) == len(codes.WORDS) == 3
+    for w, u in enumerate(units):
+        assert len(u) > 0 and on[w, u].all() and not np.delete(on, w, axis=0)[:, u].any()
+        rest = np.setdiff1d(np.arange(80), u)      # every other unit is off or shared
+        assert not (on[w, rest] & ~np.delete(on, w, axis=0)[:, rest].any(axis=0)).any()
+    # a word against itself has no unit of its own
+    assert [len(u) for u in codes.word_only_units(["go", "go"])] == [0, 0]

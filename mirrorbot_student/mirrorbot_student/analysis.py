@@ -58,7 +58,7 @@ UNIFORM_SPREAD = 1e-3
 #: Fixed offsets of each metric's random stream (so a metric's shuffles do not depend on
 #: which other metrics ran before it).
 _RNG_OFFSET = {"word_regions": 11, "mirror": 12, "innervation": 13, "motor_field": 14,
-               "canonical": 15}
+               "canonical": 15, "word_weights": 16}
 #: Mirror-overlap shuffles are capped (each recomputes cosines over the whole stream).
 MIRROR_MAX_SHUFFLES = 100
 
@@ -377,6 +377,19 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
     mass = np.stack([np.bincount(win[words == w], minlength=K)
                      for w in present]).astype(np.float64)
     mass /= mass.sum(axis=1, keepdims=True)
+    r = _regions_result(claim, definition, mass, present, shape, area, rng, n_shuffles, sigma)
+    r["details"]["distinct_winners_per_word"] = {w: int(np.count_nonzero(mass[i]))
+                                                 for i, w in enumerate(present)}
+    return r
+
+
+def _regions_result(claim, definition, mass, present, shape, area, rng, n_shuffles, sigma):
+    """Index, overlap and own blocks of the words' maps ``mass`` (W, K), against shuffles.
+
+    The verdict of :func:`word_regions` and :func:`word_weights`: ``confirmed`` iff the
+    index is above the baseline's 97.5 % quantile and the overlap below its 2.5 % quantile.
+    """
+    K = shape[0] * shape[1]
     cont, ov, per = region_statistics(mass, shape, sigma)
     sc, so = [], []
     for _ in range(n_shuffles):
@@ -399,9 +412,64 @@ def word_regions(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
                    area=area, grid=list(shape), overlap=ov, overlap_baseline=bo,
                    per_word=dict(zip(present, per)),
                    own_blocks={"mass_share": blocks, "baseline": bb,
-                               "per_word": dict(zip(present, block_words))},
-                   distinct_winners_per_word={w: int(np.count_nonzero(mass[i]))
-                                              for i, w in enumerate(present)})
+                               "per_word": dict(zip(present, block_words))})
+
+
+def language_weights(model):
+    """The weights from the area to the 80 language units, as Fig. 8 draws them.
+
+    Single layer: W^td's language rows on the hidden area. Hierarchical: the SOM weights'
+    language part (the model has no W^td from language; the SOM winner's weights are its
+    language read-out, section 7) on the SOM area.
+
+    Returns
+    -------
+    weights : array (80, K) ; shape : (rows, cols) ; area : str
+    """
+    if model.MODEL == "single":
+        return np.asarray(model.w_td_[L], np.float64), grid_shape_of(model), "hidden area"
+    return (np.asarray(model.w_som_[:, :L.stop - L.start], np.float64).T,
+            grid_shape_of(model, "som"), "SOM area")
+
+
+def word_weights(model, rng, n_shuffles=200, sigma=REGION_SIGMA):
+    """Fig. 8 as drawn: the word regions in the weights to each word's own language units.
+
+    Fig. 8 shows "trained weights W^td to ... language units", each "active only at one
+    input" (word). :func:`word_regions` reads the regions from which units *win* the test
+    stream's steps, so units the stream never visits count for no word and break a word's
+    region into pieces; this reading takes every unit's weights, as the figure does.
+
+    Parameters
+    ----------
+    model : a trained student ; rng : np.random.Generator ; n_shuffles : int
+    sigma : float (see :func:`region_statistics`)
+
+    Definition
+    ----------
+    U_w = the language units on for word w only (:func:`~mirrorbot_student.codes.
+    word_only_units`); m_w(k) = sum over U_w of max(weight from unit k, 0), normalised to sum
+    1 over the area (:func:`language_weights`); topography index, overlap and own blocks as
+    in :func:`word_regions`, against the same shuffle of grid positions, with its verdict.
+    """
+    from .codes import word_only_units
+    claim = "each word's language units are fed from their own contiguous region (Fig. 8)"
+    definition = (f"topography index, overlap and own blocks (as word_regions) of m_w(k) = the "
+                  f"weights from unit k to the language units of word w alone, normalised "
+                  f"over the area (smoothing sigma {sigma}); baseline: grid positions permuted")
+    if model.MODEL == "hm-pick":
+        return _not_measurable(claim, definition,
+                               "the 'hm-pick' HM area has no language input: no word regions")
+    W, shape, area = language_weights(model)
+    units = word_only_units(WORDS)
+    mass = np.stack([np.clip(W[u], 0.0, None).sum(axis=0) for u in units])
+    total = mass.sum(axis=1)
+    lacking = [w for w, u, t in zip(WORDS, units, total) if len(u) == 0 or t <= 0]
+    if lacking:
+        return _not_measurable(claim, definition,
+                               f"no positive weight to a language unit of {lacking} alone")
+    return _regions_result(claim, definition, mass / total[:, None], list(WORDS), shape, area,
+                           rng, n_shuffles, sigma)
 
 
 # --------------------------------------------------------------------------- mirror overlap
@@ -812,7 +880,11 @@ def distributed_code(model, Z, words, acts=None):
 
 
 # --------------------------------------------------------------------------- all
-METRICS = ("word_regions", "mirror", "innervation", "motor_field", "canonical", "distributed")
+METRICS = ("word_regions", "word_weights", "mirror", "innervation", "motor_field", "canonical",
+           "distributed")
+#: The metrics every ``analyse --out`` file holds (``word_weights`` is new in the
+#: twenty-fifth session: older files lack it, and the summary leaves them out of its row).
+REQUIRED_METRICS = tuple(m for m in METRICS if m != "word_weights")
 
 
 def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
@@ -832,6 +904,7 @@ def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
            "n_steps_trained": int(model.n_steps_seen_), "eval_seed": seed, "episodes": episodes,
            "n_test_steps": int(len(Z)), "n_shuffles": n_shuffles}
     out["word_regions"] = word_regions(model, Z, words, rng("word_regions"), n_shuffles)
+    out["word_weights"] = word_weights(model, rng("word_weights"), n_shuffles)
     out["mirror"] = mirror(model, Z, words, rng("mirror"), n_shuffles)
     out["innervation"] = innervation(model, rng("innervation"), n_shuffles)
     out["motor_field"] = motor_field_localisation(model, Z, words, actions, rng("motor_field"),
@@ -852,7 +925,7 @@ def _load_result(path):
             r = json.load(f)
     except (OSError, ValueError) as exc:
         raise ValueError(f"--summarise {path}: not a readable JSON file ({exc})") from None
-    missing = [k for k in ("model", "config", *METRICS)
+    missing = [k for k in ("model", "config", *REQUIRED_METRICS)
                if not isinstance(r, dict) or not isinstance(r.get(k), (str, dict))]
     if missing:
         raise ValueError(f"--summarise {path}: not an 'analyse --out' file (expected an object "
@@ -880,7 +953,9 @@ def summarise(results):
              "|---|---|---|---|---|"]
     for name in METRICS:
         for (model, config), rs in groups.items():
-            ms = [r[name] for r in rs]
+            ms = [r[name] for r in rs if name in r]
+            if not ms:
+                continue
             vals = [m["value"] for m in ms if m["value"] is not None]
             v = (f"{np.mean(vals):.3f} ± {(max(vals) - min(vals)) / 2:.3f} ({len(vals)})"
                  if vals else "—")
@@ -897,7 +972,7 @@ def summarise(results):
 
 
 #: Which metrics are shown beside which figure (file stem without the model label).
-FIGURE_METRICS = {"fig08_wtd_language": ("word_regions",),
+FIGURE_METRICS = {"fig08_wtd_language": ("word_regions", "word_weights"),
                   "fig10a_hm_innervation": ("innervation", "canonical"),
                   "fig11_observe_go": ("motor_field", "distributed"),
                   "fig12_perform_go": ("motor_field", "mirror"),
@@ -907,7 +982,7 @@ FIGURE_METRICS = {"fig08_wtd_language": ("word_regions",),
 def annotation_lines(result, metrics):
     """One text line per metric: ``name: value (baseline mean [lo, hi], p) -> verdict``."""
     out = []
-    for name in metrics:
+    for name in (n for n in metrics if n in result):
         m = result[name]
         b = m["baseline"]
         base = (f"shuffled {b['mean']:.3f} [{b['lo']:.3f}, {b['hi']:.3f}], p {b['p']:.3f}"
@@ -939,7 +1014,7 @@ def annotate_figures(result, fig_dir):
 
 def _summary_line(r):
     parts = [f"{r['model']}/{r['config']} seed {r['train_seed']}"]
-    for name in METRICS:
+    for name in (n for n in METRICS if n in r):
         m = r[name]
         parts.append(f"{name} {_fmt(m['value'])} ({m['verdict']})")
     return "; ".join(parts)

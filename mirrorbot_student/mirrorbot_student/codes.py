@@ -318,6 +318,23 @@ def language_codes(words, *, out=None):
     return out
 
 
+def word_only_units(words=WORDS):
+    """The language units each word alone switches on (the three left panels of Fig. 8).
+
+    Parameters
+    ----------
+    words : sequence of str, shape (W,)
+
+    Returns
+    -------
+    list of W int arrays -- entry w: the units of the 80-unit code that are on for
+    ``words[w]`` and off for every other word (empty when the word has none of its own).
+    """
+    on = language_codes(list(words)) > 0                              # (W, 80)
+    return [np.flatnonzero(on[w] & ~np.delete(on, w, axis=0).any(axis=0))
+            for w in range(len(on))]
+
+
 def encode(pose, action, word):
     """Full input vectors ``z`` for world poses, actions and words.
 

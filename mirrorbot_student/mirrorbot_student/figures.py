@@ -465,13 +465,12 @@ def _select_language_units(w_lang):
     -------
     list of (unit, description)
     """
-    from .codes import language_code
+    from .codes import language_codes, word_only_units
     from .models import WORDS
-    codes = np.stack([np.asarray(language_code(w)) > 0 for w in WORDS])       # (3, 80)
+    codes = language_codes(list(WORDS)) > 0                                  # (3, 80)
     spread = w_lang.std(axis=1)        # spatially selective units are the informative ones
     out = []
-    for i, w in enumerate(WORDS):
-        only = np.nonzero(codes[i] & ~codes[np.arange(3) != i].any(axis=0))[0]
+    for w, only in zip(WORDS, word_only_units(WORDS)):
         if len(only):
             u = int(only[np.argmax(spread[only])])
             out.append((u, f"active for '{w}' only"))
@@ -484,17 +483,13 @@ def _select_language_units(w_lang):
 
 
 def draw_fig08(ctx, entry, fig):
-    from .models import L
+    from .analysis import language_weights
     from .phonemes import feature_table
     _, feats, _, _ = feature_table()
-    m = entry.model
-    if entry.kind == "single":
-        w_lang, shape, area = m.w_td_[L], _grid(m), "hidden area"
-    else:
-        # no W^td from language in the hierarchical model: the SOM weights to the language
-        # units (the transpose read-out of section 7) play that role, drawn on the SOM area
-        w_lang, shape, area = m.w_som_[:, :80].T, _som_grid(m), "SOM area"
-    sel = _select_language_units(np.asarray(w_lang, float))
+    # hierarchical: no W^td from language; the SOM weights to the language units (the
+    # transpose read-out of section 7) play that role, drawn on the SOM area
+    w_lang, shape, area = language_weights(entry.model)
+    sel = _select_language_units(w_lang)
     axes = fig.subplots(1, len(sel), squeeze=False)[0]
     for ax, (u, desc) in zip(axes, sel):
         _imshow(
