@@ -43,7 +43,8 @@ import numpy as np
 
 from mirrorbot_sim.constraints import check_output, seed_arg
 
-from .models import L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix
+from .models import (L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix,
+                     language_weights)
 
 #: Verdict strings.
 CONFIRMED, REFUTED, NOT_MEASURABLE = "confirmed", "refuted", "not measurable"
@@ -415,23 +416,6 @@ def _regions_result(claim, definition, mass, present, shape, area, rng, n_shuffl
                                "per_word": dict(zip(present, block_words))})
 
 
-def language_weights(model):
-    """The weights from the area to the 80 language units, as Fig. 8 draws them.
-
-    Single layer: W^td's language rows on the hidden area. Hierarchical: the SOM weights'
-    language part (the model has no W^td from language; the SOM winner's weights are its
-    language read-out, section 7) on the SOM area.
-
-    Returns
-    -------
-    weights : array (80, K) ; shape : (rows, cols) ; area : str
-    """
-    if model.MODEL == "single":
-        return np.asarray(model.w_td_[L], np.float64), grid_shape_of(model), "hidden area"
-    return (np.asarray(model.w_som_[:, :L.stop - L.start], np.float64).T,
-            grid_shape_of(model, "som"), "SOM area")
-
-
 def word_weights(model, rng, n_shuffles=200, sigma=REGION_SIGMA):
     """Fig. 8 as drawn: the word regions in the weights to each word's own language units.
 
@@ -447,10 +431,10 @@ def word_weights(model, rng, n_shuffles=200, sigma=REGION_SIGMA):
 
     Definition
     ----------
-    U_w = the language units on for word w only (:func:`~mirrorbot_student.codes.
-    word_only_units`); m_w(k) = sum over U_w of max(weight from unit k, 0), normalised to sum
-    1 over the area (:func:`language_weights`); topography index, overlap and own blocks as
-    in :func:`word_regions`, against the same shuffle of grid positions, with its verdict.
+    U_w = the language units on for word w only (``codes.word_only_units``); m_w(k) = sum
+    over U_w of max(weight from unit k, 0), normalised to sum 1 over the area
+    (``models.language_weights``); topography index, overlap and own blocks as in
+    :func:`word_regions`, against the same shuffle of grid positions, with its verdict.
     """
     from .codes import word_only_units
     claim = "each word's language units are fed from their own contiguous region (Fig. 8)"

@@ -483,7 +483,7 @@ def _select_language_units(w_lang):
 
 
 def draw_fig08(ctx, entry, fig):
-    from .analysis import language_weights
+    from .models import language_weights
     from .phonemes import feature_table
     _, feats, _, _ = feature_table()
     # hierarchical: no W^td from language; the SOM weights to the language units (the

@@ -177,6 +177,24 @@ def decode_word(activation80):
     return _dw(np.asarray(activation80, dtype=float))
 
 
+def language_weights(model):
+    """The weights from a trained student's area to the 80 language units (Fig. 8).
+
+    Single layer: W^td's language rows on the hidden area. Hierarchical: the SOM weights'
+    language part, on the SOM area (the model has no W^td from language; the SOM winner's
+    weights are its language read-out, section 7).
+
+    Returns
+    -------
+    weights : ndarray (80, K) float64 ; shape : (rows, cols) ; area : str
+    """
+    if model.MODEL == "single":
+        return (np.asarray(model.w_td_[L], np.float64),
+                tuple(int(v) for v in model.params["grid_shape"]), "hidden area")
+    return (np.asarray(model.w_som_[:, :LANGUAGE_SIZE], np.float64).T,
+            tuple(int(v) for v in model.params["som_grid"]), "SOM area")
+
+
 # --------------------------------------------------------------------------- hyperparameter rules
 #: Candidate k >= 1 of a single layer with ``candidates`` > 1 is seeded seed + this * k: the
 #: layer a trainer run with that seed would learn on the same stream (docs/models.md).
