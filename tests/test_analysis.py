@@ -424,12 +424,21 @@ def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
         p = tmp_path / f"{name}.json"
         p.write_text(json.dumps(r))
         outs.append(str(p))
-    assert an.main(["--summarise"] + outs) == 0
+    # a file written before word_weights existed still summarises; its row counts the others
+    older = json.loads(open(outs[0]).read())
+    del older["word_weights"]
+    p = tmp_path / "older.json"
+    p.write_text(json.dumps(older))
+    assert an.main(["--summarise"] + outs + [str(p)]) == 0
     table = capsys.readouterr().out
     assert (
         "| word_regions | single / best |" in table
         and "| distributed | hierarchical / best |" in table
     )
+    rows = {line.split(" | ")[0] + " | " + line.split(" | ")[1]: line
+            for line in table.splitlines()[2:]}
+    assert "(2) |" in rows["| word_regions | single / best"]
+    assert "(1) |" in rows["| word_weights | single / best"]
 
 
 @pytest.mark.parametrize("text,expect", [

@@ -419,10 +419,11 @@ def _regions_result(claim, definition, mass, present, shape, area, rng, n_shuffl
 def word_weights(model, rng, n_shuffles=200, sigma=REGION_SIGMA):
     """Fig. 8 as drawn: the word regions in the weights to each word's own language units.
 
-    Fig. 8 shows "trained weights W^td to ... language units", each "active only at one
-    input" (word). :func:`word_regions` reads the regions from which units *win* the test
-    stream's steps, so units the stream never visits count for no word and break a word's
-    region into pieces; this reading takes every unit's weights, as the figure does.
+    Fig. 8 shows "trained weights W^td to four selected language units", three of them each
+    "active only at one input" (word). :func:`word_regions` reads the regions from which
+    units *win* the test stream's steps, so units the stream never visits count for no word
+    and break a word's region into pieces; this reading takes every unit's weights, as the
+    figure does.
 
     Parameters
     ----------
