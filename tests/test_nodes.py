@@ -99,7 +99,8 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     t_done = probe.listen(String, "/teacher/behaviour_done")
     recog_ep = probe.listen(String, "/student/recognised_behaviour")
 
-    system.start("student", mode="recognise", weights=str(weights), publish_activations=True)
+    system.start("student", mode="recognise", weights=str(weights), publish_activations=True,
+                 total_steps=5000)
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
     system.start("teacher")
     # The teacher moves once told a word: first make sure the probe hears every step and every
@@ -117,6 +118,9 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
                     "publishers/teacher/behaviour": 1, "publishers/teacher/behaviour_done": 1,
                     "subscribers/student/recognised_behaviour": 1}})
     probe.spin_for(0.5)
+    # a model parameter beside weights is said, not silently lost
+    assert (f"parameter total_steps=5000 has no effect: the model comes from weights {weights}"
+            in system.log("student"))
     system.start("language", seed=3)
 
     # 1. recognition of the live teacher
@@ -330,13 +334,16 @@ def test_hierarchical_student_auto_mode_learns_then_recognises_with_live_views(s
     som = probe.listen(Image, "/student/activations/som")
     recog = probe.listen(Marker, "/student/recognition")
     system.start("student", mode="auto", model="hierarchical", total_steps=400, som_steps=400,
-                 activations_hz=20.0, block=20)
+                 activations_hz=20.0, block=20, candidates=3)
     system.start("sim", lockstep=True, seed=2, log_every=0.0)
     system.start("teacher")
     system.start("language", seed=2)
     assert probe.spin_until(lambda: len(recog) >= 20 and hidden and som, 120, system), (
         system.report())
     assert "training complete: 800 steps learned" in system.log("student")   # HM 400 + SOM 400
+    # a single-layer parameter given to a hierarchical student is said, not silently lost
+    assert ("parameter candidates=3 has no effect: it shapes single models only, this "
+            "student's model is hierarchical") in system.log("student")
     h, s = rosconv.image_to_array(hidden[-1]), rosconv.image_to_array(som[-1])
     assert h.shape == (32, 32) and s.shape == (24, 24)
     assert h.max() == 255 and s.max() == 255 and (s > 0).sum() == 1        # one SOM winner

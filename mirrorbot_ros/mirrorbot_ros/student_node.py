@@ -165,6 +165,19 @@ MODEL_ONLY = {"hierarchical": ("som_steps", "som_maps", "som_validation_episodes
               "single": ("candidates", "candidate_validation_episodes", "init_block")}
 
 
+def unused_model_params(p):
+    """``(name, why)`` for each model parameter set (> 0) that shapes no model here.
+
+    A student loaded from weights takes its model from the file; a new model takes only
+    its own kind's :data:`MODEL_ONLY` parameters (the other kind's would be silently lost).
+    """
+    if p["weights"]:
+        names = ("total_steps", *(k for ks in MODEL_ONLY.values() for k in ks))
+        return [(k, f"the model comes from weights {p['weights']}") for k in names if p[k] > 0]
+    return [(k, f"it shapes {kind} models only, this student's model is {p['model']}")
+            for kind, ks in MODEL_ONLY.items() if kind != p["model"] for k in ks if p[k] > 0]
+
+
 def _new_model(p):
     extra = {k: int(p[k]) for k in MODEL_ONLY.get(p["model"], ()) if p[k] > 0}
     if p["total_steps"] > 0:
@@ -188,6 +201,8 @@ class StudentNode(Node):
         robot_ns(p["teacher"])                       # ValueError: not a namespace
         self.teacher_ns = p["teacher"].strip().rstrip("/")
         self.model = self._load_or_make(p)
+        for name, why in unused_model_params(p):
+            self.get_logger().warn(f"parameter {name}={p[name]} has no effect: {why}")
         self.vocabulary = self._vocabulary(p["vocabulary"])
         self.words = WORDS if self.vocabulary is None else self.vocabulary.all_words
         self.learner = StreamLearner(self.model, block=int(p["block"]))
