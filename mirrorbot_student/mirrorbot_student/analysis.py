@@ -43,8 +43,9 @@ import numpy as np
 
 from mirrorbot_sim.constraints import check_output, seed_arg
 
-from .models import (L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix,
-                     language_weights)
+from .models import (  # noqa: F401  (grid_shape_of is re-exported for the callers)
+    L, M, MOTOR_SIZE, V, VISION_SIZE, WORDS, envelope_matrix, grid_shape_of, language_weights,
+)
 
 #: Verdict strings.
 CONFIRMED, REFUTED, NOT_MEASURABLE = "confirmed", "refuted", "not measurable"
@@ -65,12 +66,6 @@ MIRROR_MAX_SHUFFLES = 100
 
 
 # --------------------------------------------------------------------------- helpers
-def grid_shape_of(model, area="hidden"):
-    """(rows, cols) of the model's hidden/HM area (``area="hidden"``) or SOM area."""
-    key = "som_grid" if area == "som" else "grid_shape"
-    return tuple(int(v) for v in model.params[key])
-
-
 def baseline_summary(samples, observed, tail):
     """Mean, 95 % range and a one-sided p-value-like fraction of shuffled statistics.
 

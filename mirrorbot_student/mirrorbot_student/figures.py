@@ -157,11 +157,13 @@ class Context:
 
 # --------------------------------------------------------------------------- helpers
 def _grid(model):
-    return tuple(int(v) for v in model.params["grid_shape"])
+    from .models import grid_shape_of
+    return grid_shape_of(model)
 
 
 def _som_grid(model):
-    return tuple(int(v) for v in model.params["som_grid"])
+    from .models import grid_shape_of
+    return grid_shape_of(model, "som")
 
 
 def _imshow(

@@ -177,6 +177,12 @@ def decode_word(activation80):
     return _dw(np.asarray(activation80, dtype=float))
 
 
+def grid_shape_of(model, area="hidden"):
+    """(rows, cols) of the model's hidden/HM area (``area="hidden"``) or SOM area."""
+    key = "som_grid" if area == "som" else "grid_shape"
+    return tuple(int(v) for v in model.params[key])
+
+
 def language_weights(model):
     """The weights from a trained student's area to the 80 language units (Fig. 8).
 
@@ -189,10 +195,9 @@ def language_weights(model):
     weights : ndarray (80, K) float64 ; shape : (rows, cols) ; area : str
     """
     if model.MODEL == "single":
-        return (np.asarray(model.w_td_[L], np.float64),
-                tuple(int(v) for v in model.params["grid_shape"]), "hidden area")
+        return np.asarray(model.w_td_[L], np.float64), grid_shape_of(model), "hidden area"
     return (np.asarray(model.w_som_[:, :LANGUAGE_SIZE], np.float64).T,
-            tuple(int(v) for v in model.params["som_grid"]), "SOM area")
+            grid_shape_of(model, "som"), "SOM area")
 
 
 # --------------------------------------------------------------------------- hyperparameter rules
