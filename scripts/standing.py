@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Every (training seed, evaluation seed) cell measured with the current students.
 
-    python scripts/standing.py [--results DIR] [--json]
+    python scripts/standing.py [--results DIR] [--held-out] [--json]
 
 Pools the network-only figures that docs/results/issue16 holds for the two `best` students
 as they are configured now -- single `best` with ``candidates=5`` and hierarchical `best`
@@ -22,6 +22,9 @@ Sources, one cell per (training seed, evaluation seed), the first source that ha
   ``scripts/retrain_som.py`` (map 0 = ``"trainer"``, map k = ``--som-seed k``) are chosen
   as ``som_maps=3`` chooses them: the highest mean validation success, the earlier map
   on a tie (``som_maps=3`` reproduces those maps and choices bit for bit, docs/models.md).
+
+``--held-out`` keeps only the evaluation seeds measured after the model's options were
+chosen (``CHOSEN_ON`` lists, per row, the evaluation seeds that informed a choice).
 """
 import argparse
 import glob
@@ -37,6 +40,12 @@ BEST_BAR, PAPER_BAR, CONTACT_AIM, STEPS_AIM = 0.90, 0.80, 0.2, 1.25
 #: the whole-model files of the `paper` rows (stem_S.evalE.json)
 PAPER_STEMS = {"hierarchical_paper": "hierarchical_paper",
                "single_paper_part4_1m": "single_paper_dp_sample_sw4to05sl05rec1_1m"}
+#: evaluation seeds that informed a choice of each row's options (docs/models.md): single
+#: `best`'s layers (candidates 3, then 5), hierarchical `best`'s maps (som_maps), the
+#: `paper` readings (seed 7)
+CHOSEN_ON = {"single_best": {3089, 4127, 5237, 6007, 6521},
+             "hierarchical_best": {1733, 2311, 2741, 3089, 3331},
+             "hierarchical_paper": {7}, "single_paper_part4_1m": {7}}
 
 
 def _jsonl(path):
@@ -146,13 +155,19 @@ def _table(name, s):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--results", default=RESULTS, help="the directory of the JSON files")
+    ap.add_argument("--held-out", action="store_true",
+                    help="only the evaluation seeds that informed no choice (CHOSEN_ON)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of tables")
     args = ap.parse_args(argv)
     try:
-        out = {"single_best": summary(single_best_cells(args.results)),
-               "hierarchical_best": summary(hierarchical_best_cells(args.results)),
-               **{name: summary(_whole_models(args.results, stem), PAPER_BAR)
-                  for name, stem in PAPER_STEMS.items()}}
+        cells = {"single_best": single_best_cells(args.results),
+                 "hierarchical_best": hierarchical_best_cells(args.results),
+                 **{name: _whole_models(args.results, stem) for name, stem in PAPER_STEMS.items()}}
+        if args.held_out:
+            cells = {name: {k: v for k, v in c.items() if k[1] not in CHOSEN_ON[name]}
+                     for name, c in cells.items()}
+        out = {name: summary(c, PAPER_BAR if name in PAPER_STEMS else BEST_BAR)
+               for name, c in cells.items()}
     except (OSError, ValueError, KeyError, TypeError) as exc:
         print(f"standing: cannot read the results in {args.results} "
               f"({type(exc).__name__}: {exc})", file=sys.stderr)

@@ -68,6 +68,13 @@ def test_a_missing_results_directory_is_one_line(tmp_path, capsys):
     assert not out and err.count("\n") == 1 and err.startswith("standing: cannot read"), err
 
 
+def test_held_out_drops_the_seeds_that_informed_a_choice(capsys):
+    assert standing.main(["--json", "--held-out"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for name, seeds in standing.CHOSEN_ON.items():
+        assert out[name]["cells"] > 0 and not seeds & set(out[name]["evaluation_seeds"])
+
+
 def test_the_shipped_results_pool_every_seed_once(capsys):
     assert standing.main(["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
