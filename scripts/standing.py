@@ -54,10 +54,12 @@ def _jsonl(path):
 
 
 def _cell(row):
-    """(success, contacts, steps ratio) per word of one evaluation row or JSON file."""
+    """(success, contacts, steps ratio, steps ratio of the episodes both completed or None)
+    per word of one evaluation row or JSON file (the JSONL rows lack the last)."""
     block = row.get("performance_network_only", row)
     return {w: (block[w]["success_rate"], block[w]["collisions_per_episode"],
-                block[w]["steps_ratio"]) for w in WORDS}
+                block[w]["steps_ratio"], block[w].get("steps_ratio_successful"))
+            for w in WORDS}
 
 
 def _whole_models(results, stem):
@@ -124,6 +126,9 @@ def summary(cells, bar=BEST_BAR):
         succ = [c[w][0] for c in cells.values()]
         contacts = [c[w][1] for c in cells.values()]
         steps = [c[w][2] for c in cells.values() if c[w][2] is not None]
+        # the failed episodes run to the step cap: the ratio over the episodes both completed
+        # tells the path's length from the failures
+        done = [c[w][3] for c in cells.values() if c[w][3] is not None]
         out[w] = {"success_mean": round(sum(succ) / len(succ), 3), "success_min": min(succ),
                   "cells_at_bar": sum(v >= bar for v in succ),
                   "contacts_mean": round(sum(contacts) / len(contacts), 3),
@@ -131,8 +136,14 @@ def summary(cells, bar=BEST_BAR):
                   "cells_within_contact_aim": sum(v <= CONTACT_AIM for v in contacts),
                   "steps_ratio_mean": round(sum(steps) / len(steps), 3),
                   "steps_ratio_max": max(steps),
-                  "cells_within_steps_aim": sum(v <= STEPS_AIM for v in steps)}
+                  "cells_within_steps_aim": sum(v <= STEPS_AIM for v in steps),
+                  "cells_with_completed_ratio": len(done),
+                  "completed_steps_ratio_max": max(done) if done else None}
     return out
+
+
+def _number(v):
+    return "-" if v is None else f"{v:.3f}"
 
 
 def _table(name, s):
@@ -140,15 +151,18 @@ def _table(name, s):
     lines = [f"{name}: {n} cells, training seeds {s['training_seeds']}, "
              f"evaluation seeds {s['evaluation_seeds']}",
              f"| word | success mean (min) | cells >= {s['bar']:.2f} | contacts mean (max) "
-             f"| cells <= {CONTACT_AIM} | steps ratio mean (max) | cells <= {STEPS_AIM} |",
-             "|---|---|---|---|---|---|---|"]
+             f"| cells <= {CONTACT_AIM} | steps ratio mean (max) | cells <= {STEPS_AIM} "
+             "| completed episodes' steps ratio max (cells) |",
+             "|---|---|---|---|---|---|---|---|"]
     for w in WORDS:
         r = s[w]
         lines.append(f"| {w} | {r['success_mean']:.3f} ({r['success_min']:.3f}) | "
                      f"{r['cells_at_bar']} / {n} | {r['contacts_mean']:.3f} "
                      f"({r['contacts_max']:.3f}) | {r['cells_within_contact_aim']} / {n} | "
                      f"{r['steps_ratio_mean']:.3f} ({r['steps_ratio_max']:.3f}) | "
-                     f"{r['cells_within_steps_aim']} / {n} |")
+                     f"{r['cells_within_steps_aim']} / {n} | "
+                     f"{_number(r['completed_steps_ratio_max'])} "
+                     f"({r['cells_with_completed_ratio']}) |")
     return "\n".join(lines)
 
 

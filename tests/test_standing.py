@@ -26,7 +26,8 @@ def _results(tmp_path):
     seed 2: a whole-model file.  Hierarchical seed 5: maps tie at the top, the earlier wins;
     seed 6: the option's kept map."""
     (tmp_path / "single_best_candidates5_2.eval9.json").write_text(json.dumps(
-        {"performance_network_only": {w: _word(0.91, 0.3, 1.3) for w in standing.WORDS},
+        {"performance_network_only": {w: {**_word(0.91, 0.3, 1.3), "steps_ratio_successful": 1.1}
+                                      for w in standing.WORDS},
          "performance": {w: _word(1.0) for w in standing.WORDS}}))
     _jsonl(tmp_path / "single_best_candidates5.practice.jsonl",
            [{"training_seed": 1, "kept_of_5": 2}])
@@ -60,6 +61,8 @@ def test_the_kept_layer_and_the_kept_map_make_the_cells(tmp_path):
     s = standing.summary(single)
     assert s["go"]["cells_at_bar"] == 2 and s["go"]["success_min"] == 0.91
     assert s["go"]["cells_within_contact_aim"] == 1 and s["go"]["cells_within_steps_aim"] == 1
+    assert s["go"]["cells_with_completed_ratio"] == 1
+    assert s["go"]["completed_steps_ratio_max"] == 1.1
 
 
 def test_a_missing_results_directory_is_one_line(tmp_path, capsys):
