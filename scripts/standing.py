@@ -126,7 +126,7 @@ def summary(cells, bar=BEST_BAR):
         succ = [c[w][0] for c in cells.values()]
         contacts = [c[w][1] for c in cells.values()]
         steps = [c[w][2] for c in cells.values() if c[w][2] is not None]
-        # the failed episodes run to the step cap: the ratio over the episodes both completed
+        # failed episodes mostly run to the step cap: the ratio over the episodes both completed
         # tells the path's length from the failures
         done = [c[w][3] for c in cells.values() if c[w][3] is not None]
         out[w] = {"success_mean": round(sum(succ) / len(succ), 3), "success_min": min(succ),
