@@ -122,6 +122,8 @@ def summary(cells, bar=BEST_BAR):
     """Per word: cells, mean/min success, cells >= the bar, contacts and steps vs the aims."""
     out = {"cells": len(cells), "bar": bar, "training_seeds": sorted({s for s, _ in cells}),
            "evaluation_seeds": sorted({e for _, e in cells})}
+    if not cells:
+        return out
     for w in WORDS:
         succ = [c[w][0] for c in cells.values()]
         contacts = [c[w][1] for c in cells.values()]
@@ -148,6 +150,8 @@ def _number(v):
 
 def _table(name, s):
     n = s["cells"]
+    if not n:
+        return f"{name}: no cells"
     lines = [f"{name}: {n} cells, training seeds {s['training_seeds']}, "
              f"evaluation seeds {s['evaluation_seeds']}",
              f"| word | success mean (min) | cells >= {s['bar']:.2f} | contacts mean (max) "

@@ -65,6 +65,12 @@ def test_the_kept_layer_and_the_kept_map_make_the_cells(tmp_path):
     assert s["go"]["completed_steps_ratio_max"] == 1.1
 
 
+def test_a_row_without_cells_says_so(tmp_path, capsys):
+    assert standing.main(["--results", str(_results(tmp_path))]) == 0
+    out = capsys.readouterr().out
+    assert "hierarchical `paper`: no cells" in out and "| go | 0.930 (0.910) | 2 / 2 |" in out
+
+
 def test_a_missing_results_directory_is_one_line(tmp_path, capsys):
     assert standing.main(["--results", str(tmp_path / "none")]) == 2
     out, err = capsys.readouterr()
