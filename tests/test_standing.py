@@ -93,3 +93,9 @@ def test_the_shipped_results_pool_every_seed_once(capsys):
         s = out[model]
         assert s["cells"] >= len(s["training_seeds"]) >= 15
         assert 0.9 <= s["go"]["success_mean"] <= 1.0
+    # every whole-model file is one cell, with its own figures
+    results = str(ROOT / "docs" / "results" / "issue16")
+    for pool, stem in ((standing.single_best_cells, "single_best_candidates5"),
+                       (standing.hierarchical_best_cells, "hierarchical_best_som3")):
+        cells, files = pool(results), standing._whole_models(results, stem)
+        assert len(files) >= 18 and all(cells[k] == v for k, v in files.items())
