@@ -3,6 +3,7 @@
 
     python scripts/probe_sleep_blob.py --blob {threshold,stochastic} --sigma 2.0
         [--decay-mode {inside,gated}] [--wake {mean,sample}] [--eq2-rule {delta,toward}]
+        [--eq2-sign {corrected,printed}]
         [--steps 100000] [--seed 0]
         [--test-steps 6000] [--test-seed 999] [--report 25000]
     python scripts/probe_sleep_blob.py --weights W.npz [W.npz ...] [--test-steps 6000]
@@ -18,7 +19,8 @@ unit's activity as well (``decay_mode="gated"``), and the wake phase's hidden co
 r^s as printed (``mean``) or binary stochastic units drawn with probability r^s (``sample``,
 the Helmholtz machine's units of [6]; ``kernels.train_hm(wake_sample=...)``), and Eq. (2)
 either as the delta rule of the ``paper`` config or as the sign-corrected printed form
-(``--eq2-rule toward``, the reading before issue 16).  Then prints,
+(``--eq2-rule toward``, the reading before issue 16; with ``--eq2-sign printed`` the same rule
+with Eq. (2)'s printed sign, ``eps (r~ (w - z^r) - 0.015 w)``).  Then prints,
 as one JSON
 line, the statistics of the HM code r^s(vision, motor) on a fresh stream: its mean and
 maximum, the units above 0.5 per input, the number of distinct strongest units, and how
@@ -93,6 +95,8 @@ def main(argv=None):
     ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
     ap.add_argument("--wake", choices=("mean", "sample"), default="mean")
     ap.add_argument("--eq2-rule", choices=("delta", "toward"), default="delta")
+    ap.add_argument("--eq2-sign", choices=("corrected", "printed"), default="corrected",
+                    help="printed: Eq. (2)'s printed sign (with --eq2-rule toward)")
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--seed", type=seed_arg, default=0)
     ap.add_argument("--test-steps", type=int, default=6000)
@@ -112,6 +116,8 @@ def main(argv=None):
         ap.error("--blob is required (unless --weights)")
     if a.report < 0 or a.report % 5000:
         ap.error(f"--report must be a non-negative multiple of 5000, got {a.report}")
+    if a.eq2_sign == "printed" and a.eq2_rule != "toward":
+        ap.error("--eq2-sign printed is a sign of the 'toward' rule: add --eq2-rule toward")
     if a.blob == "stochastic":
         kernels.blob = stochastic_blob(np.random.default_rng(1000 + a.seed))
     if a.wake == "sample":
@@ -119,13 +125,14 @@ def main(argv=None):
                                              wake_sample=np.random.default_rng(2000 + a.seed))
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
                                 backend="reference", sigma_sleep=a.sigma,
-                                decay_mode=a.decay_mode, eq2_rule=a.eq2_rule)
+                                decay_mode=a.decay_mode, eq2_rule=a.eq2_rule,
+                                eq2_sign=a.eq2_sign)
     recovery = model.params["recovery"]
     Z, changed = encode_demos(training_data("hierarchical", a.steps, a.seed, recovery=recovery))
     Zt, _ = encode_demos(training_data("hierarchical", a.test_steps, a.test_seed,
                                        recovery=recovery))
     head = dict(blob=a.blob, sigma=a.sigma, decay_mode=a.decay_mode, wake=a.wake,
-                eq2_rule=a.eq2_rule, steps=a.steps, seed=a.seed)
+                eq2_rule=a.eq2_rule, eq2_sign=a.eq2_sign, steps=a.steps, seed=a.seed)
     model._initialise()
     for s in range(0, a.steps, 5000):
         model._learn_hm(Z[s:s + 5000], changed[s:s + 5000])

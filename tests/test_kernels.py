@@ -123,7 +123,10 @@ def _hm_by_hand(w_bu, w_td, z, rule="toward", gated=False, wake=None):
     z_r = td @ r_r
     r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
     g_bu = r_t[:, None] if gated else 1.0
-    drive = np.outer(r_r - r_t, z_r) if rule == "delta" else r_t[:, None] * (z_r[None, :] - bu)
+    if rule == "delta":
+        drive = np.outer(r_r - r_t, z_r)
+    else:                        # "toward", or "printed": its printed sign, (w - z^r)
+        drive = r_t[:, None] * (z_r[None, :] - bu) * (-1.0 if rule == "printed" else 1.0)
     return np.maximum(bu + eps * (drive - decay * g_bu * bu), 0), td, r_s
 
 
@@ -153,7 +156,23 @@ def test_train_hm_delta_rule_by_hand():
     # the blob's unit gains weight toward the dream, the other loses it
     assert w_bu[0, 1] > 0 and w_bu[1, 1] < 1.0
     with pytest.raises(ValueError, match="eq2_rule"):
-        _hm_kernel_step(w_bu, w_td, z, eq2_rule="printed")
+        _hm_kernel_step(w_bu, w_td, z, eq2_rule="sideways")
+
+
+def test_train_hm_printed_sign_by_hand():
+    """eq2_rule='printed' (the HM area's eq2_sign='printed'): Eq. (2) with its printed sign,
+    Delta w^bu_ji = eps (r~_j (w^bu_ji - z^r_i) - decay w^bu_ji): away from the dream, and the
+    decay still a decay."""
+    w_bu, w_td, z = _hm_case()
+    bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule="printed")
+    toward = (w_bu.copy(), w_td.copy())
+    _hm_kernel_step(w_bu, w_td, z, eq2_rule="printed")
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    _hm_kernel_step(*toward, z)
+    # unit 1's row (0, 1) against the dream z^r = W^td r^r = (0.2.., 0.3..): the printed sign
+    # moves its second weight up where "toward" moves it down, and its first stays at 0
+    assert w_bu[1, 1] > 1.0 > toward[0][1, 1] and w_bu[1, 0] == 0.0 < toward[0][1, 0]
 
 
 def test_train_hm_wake_sample_by_hand():

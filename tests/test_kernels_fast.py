@@ -161,6 +161,14 @@ def test_hm_delta_rule_matches_reference(stream, sigma_sleep, init):
                       (32, 32), 2.0, 64.0, 0.015, 1.0, eq2_rule="sideways")
 
 
+def test_hm_printed_sign_matches_reference(stream):
+    """eq2_rule='printed' (Eq. (2)'s printed sign, the decay kept) agrees with the reference
+    and differs from "toward"."""
+    _, printed = _hm_both(stream, 6, 0.3, 0.05, 2.0, eq2_rule="printed")
+    _, toward = _hm_both(stream, 6, 0.3, 0.05, 2.0, eq2_rule="toward")
+    assert np.abs(printed[0] - toward[0]).max() > 1e-3
+
+
 @pytest.mark.parametrize("rule", ["toward", "delta"])
 def test_hm_gated_decay_matches_reference(stream, rule):
     """gated=True (decay_mode='gated') agrees with the reference, and differs from ungated."""

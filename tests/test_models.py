@@ -542,6 +542,34 @@ def test_delta_rule_breaks_the_symmetric_collapse(real_demos):
     assert HierarchicalStudent(config="best").eq2_rule == "toward"
 
 
+def test_hm_printed_sign_keeps_the_decay_a_decay():
+    """eq2_sign='printed' in an HM area trains Eq. (2) with its printed sign and its decay
+    still a decay (the kernels' "printed" form), not the single layer's negated eps, which
+    would turn the decay into growth; with the delta rule, which has no printed sign, it is
+    a one-line error."""
+    from mirrorbot_student import kernels
+    Z, ch = synthetic(300)
+    kw = dict(seed=3, total_steps=300, grid_shape=(6, 6), backend="reference", eq2_rule="toward",
+              init_bu=0.5)
+    m = HMAreaStudent(eq2_sign="printed", **kw).fit((Z, ch))
+    toward = HMAreaStudent(**kw).fit((Z, ch))
+    by_hand = HMAreaStudent(**kw)
+    by_hand._initialise()
+    area = by_hand.hm_area_
+    eta = Mo.rate_schedule(0, 300, 300, area.params["eta"], area.params["anneal_fraction"])
+    eta = np.where(ch, eta * area.params["motor_boost"], eta).astype(np.float32)
+    eps = Mo.rate_schedule(0, 300, 300, area.params["eps"], area.params["anneal_fraction"])
+    centres = by_hand.rng_.integers(0, 36, 300).astype(np.int64)
+    kernels.train_hm(area.w_bu_, area.w_td_, np.ascontiguousarray(Z[:, :100]), eta,
+                     eps.astype(np.float32), centres, (6, 6), area.params["beta"],
+                     area.params["n"], area.params["decay"], area.params["sigma_sleep"],
+                     "printed")
+    np.testing.assert_array_equal(m.w_bu_, area.w_bu_)
+    assert np.abs(m.w_bu_ - toward.w_bu_).max() > 1e-3
+    with pytest.raises(ValueError, match="eq2_sign='printed' is a sign of the 'toward' rule"):
+        HMAreaStudent(eq2_sign="printed", eq2_rule="delta", seed=0, total_steps=10).fit((Z, ch))
+
+
 def test_training_data_demonstrates_recovery_runs_of_the_models_length():
     from mirrorbot_student.training import DATA_SEED_OFFSET, training_data
     from mirrorbot_teacher.sequencer import demonstrations

@@ -24,6 +24,7 @@ import numpy as np
 __all__ = [
     "grid_coords", "grid_d2", "envelope", "blob", "transfer", "winner",
     "winner_masked", "train_single", "train_hm", "train_som", "train_readout", "EQ2_RULES",
+    "HM_EQ2_FORMS",
 ]
 
 
@@ -168,6 +169,10 @@ def train_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape,
 #: rule); "delta" is the standard wake-sleep delta rule, the recognition weights learn to
 #: reproduce the dream's hidden code, ``eps * ((r_r - r~) z_r - decay w)``.
 EQ2_RULES = ("toward", "delta")
+#: What ``train_hm`` also takes: "printed" is "toward" with Eq. (2)'s printed sign,
+#: ``eps * (r~ (w - z_r) - decay w)`` -- the decay stays a decay, as printed (the HM area's
+#: ``eq2_sign="printed"``; a negated eps would turn it into growth).
+HM_EQ2_FORMS = EQ2_RULES + ("printed",)
 
 
 def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, sigma_sleep,
@@ -194,8 +199,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Weight-decay coefficient (0.015 in the paper).
     sigma_sleep : float
         Width of the sleep blob.
-    eq2_rule : "toward" or "delta"
-        Reading of Eq. (2), see :data:`EQ2_RULES`.
+    eq2_rule : "toward", "delta" or "printed"
+        Reading of Eq. (2), see :data:`EQ2_RULES` and :data:`HM_EQ2_FORMS`.
     gated : bool
         Decay gated by the unit's activity (``decay_mode="gated"``).
     wake_sample : np.random.Generator or None
@@ -209,8 +214,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Mean wake activation ``r_s`` of each step (a sparseness trace).
     """
     H, D, T = _check_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
-    if eq2_rule not in EQ2_RULES:
-        raise ValueError(f"eq2_rule must be one of {EQ2_RULES}, got {eq2_rule!r}")
+    if eq2_rule not in HM_EQ2_FORMS:
+        raise ValueError(f"eq2_rule must be one of {HM_EQ2_FORMS}, got {eq2_rule!r}")
     mean_rs = np.empty(T, dtype=np.float64)
     dec = np.float32(decay)
     for t in range(T):
@@ -228,6 +233,9 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         if eq2_rule == "delta":      # wake-sleep delta rule: W^bu reproduces the dream's code
             # Eq. (2) + decay
             w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - d_bu * w_bu)
+        elif eq2_rule == "printed":  # the printed sign: away from the dream
+            # Eq. (2) + decay
+            w_bu += np.float32(eps[t]) * (r_t[:, None] * (w_bu - z_r[None, :]) - d_bu * w_bu)
         else:
             # Eq. (2) + decay
             w_bu += np.float32(eps[t]) * (r_t[:, None] * (z_r[None, :] - w_bu) - d_bu * w_bu)

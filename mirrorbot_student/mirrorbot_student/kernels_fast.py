@@ -56,7 +56,7 @@ import sys
 
 import numpy as np
 
-from .kernels import _check_readout
+from .kernels import HM_EQ2_FORMS, _check_readout
 
 # Fail at import (so ``models.get_kernels("auto")`` falls back to the reference) when
 # Numba is missing, without importing it: that costs ~0.5 s and is deferred to first use.
@@ -586,10 +586,11 @@ def _transfer_vec(x, out, ebuf, ibuf, fbuf, beta, lnn):
 
 
 def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
-               beta, n, decay, sigma_sleep, mean_rs, delta, gated):
+               beta, n, decay, sigma_sleep, mean_rs, delta, gated, printed):
     # delta: Eq. (2) as the wake-sleep delta rule eps ((r_r - r~) z_r - decay w), else
-    # the "toward" reading eps (r~ (z_r - w) - decay w)  (kernels.EQ2_RULES); gated: the
-    # decay times the unit's activity (r^s_j in Eq. (1), r~_j in Eq. (2))
+    # the "toward" reading eps (r~ (z_r - w) - decay w), or with printed its printed sign
+    # eps (r~ (w - z_r) - decay w)  (kernels.HM_EQ2_FORMS); gated: the decay times the
+    # unit's activity (r^s_j in Eq. (1), r~_j in Eq. (2))
     H, D = w_bu.shape
     T = Z.shape[0]
     if T == 0:
@@ -668,6 +669,16 @@ def _hm_kernel(w_bu, w_td, Z, eta, eps, sleep_centre, rows, cols,
                     x[j] += zn * v
             for q in range(nb):
                 rr[bidx[q]] = np.float32(0.0)
+        elif printed:
+            for i in range(D):
+                zi = zr[i]
+                zn = Z[tn, i]
+                for j in range(H):
+                    wv = wT[i, j]
+                    v = wv + ep * (rt[j] * (wv - zi) - gd[j] * wv)  # Eq. (2), printed sign
+                    v = v if v >= tiny else np.float32(0.0)
+                    wT[i, j] = v
+                    x[j] += zn * v
         else:
             for i in range(D):
                 zi = zr[i]
@@ -1035,8 +1046,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     decay : float
         Weight-decay coefficient (0.015 in the paper).
     sigma_sleep : float
-    eq2_rule : "toward" or "delta"
-        Reading of Eq. (2) (``kernels.EQ2_RULES``).
+    eq2_rule : "toward", "delta" or "printed"
+        Reading of Eq. (2) (``kernels.HM_EQ2_FORMS``).
     gated : bool
         Decay gated by the unit's activity (``decay_mode="gated"``).
 
@@ -1045,8 +1056,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     ndarray float64, shape (T,)
         Mean wake activation ``r_s`` of each step.
     """
-    if eq2_rule not in ("toward", "delta"):
-        raise ValueError(f"eq2_rule must be 'toward' or 'delta', got {eq2_rule!r}")
+    if eq2_rule not in HM_EQ2_FORMS:
+        raise ValueError(f"eq2_rule must be one of {HM_EQ2_FORMS}, got {eq2_rule!r}")
     Z, eta, eps, sc, rows, cols, T = _common(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
     beta = float(beta)
     if not math.isfinite(beta):
@@ -1058,7 +1069,7 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     ss = _positive("sigma_sleep", sigma_sleep)
     mean_rs = np.empty(T, np.float64)
     _compiled("_hm_kernel")(w_bu, w_td, Z, eta, eps, sc, rows, cols, beta, n, decay, ss,
-                            mean_rs, eq2_rule == "delta", bool(gated))
+                            mean_rs, eq2_rule == "delta", bool(gated), eq2_rule == "printed")
     return mean_rs
 
 

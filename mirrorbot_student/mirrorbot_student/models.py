@@ -239,7 +239,8 @@ RULES = rule_table((
          description="Envelope window: r^c is set to 0 below it (docs/performance.md)."),
     Rule("eq2_sign", str, choices=("corrected", "printed"),
          description="'corrected': eps r~ (z^r - w); "
-                     "'printed': Eq. (2) as printed, eps (w - z^r) r~."),
+                     "'printed': Eq. (2) as printed, eps (w - z^r) r~ (in an HM area "
+                     "its decay stays a decay; not with eq2_rule='delta')."),
     Rule("init_td", float, low=0, description="W^td starts uniform in [0, init_td)."),
     Rule("init_bu", float, low=0, description="HM W^bu starts uniform in [0, init_bu)."),
     Rule("modality_weights", float, low=0, low_open=True, shape=3,
@@ -1420,6 +1421,22 @@ class SingleLayerStudent(_StudentBase):
 
 
 # --------------------------------------------------------------------------- areas
+def hm_eq2_form(params):
+    """The HM kernels' form of Eq. (2) (``kernels.HM_EQ2_FORMS``) for ``eq2_rule``, ``eq2_sign``.
+
+    The printed sign is "toward" with ``(w - z^r)``; its decay stays a decay (negating eps,
+    as the single layer does, would turn the HM area's decay into growth).  The delta rule
+    has no printed sign: ValueError.
+    """
+    rule, sign = params["eq2_rule"], params["eq2_sign"]
+    if sign != "printed":
+        return rule
+    if rule == "delta":
+        raise ValueError("eq2_sign='printed' is a sign of the 'toward' rule of Eq. (2); "
+                         "with eq2_rule='delta' use eq2_sign='corrected'")
+    return "printed"
+
+
 class HMArea:
     """The HM area of Fig. 5b (sections 5.1, 5.3): a Helmholtz machine over [vision | motor].
 
@@ -1476,6 +1493,10 @@ class HMArea:
         if p["bu_norm"] is not None:
             self._renorm_bu()
 
+    def eq2_form(self):
+        """The kernels' form of Eq. (2) (``kernels.HM_EQ2_FORMS``): :func:`hm_eq2_form`."""
+        return hm_eq2_form(self.params)
+
     def learn(self, Zhm, changed, t0, total, rng, kernels):
         """Eqs. (1)-(2) with decay for the steps ``t0 .. t0+T-1`` of a ``total``-step schedule.
 
@@ -1489,8 +1510,6 @@ class HMArea:
         eta = rate_schedule(t0, T, total, p["eta"], p["anneal_fraction"])
         eta = np.where(changed, eta * p["motor_boost"], eta)
         eps = rate_schedule(t0, T, total, p["eps"], p["anneal_fraction"])
-        if p["eq2_sign"] == "printed":
-            eps = -eps
         decay = p["decay"]
         if p["decay_mode"] == "outside":
             # the kernel multiplies decay by the step's rate; undo it for the base rate
@@ -1499,7 +1518,7 @@ class HMArea:
         Zw = np.ascontiguousarray(Zhm * self.input_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
-                float(decay), float(p["sigma_sleep"]), p["eq2_rule"], p["decay_mode"] == "gated")
+                float(decay), float(p["sigma_sleep"]), self.eq2_form(), p["decay_mode"] == "gated")
         if p["bu_norm"] is None and p["target_activity"] is None:
             out = kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:
@@ -1720,6 +1739,10 @@ def _area_array(area, name):
 
 class _HMOwner:
     """What a model with an HM area (``hm_area_``) exposes of it."""
+
+    def _validate(self):
+        super()._validate()
+        hm_eq2_form(self.params)      # the one combination the rule table cannot say
 
     w_bu_ = _area_array("hm_area_", "w_bu_")
     w_td_ = _area_array("hm_area_", "w_td_")
