@@ -171,3 +171,55 @@ def test_the_choice_practises_the_words_the_model_was_taught():
     codes = {w: np.asarray(language_code(w), np.float32).tobytes()
              for w in ("go", "run", "fetch", "lift", "pick")}
     assert said == {codes[w] for w in ("go", "run", "fetch", "lift")}   # never 'pick'
+
+
+# candidate_start="staggered": layer k starts at stream step k * init_block (here 1000)
+STAGGERED = dict(SMALL, candidate_start="staggered")
+
+
+def test_staggered_layer_k_is_the_one_layer_model_of_the_stream_from_step_k_init_block(stream):
+    """Layer k is what a one-layer model seeded seed + 1000 k learns on the stream from step
+    1000 k, over the total_steps left: its units come from the 1000 steps there."""
+    Z, ch = stream
+    three = SingleLayerStudent(**STAGGERED, seed=2)
+    assert three.first_block(500) == 3000               # every layer's start in one block
+    learn_stream(three, Z, ch, block=500)
+    assert three.candidate_choice() is not None
+    assert three.training_["init_from_data"].startswith("each layer's units drawn from its own")
+    for k in range(3):
+        alone = SingleLayerStudent(**{**SMALL, "candidates": 1, "total_steps": 3000 - 1000 * k},
+                                   seed=2 + CANDIDATE_SEED_STEP * k)
+        learn_stream(alone, Z[1000 * k:], ch[1000 * k:], block=500)
+        for name in ("w_bu_", "w_td_"):
+            assert np.array_equal(_layers_in_draw_order(three, name)[k], getattr(alone, name))
+    # and not what the layers learn all from step 0
+    first = SingleLayerStudent(**SMALL, seed=2)
+    learn_stream(first, Z, ch, block=500)
+    assert not np.array_equal(_layers_in_draw_order(three)[2], _layers_in_draw_order(first)[2])
+
+
+def test_staggered_online_offline_and_a_restart_agree(stream, tmp_path):
+    """The learner fed step by step, fit, and a save and load after the first block end alike."""
+    Z, ch = stream
+    kw = dict(STAGGERED, init_block=500)           # the first block: 3 x 500 steps
+    offline = SingleLayerStudent(**kw, seed=4).fit((Z, ch))
+    first = SingleLayerStudent(**kw, seed=4)
+    learner = StreamLearner(first, block=250)
+    assert learner.init_block == 1500
+    for t in range(2000):                           # one step at a time, as a live student
+        learner.add_encoded(Z[t:t + 1], ch[t:t + 1])
+    assert learner.learned == 2000 and first.candidates_[1].n_steps_seen_ == 1000
+    first.save(tmp_path / "mid.npz")
+    resumed = load_model(tmp_path / "mid.npz")
+    assert resumed.candidates_[1].n_steps_seen_ == 1000     # layer 2 from step 1000 on
+    learn_stream(resumed, Z[2000:], ch[2000:], block=250)
+    for name in SingleLayerStudent.ARRAYS:
+        assert np.array_equal(getattr(offline, name), getattr(resumed, name)), name
+    assert resumed.candidate_choice() == offline.candidate_choice() is not None
+
+
+def test_staggered_needs_steps_after_the_last_layers_start():
+    with pytest.raises(ValueError) as exc:
+        SingleLayerStudent(**{**STAGGERED, "total_steps": 2000}, seed=0)._initialise()
+    assert "starts the last of 3 layers at step 2000" in str(exc.value)
+    assert "\n" not in str(exc.value)

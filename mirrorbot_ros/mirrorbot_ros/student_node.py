@@ -267,8 +267,8 @@ class StudentNode(Node):
             params["recovery_run"] = 1.0
         if params.get("init_from_data") and self.learner.learned == 0:
             self.get_logger().info(
-                f"init_from_data: the units are drawn from the first {self.learner.init_block} "
-                "live steps (offline, likewise from the stream's first steps)")
+                f"init_from_data: {self.model.init_source(self.learner.init_block)}, live "
+                "(offline, likewise from the stream's first steps)")
 
     def _make_interfaces(self):
         """Create the topics, services and the action.

@@ -336,6 +336,12 @@ RULES = rule_table((
     Rule("candidate_validation_episodes", int, low=1,
          description="With candidates > 1: practice episodes per word in each layer's "
                      "validation."),
+    Rule("candidate_start", str, choices=("first", "staggered"),
+         description="With candidates > 1, where each layer starts on the stream: every one "
+                     "at step 0 ('first'), or layer k at step k * init_block ('staggered': "
+                     "with init_from_data its units come from the init_block steps there, and "
+                     "it learns the total_steps - k * init_block steps from there on), so the "
+                     "layers start from different stretches of the demonstrations."),
     Rule("som_key", bool,
          description="Performing, the SOM winner is matched on each unit's key -- the mean "
                      "motor-omitted HM code of the inputs it won in the fine phase -- instead "
@@ -911,6 +917,11 @@ class _StudentBase:
                 progress(e - s)
         return self
 
+    def init_source(self, first):
+        """What ``init_from_data`` draws the units from when the first block is ``first`` steps
+        (said in the weights' ``training_`` and by the student node)."""
+        return f"units drawn from the stream's first {first} steps"
+
     def first_block(self, block):
         """Length of the stream's first learned block when the later ones are ``block`` long.
 
@@ -1132,7 +1143,7 @@ class SingleLayerStudent(_StudentBase):
                  recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
                  init_order="random", init_block=5000, no_turn_reversal=False,
                  cycle_escape=False, motor_readout="argmax", candidates=1,
-                 candidate_validation_episodes=200)
+                 candidate_validation_episodes=200, candidate_start="first")
     # recovery perturbations as runs (mean 3 steps), so the teacher also shows the way back
     # from the walls the student pressed against, and five layers on that stream, of which the
     # student keeps the one it performs best with: runs alone cut the wall contacts but left
@@ -1162,7 +1173,7 @@ class SingleLayerStudent(_StudentBase):
                  init_block=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
                  cycle_escape=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT,
                  candidates=CONFIG_DEFAULT, candidate_validation_episodes=CONFIG_DEFAULT,
-                 **unknown):
+                 candidate_start=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1173,10 +1184,8 @@ class SingleLayerStudent(_StudentBase):
         self.w_td_ = (self.rng_.random((INPUT_SIZE, H)) * p["init_td"]).astype(np.float32)
         # each other candidate is a whole layer with its own generator, so rng_ runs as with
         # one candidate: candidate 0 is what candidates=1 learns
-        self.candidates_ = [
-            SingleLayerStudent(**{**self.get_params(), "candidates": 1,
-                                  "seed": self._candidate_seed(k)})
-            for k in range(1, int(p["candidates"]))]
+        self.candidates_ = [SingleLayerStudent(**self._candidate_params(k))
+                            for k in range(1, int(p["candidates"]))]
         for c in self.candidates_:
             c._initialise()
         # -1: no practice yet (a success rate is >= 0)
@@ -1185,6 +1194,26 @@ class SingleLayerStudent(_StudentBase):
 
     def _candidate_seed(self, k):
         return None if self.seed is None else int(self.seed) + CANDIDATE_SEED_STEP * k
+
+    def candidate_offset(self, k):
+        """Stream step at which candidate layer k starts (``candidate_start``)."""
+        if self.params["candidate_start"] == "staggered":
+            return int(k) * int(self.params["init_block"])
+        return 0
+
+    def _candidate_params(self, k):
+        """Hyperparameters of candidate layer k >= 1: one layer, its own seed, and the
+        training left from where it starts on the stream."""
+        return {**self.get_params(), "candidates": 1, "seed": self._candidate_seed(k),
+                "total_steps": int(self.total_steps) - self.candidate_offset(k)}
+
+    def _validate(self):
+        super()._validate()
+        last = self.candidate_offset(int(self.params["candidates"]) - 1)
+        if last >= int(self.total_steps):
+            raise ValueError(f"candidate_start='staggered' starts the last of "
+                             f"{self.params['candidates']} layers at step {last}: total_steps "
+                             f"must be larger, got {self.total_steps}")
 
     # the other candidates' W^bu (candidates - 1, H, 180) and W^td (candidates - 1, 180, H)
     candidates_w_bu_ = _stacked_array("candidates_", "w_bu_", lambda m: m.w_bu_, "layers")
@@ -1196,8 +1225,12 @@ class SingleLayerStudent(_StudentBase):
     def set_params(self, **params):
         """As :meth:`_StudentBase.set_params`; the other candidates take the same values."""
         super().set_params(**params)
-        for c in self.__dict__.get("candidates_", []):
-            c.set_params(**{k: v for k, v in params.items() if k not in ("seed", "candidates")})
+        if {"total_steps", "init_block", "candidate_start"} & set(params):
+            params = {**params, "total_steps": None}      # each layer's own, below
+        for k, c in enumerate(self.__dict__.get("candidates_", []), start=1):
+            own = self._candidate_params(k)
+            c.set_params(**{key: own[key] if key == "total_steps" else v
+                            for key, v in params.items() if key not in ("seed", "candidates")})
         return self
 
     def learn_block(self, Z, motor_changed):
@@ -1207,9 +1240,13 @@ class SingleLayerStudent(_StudentBase):
         it performs best with in its own practice (:meth:`_choose_candidate`), online and
         offline alike.
         """
+        start = getattr(self, "n_steps_seen_", 0)         # the block's first stream step
         super().learn_block(Z, motor_changed)
-        for c in self.candidates_:
-            c.learn_block(Z, motor_changed)
+        for k, c in enumerate(self.candidates_, start=1):
+            # a staggered layer learns the part of the block from its start on
+            skip = max(0, self.candidate_offset(k) - start)
+            if skip < len(Z):
+                c.learn_block(Z[skip:], motor_changed[skip:])
         if (self.candidates_ and self.n_steps_seen_ >= self.total_steps
                 and not practice.validated(self.candidate_validation_)):
             self._choose_candidate()
@@ -1300,7 +1337,24 @@ class SingleLayerStudent(_StudentBase):
         self.n_steps_seen_ += T
         self._proto = None
 
+    def first_block(self, block):
+        """As :meth:`_StudentBase.first_block`; with ``candidate_start="staggered"`` long
+        enough to hold every layer's ``init_block`` steps (``candidates * init_block``)."""
+        first = super().first_block(block)
+        if self.params["candidate_start"] == "staggered":
+            first = max(first, int(self.params["candidates"]) * int(self.params["init_block"]))
+        return first
+
+    def init_source(self, first):
+        if self.params["candidate_start"] != "staggered" or self.params["candidates"] < 2:
+            return super().init_source(first)
+        b = int(self.params["init_block"])
+        return (f"each layer's units drawn from its own {b} steps of the stream's first "
+                f"{first} (layer k from step {b} k)")
+
     def _init_from_block(self, Z):
+        if self.params["candidate_start"] == "staggered":
+            Z = Z[: int(self.params["init_block"])]   # the first block holds the later layers'
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a training input (no dead units from a
             # random start): W^td columns = inputs, W^bu rows = the same, unit length
@@ -2318,6 +2372,7 @@ def load_model(path):
             g.bit_generator.state = state
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: unreadable generator state ({_one_line(exc)})") from None
-    for c in getattr(obj, "candidates_", []):       # the other layers are where the model is
-        c.n_steps_seen_ = obj.n_steps_seen_
+    for k, c in enumerate(getattr(obj, "candidates_", []), start=1):
+        # the other layers are where the model is, each from where it started
+        c.n_steps_seen_ = max(0, obj.n_steps_seen_ - obj.candidate_offset(k))
     return obj

@@ -88,7 +88,7 @@ class StreamLearner:
         self._prev_action = getattr(model, "training_", {}).get("prev_action")
         info = dict(getattr(model, "training_", {}), block=self.block, init_block=self.init_block)
         if data_init:
-            info["init_from_data"] = f"units drawn from the stream's first {self.init_block} steps"
+            info["init_from_data"] = model.init_source(self.init_block)
         model.training_ = info
 
     @property
