@@ -542,6 +542,26 @@ def test_delta_rule_breaks_the_symmetric_collapse(real_demos):
     assert HierarchicalStudent(config="best").eq2_rule == "toward"
 
 
+def test_the_weights_say_which_kernels_learned_them_and_a_missing_fast_one_is_said(
+        monkeypatch):
+    """The reference and fast kernels agree to float rounding, not bit for bit: the weights
+    record which learned them, and 'auto' without the fast kernels warns that it falls back."""
+    import sys
+    Z, ch = synthetic(200)
+    kw = dict(seed=0, total_steps=200, grid_shape=(4, 6))
+    assert SingleLayerStudent(backend="reference", **kw).fit((Z, ch)).training_["kernels"] \
+        == ["reference"]
+    fast = SingleLayerStudent(backend="auto", **kw).fit((Z, ch))
+    assert fast.training_["kernels"] == ["fast"]
+    import mirrorbot_student
+    monkeypatch.setitem(sys.modules, "mirrorbot_student.kernels_fast", None)   # import fails
+    monkeypatch.delattr(mirrorbot_student, "kernels_fast", raising=False)
+    with pytest.warns(RuntimeWarning, match="uses the NumPy reference kernels"):
+        assert Mo.get_kernels("auto") is Mo._ref_kernels
+    with pytest.raises(ValueError, match="backend='fast' requested"):
+        Mo.get_kernels("fast")
+
+
 def test_hm_printed_sign_keeps_the_decay_a_decay():
     """eq2_sign='printed' in an HM area trains Eq. (2) with its printed sign and its decay
     still a decay (the kernels' "printed" form), not the single layer's negated eps, which

@@ -40,6 +40,7 @@ import hashlib
 import json
 import os
 import tempfile
+import warnings
 from collections.abc import MutableMapping
 
 import numpy as np
@@ -75,6 +76,10 @@ def get_kernels(backend):
             if backend == "fast":
                 raise ValueError(
                     f"backend='fast' requested but kernels_fast is unavailable: {exc}")
+            # the results agree to float rounding, not bit for bit, and the reference is
+            # about ten times slower: say so (once per process, the warnings filter's default)
+            warnings.warn(f"kernels_fast is unavailable ({_one_line(exc)}): backend 'auto' "
+                          "uses the NumPy reference kernels", RuntimeWarning, stacklevel=2)
             return _ref_kernels
     raise ValueError(f"backend must be 'auto', 'reference' or 'fast', got {backend!r}")
 
@@ -868,6 +873,11 @@ class _StudentBase:
         if self.n_steps_seen_ == 0:
             self._init_from_block(Z)
         self._learn(Z, changed)
+        # which kernels learned it: the reference and the fast ones agree to float rounding,
+        # not bit for bit (saved with the weights)
+        info = getattr(self, "training_", {})
+        used = {*info.get("kernels", []), "reference" if self._kernels is _ref_kernels else "fast"}
+        self.training_ = {**info, "kernels": sorted(used)}
         return self
 
     def _init_from_block(self, Z):
