@@ -182,7 +182,7 @@ def test_staggered_layer_k_is_the_one_layer_model_of_the_stream_from_step_k_init
     1000 k, over the total_steps left: its units come from the 1000 steps there."""
     Z, ch = stream
     three = SingleLayerStudent(**STAGGERED, seed=2)
-    assert three.first_block(500) == 3000               # every layer's start in one block
+    assert three.leading_blocks(500) == (1000, 1000, 1000)   # each layer's start a block
     learn_stream(three, Z, ch, block=500)
     assert three.candidate_choice() is not None
     assert three.training_["init_from_data"].startswith("each layer's units drawn from its own")
@@ -201,11 +201,11 @@ def test_staggered_layer_k_is_the_one_layer_model_of_the_stream_from_step_k_init
 def test_staggered_online_offline_and_a_restart_agree(stream, tmp_path):
     """The learner fed step by step, fit, and a save and load after the first block end alike."""
     Z, ch = stream
-    kw = dict(STAGGERED, init_block=500)           # the first block: 3 x 500 steps
+    kw = dict(STAGGERED, init_block=500)           # the leading blocks: 3 x 500 steps
     offline = SingleLayerStudent(**kw, seed=4).fit((Z, ch))
     first = SingleLayerStudent(**kw, seed=4)
     learner = StreamLearner(first, block=250)
-    assert learner.init_block == 1500
+    assert learner.init_block == 500 and learner._leading_ends == (500, 1000, 1500)
     for t in range(2000):                           # one step at a time, as a live student
         learner.add_encoded(Z[t:t + 1], ch[t:t + 1])
     assert learner.learned == 2000 and first.candidates_[1].n_steps_seen_ == 1000

@@ -542,11 +542,12 @@ def _execute(motor, vision, memory):
     return int(np.argmax(motor)) if memory is None else memory.choose(motor, vision)
 
 
-def _blocks(n, first, size):
-    """``(start, end)`` of ``n`` steps cut into a ``first``-step block, then ``size``-step ones."""
-    s = 0
+def _blocks(n, leading, size):
+    """``(start, end)`` of ``n`` steps cut into the ``leading`` blocks' lengths, then
+    ``size``-step ones."""
+    s, lengths = 0, list(leading)
     while s < n:
-        e = min(n, s + (first if s == 0 else size))
+        e = min(n, s + (lengths.pop(0) if lengths else size))
         yield s, e
         s = e
 
@@ -917,11 +918,11 @@ class _StudentBase:
         """
         Z, changed = self._encoded(demos, n_steps)
         self._initialise()
-        first = chunk
+        leading = ()
         if chunk is None:
             chunk = 5000
-            first = self.first_block(chunk) if self.n_steps_seen_ == 0 else chunk
-        for s, e in _blocks(len(Z), first, chunk):
+            leading = self.leading_blocks(chunk) if self.n_steps_seen_ == 0 else ()
+        for s, e in _blocks(len(Z), leading, chunk):
             self.learn_block(Z[s:e], changed[s:e])
             if progress is not None:
                 progress(e - s)
@@ -931,6 +932,11 @@ class _StudentBase:
         """What ``init_from_data`` draws the units from when the first block is ``first`` steps
         (said in the weights' ``training_`` and by the student node)."""
         return f"units drawn from the stream's first {first} steps"
+
+    def leading_blocks(self, block):
+        """Lengths of the stream's leading learned blocks when the later ones are ``block``
+        long: ``(first_block(block),)``; the online learner and ``fit`` both cut so."""
+        return (self.first_block(block),)
 
     def first_block(self, block):
         """Length of the stream's first learned block when the later ones are ``block`` long.
@@ -1347,24 +1353,22 @@ class SingleLayerStudent(_StudentBase):
         self.n_steps_seen_ += T
         self._proto = None
 
-    def first_block(self, block):
-        """As :meth:`_StudentBase.first_block`; with ``candidate_start="staggered"`` long
-        enough to hold every layer's ``init_block`` steps (``candidates * init_block``)."""
-        first = super().first_block(block)
-        if self.params["candidate_start"] == "staggered":
-            first = max(first, int(self.params["candidates"]) * int(self.params["init_block"]))
-        return first
+    def leading_blocks(self, block):
+        """As :meth:`_StudentBase.leading_blocks`; with ``candidate_start="staggered"`` one
+        ``init_block``-step block per layer, each layer's start (its units drawn from it)."""
+        if self.params["candidate_start"] == "staggered" and self.params["candidates"] > 1:
+            return (int(self.params["init_block"]),) * int(self.params["candidates"])
+        return super().leading_blocks(block)
 
     def init_source(self, first):
         if self.params["candidate_start"] != "staggered" or self.params["candidates"] < 2:
             return super().init_source(first)
-        b = int(self.params["init_block"])
-        return (f"each layer's units drawn from its own {b} steps of the stream's first "
-                f"{first} (layer k from step {b} k)")
+        return (f"each layer's units drawn from its own {first} steps (layer k from step "
+                f"{first} k)")
 
     def _init_from_block(self, Z):
         if self.params["candidate_start"] == "staggered":
-            Z = Z[: int(self.params["init_block"])]   # the first block holds the later layers'
+            Z = Z[: int(self.params["init_block"])]   # a longer block holds later layers' too
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a training input (no dead units from a
             # random start): W^td columns = inputs, W^bu rows = the same, unit length

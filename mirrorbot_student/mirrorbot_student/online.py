@@ -50,7 +50,8 @@ class StreamLearner:
     init_block : int or None
         Length of the very first block; default ``model.first_block(block)``: the model's
         ``init_block`` hyperparameter (at least ``block``) with ``init_from_data``, else
-        ``block``.
+        ``block``.  Without it the learner also cuts the model's further leading blocks
+        (``model.leading_blocks(block)``: a staggered layer's start, ``candidate_start``).
 
     Attributes
     ----------
@@ -67,15 +68,16 @@ class StreamLearner:
 
     def __init__(self, model, block=BLOCK, init_block=None):
         data_init = bool(model.params.get("init_from_data"))
-        if init_block is None:
-            init_block = model.first_block(block)
-        if int(block) < 1 or int(init_block) < 1:
-            raise ValueError(f"block and init_block must be >= 1, got {block}, {init_block}")
+        leading = (init_block,) if init_block is not None else model.leading_blocks(block)
+        if int(block) < 1 or min(int(n) for n in leading) < 1:
+            raise ValueError(f"block and init_block must be >= 1, got {block}, {leading[0]}")
         self.model = model
-        self.block, self.init_block = int(block), int(init_block)
+        self.block, self.init_block = int(block), int(leading[0])
+        #: stream steps at which the leading blocks end (then every ``block`` steps)
+        self._leading_ends = tuple(int(e) for e in np.cumsum([int(n) for n in leading]))
         self.total = int(model.n_training_steps)
         self.learned = int(getattr(model, "n_steps_seen_", 0))
-        size = max(self.block, self.init_block)
+        size = max(self.block, *(int(n) for n in leading))
         self._Z = np.empty((size, INPUT_SIZE), np.float32)
         self._changed = np.zeros(size, bool)
         # steps taken one by one are kept raw and encoded a block at a time, by the batch
@@ -103,11 +105,11 @@ class StreamLearner:
 
     def _boundary(self):
         """The step count at which the current block ends."""
-        if self.learned < self.init_block:
-            end = self.init_block
+        last = self._leading_ends[-1]
+        if self.learned < last:
+            end = next(e for e in self._leading_ends if e > self.learned)
         else:
-            end = (self.learned - self.init_block) // self.block * self.block \
-                + self.init_block + self.block
+            end = (self.learned - last) // self.block * self.block + last + self.block
         return min(end, self.total)
 
     def add(self, pose, action, word, injected_before=0):
