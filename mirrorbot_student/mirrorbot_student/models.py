@@ -543,8 +543,7 @@ def _execute(motor, vision, memory):
 
 
 def _blocks(n, leading, size):
-    """``(start, end)`` of ``n`` steps cut into the ``leading`` blocks' lengths, then
-    ``size``-step ones."""
+    """``(start, end)`` of ``n`` steps: the ``leading`` blocks' lengths, then ``size`` each."""
     s, lengths = 0, list(leading)
     while s < n:
         e = min(n, s + (lengths.pop(0) if lengths else size))
@@ -929,13 +928,17 @@ class _StudentBase:
         return self
 
     def init_source(self, first):
-        """What ``init_from_data`` draws the units from when the first block is ``first`` steps
-        (said in the weights' ``training_`` and by the student node)."""
+        """What ``init_from_data`` draws the units from, the first block ``first`` steps long.
+
+        Said in the weights' ``training_`` and by the student node.
+        """
         return f"units drawn from the stream's first {first} steps"
 
     def leading_blocks(self, block):
-        """Lengths of the stream's leading learned blocks when the later ones are ``block``
-        long: ``(first_block(block),)``; the online learner and ``fit`` both cut so."""
+        """Lengths of the stream's leading blocks when the later ones are ``block`` long.
+
+        ``(first_block(block),)``; the online learner and ``fit`` both cut so.
+        """
         return (self.first_block(block),)
 
     def first_block(self, block):
@@ -1218,8 +1221,10 @@ class SingleLayerStudent(_StudentBase):
         return 0
 
     def _candidate_params(self, k):
-        """Hyperparameters of candidate layer k >= 1: one layer, its own seed, and the
-        training left from where it starts on the stream."""
+        """Hyperparameters of candidate layer k >= 1.
+
+        One layer, its own seed, and the training left from where it starts on the stream.
+        """
         return {**self.get_params(), "candidates": 1, "seed": self._candidate_seed(k),
                 "total_steps": int(self.total_steps) - self.candidate_offset(k)}
 
@@ -1354,8 +1359,11 @@ class SingleLayerStudent(_StudentBase):
         self._proto = None
 
     def leading_blocks(self, block):
-        """As :meth:`_StudentBase.leading_blocks`; with ``candidate_start="staggered"`` one
-        ``init_block``-step block per layer, each layer's start (its units drawn from it)."""
+        """As :meth:`_StudentBase.leading_blocks`, or one block per layer when staggered.
+
+        With ``candidate_start="staggered"``: one ``init_block``-step block per layer, each
+        layer's start (its units drawn from it).
+        """
         if self.params["candidate_start"] == "staggered" and self.params["candidates"] > 1:
             return (int(self.params["init_block"]),) * int(self.params["candidates"])
         return super().leading_blocks(block)
