@@ -1246,12 +1246,12 @@ class SingleLayerStudent(_StudentBase):
     def set_params(self, **params):
         """As :meth:`_StudentBase.set_params`; the other candidates take the same values."""
         super().set_params(**params)
-        if {"total_steps", "init_block", "candidate_start"} & set(params):
-            params = {**params, "total_steps": None}      # each layer's own, below
+        shared = {k: v for k, v in params.items() if k not in ("seed", "candidates")}
+        moves_start = bool({"total_steps", "init_block", "candidate_start"} & set(params))
         for k, c in enumerate(self.__dict__.get("candidates_", []), start=1):
-            own = self._candidate_params(k)
-            c.set_params(**{key: own[key] if key == "total_steps" else v
-                            for key, v in params.items() if key not in ("seed", "candidates")})
+            if moves_start:     # each layer's own training left, from where it starts
+                shared["total_steps"] = self._candidate_params(k)["total_steps"]
+            c.set_params(**shared)
         return self
 
     def learn_block(self, Z, motor_changed):
@@ -1569,10 +1569,6 @@ class HMArea:
         if p["bu_norm"] is not None:
             self._renorm_bu()
 
-    def eq2_form(self):
-        """The kernels' form of Eq. (2) (``kernels.HM_EQ2_FORMS``): :func:`hm_eq2_form`."""
-        return hm_eq2_form(self.params)
-
     def learn(self, Zhm, changed, t0, total, rng, kernels):
         """Eqs. (1)-(2) with decay for the steps ``t0 .. t0+T-1`` of a ``total``-step schedule.
 
@@ -1594,7 +1590,7 @@ class HMArea:
         Zw = np.ascontiguousarray(Zhm * self.input_weights()[None, :], dtype=np.float32)
         eta, eps = eta.astype(np.float32), eps.astype(np.float32)
         args = (tuple(int(v) for v in p["grid_shape"]), float(p["beta"]), float(self.hm_n_[0]),
-                float(decay), float(p["sigma_sleep"]), self.eq2_form(), p["decay_mode"] == "gated")
+                float(decay), float(p["sigma_sleep"]), hm_eq2_form(p), p["decay_mode"] == "gated")
         if p["bu_norm"] is None and p["target_activity"] is None:
             out = kernels.train_hm(self.w_bu_, self.w_td_, Zw, eta, eps, centres, *args)
         else:

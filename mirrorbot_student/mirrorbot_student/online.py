@@ -68,16 +68,17 @@ class StreamLearner:
 
     def __init__(self, model, block=BLOCK, init_block=None):
         data_init = bool(model.params.get("init_from_data"))
-        leading = (init_block,) if init_block is not None else model.leading_blocks(block)
-        if int(block) < 1 or min(int(n) for n in leading) < 1:
+        leading = [int(n) for n in ((init_block,) if init_block is not None
+                                    else model.leading_blocks(block))]
+        if int(block) < 1 or min(leading) < 1:
             raise ValueError(f"block and init_block must be >= 1, got {block}, {leading[0]}")
         self.model = model
-        self.block, self.init_block = int(block), int(leading[0])
+        self.block, self.init_block = int(block), leading[0]
         #: stream steps at which the leading blocks end (then every ``block`` steps)
-        self._leading_ends = tuple(int(e) for e in np.cumsum([int(n) for n in leading]))
+        self._leading_ends = tuple(int(e) for e in np.cumsum(leading))
         self.total = int(model.n_training_steps)
         self.learned = int(getattr(model, "n_steps_seen_", 0))
-        size = max(self.block, *(int(n) for n in leading))
+        size = max(self.block, *leading)
         self._Z = np.empty((size, INPUT_SIZE), np.float32)
         self._changed = np.zeros(size, bool)
         # steps taken one by one are kept raw and encoded a block at a time, by the batch
