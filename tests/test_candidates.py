@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "bags" / "weights" / "single.npz"
 # three layers (best's five are the same mechanism, and two layers more would only cost time)
 SMALL = dict(config="best", total_steps=3000, grid_shape=(8, 12), init_block=1000,
-             candidate_validation_episodes=2, candidates=3)
+             candidate_validation_episodes=2, candidates=3, candidate_start="first",
+             candidate_readout="kept")
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,9 @@ def test_layer_zero_is_one_layer_and_layer_k_the_model_of_seed_plus_1000k(stream
     three = SingleLayerStudent(**SMALL, seed=2)
     learn_stream(three, *stream, block=500)
     assert three.params["candidates"] == 3 and three.candidate_choice() is not None
-    assert SingleLayerStudent(config="best").params["candidates"] == 5      # best's own
+    best = SingleLayerStudent(config="best").params                         # best's own
+    assert (best["candidates"], best["candidate_start"], best["candidate_readout"]) == \
+        (5, "staggered", "union")
     for k in range(3):
         alone = SingleLayerStudent(**{**SMALL, "candidates": 1}, seed=2 + CANDIDATE_SEED_STEP * k)
         learn_stream(alone, *stream, block=500)
@@ -65,7 +68,8 @@ def _with_layers(source, layers, episodes=10):
     if len(layers) > 1:
         m.candidates_w_bu_ = np.stack([w_bu for w_bu, _ in layers[1:]])
         m.candidates_w_td_ = np.stack([w_td for _, w_td in layers[1:]])
-    m.n_steps_seen_ = m.total_steps
+    for layer in (m, *m.candidates_):
+        layer.n_steps_seen_ = m.total_steps
     return m
 
 
@@ -218,8 +222,109 @@ def test_staggered_online_offline_and_a_restart_agree(stream, tmp_path):
     assert resumed.candidate_choice() == offline.candidate_choice() is not None
 
 
-def test_staggered_needs_steps_after_the_last_layers_start():
+def test_staggered_shares_a_short_run_and_needs_a_step_per_layer(stream):
+    """Too short for init_block steps each, the layers start total_steps // candidates apart."""
+    Z, ch = stream
+    short = SingleLayerStudent(**{**STAGGERED, "total_steps": 2400}, seed=2)
+    assert short.leading_blocks(500) == (800, 800, 800)
+    learn_stream(short, Z[:2400], ch[:2400], block=500)
+    assert [c.n_steps_seen_ for c in short.candidates_] == [1600, 800]
+    assert short.candidate_choice() is not None
     with pytest.raises(ValueError) as exc:
-        SingleLayerStudent(**{**STAGGERED, "total_steps": 2000}, seed=0)._initialise()
-    assert "starts the last of 3 layers at step 2000" in str(exc.value)
+        SingleLayerStudent(**{**STAGGERED, "total_steps": 2}, seed=0)._initialise()
+    assert "total_steps must be at least candidates, got 2" in str(exc.value)
     assert "\n" not in str(exc.value)
+
+
+# candidate_readout="union": every layer's units answer, the nearest over all layers wins
+def _states(n=200, seed=3):
+    from mirrorbot_teacher.sequencer import demonstrations
+    Z, _ = Mo.encode_demos(demonstrations(n, seed=seed))
+    return Z
+
+
+def _moved(good):
+    """The shuffled layer with its units moved a little (so either layer is nearer somewhere)."""
+    w_bu, w_td = _shuffled(good)
+    noise = np.random.default_rng(1).normal(0.0, 0.05, w_td.shape).astype(np.float32)
+    return w_bu, np.maximum(w_td + noise, 0.0)
+
+
+def test_union_answers_with_the_nearest_unit_of_all_layers():
+    good = load_model(SHIPPED)
+    bad, kept = _moved(good), (good.w_bu_, good.w_td_)
+    Z = _states()
+    lang = Z[:, Mo.L]
+    for order in ([bad, kept], [kept, bad]):
+        m = _with_layers(good, order)
+        m.set_params(candidate_readout="union")
+        union = m.perform(Z[:, Mo.V], lang)
+        # by hand: each layer alone, and its winner's distance on vision + language
+        alone = [_with_layers(good, [lay]) for lay in order]
+        z, mask = alone[0]._input(Z[:, Mo.V], None, lang, n=len(Z))
+        d = np.stack([a._distances(z, mask).min(axis=1) for a in alone])     # (2, N)
+        layer = np.argmin(d, axis=0)
+        outs = np.stack([a.perform(Z[:, Mo.V], lang) for a in alone])
+        np.testing.assert_array_equal(union, outs[layer, np.arange(len(Z))])
+        assert 0 < layer.mean() < 1                 # both layers answer somewhere
+        # recognition likewise, on vision + motor (language omitted)
+        z, mask = alone[0]._input(Z[:, Mo.V], Z[:, Mo.M], None, n=len(Z))
+        layer = np.argmin(np.stack([a._distances(z, mask).min(axis=1) for a in alone]), axis=0)
+        words = np.stack([a.recognise(Z[:, Mo.V], Z[:, Mo.M]) for a in alone])
+        np.testing.assert_array_equal(m.recognise(Z[:, Mo.V], Z[:, Mo.M]),
+                                      words[layer, np.arange(len(Z))])
+        m.set_params(candidate_readout="kept")      # the kept layer alone, as before
+        np.testing.assert_array_equal(m.perform(Z[:, Mo.V], lang), outs[0])
+
+
+def test_union_of_a_layer_and_its_copy_is_the_layer():
+    good = load_model(SHIPPED)
+    kept = (good.w_bu_, good.w_td_)
+    m = _with_layers(good, [kept, kept, kept])
+    m.set_params(candidate_readout="union")
+    Z = _states()
+    np.testing.assert_array_equal(m.perform(Z[:, Mo.V], Z[:, Mo.L]),
+                                  good.perform(Z[:, Mo.V], Z[:, Mo.L]))
+
+
+def test_union_learns_and_chooses_as_kept_and_its_layers_practise_alone(stream):
+    """The read-out changes no weight, no draw and no practice figure; only the answers."""
+    kept = SingleLayerStudent(**STAGGERED, seed=5)
+    union = SingleLayerStudent(**{**STAGGERED, "candidate_readout": "union"}, seed=5)
+    learn_stream(kept, *stream, block=500)
+    learn_stream(union, *stream, block=500)
+    for name in SingleLayerStudent.ARRAYS:
+        assert np.array_equal(getattr(kept, name), getattr(union, name)), name
+    assert union.candidate_choice() == kept.candidate_choice() is not None
+    Z = _states()
+    a, b = (m.perform(Z[:, Mo.V], Z[:, Mo.L]) for m in (kept, union))
+    assert not np.array_equal(a, b)
+    # the hidden activation is the kept layer's map either way (the figures and analysis)
+    np.testing.assert_array_equal(kept.hidden_activation(Z[:, Mo.V], Z[:, Mo.M]),
+                                  union.hidden_activation(Z[:, Mo.V], Z[:, Mo.M]))
+
+
+def test_union_leaves_out_a_staggered_layer_before_its_start(stream):
+    Z, ch = stream
+    m = SingleLayerStudent(**{**STAGGERED, "candidate_readout": "union"}, seed=6)
+    learner = StreamLearner(m, block=500)
+    learner.add_encoded(Z[:2000], ch[:2000])        # layer 2 starts at step 2000
+    assert learner.learned == 2000 and [c.n_steps_seen_ for c in m.candidates_] == [1000, 0]
+    assert m._answering_layers() == [m, m.candidates_[0]]
+    alone = SingleLayerStudent(**{**SMALL, "candidates": 1, "candidate_readout": "union"})
+    learn_stream(alone, Z[:1000], ch[:1000], block=500)
+    assert alone._answering_layers() == [alone]     # one layer: the union is the layer
+
+
+def test_candidate_readout_is_an_inference_option_and_old_files_read_the_kept_layer(tmp_path):
+    from mirrorbot_student.evaluate import apply_inference_options
+    shipped = load_model(SHIPPED)                   # saved before the option existed
+    assert shipped.params["candidate_readout"] == "kept"
+    kept = (shipped.w_bu_, shipped.w_td_)
+    path = _with_layers(shipped, [kept, _shuffled(shipped)]).save(tmp_path / "two.npz")
+    m = load_model(path)
+    apply_inference_options(m, {"candidate_readout": "union"})
+    assert m.params["candidate_readout"] == "union" and len(m._answering_layers()) == 2
+    with pytest.raises(ValueError) as exc:
+        apply_inference_options(m, {"candidate_readout": "all"})
+    assert "candidate_readout" in str(exc.value) and "\n" not in str(exc.value)

@@ -135,7 +135,7 @@ def test_cli_train_and_evaluate(tmp_path):
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["inference_options"] == {
         "no_turn_reversal": False, "cycle_escape": True, "winner_rule": "reconstruction",
-        "motor_readout": "sample"}
+        "motor_readout": "sample", "candidate_readout": "kept"}
     for bad_set, says in (("eta=0.5", "only inference-time"), ("cycle_escape=3", "true or false"),
                           ("som_mask_omitted=true", "has no option"),
                           ("motor_readout=softmax", "motor_readout")):

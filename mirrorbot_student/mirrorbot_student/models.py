@@ -347,6 +347,13 @@ RULES = rule_table((
                      "with init_from_data its units come from the init_block steps there, and "
                      "it learns the total_steps - k * init_block steps from there on), so the "
                      "layers start from different stretches of the demonstrations."),
+    Rule("candidate_readout", str, choices=("kept", "union"),
+         description="With candidates > 1, which units answer (recognise, perform): the kept "
+                     "layer's ('kept'), or every layer's that has learned ('union': the "
+                     "winner is the unit nearest to the input over all layers, by "
+                     "winner_rule, and the omitted part is read from its W^td). Each layer "
+                     "learns with its own winner either way; the kept layer's map is the "
+                     "hidden activation."),
     Rule("som_key", bool,
          description="Performing, the SOM winner is matched on each unit's key -- the mean "
                      "motor-omitted HM code of the inputs it won in the fine phase -- instead "
@@ -1162,22 +1169,28 @@ class SingleLayerStudent(_StudentBase):
                  recovery=0.0, recovery_run=1.0, init_from_data=False, init_selection="random",
                  init_order="random", init_block=5000, no_turn_reversal=False,
                  cycle_escape=False, motor_readout="argmax", candidates=1,
-                 candidate_validation_episodes=200, candidate_start="first")
+                 candidate_validation_episodes=200, candidate_start="first",
+                 candidate_readout="kept")
     # recovery perturbations as runs (mean 3 steps), so the teacher also shows the way back
     # from the walls the student pressed against, and five layers on that stream, of which the
     # student keeps the one it performs best with: runs alone cut the wall contacts but left
     # one training seed in three with a weak 'go'; another layer on the same stream does not
     # have it (twenty-third session, docs/models.md "Three candidate layers"); with three
     # layers one seed's kept 'go' stayed below 0.90, with five its fourth layer is kept
-    # (twenty-fourth session, "Five candidate layers")
+    # (twenty-fourth session, "Five candidate layers"); since the twenty-eighth session the
+    # layers start from their own stretches of the stream and all their units answer, the
+    # nearest of them winning: the union covers the states one first block missed
+    # (docs/models.md "The union of five staggered layers")
     BEST = dict(winner_rule="reconstruction", modality_weights=(2.0, 3.0, 1.0),
                 init_from_data=True, init_selection="condensed", init_order="principal",
                 sigma_wake=0.5, sigma_sleep=0.5, recovery=0.1, recovery_run=3.0,
-                no_turn_reversal=True, cycle_escape=True, candidates=5)
+                no_turn_reversal=True, cycle_escape=True, candidates=5,
+                candidate_start="staggered", candidate_readout="union")
     #: 'best' trains 1M steps (fourteenth session): success as 500k's or better, fewer wall
     #: contacts, on six evaluation seeds (docs/models.md "Twice the training")
     TOTAL_STEPS = {"paper": COMMON["total_steps"], "best": 1_000_000}
     ARRAYS = ("w_bu_", "w_td_", "candidates_w_bu_", "candidates_w_td_", "candidate_validation_")
+    _practising = False     # True while the candidate layers practise one by one
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
     def __init__(self, config="paper", seed=0, total_steps=CONFIG_DEFAULT, backend="auto", *,
@@ -1192,7 +1205,7 @@ class SingleLayerStudent(_StudentBase):
                  init_block=CONFIG_DEFAULT, no_turn_reversal=CONFIG_DEFAULT,
                  cycle_escape=CONFIG_DEFAULT, motor_readout=CONFIG_DEFAULT,
                  candidates=CONFIG_DEFAULT, candidate_validation_episodes=CONFIG_DEFAULT,
-                 candidate_start=CONFIG_DEFAULT, **unknown):
+                 candidate_start=CONFIG_DEFAULT, candidate_readout=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
 
     def _init_weights(self):
@@ -1217,8 +1230,17 @@ class SingleLayerStudent(_StudentBase):
     def candidate_offset(self, k):
         """Stream step at which candidate layer k starts (``candidate_start``)."""
         if self.params["candidate_start"] == "staggered":
-            return int(k) * int(self.params["init_block"])
+            return int(k) * self._stagger()
         return 0
+
+    def _stagger(self):
+        """Steps between two staggered layers' starts: ``init_block``, or a share of a short run.
+
+        ``total_steps // candidates`` when the run is too short for ``init_block`` each, so
+        every layer still learns from its own stretch of the stream.
+        """
+        return min(int(self.params["init_block"]),
+                   int(self.total_steps) // int(self.params["candidates"]))
 
     def _candidate_params(self, k):
         """Hyperparameters of candidate layer k >= 1.
@@ -1230,11 +1252,10 @@ class SingleLayerStudent(_StudentBase):
 
     def _validate(self):
         super()._validate()
-        last = self.candidate_offset(int(self.params["candidates"]) - 1)
-        if last >= int(self.total_steps):
-            raise ValueError(f"candidate_start='staggered' starts the last of "
-                             f"{self.params['candidates']} layers at step {last}: total_steps "
-                             f"must be larger, got {self.total_steps}")
+        if self.params["candidate_start"] == "staggered" and self._stagger() < 1:
+            raise ValueError(f"candidate_start='staggered' gives each of the "
+                             f"{self.params['candidates']} layers a start of its own: "
+                             f"total_steps must be at least candidates, got {self.total_steps}")
 
     # the other candidates' W^bu (candidates - 1, H, 180) and W^td (candidates - 1, 180, H)
     candidates_w_bu_ = _stacked_array("candidates_", "w_bu_", lambda m: m.w_bu_, "layers")
@@ -1286,9 +1307,13 @@ class SingleLayerStudent(_StudentBase):
         the earlier draw) and the others stay in ``candidates_``, in draw order.
         """
         layers = [self, *self.candidates_]
-        self.candidate_validation_ = practice.practise_draws(
-            layers, self.params["candidate_validation_episodes"],
-            practice.validation_seed(self.seed), said=practice.taught_words(self))
+        self._practising = True         # each layer practises alone, whatever the read-out
+        try:
+            self.candidate_validation_ = practice.practise_draws(
+                layers, self.params["candidate_validation_episodes"],
+                practice.validation_seed(self.seed), said=practice.taught_words(self))
+        finally:
+            self._practising = False
         state = [(m.w_bu_, m.w_td_, m.rng_) for m in layers]
         kept = state.pop(practice.kept_draw(self.candidate_validation_))
         for m, (w_bu, w_td, rng) in zip(layers, [kept, *state]):
@@ -1361,11 +1386,11 @@ class SingleLayerStudent(_StudentBase):
     def leading_blocks(self, block):
         """As :meth:`_StudentBase.leading_blocks`, or one block per layer when staggered.
 
-        With ``candidate_start="staggered"``: one ``init_block``-step block per layer, each
-        layer's start (its units drawn from it).
+        With ``candidate_start="staggered"``: one block per layer, each layer's start (its
+        units drawn from it), ``init_block`` steps long (shorter in a short run, ``_stagger``).
         """
         if self.params["candidate_start"] == "staggered" and self.params["candidates"] > 1:
-            return (int(self.params["init_block"]),) * int(self.params["candidates"])
+            return (self._stagger(),) * int(self.params["candidates"])
         return super().leading_blocks(block)
 
     def init_source(self, first):
@@ -1376,7 +1401,7 @@ class SingleLayerStudent(_StudentBase):
 
     def _init_from_block(self, Z):
         if self.params["candidate_start"] == "staggered":
-            Z = Z[: int(self.params["init_block"])]   # a longer block holds later layers' too
+            Z = Z[: self._stagger()]        # a longer block holds later layers' starts too
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a training input (no dead units from a
             # random start): W^td columns = inputs, W^bu rows = the same, unit length
@@ -1410,9 +1435,16 @@ class SingleLayerStudent(_StudentBase):
 
         mask (D,): 1 = present.
         """
+        return np.argmin(self._distances(z, mask), axis=1)
+
+    def _distances(self, z, mask):
+        """Each unit's distance (N, H) to the inputs by ``winner_rule``: the winner's is least.
+
+        The units of two layers compare on it (``candidate_readout="union"``).
+        """
         rule = self.params["winner_rule"]
         if rule == "dot":
-            return np.argmax(z @ self.w_bu_.T, axis=1)
+            return -(z @ self.w_bu_.T)
         if rule == "dot_present":
             # the rows are unit length over all 180 inputs; with a modality omitted, a row
             # that puts less of its length on it would win by that alone, so each row is
@@ -1420,17 +1452,38 @@ class SingleLayerStudent(_StudentBase):
             # omitted part). With every part present this is the "dot" winner.
             Wm = self.w_bu_ * mask[None, :]        # the omitted columns are zero here
             norms = np.maximum(np.linalg.norm(Wm, axis=1), 1e-12)
-            return np.argmax(z @ Wm.T / norms[None, :], axis=1)
+            return -(z @ Wm.T / norms[None, :])
         P = self._prototypes()                              # (D, H)
         Pm = P * mask[:, None]
         # ||z_m - P_m k||^2 = ||z_m||^2 - 2 z_m.P_k + ||P_m k||^2 ; first term is constant in k
-        d = -2.0 * (z * mask[None, :]) @ Pm + (Pm ** 2).sum(axis=0)[None, :]
-        return np.argmin(d, axis=1)
+        return -2.0 * (z * mask[None, :]) @ Pm + (Pm ** 2).sum(axis=0)[None, :]
+
+    def _answering_layers(self):
+        """The layers whose units answer (recognise, perform): the kept layer first.
+
+        With ``candidate_readout="union"`` also every other layer that has learned a step, in
+        draw order (not while the layers practise one by one for the choice).
+        """
+        if self.params["candidate_readout"] != "union" or self._practising:
+            return [self]
+        return [self, *(c for c in self.candidates_ if c.n_steps_seen_ > 0)]
 
     def _readout(self, z, mask):
+        """The winner's z~ = W^td r^c (N, D), unweighted, and the winner (N,) in its layer."""
         self._check_fitted()
-        k = self._winners(z, mask)
-        out = self._prototypes()[:, k].T                    # z~ = W^td r^c   (N, D)
+        best, out, k = None, None, None
+        for m in self._answering_layers():
+            d = m._distances(z, mask)
+            km = np.argmin(d, axis=1)
+            dm = d[np.arange(len(km)), km]
+            om = m._prototypes()[:, km].T
+            if best is None:
+                best, out, k = dm, om, km
+            else:   # a unit of a later layer answers only where it is strictly nearer
+                nearer = dm < best
+                best = np.where(nearer, dm, best)
+                out = np.where(nearer[:, None], om, out)
+                k = np.where(nearer, km, k)
         return out / self._weights_vector()[None, :], k
 
     def _input(self, vision=None, motor=None, language=None, n=None):
@@ -2302,7 +2355,8 @@ def _read_weight_file(path):
 #: before they existed (a file without the key was trained so).
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
                    "recovery_run": 1.0, "init_block": 5000, "motor_readout": "argmax",
-                   "omitted_readout": False, "som_maps": 1, "candidates": 1}
+                   "omitted_readout": False, "som_maps": 1, "candidates": 1,
+                   "candidate_readout": "kept"}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights; no read-out was
 #: learned, so ``omitted_readout`` is off, from LEGACY_DEFAULTS; one SOM map, ``som_maps``
