@@ -4,16 +4,19 @@
     python scripts/standing.py [--results DIR] [--held-out] [--json]
 
 Pools the network-only figures that docs/results/issue16 holds for the two `best` students
-as they are configured now -- single `best` with ``candidates=5`` and hierarchical `best`
-with ``som_maps=3`` -- whichever session measured them and in whatever file shape, and for
-the hierarchical `paper` model and single `paper` with Part 4's readings at 1M steps
-(docs/models.md), and prints one row per word: cells, mean (min) success, cells at the
-issue's bar (0.90 for `best`, 0.80 for `paper`), and the wall contacts and steps ratio
-against the issue's aims (<= 0.2, <= 1.25).
+as they are configured now -- single `best` with five staggered layers whose units all
+answer (``candidate_start="staggered"``, ``candidate_readout="union"``, since the
+twenty-eighth session) and hierarchical `best` with ``som_maps=3`` -- whichever session
+measured them and in whatever file shape, for single `best` as it was before
+(``candidates=5``, the kept layer answering), and for the hierarchical `paper` model and
+single `paper` with Part 4's readings at 1M steps (docs/models.md), and prints one row per
+word: cells, mean (min) success, cells at the issue's bar (0.90 for `best`, 0.80 for
+`paper`), and the wall contacts and steps ratio against the issue's aims (<= 0.2, <= 1.25).
 
 Sources, one cell per (training seed, evaluation seed), the first source that has it:
 
-- ``mirrorbot evaluate --json`` files ``single_best_candidates5_S.evalE.json``,
+- ``mirrorbot evaluate --json`` files ``single_best_union_S.evalE.json``,
+  ``single_best_candidates5_S.evalE.json``,
   ``hierarchical_best_som3_S.evalE.json``, ``hierarchical_paper_S.evalE.json`` and
   ``single_paper_dp_sample_sw4to05sl05rec1_1m_S.evalE.json`` (whole models);
 - the per-layer and per-map JSONL files of the sessions that chose among layers or maps:
@@ -41,9 +44,10 @@ BEST_BAR, PAPER_BAR, CONTACT_AIM, STEPS_AIM = 0.90, 0.80, 0.2, 1.25
 PAPER_STEMS = {"hierarchical_paper": "hierarchical_paper",
                "single_paper_part4_1m": "single_paper_dp_sample_sw4to05sl05rec1_1m"}
 #: evaluation seeds that informed a choice of each row's options (docs/models.md): single
-#: `best`'s layers (candidates 3, then 5), hierarchical `best`'s maps (som_maps), the
-#: `paper` readings (seed 7)
-CHOSEN_ON = {"single_best": {3089, 4127, 5237, 6007, 6521},
+#: `best`'s read-out (the union of staggered layers), its layers before (candidates 3, then
+#: 5), hierarchical `best`'s maps (som_maps), the `paper` readings (seed 7)
+CHOSEN_ON = {"single_best": {9473},
+             "single_best_kept": {3089, 4127, 5237, 6007, 6521},
              "hierarchical_best": {1733, 2311, 2741, 3089, 3331},
              "hierarchical_paper": {7}, "single_paper_part4_1m": {7}}
 
@@ -72,8 +76,9 @@ def _whole_models(results, stem):
     return cells
 
 
-def single_best_cells(results):
-    """{(training seed, evaluation seed): cell} of single `best` (``candidates=5``)."""
+def single_best_kept_cells(results):
+    """{(training seed, evaluation seed): cell} of single `best` before the union (the kept layer
+    of ``candidates=5``)."""
     cells = _whole_models(results, "single_best_candidates5")
     kept = {r["training_seed"]: r["kept_of_5"]
             for r in _jsonl(os.path.join(results, "single_best_candidates5.practice.jsonl"))}
@@ -178,7 +183,8 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="print JSON instead of tables")
     args = ap.parse_args(argv)
     try:
-        cells = {"single_best": single_best_cells(args.results),
+        cells = {"single_best": _whole_models(args.results, "single_best_union"),
+                 "single_best_kept": single_best_kept_cells(args.results),
                  "hierarchical_best": hierarchical_best_cells(args.results),
                  **{name: _whole_models(args.results, stem) for name, stem in PAPER_STEMS.items()}}
         if args.held_out:
@@ -193,7 +199,9 @@ def main(argv=None):
     if args.json:
         print(json.dumps(out, indent=1))
     else:
-        names = {"single_best": "single `best` (candidates=5)",
+        names = {"single_best": "single `best` (five staggered layers, their union answering)",
+                 "single_best_kept": "single `best` to the twenty-seventh session "
+                                     "(candidates=5, the kept layer answering)",
                  "hierarchical_best": "hierarchical `best` (som_maps=3)",
                  "hierarchical_paper": "hierarchical `paper`",
                  "single_paper_part4_1m": "single `paper`, Part 4's readings, 1M steps"}

@@ -54,7 +54,7 @@ def _results(tmp_path):
 
 def test_the_kept_layer_and_the_kept_map_make_the_cells(tmp_path):
     d = _results(tmp_path)
-    single = standing.single_best_cells(str(d))
+    single = standing.single_best_kept_cells(str(d))
     assert {k: v["go"][0] for k, v in single.items()} == {(1, 9): 0.95, (2, 9): 0.91}
     hier = standing.hierarchical_best_cells(str(d))
     assert {k: v["pick"][0] for k, v in hier.items()} == {(5, 9): 0.99, (6, 9): 0.97}
@@ -69,6 +69,7 @@ def test_a_row_without_cells_says_so(tmp_path, capsys):
     assert standing.main(["--results", str(_results(tmp_path))]) == 0
     out = capsys.readouterr().out
     assert "hierarchical `paper`: no cells" in out and "| go | 0.930 (0.910) | 2 / 2 |" in out
+    assert "single `best` (five staggered layers, their union answering): no cells" in out
 
 
 def test_a_missing_results_directory_is_one_line(tmp_path, capsys):
@@ -87,15 +88,16 @@ def test_held_out_drops_the_seeds_that_informed_a_choice(capsys):
 def test_the_shipped_results_pool_every_seed_once(capsys):
     assert standing.main(["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"single_best", "hierarchical_best", *standing.PAPER_STEMS}
+    assert set(out) == {"single_best", "single_best_kept", "hierarchical_best",
+                        *standing.PAPER_STEMS}
     assert out["hierarchical_paper"]["bar"] == 0.80 and out["single_best"]["bar"] == 0.90
-    for model in ("single_best", "hierarchical_best"):
+    for model in ("single_best", "single_best_kept", "hierarchical_best"):
         s = out[model]
         assert s["cells"] >= len(s["training_seeds"]) >= 15
         assert 0.9 <= s["go"]["success_mean"] <= 1.0
     # every whole-model file is one cell, with its own figures
     results = str(ROOT / "docs" / "results" / "issue16")
-    for pool, stem in ((standing.single_best_cells, "single_best_candidates5"),
+    for pool, stem in ((standing.single_best_kept_cells, "single_best_candidates5"),
                        (standing.hierarchical_best_cells, "hierarchical_best_som3")):
         cells, files = pool(results), standing._whole_models(results, stem)
         assert len(files) >= 18 and all(cells[k] == v for k, v in files.items())
