@@ -343,10 +343,11 @@ RULES = rule_table((
                      "validation."),
     Rule("candidate_start", str, choices=("first", "staggered"),
          description="With candidates > 1, where each layer starts on the stream: every one "
-                     "at step 0 ('first'), or layer k at step k * init_block ('staggered': "
-                     "with init_from_data its units come from the init_block steps there, and "
-                     "it learns the total_steps - k * init_block steps from there on), so the "
-                     "layers start from different stretches of the demonstrations."),
+                     "at step 0 ('first'), or layer k at step k * init_block ('staggered'; "
+                     "k * (total_steps // candidates) in a run too short for that: with "
+                     "init_from_data its units come from the steps there, and it learns the "
+                     "rest of total_steps from there on), so the layers start from different "
+                     "stretches of the demonstrations."),
     Rule("candidate_readout", str, choices=("kept", "union"),
          description="With candidates > 1, which units answer (recognise, perform): the kept "
                      "layer's ('kept'), or every layer's that has learned ('union': the "
