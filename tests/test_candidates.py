@@ -222,18 +222,18 @@ def test_staggered_online_offline_and_a_restart_agree(stream, tmp_path):
     assert resumed.candidate_choice() == offline.candidate_choice() is not None
 
 
-def test_staggered_shares_a_short_run_and_needs_a_step_per_layer(stream):
-    """Too short for init_block steps each, the layers start total_steps // candidates apart."""
+def test_a_run_too_short_for_the_last_start_starts_every_layer_at_step_zero(stream):
+    """Shorter starts would hold fewer steps than units: the layers share the first block."""
     Z, ch = stream
-    short = SingleLayerStudent(**{**STAGGERED, "total_steps": 2400}, seed=2)
-    assert short.leading_blocks(500) == (800, 800, 800)
-    learn_stream(short, Z[:2400], ch[:2400], block=500)
-    assert [c.n_steps_seen_ for c in short.candidates_] == [1600, 800]
-    assert short.candidate_choice() is not None
-    with pytest.raises(ValueError) as exc:
-        SingleLayerStudent(**{**STAGGERED, "total_steps": 2}, seed=0)._initialise()
-    assert "total_steps must be at least candidates, got 2" in str(exc.value)
-    assert "\n" not in str(exc.value)
+    kw = {**STAGGERED, "total_steps": 2000}          # layer 2 would start at step 2000
+    short = SingleLayerStudent(**kw, seed=2)
+    assert short.leading_blocks(500) == (1000,) and short.candidate_offset(2) == 0
+    learn_stream(short, Z[:2000], ch[:2000], block=500)
+    first = SingleLayerStudent(**{**kw, "candidate_start": "first"}, seed=2)
+    learn_stream(first, Z[:2000], ch[:2000], block=500)
+    for name in SingleLayerStudent.ARRAYS:
+        assert np.array_equal(getattr(short, name), getattr(first, name)), name
+    assert short.training_["init_from_data"] == first.training_["init_from_data"]
 
 
 # candidate_readout="union": every layer's units answer, the nearest over all layers wins

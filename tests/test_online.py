@@ -85,15 +85,13 @@ def test_a_student_restarted_from_its_save_ends_as_one_never_stopped(demos, tmp_
         learner.add(*step)
     first = fresh()
     learner = StreamLearner(first, block=500)
-    # saves happen after a learned block; 'best''s staggered layers start 6000 // 5 steps
-    # apart in so short a run, each start a block (ends 1200, 2400, ..., 6000)
-    for step in _steps(demos, 0, 4800):
+    for step in _steps(demos, 0, 5500):          # saves happen after a learned block
         learner.add(*step)
-    assert learner.learned == 4800 and learner.pending == 0
+    assert learner.learned == 5500 and learner.pending == 0
     first.save(tmp_path / "s.npz")
     resumed = load_model(tmp_path / "s.npz")
     learner = StreamLearner(resumed, block=500)
-    for step in _steps(demos, 4800, 6000):
+    for step in _steps(demos, 5500, 6000):
         learner.add(*step)
     for a, b in zip(_arrays(straight), _arrays(resumed)):
         assert np.array_equal(a, b)
@@ -104,12 +102,12 @@ def test_block_boundaries_and_init_block():
     learner = StreamLearner(m, block=1000)
     assert learner.init_block == 5000            # init_from_data draws the units from it
     assert learner._boundary() == 5000
-    # 'best' staggers its five layers: each layer's start is a block of init_block steps, or
-    # of total_steps // 5 in a run too short for that
+    # 'best' staggers its five layers: each layer's start is a block of init_block steps;
+    # a run too short for the last start (here 20,000) starts them all in the first block
     best = StreamLearner(make_model("single", config="best", total_steps=1_000_000), block=1000)
     assert best.init_block == 5000 and best._leading_ends == (5000, 10000, 15000, 20000, 25000)
     short = StreamLearner(make_model("single", config="best", total_steps=12000), block=1000)
-    assert short.init_block == 2400 and short._leading_ends[-1] == 12000
+    assert short.init_block == 5000 and short._leading_ends == (5000,)
     paper = StreamLearner(make_model("single", config="paper", total_steps=3500), block=1000)
     assert paper.init_block == 1000 and paper._boundary() == 1000
     with pytest.raises(ValueError, match="block"):

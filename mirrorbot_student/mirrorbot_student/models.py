@@ -343,11 +343,11 @@ RULES = rule_table((
                      "validation."),
     Rule("candidate_start", str, choices=("first", "staggered"),
          description="With candidates > 1, where each layer starts on the stream: every one "
-                     "at step 0 ('first'), or layer k at step k * init_block ('staggered'; "
-                     "k * (total_steps // candidates) in a run too short for that: with "
-                     "init_from_data its units come from the steps there, and it learns the "
-                     "rest of total_steps from there on), so the layers start from different "
-                     "stretches of the demonstrations."),
+                     "at step 0 ('first'), or layer k at step k * init_block ('staggered': "
+                     "with init_from_data its units come from the init_block steps there, and "
+                     "it learns the total_steps - k * init_block steps from there on; a run too "
+                     "short for the last layer to start starts them all at step 0), so the "
+                     "layers start from different stretches of the demonstrations."),
     Rule("candidate_readout", str, choices=("kept", "union"),
          description="With candidates > 1, which units answer (recognise, perform): the kept "
                      "layer's ('kept'), or every layer's that has learned ('union': the "
@@ -1230,18 +1230,18 @@ class SingleLayerStudent(_StudentBase):
 
     def candidate_offset(self, k):
         """Stream step at which candidate layer k starts (``candidate_start``)."""
-        if self.params["candidate_start"] == "staggered":
-            return int(k) * self._stagger()
-        return 0
+        return int(k) * int(self.params["init_block"]) if self._staggered() else 0
 
-    def _stagger(self):
-        """Steps between two staggered layers' starts: ``init_block``, or a share of a short run.
+    def _staggered(self):
+        """True when the layers start ``init_block`` steps apart (``candidate_start``).
 
-        ``total_steps // candidates`` when the run is too short for ``init_block`` each, so
-        every layer still learns from its own stretch of the stream.
+        A run too short for the last layer to start (``(candidates - 1) * init_block >=
+        total_steps``) starts every layer at step 0, as ``"first"``: shorter starts would
+        hold fewer steps than units, and the units could not be drawn from them.
         """
-        return min(int(self.params["init_block"]),
-                   int(self.total_steps) // int(self.params["candidates"]))
+        K = int(self.params["candidates"])
+        return (self.params["candidate_start"] == "staggered" and K > 1
+                and (K - 1) * int(self.params["init_block"]) < int(self.total_steps))
 
     def _candidate_params(self, k):
         """Hyperparameters of candidate layer k >= 1.
@@ -1250,13 +1250,6 @@ class SingleLayerStudent(_StudentBase):
         """
         return {**self.get_params(), "candidates": 1, "seed": self._candidate_seed(k),
                 "total_steps": int(self.total_steps) - self.candidate_offset(k)}
-
-    def _validate(self):
-        super()._validate()
-        if self.params["candidate_start"] == "staggered" and self._stagger() < 1:
-            raise ValueError(f"candidate_start='staggered' gives each of the "
-                             f"{self.params['candidates']} layers a start of its own: "
-                             f"total_steps must be at least candidates, got {self.total_steps}")
 
     # the other candidates' W^bu (candidates - 1, H, 180) and W^td (candidates - 1, 180, H)
     candidates_w_bu_ = _stacked_array("candidates_", "w_bu_", lambda m: m.w_bu_, "layers")
@@ -1387,22 +1380,22 @@ class SingleLayerStudent(_StudentBase):
     def leading_blocks(self, block):
         """As :meth:`_StudentBase.leading_blocks`, or one block per layer when staggered.
 
-        With ``candidate_start="staggered"``: one block per layer, each layer's start (its
-        units drawn from it), ``init_block`` steps long (shorter in a short run, ``_stagger``).
+        With ``candidate_start="staggered"``: one ``init_block``-step block per layer, each
+        layer's start (its units drawn from it); not in a run too short for it (``_staggered``).
         """
-        if self.params["candidate_start"] == "staggered" and self.params["candidates"] > 1:
-            return (self._stagger(),) * int(self.params["candidates"])
+        if self._staggered():
+            return (int(self.params["init_block"]),) * int(self.params["candidates"])
         return super().leading_blocks(block)
 
     def init_source(self, first):
-        if self.params["candidate_start"] != "staggered" or self.params["candidates"] < 2:
+        if not self._staggered():
             return super().init_source(first)
         return (f"each layer's units drawn from its own {first} steps (layer k from step "
                 f"{first} k)")
 
     def _init_from_block(self, Z):
-        if self.params["candidate_start"] == "staggered":
-            Z = Z[: self._stagger()]        # a longer block holds later layers' starts too
+        if self._staggered():
+            Z = Z[: int(self.params["init_block"])]   # a longer block holds later layers' too
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a training input (no dead units from a
             # random start): W^td columns = inputs, W^bu rows = the same, unit length
