@@ -222,6 +222,15 @@ def test_staggered_online_offline_and_a_restart_agree(stream, tmp_path):
     assert resumed.candidate_choice() == offline.candidate_choice() is not None
 
 
+def test_staggered_layers_start_from_init_block_steps_in_fit_with_one_long_chunk(stream):
+    """An explicit chunk holds several layers' starts; each layer still draws its units from
+    its own init_block steps, so the weights are those of the learner's cut."""
+    cut = SingleLayerStudent(**STAGGERED, seed=2).fit(stream)
+    one_chunk = SingleLayerStudent(**STAGGERED, seed=2).fit(stream, chunk=3000)
+    for name in SingleLayerStudent.ARRAYS:
+        assert np.array_equal(getattr(cut, name), getattr(one_chunk, name)), name
+
+
 def test_a_run_too_short_for_the_last_start_starts_every_layer_at_step_zero(stream):
     """Shorter starts would hold fewer steps than units: the layers share the first block."""
     Z, ch = stream

@@ -120,5 +120,5 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
     assert (injected > 0) == bool(teacher)
     assert a.training_["block"] == b.training_["block"] == block
     if "init_block" in extra:      # the node's parameter reached the model, as --set did
+        assert a.training_["init_block"] == b.training_["init_block"] == extra["init_block"]
         assert a.params["init_block"] == b.params["init_block"] == extra["init_block"]
-        assert a.training_["init_block"] == b.training_["init_block"]

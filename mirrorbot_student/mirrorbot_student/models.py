@@ -1394,8 +1394,11 @@ class SingleLayerStudent(_StudentBase):
                 f"{first} k)")
 
     def _init_from_block(self, Z):
-        if self._staggered():
-            Z = Z[: int(self.params["init_block"])]   # a longer block holds later layers' too
+        if self.params["candidate_start"] == "staggered":
+            # a layer's start is init_block steps (a longer block, fit's explicit chunk,
+            # holds later layers' starts too); the other layers are models of one layer, so
+            # this reads the option, not _staggered()
+            Z = Z[: int(self.params["init_block"])]
         if self.params["init_from_data"] and len(Z) >= self.n_hidden:
             # 'best' option: every unit starts as a training input (no dead units from a
             # random start): W^td columns = inputs, W^bu rows = the same, unit length
