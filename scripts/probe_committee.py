@@ -18,7 +18,6 @@ import sys
 
 import numpy as np
 
-from mirrorbot_student import practice
 from mirrorbot_student.codes import WORDS
 from mirrorbot_student.evaluate import main as evaluate_main
 from mirrorbot_student.models import SingleLayerStudent, decode_word
@@ -26,19 +25,12 @@ from mirrorbot_student.models import SingleLayerStudent, decode_word
 COMMITTEES = ("mean", "vote", "top3", "perword")
 
 
-def _layers_by_draw(model):
-    """{draw index: layer} of a model after its choice (the kept layer is ``model``)."""
-    kept = practice.kept_draw(model.candidate_validation_)
-    draws = [kept] + [d for d in range(len(model.candidate_validation_)) if d != kept]
-    return dict(zip(draws, [model, *model.candidates_]))
-
-
 def committee_perform(kind, alone):
     """A ``perform(model, vision, language)`` of the committee ``kind`` (``alone``: one layer)."""
     def perform(model, vision, language):
         if not model.candidates_:
             return alone(model, vision, language)
-        layers, scores = _layers_by_draw(model), model.candidate_validation_
+        layers, scores = model.layers_in_draw_order(), model.candidate_validation_
         if kind == "perword":
             out = np.zeros((len(vision), 4), np.float32)
             said = np.array([WORDS.index(decode_word(row)[0]) for row in language])

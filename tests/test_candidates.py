@@ -35,11 +35,8 @@ def stream():
 
 
 def _layers_in_draw_order(m, name="w_td_"):
-    """The model's layers' ``name`` in draw order (undoing the choice's placement)."""
-    others = list(getattr(m, "candidates_" + name))
-    choice = m.candidate_choice()
-    k = 0 if choice is None else choice["draw"]
-    return others[:k] + [getattr(m, name)] + others[k:]
+    """The model's layers' ``name`` in draw order."""
+    return [getattr(layer, name) for layer in m.layers_in_draw_order()]
 
 
 def test_layer_zero_is_one_layer_and_layer_k_the_model_of_seed_plus_1000k(stream):
@@ -276,6 +273,7 @@ def test_union_answers_with_the_nearest_unit_of_all_layers():
         outs = np.stack([a.perform(Z[:, Mo.V], lang) for a in alone])
         np.testing.assert_array_equal(union, outs[layer, np.arange(len(Z))])
         assert 0 < layer.mean() < 1                 # both layers answer somewhere
+        np.testing.assert_array_equal(m.answering_draw(Z[:, Mo.V], None, lang), layer)
         # recognition likewise, on vision + motor (language omitted)
         z, mask = alone[0]._input(Z[:, Mo.V], Z[:, Mo.M], None, n=len(Z))
         layer = np.argmin(np.stack([a._distances(z, mask).min(axis=1) for a in alone]), axis=0)
@@ -284,6 +282,7 @@ def test_union_answers_with_the_nearest_unit_of_all_layers():
                                       words[layer, np.arange(len(Z))])
         m.set_params(candidate_readout="kept")      # the kept layer alone, as before
         np.testing.assert_array_equal(m.perform(Z[:, Mo.V], lang), outs[0])
+        assert not m.answering_draw(Z[:, Mo.V], None, lang).any()
 
 
 def test_union_of_a_layer_and_its_copy_is_the_layer():

@@ -1465,23 +1465,63 @@ class SingleLayerStudent(_StudentBase):
             return [self]
         return [self, *(c for c in self.candidates_ if c.n_steps_seen_ > 0)]
 
-    def _readout(self, z, mask):
-        """The winner's z~ = W^td r^c (N, D), unweighted, and the winner (N,) in its layer."""
-        self._check_fitted()
-        best, out, k = None, None, None
-        for m in self._answering_layers():
+    def _nearest(self, z, mask):
+        """The answering unit of each input: its layer's place in ``_answering_layers()`` (N,)
+        and the unit in that layer (N,).
+
+        A unit of a later layer answers only where it is strictly nearer, so the kept layer
+        wins ties.
+        """
+        best = at = k = None
+        for i, m in enumerate(self._answering_layers()):
             d = m._distances(z, mask)
             km = np.argmin(d, axis=1)
             dm = d[np.arange(len(km)), km]
-            om = m._prototypes()[:, km].T
             if best is None:
-                best, out, k = dm, om, km
-            else:   # a unit of a later layer answers only where it is strictly nearer
+                best, at, k = dm, np.zeros(len(km), np.intp), km
+            else:
                 nearer = dm < best
                 best = np.where(nearer, dm, best)
-                out = np.where(nearer[:, None], om, out)
+                at = np.where(nearer, i, at)
                 k = np.where(nearer, km, k)
+        return at, k
+
+    def _readout(self, z, mask):
+        """The winner's z~ = W^td r^c (N, D), unweighted, and the winner (N,) in its layer."""
+        self._check_fitted()
+        at, k = self._nearest(z, mask)
+        out = None
+        for i, m in enumerate(self._answering_layers()):
+            rows = np.flatnonzero(at == i)
+            P = m._prototypes()
+            if out is None:
+                out = np.empty((len(k), P.shape[0]), P.dtype)
+            out[rows] = P[:, k[rows]].T
         return out / self._weights_vector()[None, :], k
+
+    def layers_in_draw_order(self):
+        """Every layer of the model (``candidates``), in draw order.
+
+        Draw k is the layer seeded seed + ``CANDIDATE_SEED_STEP`` k (and started at
+        :meth:`candidate_offset` (k)); the model itself holds the kept one after the choice.
+        Each other layer is a one-layer ``SingleLayerStudent``, so its ``hidden_activation``,
+        ``perform`` and ``w_td_`` are that layer's alone, as the model's are the kept layer's.
+        """
+        choice = self.candidate_choice()
+        k = 0 if choice is None else choice["draw"]
+        return [*self.candidates_[:k], self, *self.candidates_[k:]]
+
+    def answering_draw(self, vision=None, motor=None, language=None):
+        """The draw (:meth:`layers_in_draw_order`) of the layer whose unit answers, (N,).
+
+        With ``candidate_readout="kept"`` that is always the kept layer's draw.
+        """
+        n = len(_check_vec("vision", vision, VISION_SIZE, True)) if vision is not None else 1
+        z, mask = self._input(vision, motor, language, n=n)
+        self._check_fitted()
+        draw = {id(m): d for d, m in enumerate(self.layers_in_draw_order())}
+        at, _ = self._nearest(z, mask)
+        return np.array([draw[id(m)] for m in self._answering_layers()], np.intp)[at]
 
     def _input(self, vision=None, motor=None, language=None, n=None):
         z = np.zeros((n, INPUT_SIZE), dtype=np.float32)
