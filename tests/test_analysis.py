@@ -408,6 +408,39 @@ def test_mirror_reuses_evaluate_and_confirms_state_driven_code():
     )
 
 
+def _union_of(good, layers):
+    """A union read-out of ``good``'s hyperparameters whose layers are ``layers`` (W^bu, W^td)."""
+    from mirrorbot_student.models import SingleLayerStudent
+    m = SingleLayerStudent(**{**good.get_params(), "candidates": len(layers),
+                              "candidate_readout": "union"})
+    m._initialise()
+    for layer, (w_bu, w_td) in zip((m, *m.candidates_), layers):
+        layer.w_bu_, layer.w_td_, layer.n_steps_seen_ = w_bu.copy(), w_td.copy(), m.total_steps
+    return m
+
+
+def test_word_layers_reads_every_map_of_a_union_and_finds_the_one_without_regions():
+    from mirrorbot_student.models import load_model
+    good = load_model(os.path.join(ROOT, "bags", "weights", "single.npz"))
+    p = rng(4).permutation(good.n_hidden)               # the same units at shuffled places
+    m = _union_of(good, [(good.w_bu_, good.w_td_), (good.w_bu_[p], good.w_td_[:, p])])
+    Z, words, _ = an.stream_data(3, 1)
+    r = an.word_layers(m, Z, words, rng(5), n_shuffles=40)
+    kept, moved = r["details"]["layers"]
+    assert (kept["draw"], kept["kept"], moved["draw"], moved["kept"]) == (0, True, 1, False)
+    assert kept["wins"]["verdict"] == kept["weights"]["verdict"] == an.CONFIRMED
+    assert moved["weights"]["verdict"] == moved["wins"]["verdict"] == an.REFUTED
+    assert r["verdict"] == an.REFUTED and r["reason"].startswith("1 of 2 layers confirmed")
+    # the kept layer's rows are word_regions / word_weights of the model itself
+    assert kept["weights"]["index"] == pytest.approx(an.word_weights(m, rng(6), 5)["value"])
+    assert kept["wins"]["index"] == pytest.approx(an.word_regions(m, Z, words, rng(6), 5)["value"])
+    assert r["value"] == pytest.approx((kept["weights"]["index"] + moved["weights"]["index"]) / 2)
+    shares = kept["answers_share"] + moved["answers_share"]
+    assert shares == pytest.approx(1.0) and 0 < moved["answers_share"] < 1
+    m.set_params(candidate_readout="kept")             # one map answers: nothing more to read
+    assert an.word_layers(m, Z, words, rng(5), 5)["verdict"] == an.NOT_MEASURABLE
+
+
 # --------------------------------------------------------------------------- whole run
 def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
     from mirrorbot_ros.cli import COMMANDS
@@ -454,6 +487,19 @@ def test_summarise_refuses_a_file_that_is_no_analysis_in_one_line(tmp_path, caps
     out, err = capsys.readouterr()
     assert not out and err.count("\n") == 1, err
     assert err.startswith(f"mirrorbot analyse: --summarise {bad}: ") and expect in err, err
+
+
+def test_analyse_set_takes_inference_options_and_refuses_others_in_one_line(tmp_path, capsys):
+    shipped = os.path.join(ROOT, "bags", "weights", "single.npz")
+    out = tmp_path / "a.json"
+    assert an.main(["--weights", shipped, "--episodes", "1", "--shuffles", "2", "--out", str(out),
+                    "--set", "cycle_escape=false"]) == 0
+    r = json.loads(out.read_text())
+    assert r["model"] == "single" and r["set"] == {"cycle_escape": False}
+    capsys.readouterr()
+    assert an.main(["--weights", shipped, "--set", "sigma_wake=1"]) == 2
+    _, err = capsys.readouterr()
+    assert err.count("\n") == 1 and "--set sigma_wake: only inference-time options" in err, err
 
 
 def test_annotate_figures_writes_numbers_beside_the_figure(tmp_path):

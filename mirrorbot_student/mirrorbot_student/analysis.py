@@ -3,6 +3,7 @@
 """``mirrorbot analyse``: the paper's phenomena (sections 6-8, Figs. 8, 10-13) as numbers.
 
     mirrorbot analyse --weights FILE [--episodes N] [--seed S] [--shuffles K] [--json] [--out F]
+                      [--set KEY=VALUE ...]   (an inference option, as 'mirrorbot evaluate --set')
     mirrorbot analyse --weights FILE --annotate FIGDIR  (numbers beside 'mirrorbot figures' PNGs)
     mirrorbot analyse --summarise A.json B.json ...     (mean +- spread over seeds, markdown)
 
@@ -60,7 +61,7 @@ UNIFORM_SPREAD = 1e-3
 #: Fixed offsets of each metric's random stream (so a metric's shuffles do not depend on
 #: which other metrics ran before it).
 _RNG_OFFSET = {"word_regions": 11, "mirror": 12, "innervation": 13, "motor_field": 14,
-               "canonical": 15, "word_weights": 16}
+               "canonical": 15, "word_weights": 16, "word_layers": 17}
 #: Mirror-overlap shuffles are capped (each recomputes cosines over the whole stream).
 MIRROR_MAX_SHUFFLES = 100
 
@@ -450,6 +451,64 @@ def word_weights(model, rng, n_shuffles=200, sigma=REGION_SIGMA):
                                f"no positive weight to a language unit of {lacking} alone")
     return _regions_result(claim, definition, mass / total[:, None], list(WORDS), shape, area,
                            rng, n_shuffles, sigma)
+
+
+def _layer_row(reading):
+    """A word_regions / word_weights result as one row of :func:`word_layers`."""
+    d = reading["details"]
+    return {"index": reading["value"], "overlap": d.get("overlap"),
+            "own_block_share": d.get("own_blocks", {}).get("mass_share"),
+            "verdict": reading["verdict"]}
+
+
+def word_layers(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
+    """The word regions of every map a union of single layers answers with.
+
+    With ``candidate_readout="union"`` the single layer answers with the nearest unit over
+    its ``candidates`` layers, each a whole map of its own; :func:`word_regions` and
+    :func:`word_weights` read the kept layer's map only.  This reads both of them on every
+    layer (:meth:`SingleLayerStudent.layers_in_draw_order`), each against its own shuffles.
+
+    Parameters
+    ----------
+    model : a trained single-layer student ; Z : array (T, 180) ; words : array (T,) str
+    rng : np.random.Generator ; n_shuffles : int ; sigma : float
+
+    Definition
+    ----------
+    Per layer (draw d): the two readings' topography index, overlap, own-block share and
+    verdict, the stream step it started at and ``answers_share``, the share of the test
+    steps (full input) whose answering unit is in it.  ``value`` is the mean over layers of
+    the weights' index (Fig. 8 as drawn); the verdict is ``confirmed`` iff every layer is
+    confirmed by both readings.  No shuffle of its own (``baseline`` None).
+    """
+    claim = "each map the single layer answers with represents the words in regions of their own"
+    definition = ("word_regions and word_weights on every layer of a union read-out, each "
+                  "against its own shuffles; value: mean over layers of the weights' index")
+    if model.MODEL != "single" or len(model._answering_layers()) < 2:
+        return _not_measurable(claim, definition,
+                               "the model answers with one map, not a union of single layers: "
+                               "word_regions and word_weights are that map")
+    share = np.bincount(model.answering_draw(Z[:, V], Z[:, M], Z[:, L]),
+                        minlength=int(model.params["candidates"])) / len(Z)
+    kept = model.candidate_choice()
+    rows = []
+    for d, layer in enumerate(model.layers_in_draw_order()):
+        rows.append({"draw": d, "kept": layer is model, "start_step": model.candidate_offset(d),
+                     "answers_share": float(share[d]),
+                     "wins": _layer_row(word_regions(layer, Z, words, rng, n_shuffles, sigma)),
+                     "weights": _layer_row(word_weights(layer, rng, n_shuffles, sigma))})
+    summary = {f"{reading}_{key}_{stat}": float(fn([r[reading][key] for r in rows]))
+               for reading in ("wins", "weights") for key in ("index", "overlap")
+               for stat, fn in (("mean", np.mean), ("min", np.min), ("max", np.max))}
+    both = sum(r["wins"]["verdict"] == CONFIRMED and r["weights"]["verdict"] == CONFIRMED
+               for r in rows)
+    reason = (f"{both} of {len(rows)} layers confirmed by both readings; weights' index "
+              f"{summary['weights_index_min']:.3f}-{summary['weights_index_max']:.3f}, wins' "
+              f"index {summary['wins_index_min']:.3f}-{summary['wins_index_max']:.3f}")
+    return _result(claim, definition, summary["weights_index_mean"], None,
+                   CONFIRMED if both == len(rows) else REFUTED, reason, layers=rows,
+                   kept_draw=None if kept is None else kept["draw"], **summary)
 
 
 # --------------------------------------------------------------------------- mirror overlap
@@ -860,11 +919,12 @@ def distributed_code(model, Z, words, acts=None):
 
 
 # --------------------------------------------------------------------------- all
-METRICS = ("word_regions", "word_weights", "mirror", "innervation", "motor_field", "canonical",
-           "distributed")
+METRICS = ("word_regions", "word_weights", "word_layers", "mirror", "innervation", "motor_field",
+           "canonical", "distributed")
 #: The metrics every ``analyse --out`` file holds (``word_weights`` is new in the
-#: twenty-fifth session: older files lack it, and the summary leaves them out of its row).
-REQUIRED_METRICS = tuple(m for m in METRICS if m != "word_weights")
+#: twenty-fifth session, ``word_layers`` in the twenty-ninth: older files lack them, and the
+#: summary leaves them out of their rows).
+REQUIRED_METRICS = tuple(m for m in METRICS if m not in ("word_weights", "word_layers"))
 
 
 def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
@@ -885,6 +945,7 @@ def analyse(model, episodes=20, seed=1, n_shuffles=200, data=None):
            "n_test_steps": int(len(Z)), "n_shuffles": n_shuffles}
     out["word_regions"] = word_regions(model, Z, words, rng("word_regions"), n_shuffles)
     out["word_weights"] = word_weights(model, rng("word_weights"), n_shuffles)
+    out["word_layers"] = word_layers(model, Z, words, rng("word_layers"), n_shuffles)
     out["mirror"] = mirror(model, Z, words, rng("mirror"), n_shuffles)
     out["innervation"] = innervation(model, rng("innervation"), n_shuffles)
     out["motor_field"] = motor_field_localisation(model, Z, words, actions, rng("motor_field"),
@@ -952,7 +1013,7 @@ def summarise(results):
 
 
 #: Which metrics are shown beside which figure (file stem without the model label).
-FIGURE_METRICS = {"fig08_wtd_language": ("word_regions", "word_weights"),
+FIGURE_METRICS = {"fig08_wtd_language": ("word_regions", "word_weights", "word_layers"),
                   "fig10a_hm_innervation": ("innervation", "canonical"),
                   "fig11_observe_go": ("motor_field", "distributed"),
                   "fig12_perform_go": ("motor_field", "mirror"),
@@ -1016,6 +1077,9 @@ def main(argv=None):
                          "(a 'mirrorbot figures --out' directory)")
     ap.add_argument("--summarise", nargs="+", metavar="JSON",
                     help="instead: a markdown table over several 'analyse --out' files")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override an inference-time option of the loaded model (JSON value), "
+                         "as 'mirrorbot evaluate --set'; e.g. --set candidate_readout='\"union\"'")
     args = ap.parse_args(argv)
     if args.summarise:
         try:
@@ -1029,7 +1093,9 @@ def main(argv=None):
         ap.error("--weights is required (or --summarise)")
     if args.episodes <= 0 or args.shuffles <= 0:
         ap.error("--episodes and --shuffles must be positive")
+    from .cliargs import parse_overrides
     try:                                # before the analysis, which they would lose
+        overrides = parse_overrides(args.set)
         if args.out:
             check_output(args.out)
         if args.annotate:
@@ -1039,14 +1105,16 @@ def main(argv=None):
             check_output(args.annotate, "--annotate", directory=True)
     except ValueError as exc:
         ap.error(str(exc))
+    from .evaluate import apply_inference_options
     from .models import load_model
     try:
         model = load_model(args.weights)
+        apply_inference_options(model, overrides)
     except (ValueError, FileNotFoundError) as exc:
         print(f"mirrorbot analyse: {exc}", file=sys.stderr)
         return 2
     r = analyse(model, episodes=args.episodes, seed=args.seed, n_shuffles=args.shuffles)
-    r["weights"] = args.weights
+    r["weights"], r["set"] = args.weights, overrides
     if args.out:
         with open(args.out, "w") as f:
             json.dump(r, f, indent=1)
