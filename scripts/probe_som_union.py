@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Hierarchical `best`: answer with the nearest SOM unit over all its maps instead of the kept one?
+
+    python scripts/probe_som_union.py --weights W.npz --episodes 200 --seed E [--out F.json]
+        [mirrorbot evaluate options]
+
+Runs ``mirrorbot evaluate`` with the hierarchical model's SOM winner taken over every map of
+the file (``som_maps`` > 1), as single `best`'s ``candidate_readout="union"`` takes it over
+its layers: the unit at the least distance to the SOM input (the masked distance of
+:meth:`SOMArea.winner`, the keys when performing with ``som_key``) answers, a later map only
+where it is strictly nearer, and its HM pattern (performing) or language part (recognising)
+is read out.  The HM area and every map are the file's; the kept map's winner is the one
+of a tie.  The hidden activation stays the kept map's.  NumPy only, no ROS.
+"""
+import sys
+
+import numpy as np
+
+from mirrorbot_student.evaluate import main as evaluate_main
+from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent
+
+
+def som_distances(area, language, r_hm, present, keyed=False):
+    """Each unit's distance (N, K) as :meth:`SOMArea.winner` ranks them (its argmin)."""
+    inputs = area.input(language, r_hm)
+    W = area._keyed_weights() if keyed else area.w_som_
+    if area.params["som_mask_omitted"] and present != "both":
+        mask = np.zeros(W.shape[1], np.float32)
+        if present == "hm":
+            mask[LANGUAGE_SIZE:] = 1
+        else:
+            mask[:LANGUAGE_SIZE] = 1
+        W = W * mask[None, :]
+        inputs = inputs * mask[None, :]
+    return -2.0 * inputs @ W.T + (W ** 2).sum(axis=1)[None, :]
+
+
+def union_winner(model, language, r_hm, present, keyed=False):
+    """(map index (N,) in [kept, *others], unit (N,)) of the nearest unit over every map."""
+    best = at = k = None
+    for i, area in enumerate([model.som_area_, *model.som_others_]):
+        d = som_distances(area, language, r_hm, present, keyed)
+        km = np.argmin(d, axis=1)
+        dm = d[np.arange(len(km)), km]
+        if best is None:
+            best, at, k = dm, np.zeros(len(km), np.intp), km
+        else:
+            nearer = dm < best
+            best = np.where(nearer, dm, best)
+            at = np.where(nearer, i, at)
+            k = np.where(nearer, km, k)
+    return at, k
+
+
+def _gather(model, at, k, read):
+    maps = [model.som_area_, *model.som_others_]
+    out = None
+    for i, area in enumerate(maps):
+        rows = np.flatnonzero(at == i)
+        part = read(area, k[rows])
+        if out is None:
+            out = np.empty((len(k), part.shape[1]), part.dtype)
+        out[rows] = part
+    return out
+
+
+def perform(model, vision, language):
+    """As :meth:`HierarchicalStudent.perform`, the SOM winner over every map."""
+    model._check_fitted()
+    r = model.hm_activation(vision)
+    at, k = union_winner(model, np.asarray(language, np.float32), r, "both",
+                         keyed=bool(model.params["som_key"]))
+    return model.hm_area_.motor(_gather(model, at, k, lambda a, kk: a.hm_pattern(kk)))
+
+
+def recognise(model, vision, motor):
+    """As :meth:`HierarchicalStudent.recognise`, the SOM winner over every map."""
+    model._check_fitted()
+    r = model.hm_activation(vision, motor)
+    at, k = union_winner(model, np.zeros((len(r), LANGUAGE_SIZE), np.float32), r, "hm")
+    return _gather(model, at, k, lambda a, kk: a.language(kk))
+
+
+def main(argv=None):
+    HierarchicalStudent.perform = perform
+    HierarchicalStudent.recognise = recognise
+    return evaluate_main(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
