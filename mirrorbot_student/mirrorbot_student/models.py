@@ -1466,10 +1466,9 @@ class SingleLayerStudent(_StudentBase):
         return [self, *(c for c in self.candidates_ if c.n_steps_seen_ > 0)]
 
     def _nearest(self, z, mask):
-        """The answering unit of each input: its layer's place in ``_answering_layers()`` (N,)
-        and the unit in that layer (N,).
+        """The answering unit of each input: (its layer's place, the unit in that layer).
 
-        A unit of a later layer answers only where it is strictly nearer, so the kept layer
+        Both (N,); the place is in ``_answering_layers()``. A unit of a later layer answers only where it is strictly nearer, so the kept layer
         wins ties.
         """
         best = at = k = None
