@@ -1468,8 +1468,8 @@ class SingleLayerStudent(_StudentBase):
     def _nearest(self, z, mask):
         """The answering unit of each input: (its layer's place, the unit in that layer).
 
-        Both (N,); the place is in ``_answering_layers()``. A unit of a later layer answers only where it is strictly nearer, so the kept layer
-        wins ties.
+        Both (N,); the place is in ``_answering_layers()``.  A unit of a later layer answers
+        only where it is strictly nearer, so the kept layer wins ties.
         """
         best = at = k = None
         for i, m in enumerate(self._answering_layers()):
