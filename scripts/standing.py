@@ -17,7 +17,8 @@ Sources, one cell per (training seed, evaluation seed), the first source that ha
 
 - ``mirrorbot evaluate --json`` files ``single_best_union_S.evalE.json``,
   ``single_best_candidates5_S.evalE.json``,
-  ``hierarchical_best_som3_S.evalE.json``, ``hierarchical_paper_S.evalE.json`` and
+  ``hierarchical_best_som3_S.evalE.json`` (then ``hierarchical_best_som3_retrained_S.evalE.json``,
+  the same models retrained in the twenty-ninth session), ``hierarchical_paper_S.evalE.json`` and
   ``single_paper_dp_sample_sw4to05sl05rec1_1m_S.evalE.json`` (whole models);
 - the per-layer and per-map JSONL files of the sessions that chose among layers or maps:
   the row of the layer (map) the model keeps.  Single `best` keeps the layer of
@@ -102,6 +103,9 @@ def _kept_map(validation):
 def hierarchical_best_cells(results):
     """{(training seed, evaluation seed): cell} of hierarchical `best` (``som_maps=3``)."""
     cells = _whole_models(results, "hierarchical_best_som3")
+    # retrained in the twenty-ninth session; a cell an earlier file has keeps that file's
+    for key, cell in _whole_models(results, "hierarchical_best_som3_retrained").items():
+        cells.setdefault(key, cell)
     for name in ("hierarchical_best_som_maps_option_fresh60to62.jsonl",
                  "hierarchical_best_som_maps_option_sixth70to72.jsonl"):
         for r in _jsonl(os.path.join(results, name)):

@@ -65,6 +65,17 @@ def test_the_kept_layer_and_the_kept_map_make_the_cells(tmp_path):
     assert s["go"]["completed_steps_ratio_max"] == 1.1
 
 
+def test_a_retrained_file_adds_its_new_cells_and_leaves_the_earlier_files(tmp_path):
+    d = _results(tmp_path)
+    for name, success in (("hierarchical_best_som3_7.eval9.json", 0.9),
+                          ("hierarchical_best_som3_retrained_7.eval9.json", 0.1),
+                          ("hierarchical_best_som3_retrained_7.eval11.json", 0.96)):
+        (d / name).write_text(json.dumps({"performance_network_only": {
+            w: _word(success) for w in standing.WORDS}}))
+    hier = standing.hierarchical_best_cells(str(d))
+    assert {k: v["go"][0] for k, v in hier.items() if k[0] == 7} == {(7, 9): 0.9, (7, 11): 0.96}
+
+
 def test_a_row_without_cells_says_so(tmp_path, capsys):
     assert standing.main(["--results", str(_results(tmp_path))]) == 0
     out = capsys.readouterr().out
