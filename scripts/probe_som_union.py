@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from mirrorbot_student.evaluate import main as evaluate_main
-from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent
+from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent, nearest_of
 
 
 def som_distances(area, language, r_hm, present, keyed=False):
@@ -37,19 +37,8 @@ def som_distances(area, language, r_hm, present, keyed=False):
 
 def union_winner(model, language, r_hm, present, keyed=False):
     """(map index (N,) in [kept, *others], unit (N,)) of the nearest unit over every map."""
-    best = at = k = None
-    for i, area in enumerate([model.som_area_, *model.som_others_]):
-        d = som_distances(area, language, r_hm, present, keyed)
-        km = np.argmin(d, axis=1)
-        dm = d[np.arange(len(km)), km]
-        if best is None:
-            best, at, k = dm, np.zeros(len(km), np.intp), km
-        else:
-            nearer = dm < best
-            best = np.where(nearer, dm, best)
-            at = np.where(nearer, i, at)
-            k = np.where(nearer, km, k)
-    return at, k
+    return nearest_of(som_distances(area, language, r_hm, present, keyed)
+                      for area in [model.som_area_, *model.som_others_])
 
 
 def _gather(model, at, k, read):

@@ -182,6 +182,28 @@ def decode_word(activation80):
     return _dw(np.asarray(activation80, dtype=float))
 
 
+def nearest_of(distances):
+    """Each row's least distance over several areas' units: (area index (N,), unit (N,)).
+
+    ``distances``: an iterable of arrays (N, K_a), one per area, each ranking its units as
+    that area's winner rule does.  A unit of a later area answers only where it is strictly
+    nearer, so the first area wins ties (the union read-outs: single `best`'s layers,
+    ``candidate_readout="union"``; ``scripts/probe_som_union.py``'s SOM maps).
+    """
+    best = at = k = None
+    for i, d in enumerate(distances):
+        km = np.argmin(d, axis=1)
+        dm = d[np.arange(len(km)), km]
+        if best is None:
+            best, at, k = dm, np.zeros(len(km), np.intp), km
+        else:
+            nearer = dm < best
+            best = np.where(nearer, dm, best)
+            at = np.where(nearer, i, at)
+            k = np.where(nearer, km, k)
+    return at, k
+
+
 def grid_shape_of(model, area="hidden"):
     """(rows, cols) of the model's hidden/HM area (``area="hidden"``) or SOM area."""
     key = "som_grid" if area == "som" else "grid_shape"
@@ -1468,22 +1490,10 @@ class SingleLayerStudent(_StudentBase):
     def _nearest(self, z, mask):
         """The answering unit of each input: (its layer's place, the unit in that layer).
 
-        Both (N,); the place is in ``_answering_layers()``.  A unit of a later layer answers
-        only where it is strictly nearer, so the kept layer wins ties.
+        Both (N,); the place is in ``_answering_layers()`` (:func:`nearest_of` their
+        distances, so the kept layer wins ties).
         """
-        best = at = k = None
-        for i, m in enumerate(self._answering_layers()):
-            d = m._distances(z, mask)
-            km = np.argmin(d, axis=1)
-            dm = d[np.arange(len(km)), km]
-            if best is None:
-                best, at, k = dm, np.zeros(len(km), np.intp), km
-            else:
-                nearer = dm < best
-                best = np.where(nearer, dm, best)
-                at = np.where(nearer, i, at)
-                k = np.where(nearer, km, k)
-        return at, k
+        return nearest_of(m._distances(z, mask) for m in self._answering_layers())
 
     def _readout(self, z, mask):
         """The winner's z~ = W^td r^c (N, D), unweighted, and the winner (N,) in its layer."""
