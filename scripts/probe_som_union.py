@@ -6,9 +6,10 @@
 
 Runs ``mirrorbot evaluate`` with the hierarchical model's SOM winner taken over every map of
 the file (``som_maps`` > 1), as single `best`'s ``candidate_readout="union"`` takes it over
-its layers: the unit at the least distance to the SOM input (the masked distance of
-:meth:`SOMArea.winner`, the keys when performing with ``som_key``) answers, a later map only
-where it is strictly nearer, and its HM pattern (performing) or language part (recognising)
+its layers: the unit at the least distance to the SOM input answers (``SOMArea.distances``,
+by which ``SOMArea.winner`` ranks the units: masked, and on the keys when performing with
+``som_key``), a later map only where it is strictly nearer
+(``models.nearest_of``), and its HM pattern (performing) or language part (recognising)
 is read out.  The HM area and every map are the file's; the kept map's winner is the one
 of a tie.  The hidden activation stays the kept map's.  NumPy only, no ROS.
 """
@@ -20,24 +21,9 @@ from mirrorbot_student.evaluate import main as evaluate_main
 from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent, nearest_of
 
 
-def som_distances(area, language, r_hm, present, keyed=False):
-    """Each unit's distance (N, K) as :meth:`SOMArea.winner` ranks them (its argmin)."""
-    inputs = area.input(language, r_hm)
-    W = area._keyed_weights() if keyed else area.w_som_
-    if area.params["som_mask_omitted"] and present != "both":
-        mask = np.zeros(W.shape[1], np.float32)
-        if present == "hm":
-            mask[LANGUAGE_SIZE:] = 1
-        else:
-            mask[:LANGUAGE_SIZE] = 1
-        W = W * mask[None, :]
-        inputs = inputs * mask[None, :]
-    return -2.0 * inputs @ W.T + (W ** 2).sum(axis=1)[None, :]
-
-
 def union_winner(model, language, r_hm, present, keyed=False):
     """(map index (N,) in [kept, *others], unit (N,)) of the nearest unit over every map."""
-    return nearest_of(som_distances(area, language, r_hm, present, keyed)
+    return nearest_of(area.distances(language, r_hm, present, keyed)
                       for area in [model.som_area_, *model.som_others_])
 
 

@@ -64,7 +64,7 @@ def test_a_second_map_answers_where_its_unit_is_nearer():
     alone[1].som_area_ = m.som_others_[0]
     keyed = bool(m.params["som_key"])
     r = m.hm_activation(Z[:, Mo.V])
-    d = np.stack([pu.som_distances(a.som_area_, Z[:, Mo.L], r, "both", keyed).min(axis=1)
+    d = np.stack([a.som_area_.distances(Z[:, Mo.L], r, "both", keyed).min(axis=1)
                   for a in alone])
     which = np.argmin(d, axis=0)
     assert 0 < which.mean() < 1                       # each map answers somewhere
@@ -75,4 +75,4 @@ def test_a_second_map_answers_where_its_unit_is_nearer():
     for a in alone:
         k = a._som_winner(Z[:, Mo.L], r, "both", motor_omitted=True)
         np.testing.assert_array_equal(
-            np.argmin(pu.som_distances(a.som_area_, Z[:, Mo.L], r, "both", keyed), axis=1), k)
+            np.argmin(a.som_area_.distances(Z[:, Mo.L], r, "both", keyed), axis=1), k)

@@ -1871,6 +1871,14 @@ class SOMArea:
         ``keyed``: the HM part is matched on the units' :meth:`keys` (an HM code computed
         with the motor input omitted).
         """
+        return np.argmin(self.distances(language, r_hm, present, keyed), axis=1)
+
+    def distances(self, language, r_hm, present, keyed=False):
+        """Each unit's distance (N, K) to [language, HM], as :meth:`winner` ranks them.
+
+        ``||w_k - i||^2`` less ``||i||^2`` (the same for every unit), over the present parts
+        with ``som_mask_omitted``; the maps of one model compare on it.
+        """
         inputs = self.input(language, r_hm)
         W = self.w_som_
         if keyed:
@@ -1883,8 +1891,7 @@ class SOMArea:
                 mask[:LANGUAGE_SIZE] = 1
             W = W * mask[None, :]
             inputs = inputs * mask[None, :]
-        d = -2.0 * inputs @ W.T + (W ** 2).sum(axis=1)[None, :]
-        return np.argmin(d, axis=1)
+        return -2.0 * inputs @ W.T + (W ** 2).sum(axis=1)[None, :]
 
     def language(self, k):
         """Language pattern (N, 80) of winners k (the transpose read-out)."""
