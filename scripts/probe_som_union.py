@@ -18,25 +18,21 @@ import sys
 import numpy as np
 
 from mirrorbot_student.evaluate import main as evaluate_main
-from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent, nearest_of
+from mirrorbot_student.models import LANGUAGE_SIZE, HierarchicalStudent, gather_of, nearest_of
+
+
+def _maps(model):
+    return [model.som_area_, *model.som_others_]
 
 
 def union_winner(model, language, r_hm, present, keyed=False):
     """(map index (N,) in [kept, *others], unit (N,)) of the nearest unit over every map."""
-    return nearest_of(area.distances(language, r_hm, present, keyed)
-                      for area in [model.som_area_, *model.som_others_])
+    return nearest_of(area.distances(language, r_hm, present, keyed) for area in _maps(model))
 
 
 def _gather(model, at, k, read):
-    maps = [model.som_area_, *model.som_others_]
-    out = None
-    for i, area in enumerate(maps):
-        rows = np.flatnonzero(at == i)
-        part = read(area, k[rows])
-        if out is None:
-            out = np.empty((len(k), part.shape[1]), part.dtype)
-        out[rows] = part
-    return out
+    """``read(map, units)`` of each row's answering map (``models.gather_of``)."""
+    return gather_of(at, k, [lambda units, a=a: read(a, units) for a in _maps(model)])
 
 
 def perform(model, vision, language):

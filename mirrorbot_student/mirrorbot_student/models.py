@@ -204,6 +204,22 @@ def nearest_of(distances):
     return at, k
 
 
+def gather_of(at, k, reads):
+    """Each row's read-out from its area: row i is ``reads[at[i]]([k[i]])``, shape (N, D).
+
+    ``at``, ``k``: as :func:`nearest_of` returns them; ``reads``: per area, a function from
+    units (n,) to their read-outs (n, D).  Each area reads only the rows it answers.
+    """
+    out = None
+    for i, read in enumerate(reads):
+        rows = np.flatnonzero(at == i)
+        part = read(k[rows])
+        if out is None:
+            out = np.empty((len(k), part.shape[1]), part.dtype)
+        out[rows] = part
+    return out
+
+
 def grid_shape_of(model, area="hidden"):
     """(rows, cols) of the model's hidden/HM area (``area="hidden"``) or SOM area."""
     key = "som_grid" if area == "som" else "grid_shape"
@@ -1499,13 +1515,8 @@ class SingleLayerStudent(_StudentBase):
         """The winner's z~ = W^td r^c (N, D), unweighted, and the winner (N,) in its layer."""
         self._check_fitted()
         at, k = self._nearest(z, mask)
-        out = None
-        for i, m in enumerate(self._answering_layers()):
-            rows = np.flatnonzero(at == i)
-            P = m._prototypes()
-            if out is None:
-                out = np.empty((len(k), P.shape[0]), P.dtype)
-            out[rows] = P[:, k[rows]].T
+        out = gather_of(at, k, [lambda units, m=m: m._prototypes()[:, units].T
+                                for m in self._answering_layers()])
         return out / self._weights_vector()[None, :], k
 
     def layers_in_draw_order(self):
@@ -1525,14 +1536,19 @@ class SingleLayerStudent(_StudentBase):
 
         With ``candidate_readout="kept"`` that is always the kept layer's draw.
         """
-        n = len(_check_vec("vision", vision, VISION_SIZE, True)) if vision is not None else 1
-        z, mask = self._input(vision, motor, language, n=n)
+        z, mask = self._input(vision, motor, language)
         self._check_fitted()
         draw = {id(m): d for d, m in enumerate(self.layers_in_draw_order())}
         at, _ = self._nearest(z, mask)
         return np.array([draw[id(m)] for m in self._answering_layers()], np.intp)[at]
 
     def _input(self, vision=None, motor=None, language=None, n=None):
+        """The weighted input (N, D) and the mask (D,) of the present parts.
+
+        ``n`` rows; by default vision's (one row without vision).
+        """
+        if n is None:
+            n = len(_check_vec("vision", vision, VISION_SIZE, True)) if vision is not None else 1
         z = np.zeros((n, INPUT_SIZE), dtype=np.float32)
         mask = np.zeros(INPUT_SIZE, dtype=np.float32)
         for part, sl, size, name in ((vision, V, VISION_SIZE, "vision"),
@@ -1569,8 +1585,7 @@ class SingleLayerStudent(_StudentBase):
 
     def hidden_activation(self, vision=None, motor=None, language=None):
         """Competitive hidden activation r^c for the given (partial) input, shape (N, H)."""
-        n = len(_check_vec("vision", vision, VISION_SIZE, True)) if vision is not None else 1
-        z, mask = self._input(vision, motor, language, n=n)
+        z, mask = self._input(vision, motor, language)
         self._check_fitted()
         k = self._winners(z, mask)
         G = envelope_matrix(self.params["grid_shape"], self.params["sigma_wake"],
