@@ -457,7 +457,8 @@ def _summary(r):
 #: Options a trained model reads only when it answers (not while learning): they may be
 #: changed on a loaded model (``mirrorbot evaluate --set``) for an ablation.
 INFERENCE_OPTIONS = ("no_turn_reversal", "cycle_escape", "winner_rule", "som_mask_omitted",
-                     "som_key", "motor_readout", "omitted_readout", "candidate_readout")
+                     "som_key", "motor_readout", "omitted_readout", "candidate_readout",
+                     "som_readout")
 
 
 def apply_inference_options(model, overrides):

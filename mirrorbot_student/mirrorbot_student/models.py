@@ -367,6 +367,18 @@ RULES = rule_table((
                      "stores the others."),
     Rule("som_validation_episodes", int, low=1,
          description="With som_maps > 1: practice episodes per word in each map's validation."),
+    Rule("som_stagger", float, low=0, high=1, high_open=True,
+         description="With som_maps > 1, where each map starts on the SOM stream: map k at "
+                     "SOM step k * som_stagger * som_total_steps, with a schedule of its own "
+                     "over the SOM steps left from there (0: every map at step 0, on the same "
+                     "blocks). Staggered maps unfold on different stretches of the stream, so "
+                     "they do not come out as one map; (som_maps - 1) * som_stagger < 1."),
+    Rule("som_readout", str, choices=("kept", "union"),
+         description="With som_maps > 1, which SOM units answer (recognise, perform): the kept "
+                     "map's ('kept'), or every map's ('union': the unit nearest to the SOM input "
+                     "over all maps, as each map ranks its units, the kept map's on a tie). The "
+                     "maps learn with their own winners either way; the kept map's winner is "
+                     "the SOM activation."),
     Rule("candidates", int, low=1,
          description="Single layers learned side by side on the same blocks (candidate 0 from "
                      "rng_, candidate k >= 1 a layer seeded seed + "
@@ -2119,9 +2131,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     winner's HM pattern -> motor through W^td.  The SOM also keeps, per unit, the mean
     vision-only HM code of the inputs it won in its fine phase (its key; ``som_key`` matches
     the performance winner on it); the keys never change the weights.  With ``som_maps`` > 1
-    several maps learn side by side on the same blocks and, when the SOM schedule ends, the
-    model keeps the one it performs best with in its own practice (:meth:`_choose_som_map`,
-    online and offline alike).
+    several maps learn side by side and, when the SOM schedule ends, the model keeps the one
+    it performs best with in its own practice (:meth:`_choose_som_map`, online and offline
+    alike); with ``som_stagger`` > 0 map k starts ``som_offset(k)`` SOM steps into the
+    stream, and with ``som_readout="union"`` every map's units answer, the nearest winning.
 
     <<parameters>>
 
@@ -2166,15 +2179,21 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     PAPER = dict(HMAreaStudent.HM_PAPER, som_grid=(24, 24), som_alpha=0.01,
                  som_sigma=(12.0, 0.1, 0.01), som_coarse_fraction=0.8, som_trunc=0.01,
                  som_steps=500_000, som_init=0.01, som_language_weight=1.0, som_mask_omitted=True,
-                 som_key=False, som_maps=1, som_validation_episodes=200)
+                 som_key=False, som_maps=1, som_validation_episodes=200, som_stagger=0.0,
+                 som_readout="kept")
     # a larger SOM area than printed: with the keys, 1024 units place enough prototypes for
     # 'pick' (24 x 24: 0.90, 32 x 32: 0.96 on the same HM areas); recovery perturbations as
     # runs (mean 3 steps), so the teacher also shows the way back from the walls the memoryless
     # student used to press against (docs/models.md)
     # three SOM maps, the student keeps the one it performs best with: the stream decides the
     # map and about one map in 16 loses a word the HM area can do (docs/models.md)
+    # since the thirtieth session the maps start 100k SOM steps apart and all their units
+    # answer, the nearest of them winning: maps learned on the same blocks were often one map
+    # up to a symmetry of the grid, and one of them lost 'pick' on a fresh evaluation seed
+    # (docs/models.md "Staggered SOM maps, read out as one")
     BEST = dict(HMAreaStudent.HM_BEST, som_mask_omitted=True, som_key=True, som_grid=(32, 32),
-                som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0, som_maps=3)
+                som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0, som_maps=3, som_stagger=0.2,
+                som_readout="union")
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_",
               "som_others_w_", "som_others_key_sum_", "som_others_key_count_", "som_validation_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
@@ -2204,8 +2223,33 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                  som_steps=CONFIG_DEFAULT, som_init=CONFIG_DEFAULT,
                  som_language_weight=CONFIG_DEFAULT, som_mask_omitted=CONFIG_DEFAULT,
                  som_key=CONFIG_DEFAULT, som_maps=CONFIG_DEFAULT,
-                 som_validation_episodes=CONFIG_DEFAULT, **unknown):
+                 som_validation_episodes=CONFIG_DEFAULT, som_stagger=CONFIG_DEFAULT,
+                 som_readout=CONFIG_DEFAULT, **unknown):
         self._set_hyperparameters(locals())
+
+    _practising = False     # True while the SOM maps practise one by one for the choice
+
+    def _validate(self):
+        super()._validate()
+        maps, stagger = int(self.params["som_maps"]), float(self.params["som_stagger"])
+        if (maps - 1) * stagger >= 1:
+            raise ValueError(f"{type(self).__name__}: som_stagger={stagger!r} with "
+                             f"som_maps={maps}: expected (som_maps - 1) * som_stagger < 1 (the "
+                             "last map must start before the SOM schedule ends)")
+
+    def som_offset(self, k):
+        """SOM step at which map k (in draw order) starts: ``k som_stagger som_total_steps``."""
+        return int(round(int(k) * float(self.params["som_stagger"]) * self.som_total_steps))
+
+    def som_maps_in_draw_order(self):
+        """Every SOM map (``som_maps``) in draw order: map k from ``default_rng(k)`` (0: rng_).
+
+        Before the choice the kept map ``som_area_`` is draw 0; after it, the chosen draw.
+        """
+        choice = practice.kept_draw(self.som_validation_) if practice.validated(
+            self.som_validation_) else 0
+        others = list(self.som_others_)
+        return [*others[:choice], self.som_area_, *others[choice:]]
 
     @property
     def n_som(self):
@@ -2251,17 +2295,28 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             self._learn_som(Z)
 
     def _learn_som(self, Z):
-        """Every SOM map on the block (HM frozen); the map choice once the schedule ends."""
+        """Every SOM map on the block (HM frozen); the map choice once the schedule ends.
+
+        Map k learns the part of the block from its start (:meth:`som_offset`) on, on a
+        schedule of the ``som_total_steps - som_offset(k)`` SOM steps from there.
+        """
         t0 = self.n_steps_seen_ - self.total_steps
         r = self.hm_activation(Z[:, V], Z[:, M])
         keys = {}
 
-        def r_key(steps):               # the same fine-phase steps for every map: coded once
-            if "r" not in keys:
-                keys["r"] = self.hm_activation(Z[steps][:, V])
-            return keys["r"]
-        for area in (self.som_area_, *self.som_others_):
-            area.learn(Z[:, L], r, t0, self.som_total_steps, self._kernels, r_key=r_key)
+        def r_key(skip):
+            def coded(steps):           # maps with the same fine-phase steps: coded once
+                key = (skip, steps.tobytes())
+                if key not in keys:
+                    keys[key] = self.hm_activation(Z[skip:][steps][:, V])
+                return keys[key]
+            return coded
+        for k, area in enumerate(self.som_maps_in_draw_order()):
+            start = self.som_offset(k)
+            skip = max(0, start - t0)
+            if skip < len(Z):           # a later map starts further on the stream
+                area.learn(Z[skip:, L], r[skip:], t0 + skip - start,
+                           self.som_total_steps - start, self._kernels, r_key=r_key(skip))
         self.n_steps_seen_ += len(Z)
         if (self.som_others_ and self.n_steps_seen_ >= self.n_training_steps
                 and not practice.validated(self.som_validation_)):
@@ -2284,6 +2339,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         # the words it learned (a vocabulary the trainer or the node recorded before learning)
         said = practice.taught_words(self)
         scores = np.empty((len(maps), len(WORDS)), np.float32)
+        self._practising = True         # each map practises alone, whatever the read-out
         try:
             for k, area in enumerate(maps):
                 self.som_area_ = area
@@ -2291,6 +2347,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                                              practice.validation_seed(self.seed), said=said)
         finally:
             self.som_area_ = maps[0]
+            self._practising = False
         self.som_validation_ = scores
         chosen = practice.kept_draw(scores)
         self.som_area_ = maps[chosen]
@@ -2336,13 +2393,37 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         keyed = motor_omitted and bool(self.params["som_key"])
         return self.som_area_.winner(language, r_hm, present, keyed=keyed)
 
+    def answering_maps(self):
+        """The SOM maps whose units answer (recognise, perform): the kept map first.
+
+        With ``som_readout="union"`` also every other map that has learned a step (its start,
+        :meth:`som_offset`, passed), in draw order; not while the maps practise one by one
+        for the choice.
+        """
+        if self.params["som_readout"] != "union" or self._practising:
+            return [self.som_area_]
+        t = self.n_steps_seen_ - self.total_steps           # SOM steps learned
+        return [self.som_area_, *(a for k, a in enumerate(self.som_maps_in_draw_order())
+                                  if a is not self.som_area_ and t > self.som_offset(k))]
+
+    def _som_read(self, language, r_hm, present, read, motor_omitted=False):
+        """``read(map, units)`` of each row's answering unit: the nearest over
+        :meth:`answering_maps` (:func:`nearest_of`, so the kept map wins ties)."""
+        keyed = motor_omitted and bool(self.params["som_key"])
+        maps = self.answering_maps()
+        at, k = nearest_of(a.distances(language, r_hm, present, keyed) for a in maps)
+        return gather_of(at, k, [lambda units, a=a: read(a, units) for a in maps])
+
     def recognise(self, vision, motor):
-        """HM from vision + motor, SOM winner with language omitted, language via the transpose."""
+        """HM from vision + motor, SOM winner with language omitted, language via the transpose.
+
+        (N, 96), (N, 4) -> (N, 80); the winner over every map with ``som_readout="union"``.
+        """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         r = self.hm_activation(vision, motor)
-        k = self._som_winner(np.zeros((len(r), LANGUAGE_SIZE), np.float32), r, "hm")
-        return self.som_area_.language(k)
+        return self._som_read(np.zeros((len(r), LANGUAGE_SIZE), np.float32), r, "hm",
+                              SOMArea.language)
 
     def perform(self, vision, language):
         """Section 7: motor from vision and language, through HM, the SOM winner and W^td.
@@ -2355,22 +2436,25 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         language = _check_vec("language", language, LANGUAGE_SIZE, True)
         r = self.hm_activation(vision)
-        k = self._som_winner(language, r, "both", motor_omitted=True)
-        return self.hm_area_.motor(self.som_area_.hm_pattern(k))
+        return self.hm_area_.motor(self._som_read(language, r, "both", SOMArea.hm_pattern,
+                                                  motor_omitted=True))
 
     def hidden_activation(self, vision=None, motor=None, language=None, area="hm"):
         """HM activation, or the SOM winner one-hot.
 
         HM activation in observation is from vision + motor; in performance it is the SOM
-        winner's HM pattern when language is given and motor is not.
+        winner's HM pattern when language is given and motor is not (with
+        ``som_readout="union"`` the answering unit's, which drives the motor).  The SOM
+        one-hot is the kept map's winner (the map the figures draw), as single `best`'s
+        hidden activation is its kept layer's.
         """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         if language is not None and motor is None:
+            language = _check_vec("language", language, LANGUAGE_SIZE, True)
             r = self.hm_activation(vision)
-            k = self._som_winner(_check_vec("language", language, LANGUAGE_SIZE, True), r, "both",
-                                 motor_omitted=True)
-            hm = self.som_area_.hm_pattern(k)
+            k = self._som_winner(language, r, "both", motor_omitted=True)
+            hm = self._som_read(language, r, "both", SOMArea.hm_pattern, motor_omitted=True)
         else:
             hm = self.hm_activation(vision, motor)
             k = self._som_winner(np.zeros((len(hm), LANGUAGE_SIZE), np.float32), hm, "hm")
@@ -2424,7 +2508,7 @@ def _read_weight_file(path):
 LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key": False,
                    "recovery_run": 1.0, "init_block": 5000, "motor_readout": "argmax",
                    "omitted_readout": False, "som_maps": 1, "candidates": 1,
-                   "candidate_readout": "kept"}
+                   "candidate_readout": "kept", "som_stagger": 0.0, "som_readout": "kept"}
 #: Arrays added after weight files were shipped: a file without them loads them as initialised
 #: (zeros: no key was learned, so ``som_key`` reads the units' weights; no read-out was
 #: learned, so ``omitted_readout`` is off, from LEGACY_DEFAULTS; one SOM map, ``som_maps``
