@@ -15,8 +15,11 @@ as ``som_maps`` draws them) on the file's SOM stream (``mirrorbot train``'s for 
 * ``staggered``: from step k ``--offset`` to the end, its schedule over those steps (what an
   online learner could do: map k starts later on the stream).
 
-The file it writes answers with the kept map; ``scripts/probe_som_union.py`` reads it with the
-nearest unit over all maps.  The choice record is left as it was.  NumPy only, no ROS.
+Since the thirtieth session `best` staggers its maps itself (``som_stagger``, map k from SOM
+step k som_stagger som_total_steps, as ``staggered`` here); the probe takes files whose maps
+learned on the same blocks (``som_stagger`` 0). The file it writes answers with the kept
+map; ``scripts/probe_som_union.py`` reads it with the nearest unit over all maps.  The
+choice record is left as it was.  NumPy only, no ROS.
 """
 import argparse
 
@@ -72,6 +75,10 @@ def main(argv=None):
     if model.MODEL != "hierarchical" or not model.som_others_:
         ap.error(f"--weights: a hierarchical model with som_maps > 1 is needed, got "
                  f"{model.MODEL!r} with {1 + len(getattr(model, 'som_others_', []))} map(s)")
+    if model.params["som_stagger"]:
+        ap.error(f"--weights: its maps are staggered already (som_stagger="
+                 f"{model.params['som_stagger']}); the probe is for maps learned on the same "
+                 "blocks (som_stagger 0)")
     Z = som_stream(model)
     maps = range(1, 1 + len(model.som_others_))
     moved = a.order != "same"           # the offset matters only to another order

@@ -111,6 +111,10 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         # both chose among three maps (som_validation_ above, and so the map kept) when the
         # SOM steps ended
         assert a.som_map_choice() is not None and a.som_others_w_.shape[0] == 2
+        # the maps started 300 SOM steps apart (som_stagger 0.2 of 1500), live as offline,
+        # and all three answer (som_readout "union")
+        assert [a.som_offset(k) for k in range(3)] == [0, 300, 600]
+        assert len(a.answering_maps()) == 3
     else:                              # likewise among five layers when total_steps ended
         assert a.candidate_choice() is not None and a.candidates_w_td_.shape[0] == 4
     # the trainer injected nothing itself; the teacher's injected steps were skipped alike

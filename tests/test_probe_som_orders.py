@@ -18,8 +18,9 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import probe_som_orders as po  # noqa: E402
 
+#: maps learned on the same blocks, as the files the probe is for (best before som_stagger)
 SMALL = {"som_grid": (6, 6), "som_sigma": (3.0, 0.1, 0.01), "grid_shape": (8, 8),
-         "som_validation_episodes": 2}
+         "som_validation_episodes": 2, "som_stagger": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -65,11 +66,16 @@ def test_rotated_and_staggered_maps_differ_and_keep_the_rest(three, tmp_path):
     assert len(po.ordered(Z, "staggered", 1000)) == len(Z) - 1000
 
 
-def test_one_map_or_a_bad_offset_is_refused_in_one_line(three, tmp_path, capsys):
+def test_one_map_a_bad_offset_or_staggered_maps_are_refused(three, tmp_path, capsys):
     shipped = ROOT / "bags" / "weights" / "hierarchical.npz"
+    staggered = tmp_path / "staggered.npz"
+    m = load_model(three)
+    m.params["som_stagger"] = 0.2            # as best trains since the thirtieth session
+    m.save(staggered)
     for args, expect in (
             (["--weights", str(shipped)], "a hierarchical model with som_maps > 1 is needed"),
-            (["--weights", str(three), "--offset", "2000"], "within the SOM stream's")):
+            (["--weights", str(three), "--offset", "2000"], "within the SOM stream's"),
+            (["--weights", str(staggered)], "its maps are staggered already")):
         with pytest.raises(SystemExit) as exc:
             po.main([*args, "--out", str(tmp_path / "x.npz"), "--order", "rotated"])
         assert exc.value.code == 2

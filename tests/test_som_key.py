@@ -13,8 +13,9 @@ from mirrorbot_student.evaluate import apply_inference_options
 from mirrorbot_student.models import HierarchicalStudent, LEGACY_ARRAYS, SOMArea, load_model
 from mirrorbot_teacher.sequencer import demonstrations
 
+#: the kept map answers alone (the union of the maps: test_som_stagger.py)
 SMALL = dict(config="best", total_steps=1200, grid_shape=(8, 8), som_grid=(5, 5),
-             som_validation_episodes=2)
+             som_validation_episodes=2, som_readout="kept")
 
 
 @pytest.fixture(scope="module")

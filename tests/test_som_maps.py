@@ -59,8 +59,9 @@ def test_map_zero_and_the_hm_area_are_what_one_map_learns(stream):
 def test_map_k_is_retrain_soms_som_seed_k(tmp_path):
     sys.path.insert(0, str(ROOT / "scripts"))
     import retrain_som
+    # the maps on the same blocks (som_stagger 0; staggered maps: test_som_stagger.py)
     small = {"som_grid": (6, 6), "som_sigma": (3.0, 0.1, 0.01), "grid_shape": (8, 8),
-             "som_validation_episodes": 2}
+             "som_validation_episodes": 2, "som_stagger": 0.0}
     out = tmp_path / "h3.npz"
     train_one("hierarchical", "best", 3000, 3, out, overrides=small, progress=False)
     retrain_som.main(["--weights", str(out), "--out", str(tmp_path / "s2.npz"), "--set",

@@ -2313,7 +2313,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             return coded
         for k, area in enumerate(self.som_maps_in_draw_order()):
             start = self.som_offset(k)
-            skip = max(0, start - t0)
+            # map 0 learns every SOM block (t0 < 0 when fit had fewer steps than total_steps)
+            skip = max(0, start - t0) if start else 0
             if skip < len(Z):           # a later map starts further on the stream
                 area.learn(Z[skip:, L], r[skip:], t0 + skip - start,
                            self.som_total_steps - start, self._kernels, r_key=r_key(skip))
@@ -2407,8 +2408,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
                                   if a is not self.som_area_ and t > self.som_offset(k))]
 
     def _som_read(self, language, r_hm, present, read, motor_omitted=False):
-        """``read(map, units)`` of each row's answering unit: the nearest over
-        :meth:`answering_maps` (:func:`nearest_of`, so the kept map wins ties)."""
+        """``read(map, units)`` of each row's answering unit, the nearest over the maps.
+
+        Over :meth:`answering_maps`, by :func:`nearest_of` (so the kept map wins ties).
+        """
         keyed = motor_omitted and bool(self.params["som_key"])
         maps = self.answering_maps()
         at, k = nearest_of(a.distances(language, r_hm, present, keyed) for a in maps)
