@@ -56,7 +56,7 @@ def test_the_kept_layer_and_the_kept_map_make_the_cells(tmp_path):
     d = _results(tmp_path)
     single = standing.single_best_kept_cells(str(d))
     assert {k: v["go"][0] for k, v in single.items()} == {(1, 9): 0.95, (2, 9): 0.91}
-    hier = standing.hierarchical_best_cells(str(d))
+    hier = standing.hierarchical_best_kept_cells(str(d))
     assert {k: v["pick"][0] for k, v in hier.items()} == {(5, 9): 0.99, (6, 9): 0.97}
     s = standing.summary(single)
     assert s["go"]["cells_at_bar"] == 2 and s["go"]["success_min"] == 0.91
@@ -72,8 +72,18 @@ def test_a_retrained_file_adds_its_new_cells_and_leaves_the_earlier_files(tmp_pa
                           ("hierarchical_best_som3_retrained_7.eval11.json", 0.96)):
         (d / name).write_text(json.dumps({"performance_network_only": {
             w: _word(success) for w in standing.WORDS}}))
-    hier = standing.hierarchical_best_cells(str(d))
+    hier = standing.hierarchical_best_kept_cells(str(d))
     assert {k: v["go"][0] for k, v in hier.items() if k[0] == 7} == {(7, 9): 0.9, (7, 11): 0.96}
+
+
+def test_the_learners_staggered_maps_come_before_the_probes(tmp_path):
+    for name, success in (("hierarchical_best_staggered_union_3.eval9.json", 0.97),
+                          ("hierarchical_best_som_staggered_union_3.eval9.json", 0.5),
+                          ("hierarchical_best_som_staggered_union_3.eval11.json", 0.93)):
+        (tmp_path / name).write_text(json.dumps({"performance_network_only": {
+            w: _word(success) for w in standing.WORDS}}))
+    hier = standing.hierarchical_best_cells(str(tmp_path))
+    assert {k: v["lift"][0] for k, v in hier.items()} == {(3, 9): 0.97, (3, 11): 0.93}
 
 
 def test_a_row_without_cells_says_so(tmp_path, capsys):
@@ -100,15 +110,15 @@ def test_the_shipped_results_pool_every_seed_once(capsys):
     assert standing.main(["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"single_best", "single_best_kept", "hierarchical_best",
-                        *standing.PAPER_STEMS}
+                        "hierarchical_best_kept", *standing.PAPER_STEMS}
     assert out["hierarchical_paper"]["bar"] == 0.80 and out["single_best"]["bar"] == 0.90
-    for model in ("single_best", "single_best_kept", "hierarchical_best"):
+    for model in ("single_best", "single_best_kept", "hierarchical_best_kept"):
         s = out[model]
         assert s["cells"] >= len(s["training_seeds"]) >= 15
         assert 0.9 <= s["go"]["success_mean"] <= 1.0
     # every whole-model file is one cell, with its own figures
     results = str(ROOT / "docs" / "results" / "issue16")
     for pool, stem in ((standing.single_best_kept_cells, "single_best_candidates5"),
-                       (standing.hierarchical_best_cells, "hierarchical_best_som3")):
+                       (standing.hierarchical_best_kept_cells, "hierarchical_best_som3")):
         cells, files = pool(results), standing._whole_models(results, stem)
         assert len(files) >= 18 and all(cells[k] == v for k, v in files.items())
