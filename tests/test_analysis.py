@@ -441,6 +441,51 @@ def test_word_layers_reads_every_map_of_a_union_and_finds_the_one_without_region
     assert an.word_layers(m, Z, words, rng(5), 5)["verdict"] == an.NOT_MEASURABLE
 
 
+def _som_union_of(source, maps):
+    """A hierarchical model with ``source``'s HM area and the SOM maps ``maps`` (weights,
+    key sums, key counts), read out as one (``som_readout="union"``), unchosen."""
+    from mirrorbot_student.models import HierarchicalStudent
+    m = HierarchicalStudent(**{**source.get_params(), "som_maps": len(maps),
+                               "som_readout": "union"})
+    m._initialise()
+    for name in ("w_bu_", "w_td_", "hm_n_"):
+        setattr(m, name, getattr(source, name).copy())
+    for area, (w, key_sum, key_count) in zip((m.som_area_, *m.som_others_), maps):
+        area.w_som_, area.key_sum_, area.key_count_ = w.copy(), key_sum.copy(), key_count.copy()
+    m.n_steps_seen_ = m.n_training_steps
+    return m
+
+
+def test_word_layers_reads_every_som_map_of_a_hierarchical_union():
+    from mirrorbot_student.models import load_model
+    good = load_model(os.path.join(ROOT, "bags", "weights", "hierarchical.npz"))
+    p = rng(4).permutation(good.n_som)           # the same units at shuffled places, a little
+    noise = rng(7).normal(0.0, 0.01, good.w_som_.shape).astype(np.float32)     # moved
+    m = _som_union_of(good, [(good.w_som_, good.som_key_sum_, good.som_key_count_),
+                             (np.maximum(good.w_som_[p] + noise, 0), good.som_key_sum_[p],
+                              good.som_key_count_[p])])
+    Z, words, _ = an.stream_data(3, 1)
+    r = an.word_layers(m, Z, words, rng(5), n_shuffles=40)
+    kept, moved = r["details"]["layers"]
+    assert (kept["draw"], kept["kept"], moved["draw"], moved["kept"]) == (0, True, 1, False)
+    assert kept["weights"]["verdict"] == kept["wins"]["verdict"] == an.CONFIRMED
+    assert moved["weights"]["verdict"] == an.REFUTED
+    assert r["verdict"] == an.REFUTED and r["reason"].startswith("1 of 2 SOM maps confirmed")
+    # the kept map's rows are word_regions / word_weights of the model itself
+    assert kept["weights"]["index"] == pytest.approx(an.word_weights(m, rng(6), 5)["value"])
+    assert kept["wins"]["index"] == pytest.approx(an.word_regions(m, Z, words, rng(6), 5)["value"])
+    # the answering map of each step, by the distances the maps rank their units with
+    r_hm = m.hm_activation(Z[:, V], Z[:, M])
+    d = np.stack([a.distances(Z[:, L], r_hm, "both").min(axis=1)
+                  for a in (m.som_area_, *m.som_others_)])
+    which = np.where(d[1] < d[0], 1, 0)
+    np.testing.assert_array_equal(m.answering_draw(Z[:, V], Z[:, M], Z[:, L]), which)
+    assert moved["answers_share"] == pytest.approx(which.mean()) and 0 < which.mean() < 1
+    m.set_params(som_readout="kept")                   # one map answers: nothing more to read
+    assert an.word_layers(m, Z, words, rng(5), 5)["verdict"] == an.NOT_MEASURABLE
+    assert not m.answering_draw(Z[:, V], Z[:, M]).any()
+
+
 # --------------------------------------------------------------------------- whole run
 def test_analyse_shipped_weights_and_cli(tmp_path, capsys):
     from mirrorbot_ros.cli import COMMANDS

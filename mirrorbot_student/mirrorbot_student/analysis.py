@@ -461,40 +461,60 @@ def _layer_row(reading):
             "verdict": reading["verdict"]}
 
 
+def _union_maps(model):
+    """``(maps as models, kept flags, start steps, answering draws (T,) fn, choice)`` of a
+    union read-out, or None when the model answers with one map."""
+    if model.MODEL == "single" and len(model._answering_layers()) > 1:
+        layers = model.layers_in_draw_order()
+        return (layers, [m is model for m in layers],
+                [model.candidate_offset(d) for d in range(len(layers))],
+                model.answering_draw, model.candidate_choice())
+    if model.MODEL == "hierarchical" and len(model.answering_maps()) > 1:
+        maps = model.som_maps_in_draw_order()
+        return ([model.with_map(a) for a in maps], [a is model.som_area_ for a in maps],
+                [model.som_offset(d) for d in range(len(maps))], model.answering_draw,
+                model.som_map_choice())
+    return None
+
+
 def word_layers(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
-    """The word regions of every map a union of single layers answers with.
+    """The word regions of every map a union read-out answers with.
 
     With ``candidate_readout="union"`` the single layer answers with the nearest unit over
-    its ``candidates`` layers, each a whole map of its own; :func:`word_regions` and
-    :func:`word_weights` read the kept layer's map only.  This reads both of them on every
-    layer (:meth:`SingleLayerStudent.layers_in_draw_order`), each against its own shuffles.
+    its ``candidates`` layers, each a whole map of its own; with ``som_readout="union"``
+    the hierarchical model with the nearest SOM unit over its ``som_maps`` maps.
+    :func:`word_regions` and :func:`word_weights` read the kept map only.  This reads both
+    of them on every map (:meth:`SingleLayerStudent.layers_in_draw_order`,
+    :meth:`HierarchicalStudent.som_maps_in_draw_order`), each against its own shuffles.
 
     Parameters
     ----------
-    model : a trained single-layer student ; Z : array (T, 180) ; words : array (T,) str
+    model : a trained student ; Z : array (T, 180) ; words : array (T,) str
     rng : np.random.Generator ; n_shuffles : int ; sigma : float
 
     Definition
     ----------
-    Per layer (draw d): the two readings' topography index, overlap, own-block share and
-    verdict, the stream step it started at and ``answers_share``, the share of the test
-    steps (full input) whose answering unit is in it.  ``value`` is the mean over layers of
-    the weights' index (Fig. 8 as drawn); the verdict is ``confirmed`` iff every layer is
-    confirmed by both readings.  No shuffle of its own (``baseline`` None).
+    Per layer or map (draw d): the two readings' topography index, overlap, own-block share
+    and verdict, the step it started at (stream step of a single layer, SOM step of a map)
+    and ``answers_share``, the share of the test steps (full input) whose answering unit is
+    in it.  ``value`` is the mean over the maps of the weights' index (Fig. 8 as drawn); the
+    verdict is ``confirmed`` iff every map is confirmed by both readings.  No shuffle of its
+    own (``baseline`` None).
     """
-    claim = "each map the single layer answers with represents the words in regions of their own"
-    definition = ("word_regions and word_weights on every layer of a union read-out, each "
-                  "against its own shuffles; value: mean over layers of the weights' index")
-    if model.MODEL != "single" or len(model._answering_layers()) < 2:
+    claim = "each map the student answers with represents the words in regions of their own"
+    definition = ("word_regions and word_weights on every map of a union read-out (the single "
+                  "layer's layers, the hierarchical SOM maps), each against its own shuffles; "
+                  "value: mean over the maps of the weights' index")
+    union = _union_maps(model)
+    if union is None:
         return _not_measurable(claim, definition,
-                               "the model answers with one map, not a union of single layers: "
+                               "the model answers with one map, not a union of maps: "
                                "word_regions and word_weights are that map")
-    share = np.bincount(model.answering_draw(Z[:, V], Z[:, M], Z[:, L]),
-                        minlength=int(model.params["candidates"])) / len(Z)
-    kept = model.candidate_choice()
+    maps, kept_flags, starts, answering_draw, choice = union
+    share = np.bincount(answering_draw(Z[:, V], Z[:, M], Z[:, L]), minlength=len(maps)) / len(Z)
     rows = []
-    for d, layer in enumerate(model.layers_in_draw_order()):
-        rows.append({"draw": d, "kept": layer is model, "start_step": model.candidate_offset(d),
+    for d, (layer, kept) in enumerate(zip(maps, kept_flags)):
+        rows.append({"draw": d, "kept": kept, "start_step": starts[d],
                      "answers_share": float(share[d]),
                      "wins": _layer_row(word_regions(layer, Z, words, rng, n_shuffles, sigma)),
                      "weights": _layer_row(word_weights(layer, rng, n_shuffles, sigma))})
@@ -503,12 +523,13 @@ def word_layers(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
                for stat, fn in (("mean", np.mean), ("min", np.min), ("max", np.max))}
     both = sum(r["wins"]["verdict"] == CONFIRMED and r["weights"]["verdict"] == CONFIRMED
                for r in rows)
-    reason = (f"{both} of {len(rows)} layers confirmed by both readings; weights' index "
+    what = "layers" if model.MODEL == "single" else "SOM maps"
+    reason = (f"{both} of {len(rows)} {what} confirmed by both readings; weights' index "
               f"{summary['weights_index_min']:.3f}-{summary['weights_index_max']:.3f}, wins' "
               f"index {summary['wins_index_min']:.3f}-{summary['wins_index_max']:.3f}")
     return _result(claim, definition, summary["weights_index_mean"], None,
                    CONFIRMED if both == len(rows) else REFUTED, reason, layers=rows,
-                   kept_draw=None if kept is None else kept["draw"], **summary)
+                   kept_draw=None if choice is None else choice["draw"], **summary)
 
 
 # --------------------------------------------------------------------------- mirror overlap

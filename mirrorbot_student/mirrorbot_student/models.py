@@ -36,6 +36,7 @@ The module imports no ROS.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import os
@@ -2416,6 +2417,38 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         maps = self.answering_maps()
         at, k = nearest_of(a.distances(language, r_hm, present, keyed) for a in maps)
         return gather_of(at, k, [lambda units, a=a: read(a, units) for a in maps])
+
+    def answering_draw(self, vision, motor=None, language=None):
+        """The draw (:meth:`som_maps_in_draw_order`) of the map whose unit answers, (N,).
+
+        For the parts given: vision + motor (recognising), vision + language (performing:
+        the motor-omitted HM code, on the keys with ``som_key``) or all three (the SOM's
+        training input).  With ``som_readout="kept"`` that is always the kept map's draw.
+        """
+        self._check_fitted()
+        vision = _check_vec("vision", vision, VISION_SIZE, True)
+        if motor is None and language is None:
+            raise ValueError("answering_draw: give motor, language or both besides vision")
+        r = self.hm_activation(vision, motor)
+        present = "hm" if language is None else "both"
+        if language is None:
+            language = np.zeros((len(r), LANGUAGE_SIZE), np.float32)
+        language = _check_vec("language", language, LANGUAGE_SIZE, True)
+        keyed = motor is None and bool(self.params["som_key"])
+        maps = self.answering_maps()
+        at, _ = nearest_of(a.distances(language, r, present, keyed) for a in maps)
+        draw = {id(a): d for d, a in enumerate(self.som_maps_in_draw_order())}
+        return np.array([draw[id(a)] for a in maps], np.intp)[at]
+
+    def with_map(self, area):
+        """A view of the model answering with the SOM map ``area`` alone (its HM area shared).
+
+        For reading one map as the model (the analysis' word regions); it does not learn.
+        """
+        view = copy.copy(self)
+        view.som_area_, view.som_others_ = area, []
+        view.params["som_readout"] = "kept"
+        return view
 
     def recognise(self, vision, motor):
         """HM from vision + motor, SOM winner with language omitted, language via the transpose.
