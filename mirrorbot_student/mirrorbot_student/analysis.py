@@ -462,8 +462,10 @@ def _layer_row(reading):
 
 
 def _union_maps(model):
-    """``(maps as models, kept flags, start steps, answering draws (T,) fn, choice)`` of a
-    union read-out, or None when the model answers with one map."""
+    """The maps of a union read-out, or None when the model answers with one map.
+
+    ``(maps as models, kept flags, start steps, answering-draw function, choice record)``.
+    """
     if model.MODEL == "single" and len(model._answering_layers()) > 1:
         layers = model.layers_in_draw_order()
         return (layers, [m is model for m in layers],
