@@ -2408,14 +2408,18 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return [self.som_area_, *(a for k, a in enumerate(self.som_maps_in_draw_order())
                                   if a is not self.som_area_ and t > self.som_offset(k))]
 
-    def _som_read(self, language, r_hm, present, read, motor_omitted=False):
-        """``read(map, units)`` of each row's answering unit, the nearest over the maps.
+    def _som_nearest(self, language, r_hm, present, keyed):
+        """``(maps, map place (N,), unit (N,))``: each row's nearest unit over the maps.
 
         Over :meth:`answering_maps`, by :func:`nearest_of` (so the kept map wins ties).
         """
-        keyed = motor_omitted and bool(self.params["som_key"])
         maps = self.answering_maps()
-        at, k = nearest_of(a.distances(language, r_hm, present, keyed) for a in maps)
+        return (maps, *nearest_of(a.distances(language, r_hm, present, keyed) for a in maps))
+
+    def _som_read(self, language, r_hm, present, read, motor_omitted=False):
+        """``read(map, units)`` of each row's answering unit (:meth:`_som_nearest`)."""
+        keyed = motor_omitted and bool(self.params["som_key"])
+        maps, at, k = self._som_nearest(language, r_hm, present, keyed)
         return gather_of(at, k, [lambda units, a=a: read(a, units) for a in maps])
 
     def answering_draw(self, vision, motor=None, language=None):
@@ -2435,8 +2439,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             language = np.zeros((len(r), LANGUAGE_SIZE), np.float32)
         language = _check_vec("language", language, LANGUAGE_SIZE, True)
         keyed = motor is None and bool(self.params["som_key"])
-        maps = self.answering_maps()
-        at, _ = nearest_of(a.distances(language, r, present, keyed) for a in maps)
+        maps, at, _ = self._som_nearest(language, r, present, keyed)
         draw = {id(a): d for d, a in enumerate(self.som_maps_in_draw_order())}
         return np.array([draw[id(a)] for a in maps], np.intp)[at]
 
