@@ -33,6 +33,8 @@ def _one_line(res):
      "parameter winner_rule='cosine' is not valid: expected one of"),
     ("/**/student:\n  ros__parameters:\n    model: hierarchical\n    winner_rule: dot\n",
      "parameter winner_rule='dot' is not valid for the hierarchical model"),
+    ("/**/student:\n  ros__parameters:\n    readout: all\n",
+     "parameter readout='all' is not valid"),
 ])
 def test_a_bad_params_file_is_one_line(tmp_path, ros_env, text, expect):
     f = tmp_path / "params.yaml"

@@ -4,7 +4,7 @@ import pytest
 
 from mirrorbot_student.models import load_model, make_model
 from mirrorbot_student.online import (
-    EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
+    EpisodeAnswers, PerformLoop, Readout, StampPairer, StreamLearner, WinnerRule,
 )
 from mirrorbot_teacher.sequencer import demonstrations
 
@@ -404,3 +404,38 @@ def test_winner_rule_applies_at_once_and_the_saved_model_keeps_its_own(demos, tm
     hier.set("model")
     with pytest.raises(ValueError, match="not valid for the hierarchical model"):
         hier.check("dot_present")
+
+
+def test_readout_applies_at_once_and_the_saved_model_keeps_its_own(demos, tmp_path):
+    """The student's ``readout`` parameter: the hierarchical union answers with the kept map
+    from the next call after 'kept', ``'model'`` restores the union, a save writes the
+    model's own; a value the model has no option for is refused in one line."""
+    from mirrorbot_student.models import HierarchicalStudent, encode_demos
+
+    model = HierarchicalStudent(config="best", total_steps=1500, grid_shape=(8, 8),
+                                som_grid=(5, 5), som_validation_episodes=2, seed=1)
+    model.fit(demos, n_steps=3000, chunk=500)
+    assert model.params["som_readout"] == "union" and len(model.answering_maps()) == 3
+    Z, _ = encode_demos(demos)
+    v, la = Z[:500, :96], Z[:500, 100:]
+    union = model.perform(v, la)
+    readout = Readout(model)
+    readout.set("kept")
+    kept = model.perform(v, la)
+    k = model.som_area_.winner(la, model.hm_activation(v), "both", keyed=True)
+    np.testing.assert_array_equal(kept, model.hm_area_.motor(model.som_area_.hm_pattern(k)))
+    assert not np.array_equal(kept, union)                   # the other maps answer somewhere
+    with readout.as_loaded():
+        model.save(tmp_path / "h.npz")
+    assert model.params["som_readout"] == "kept"                     # still in use
+    assert load_model(tmp_path / "h.npz").params["som_readout"] == "union"
+    readout.set("model")
+    np.testing.assert_array_equal(model.perform(v, la), union)
+    with pytest.raises(ValueError, match="readout='all' is not valid: expected one of"):
+        readout.set("all")
+    single = Readout(load_model("bags/weights/single.npz"))
+    assert single.option == "candidate_readout"
+    hm = Readout(make_model("hm-pick", config="best"))
+    hm.set("model")
+    with pytest.raises(ValueError, match="not valid for the hm-pick model"):
+        hm.check("union")

@@ -68,7 +68,8 @@ from mirrorbot_student.models import (
     RULES, HierarchicalStudent, SingleLayerStudent, load_model, make_model,
 )
 from mirrorbot_student.online import (
-    BLOCK, INJECTED, EpisodeAnswers, PerformLoop, StampPairer, StreamLearner, WinnerRule,
+    BLOCK, INJECTED, EpisodeAnswers, PerformLoop, Readout, StampPairer, StreamLearner,
+    WinnerRule,
 )
 
 #: What ``_decoded`` returns for a message that does not decode (None is a valid stop).
@@ -146,6 +147,10 @@ PARAMS = (
           "inputs ('dot_present') or the smallest reconstruction error ('reconstruction'); "
           "inference only, so it applies at once; the saved model keeps its own; the "
           "hierarchical model has none ('model' only)", choices=WinnerRule.CHOICES),
+    Param("readout", "model", "which units answer when the model holds several maps (single: "
+          "its candidate layers, hierarchical: its SOM maps): the model's own option, the kept "
+          "map's ('kept') or the nearest unit over every map ('union'); inference only, so it "
+          "applies at once; the saved model keeps its own", choices=Readout.CHOICES),
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),
@@ -217,6 +222,8 @@ class StudentNode(Node):
                                    network_only=p["network_only"])
         self.winner = WinnerRule(self.model)
         self.winner.set(p["winner_rule"])            # ValueError: a one-line exit
+        self.readout = Readout(self.model)
+        self.readout.set(p["readout"])
         self.act_at = -float("inf")
         if self.learning():
             self._say_online_limits()
@@ -355,10 +362,14 @@ class StudentNode(Node):
             self.perform.network_only = bool(value)
         elif name == "winner_rule":
             self.winner.set(value)
+        elif name == "readout":
+            self.readout.set(value)
 
     def _check(self, name, value):
         if name == "winner_rule":
             self.winner.check(value)   # ValueError: the set is refused with its text
+        elif name == "readout":
+            self.readout.check(value)
         elif name == "out" and value:
             check_output(value, "parameter out")
 
@@ -464,7 +475,7 @@ class StudentNode(Node):
         if not self.out or not self.fitted():
             return None
         try:
-            with self.winner.as_loaded():
+            with self.winner.as_loaded(), self.readout.as_loaded():
                 self.model.save(self.out)  # atomic: temporary file + rename
         except OSError as exc:
             failed = f"could not save {self.out}: {exc.strerror or exc}"

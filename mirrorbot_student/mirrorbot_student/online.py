@@ -461,51 +461,96 @@ class PerformLoop:
         return action, results
 
 
-class WinnerRule:
-    """The student's ``winner_rule`` parameter: the single layer's test-time winner, live.
+class LiveOption:
+    """An inference-only option of the model as a live student parameter.
 
-    ``winner_rule`` is an inference-only option (training never reads it), so a value set
-    while the student runs applies at once to recognition and performance; ``'model'`` is
-    the model's own option.  :meth:`as_loaded` puts the model's own back around a save, so
-    the saved model keeps it (as ``motor_readout`` and ``network_only`` are not saved).
+    The option is read only when the model answers (training never reads it), so a value
+    set while the student runs applies at once to recognition and performance; ``'model'``
+    is the model's own value.  :meth:`as_loaded` puts the model's own back around a save,
+    so the saved model keeps it (as ``motor_readout`` and ``network_only`` are not saved).
+    Subclasses name the parameter, its values and the model option behind it.
 
     Parameters
     ----------
-    model : a student model; only the single layer has the option (``params['winner_rule']``).
+    model : a student model
     """
 
-    #: the parameter's values: the model's own, or one of the single layer's rules
-    CHOICES = ("model", *RULES["winner_rule"].choices)
+    PARAM = ""              # the student's parameter
+    CHOICES = ("model",)    # its values: the model's own, or one the option takes
 
     def __init__(self, model):
         self.model = model
-        self.own_ = model.params.get("winner_rule")
+        self.option = self.option_of(model)
+        self.own_ = None if self.option is None else model.params[self.option]
+
+    @staticmethod
+    def option_of(model):
+        """The model's hyperparameter behind the parameter, or None if it has none."""
+        raise NotImplementedError
+
+    def _not_here(self):
+        return "the option"
 
     def check(self, value):
         """Raise ``ValueError`` (one line) for a value this model cannot take."""
         if value not in self.CHOICES:
-            raise ValueError(f"parameter winner_rule={value!r} is not valid: expected one of "
+            raise ValueError(f"parameter {self.PARAM}={value!r} is not valid: expected one of "
                              f"{list(self.CHOICES)}")
-        if value != "model" and self.own_ is None:
-            raise ValueError(f"parameter winner_rule={value!r} is not valid for the "
-                             f"{self.model.MODEL} model (a single-layer option): expected "
+        if value != "model" and self.option is None:
+            raise ValueError(f"parameter {self.PARAM}={value!r} is not valid for the "
+                             f"{self.model.MODEL} model ({self._not_here()}): expected "
                              "'model'")
 
     def set(self, value):
-        """Use ``value``'s winner from now on (after :meth:`check`)."""
+        """Use ``value`` from now on (after :meth:`check`)."""
         self.check(value)
-        if self.own_ is not None:
-            self.model.params["winner_rule"] = self.own_ if value == "model" else value
+        if self.option is not None:
+            self.model.params[self.option] = self.own_ if value == "model" else value
 
     @contextmanager
     def as_loaded(self):
-        """Within the block the model has its own winner rule (for saving it)."""
-        if self.own_ is None:
+        """Within the block the model has its own value (for saving it)."""
+        if self.option is None:
             yield self.model
             return
-        now = self.model.params["winner_rule"]
-        self.model.params["winner_rule"] = self.own_
+        now = self.model.params[self.option]
+        self.model.params[self.option] = self.own_
         try:
             yield self.model
         finally:
-            self.model.params["winner_rule"] = now
+            self.model.params[self.option] = now
+
+
+class WinnerRule(LiveOption):
+    """The student's ``winner_rule`` parameter: the single layer's test-time winner, live."""
+
+    PARAM = "winner_rule"
+    CHOICES = ("model", *RULES["winner_rule"].choices)
+
+    @staticmethod
+    def option_of(model):
+        return "winner_rule" if "winner_rule" in model.PAPER else None
+
+    def _not_here(self):
+        return "a single-layer option"
+
+
+class Readout(LiveOption):
+    """The student's ``readout`` parameter: the kept map's units answer, or every map's.
+
+    For a model that holds several maps: ``candidate_readout`` of the single layer,
+    ``som_readout`` of the hierarchical model ('hm-pick' has neither).
+    """
+
+    PARAM = "readout"
+    CHOICES = ("model", *RULES["som_readout"].choices)
+
+    @staticmethod
+    def option_of(model):
+        for option in ("candidate_readout", "som_readout"):
+            if option in model.PAPER:
+                return option
+        return None
+
+    def _not_here(self):
+        return "it answers with one map"
