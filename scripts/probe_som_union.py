@@ -11,7 +11,9 @@ by which ``SOMArea.winner`` ranks the units: masked, and on the keys when perfor
 ``som_key``), a later map only where it is strictly nearer
 (``models.nearest_of``), and its HM pattern (performing) or language part (recognising)
 is read out.  The HM area and every map are the file's; the kept map's winner is the one
-of a tie.  The hidden activation stays the kept map's.  NumPy only, no ROS.
+of a tie.  The hidden activation stays the kept map's.  Since the thirtieth session the model
+reads out so itself with ``som_readout="union"`` (hierarchical `best`); the probe reads files
+from before, whose maps answer one at a time.  NumPy only, no ROS.
 """
 import sys
 
