@@ -22,7 +22,7 @@ Sources, one cell per (training seed, evaluation seed), the first source that ha
   ``hierarchical_best_staggered_union_S.evalE.json`` (then
   ``hierarchical_best_som_staggered_union_S.evalE.json``, the twenty-ninth session's probe:
   the same maps learned by ``scripts/probe_som_orders.py --order staggered`` after training,
-  equal to the learner's to float rounding),
+  equal to the learner's bit for bit),
   ``hierarchical_best_som3_S.evalE.json`` (then ``hierarchical_best_som3_retrained_S.evalE.json``,
   the same models retrained in the twenty-ninth session), ``hierarchical_paper_S.evalE.json`` and
   ``single_paper_dp_sample_sw4to05sl05rec1_1m_S.evalE.json`` (whole models);

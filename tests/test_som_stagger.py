@@ -1,15 +1,16 @@
 """Staggered SOM maps read out as one (``som_stagger``, ``som_readout``; issue 16).
 
 Hierarchical `best` learns three SOM maps; learned on the same blocks they often came out as
-one map up to a symmetry of the grid.  With ``som_stagger`` = f map k starts at SOM step
-k f ``som_total_steps`` and learns its own schedule over the steps left; with
-``som_readout="union"`` the nearest unit over every map that has started answers.  These
-tests check that map k is the one ``scripts/probe_som_orders.py`` learns from its start
-(``learn_map`` on the stream from there), that a map answers only once it has started and
-never while the maps practise one by one, that the union read-out is the nearest unit over
-the maps (the probe's ``probe_som_union``) and drives the hidden activation's HM pattern,
-that a restart between two maps' starts changes nothing, that a stagger too wide is refused
-in one line and that files from before load with their maps together, read out as kept.
+one map up to a symmetry of the grid. With ``som_stagger`` = f map k starts at SOM step k f
+``som_total_steps`` and learns its own schedule over the steps left; with
+``som_readout="union"`` the nearest unit over every map that has started answers. These tests
+check that map k is the one ``scripts/probe_som_orders.py`` learns from its start
+(``learn_map`` on the stream from there), that a map answers only once it has started and never
+while the maps practise one by one, that the union read-out is the nearest unit over the maps
+(each map alone; ``probe_som_union`` reads files from before so) and drives the hidden
+activation's HM pattern, that a restart between two maps' starts changes nothing, that a
+stagger too wide is refused in one line and that files from before load with their maps
+together, read out as kept.
 """
 import sys
 from pathlib import Path
@@ -98,8 +99,20 @@ def test_the_union_is_the_nearest_unit_over_every_map(trained):
     from mirrorbot_teacher.sequencer import demonstrations
     Z, _ = Mo.encode_demos(demonstrations(400, seed=3))
     v, mo, la = Z[:, Mo.V], Z[:, Mo.M], Z[:, Mo.L]
-    np.testing.assert_array_equal(trained.perform(v, la), pu.perform(trained, v, la))
-    np.testing.assert_array_equal(trained.recognise(v, mo), pu.recognise(trained, v, mo))
+    # each map alone, the nearest unit's map answering (the kept map first: it wins a tie)
+    others = [a for a in trained.som_maps_in_draw_order() if a is not trained.som_area_]
+    alone = [trained.with_map(a) for a in (trained.som_area_, *others)]
+    rows = np.arange(len(Z))
+    for answer, r, lang, present, keyed in (
+            ("perform", trained.hm_activation(v), la, "both", True),
+            ("recognise", trained.hm_activation(v, mo), np.zeros_like(la), "hm", False)):
+        d = np.stack([a.som_area_.distances(lang, r, present, keyed).min(axis=1) for a in alone])
+        which = np.argmin(d, axis=0)
+        assert 0 < (which > 0).mean() < 1, answer       # the other maps answer somewhere
+        args = (v, la) if answer == "perform" else (v, mo)
+        outs = np.stack([getattr(a, answer)(*args) for a in alone])
+        np.testing.assert_array_equal(getattr(trained, answer)(*args), outs[which, rows])
+    np.testing.assert_array_equal(pu.perform(trained, v, la), trained.perform(v, la))
     # the hidden activation in performance is the answering unit's HM pattern
     hm = trained.hidden_activation(v, language=la)
     np.testing.assert_array_equal(trained.hm_area_.motor(hm), trained.perform(v, la))
