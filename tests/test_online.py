@@ -413,7 +413,8 @@ def test_readout_applies_at_once_and_the_saved_model_keeps_its_own(demos, tmp_pa
     from mirrorbot_student.models import HierarchicalStudent, encode_demos
 
     model = HierarchicalStudent(config="best", total_steps=1500, grid_shape=(8, 8),
-                                som_grid=(5, 5), som_validation_episodes=2, seed=1)
+                                som_grid=(5, 5), som_validation_episodes=2, seed=1,
+                                som_readout="union")
     model.fit(demos, n_steps=3000, chunk=500)
     assert model.params["som_readout"] == "union" and len(model.answering_maps()) == 3
     Z, _ = encode_demos(demos)
@@ -433,8 +434,14 @@ def test_readout_applies_at_once_and_the_saved_model_keeps_its_own(demos, tmp_pa
     np.testing.assert_array_equal(model.perform(v, la), union)
     with pytest.raises(ValueError, match="readout='all' is not valid: expected one of"):
         readout.set("all")
+    readout.set("mean")                          # the hierarchical model's own read-outs
+    assert model.som_readout_in_use() == "mean"
+    readout.set("model")
     single = Readout(load_model("bags/weights/single.npz"))
     assert single.option == "candidate_readout"
+    with pytest.raises(ValueError, match=r"readout='mean' is not valid for the single model "
+                                         r"\(candidate_readout\): expected one of"):
+        single.check("mean")
     hm = Readout(make_model("hm-pick", config="best"))
     hm.set("model")
     with pytest.raises(ValueError, match="not valid for the hm-pick model"):

@@ -112,9 +112,12 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         # SOM steps ended
         assert a.som_map_choice() is not None and a.som_others_w_.shape[0] == 2
         # the maps started 300 SOM steps apart (som_stagger 0.2 of 1500), live as offline,
-        # and all three answer (som_readout "union")
+        # and both practised the read-outs alike (som_readout_validation_ above); all three
+        # maps answer unless the kept map alone did best (som_readout "practised")
         assert [a.som_offset(k) for k in range(3)] == [0, 300, 600]
-        assert len(a.answering_maps()) == 3
+        choice = a.som_readout_choice()
+        assert choice is not None and choice == b.som_readout_choice()
+        assert len(a.answering_maps()) == (1 if choice["readout"] == "kept" else 3)
     else:                              # likewise among five layers when total_steps ended
         assert a.candidate_choice() is not None and a.candidates_w_td_.shape[0] == 4
     # the trainer injected nothing itself; the teacher's injected steps were skipped alike

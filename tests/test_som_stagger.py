@@ -34,14 +34,17 @@ SHIPPED = ROOT / "bags" / "weights" / "hierarchical.npz"
 SMALL = {"som_grid": (6, 6), "som_sigma": (3.0, 0.1, 0.01), "grid_shape": (8, 8),
          "som_validation_episodes": 2}
 #: online: 1200 HM steps, then 1200 SOM steps; maps 1 and 2 start 240 and 480 steps in
+#: (the union: 'practised', best's, answers with the kept map until the choice)
 ONLINE = dict(config="best", total_steps=1200, grid_shape=(8, 8), som_grid=(5, 5),
-              som_validation_episodes=2)
+              som_validation_episodes=2, som_readout="union")
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("stagger") / "h3.npz"
-    train_one("hierarchical", "best", 3000, 3, out, overrides=SMALL, progress=False)
+    # the union itself (best practises kept, union and mean: test_som_readouts.py)
+    train_one("hierarchical", "best", 3000, 3, out, overrides={**SMALL, "som_readout": "union"},
+              progress=False)
     return load_model(out)
 
 
@@ -52,6 +55,7 @@ def stream():
 
 
 def test_best_staggers_its_maps_and_reads_them_out_as_one(trained):
+    assert HierarchicalStudent.BEST["som_readout"] == "practised"
     assert trained.params["som_stagger"] == 0.2 and trained.params["som_readout"] == "union"
     assert [trained.som_offset(k) for k in range(3)] == [0, 600, 1200]
     assert len(trained.answering_maps()) == 3
@@ -91,7 +95,8 @@ def test_a_map_answers_once_it_has_started_and_never_in_practice(stream, monkeyp
     monkeypatch.setattr(Mo, "practice_success", spy)
     learn_stream(m, Z[1700:], ch[1700:], block=100)
     assert m.som_map_choice() is not None
-    assert answering == [1, 1, 1]                  # each map practised alone
+    # each map practised alone, then the union and the mean of the three (practised)
+    assert answering == [1, 1, 1, 3, 3]
     assert len(m.answering_maps()) == 3
 
 

@@ -149,8 +149,10 @@ PARAMS = (
           "hierarchical model has none ('model' only)", choices=WinnerRule.CHOICES),
     Param("readout", "model", "which units answer when the model holds several maps (single: "
           "its candidate layers, hierarchical: its SOM maps): the model's own option, the kept "
-          "map's ('kept') or the nearest unit over every map ('union'); inference only, so it "
-          "applies at once; the saved model keeps its own", choices=Readout.CHOICES),
+          "map's ('kept'), the nearest unit over every map ('union'), and for the hierarchical "
+          "model also every map's winner averaged ('mean') or the best of those three in its "
+          "own practice ('practised'); inference only, so it applies at once; the saved model "
+          "keeps its own", choices=Readout.CHOICES),
     Param("teacher", "/teacher", "namespace of the teacher this student watches (its pose, "
           "cmd_vel, behaviour and behaviour_done topics); relative names resolve in the "
           "student's namespace", read_only=True),

@@ -473,8 +473,10 @@ def _union_maps(model):
                 model.answering_draw, model.candidate_choice())
     if model.MODEL == "hierarchical" and len(model.answering_maps()) > 1:
         maps = model.som_maps_in_draw_order()
+        # 'mean': every map's winner takes part in every answer (no answering draw)
+        draw = None if model.som_readout_in_use() == "mean" else model.answering_draw
         return ([model.with_map(a) for a in maps], [a is model.som_area_ for a in maps],
-                [model.som_offset(d) for d in range(len(maps))], model.answering_draw,
+                [model.som_offset(d) for d in range(len(maps))], draw,
                 model.som_map_choice())
     return None
 
@@ -513,7 +515,8 @@ def word_layers(model, Z, words, rng, n_shuffles=200, sigma=REGION_SIGMA):
                                "the model answers with one map, not a union of maps: "
                                "word_regions and word_weights are that map")
     maps, kept_flags, starts, answering_draw, choice = union
-    share = np.bincount(answering_draw(Z[:, V], Z[:, M], Z[:, L]), minlength=len(maps)) / len(Z)
+    share = (np.ones(len(maps)) if answering_draw is None else
+             np.bincount(answering_draw(Z[:, V], Z[:, M], Z[:, L]), minlength=len(maps)) / len(Z))
     rows = []
     for d, (layer, kept) in enumerate(zip(maps, kept_flags)):
         rows.append({"draw": d, "kept": kept, "start_step": starts[d],

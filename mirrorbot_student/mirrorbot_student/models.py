@@ -248,6 +248,10 @@ def language_weights(model):
 #: Candidate k >= 1 of a single layer with ``candidates`` > 1 is seeded seed + this * k: the
 #: layer a trainer run with that seed would learn on the same stream (docs/models.md).
 CANDIDATE_SEED_STEP = 1000
+#: The hierarchical model's SOM read-outs: the three that answer, in the order the
+#: 'practised' read-out prefers them on a tie, then 'practised' itself.
+SOM_ANSWERS = ("kept", "union", "mean")
+SOM_READOUTS = (*SOM_ANSWERS, "practised")
 
 #: Every hyperparameter of every model, declared once (see ``mirrorbot_sim.constraints``).
 #: A class's ``CONSTRAINTS`` are the rules of its own names.  They are checked when the
@@ -374,12 +378,16 @@ RULES = rule_table((
                      "over the SOM steps left from there (0: every map at step 0, on the same "
                      "blocks). Staggered maps unfold on different stretches of the stream, so "
                      "they do not come out as one map; (som_maps - 1) * som_stagger < 1."),
-    Rule("som_readout", str, choices=("kept", "union"),
+    Rule("som_readout", str, choices=SOM_READOUTS,
          description="With som_maps > 1, which SOM units answer (recognise, perform): the kept "
-                     "map's ('kept'), or every map's ('union': the unit nearest to the SOM input "
-                     "over all maps, as each map ranks its units, the kept map's on a tie). The "
-                     "maps learn with their own winners either way; the kept map's winner is "
-                     "the SOM activation."),
+                     "map's ('kept'), every map's ('union': the unit nearest to the SOM input "
+                     "over all maps, as each map ranks its units, the kept map's on a tie), "
+                     "every map's winner together ('mean': their language or HM patterns "
+                     "averaged, so the motor is the mean of the maps' motors), or whichever of "
+                     "those three did best in the practice that chose the map ('practised': "
+                     "highest mean network-only success, the earlier of kept, union, mean on a "
+                     "tie). The maps learn with their own winners either way; the kept map's "
+                     "winner is the SOM activation."),
     Rule("candidates", int, low=1,
          description="Single layers learned side by side on the same blocks (candidate 0 from "
                      "rng_, candidate k >= 1 a layer seeded seed + "
@@ -2135,7 +2143,9 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     several maps learn side by side and, when the SOM schedule ends, the model keeps the one
     it performs best with in its own practice (:meth:`_choose_som_map`, online and offline
     alike); with ``som_stagger`` > 0 map k starts ``som_offset(k)`` SOM steps into the
-    stream, and with ``som_readout="union"`` every map's units answer, the nearest winning.
+    stream, and with ``som_readout="union"`` every map's units answer, the nearest winning
+    ('mean': every map's winner, averaged; 'practised': whichever of the three did best in
+    the practice that chose the map, :meth:`som_readout_in_use`).
 
     <<parameters>>
 
@@ -2156,6 +2166,10 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     som_validation_ : ndarray float32, shape (M, 3)
         Each map's network-only success per word in the model's practice, in draw order
         (-1 until the choice; -1 for good with one map); :meth:`som_map_choice`.
+    som_readout_validation_ : ndarray float32, shape (2, 3)
+        The 'union' and 'mean' read-outs' network-only success per word in the same
+        practice, after the map choice (the kept map's is its row of ``som_validation_``);
+        -1 until practised; :meth:`som_readout_in_use`.
     n_steps_seen_ : int
         Steps learned: HM steps, then SOM steps (SOM step = ``n_steps_seen_ - total_steps``).
     rng_ : numpy.random.Generator
@@ -2191,12 +2205,16 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
     # since the thirtieth session the maps start 100k SOM steps apart and all their units
     # answer, the nearest of them winning: maps learned on the same blocks were often one map
     # up to a symmetry of the grid, and one of them lost 'pick' on a fresh evaluation seed
-    # (docs/models.md "Staggered SOM maps, read out as one")
+    # (docs/models.md "Staggered SOM maps, read out as one"); since the thirty-first the
+    # practice that chooses the map also practises the union and the maps' mean, and the best
+    # of the three answers: the union lost a word on one fresh cell that its kept map and the
+    # mean perform (docs/models.md "The read-out the student practises")
     BEST = dict(HMAreaStudent.HM_BEST, som_mask_omitted=True, som_key=True, som_grid=(32, 32),
                 som_sigma=(16.0, 0.1, 0.01), recovery_run=3.0, som_maps=3, som_stagger=0.2,
-                som_readout="union")
+                som_readout="practised")
     ARRAYS = ("w_bu_", "w_td_", "hm_n_", "w_som_", "som_key_sum_", "som_key_count_",
-              "som_others_w_", "som_others_key_sum_", "som_others_key_count_", "som_validation_")
+              "som_others_w_", "som_others_key_sum_", "som_others_key_count_", "som_validation_",
+              "som_readout_validation_")
     CONSTRAINTS = _constraints((*COMMON, *PAPER))
 
     w_som_ = _area_array("som_area_", "w_som_")
@@ -2284,6 +2302,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         # -1: no practice yet (a success rate is >= 0)
         self.som_validation_ = np.full((int(self.params["som_maps"]), len(WORDS)), -1.0,
                                        np.float32)
+        self.som_readout_validation_ = np.full((len(SOM_ANSWERS) - 1, len(WORDS)), -1.0,
+                                               np.float32)
 
     def _learn(self, Z, changed):
         """Online: the first total_steps steps train the HM area, the next som_steps the SOM."""
@@ -2354,6 +2374,51 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         chosen = practice.kept_draw(scores)
         self.som_area_ = maps[chosen]
         self.som_others_ = maps[:chosen] + maps[chosen + 1:]
+        self._practise_readouts()
+
+    def _practise_readouts(self):
+        """The 'union' and 'mean' read-outs practised as the maps were.
+
+        Their success per word becomes ``som_readout_validation_``.
+
+        Run after the choice (the union's ties go to the kept map), on the same start
+        states and words; 'practised' then answers with the best of kept, union and mean.
+        Why: the union can lose a word that its kept map performs (seed 210's 'lift' at
+        0.555 on a fresh evaluation seed, the kept map 0.995), and the practice that chose
+        the map saw each map alone (docs/models.md).
+        """
+        said = practice.taught_words(self)
+        own = self.params["som_readout"]
+        scores = np.empty((len(SOM_ANSWERS) - 1, len(WORDS)), np.float32)
+        try:
+            for i, readout in enumerate(SOM_ANSWERS[1:]):
+                self.params["som_readout"] = readout
+                scores[i] = practice_success(self, WORDS, self.params["som_validation_episodes"],
+                                             practice.validation_seed(self.seed), said=said)
+        finally:
+            self.params["som_readout"] = own
+        self.som_readout_validation_ = scores
+
+    def som_readout_in_use(self):
+        """The read-out that answers now: 'kept', 'union' or 'mean' (``som_readout``).
+
+        'practised' resolves to the one with the highest mean practice success (kept: the
+        kept map's row of ``som_validation_``; the earlier of :data:`SOM_ANSWERS` on a tie).
+        A file learned before the read-outs practised (its record at -1) practises them on
+        first use: the practice is a fixed function of the weights, seconds long.
+        With one map, or while the maps practise one by one, it is 'kept'.
+        """
+        readout = self.params["som_readout"]
+        if self._practising or not self.som_others_:
+            return "kept"
+        if readout != "practised":
+            return readout
+        if not practice.validated(self.som_validation_):
+            return "kept"                               # no choice yet: the map of draw 0
+        if not practice.validated(self.som_readout_validation_):
+            self._practise_readouts()
+        kept = self.som_validation_[practice.kept_draw(self.som_validation_)]
+        return SOM_ANSWERS[practice.kept_draw(np.vstack([kept, self.som_readout_validation_]))]
 
     def som_map_choice(self):
         """The map choice of ``som_maps`` > 1 as a dict, or None before it (or with one map).
@@ -2366,9 +2431,26 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return practice.choice_record(self.som_validation_, self.seed,
                                       self.params["som_validation_episodes"])
 
+    def som_readout_choice(self):
+        """The practised read-outs as a dict, or None before they practised.
+
+        ``{"readout": the one 'practised' answers with, "success": {kept, union, mean:
+        [go, pick, lift]}}`` (kept: the kept map's row of the map choice).
+        """
+        self._check_fitted()
+        if not (practice.validated(self.som_validation_) and self.som_others_
+                and practice.validated(self.som_readout_validation_)):
+            return None
+        kept = self.som_validation_[practice.kept_draw(self.som_validation_)]
+        rows = np.vstack([kept, self.som_readout_validation_])
+        return {"readout": SOM_ANSWERS[practice.kept_draw(rows)],
+                "success": {r: [round(float(v), 4) for v in row]
+                            for r, row in zip(SOM_ANSWERS, rows)}}
+
     def choices(self):
-        choice = self.som_map_choice()
-        return {} if choice is None else {"som_map_choice": choice}
+        choice, readout = self.som_map_choice(), self.som_readout_choice()
+        return {**({} if choice is None else {"som_map_choice": choice}),
+                **({} if readout is None else {"som_readout_choice": readout})}
 
     def fit(self, demos, n_steps=None, progress=None, chunk=5000):
         """HM area on the stream, then the SOM on the same stream (HM frozen)."""
@@ -2402,7 +2484,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         :meth:`som_offset`, passed), in draw order; not while the maps practise one by one
         for the choice.
         """
-        if self.params["som_readout"] != "union" or self._practising:
+        if self.som_readout_in_use() == "kept":
             return [self.som_area_]
         t = self.n_steps_seen_ - self.total_steps           # SOM steps learned
         return [self.som_area_, *(a for k, a in enumerate(self.som_maps_in_draw_order())
@@ -2417,8 +2499,16 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         return (maps, *nearest_of(a.distances(language, r_hm, present, keyed) for a in maps))
 
     def _som_read(self, language, r_hm, present, read, motor_omitted=False):
-        """``read(map, units)`` of each row's answering unit (:meth:`_som_nearest`)."""
+        """``read(map, units)`` of each row's answering unit (:meth:`_som_nearest`).
+
+        With the 'mean' read-out, the mean over :meth:`answering_maps` of each map's read
+        of its own winner (a map's winner is its nearest unit, as :func:`nearest_of` ranks).
+        """
         keyed = motor_omitted and bool(self.params["som_key"])
+        if self.som_readout_in_use() == "mean":
+            reads = [read(a, np.argmin(a.distances(language, r_hm, present, keyed), axis=1))
+                     for a in self.answering_maps()]
+            return np.mean(reads, axis=0, dtype=np.float64).astype(reads[0].dtype)
         maps, at, k = self._som_nearest(language, r_hm, present, keyed)
         return gather_of(at, k, [lambda units, a=a: read(a, units) for a in maps])
 
@@ -2427,9 +2517,13 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
 
         For the parts given: vision + motor (recognising), vision + language (performing:
         the motor-omitted HM code, on the keys with ``som_key``) or all three (the SOM's
-        training input).  With ``som_readout="kept"`` that is always the kept map's draw.
+        training input).  With ``som_readout="kept"`` that is always the kept map's draw;
+        with the 'mean' read-out every map answers every row, so it is refused.
         """
         self._check_fitted()
+        if self.som_readout_in_use() == "mean":
+            raise ValueError("answering_draw: with the 'mean' SOM read-out every map answers "
+                             "every row; expected the 'kept' or 'union' read-out")
         vision = _check_vec("vision", vision, VISION_SIZE, True)
         if motor is None and language is None:
             raise ValueError("answering_draw: give motor, language or both besides vision")
@@ -2485,7 +2579,8 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         winner's HM pattern when language is given and motor is not (with
         ``som_readout="union"`` the answering unit's, which drives the motor).  The SOM
         one-hot is the kept map's winner (the map the figures draw), as single `best`'s
-        hidden activation is its kept layer's.
+        hidden activation is its kept layer's.  With the 'mean' read-out the HM activation
+        is the mean of the maps' winners' patterns.
         """
         self._check_fitted()
         vision = _check_vec("vision", vision, VISION_SIZE, True)
@@ -2555,7 +2650,8 @@ LEGACY_DEFAULTS = {"init_selection": "random", "init_order": "random", "som_key"
 #: ``candidates`` 1).
 LEGACY_ARRAYS = ("som_key_sum_", "som_key_count_", "w_td_omitted_", "som_others_w_",
                  "som_others_key_sum_", "som_others_key_count_", "som_validation_",
-                 "candidates_w_bu_", "candidates_w_td_", "candidate_validation_")
+                 "candidates_w_bu_", "candidates_w_td_", "candidate_validation_",
+                 "som_readout_validation_")
 
 
 def _check_meta_fields(path, meta):

@@ -500,6 +500,11 @@ class LiveOption:
             raise ValueError(f"parameter {self.PARAM}={value!r} is not valid for the "
                              f"{self.model.MODEL} model ({self._not_here()}): expected "
                              "'model'")
+        own = RULES[self.option].choices if self.option is not None else ()
+        if value != "model" and value not in own:
+            raise ValueError(f"parameter {self.PARAM}={value!r} is not valid for the "
+                             f"{self.model.MODEL} model ({self.option}): expected one of "
+                             f"{['model', *own]}")
 
     def set(self, value):
         """Use ``value`` from now on (after :meth:`check`)."""
@@ -538,8 +543,9 @@ class WinnerRule(LiveOption):
 class Readout(LiveOption):
     """The student's ``readout`` parameter: the kept map's units answer, or every map's.
 
-    For a model that holds several maps: ``candidate_readout`` of the single layer,
-    ``som_readout`` of the hierarchical model ('hm-pick' has neither).
+    For a model that holds several maps: ``candidate_readout`` of the single layer ('kept',
+    'union'), ``som_readout`` of the hierarchical model (also 'mean' and 'practised');
+    'hm-pick' has neither.
     """
 
     PARAM = "readout"
