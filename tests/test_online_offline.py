@@ -90,6 +90,9 @@ def test_online_student_equals_offline_student_on_the_recording(system, probe, t
         what = "SOM map \\d of 3" if model == "hierarchical" else "candidate layer \\d of 5"
         assert re.search(what + r" kept: network-only success go/pick/lift",
                          system.log("student"))
+        if model == "hierarchical":     # and which read-out practised best (best: practised)
+            assert re.search(r"SOM read-out '(kept|union|mean)' practised best: kept [\d./]+, "
+                             r"union [\d./]+, mean [\d./]+", system.log("student"))
     finally:
         if recorder.poll() is None:
             os.killpg(recorder.pid, signal.SIGINT)

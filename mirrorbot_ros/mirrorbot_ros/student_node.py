@@ -459,8 +459,17 @@ class StudentNode(Node):
                                    "keeps serving (recognise / perform on request)")
 
     def _say_map_choice(self):
-        """Log which SOM map (``som_maps`` > 1) or single layer (``candidates`` > 1) was kept."""
+        """Log which SOM map (``som_maps`` > 1) or single layer (``candidates`` > 1) was kept.
+
+        And which SOM read-out the practice chose (``som_readout="practised"``).
+        """
         for name, choice in self.model.choices().items():
+            if name == "som_readout_choice":
+                rows = ", ".join(f"{r} " + "/".join(f"{v:.2f}" for v in row)
+                                 for r, row in choice["success"].items())
+                self.get_logger().info(f"SOM read-out '{choice['readout']}' practised best: "
+                                       f"{rows}")
+                continue
             what = "SOM map" if name == "som_map_choice" else "candidate layer"
             rows = ", ".join("/".join(f"{v:.2f}" for v in row) for row in choice["success"])
             self.get_logger().info(
