@@ -102,11 +102,11 @@ def test_a_file_from_before_practises_on_first_use(trained, tmp_path):
     old = tmp_path / "before.npz"
     np.savez(old, meta=json.dumps(meta), **arrays)
     m = load_model(old)
-    assert m.som_readout_in_use() == "union"
+    assert m.som_readout_in_use() == "union" and m.som_readout_choice() is None
     m.params["som_readout"] = "practised"            # as --set or the node's readout would
     assert not practice.validated(m.som_readout_validation_)
-    assert m.som_readout_choice() is None
-    m.som_readout_in_use()                       # 'practised': practises now, once
+    # 'practised': practises now, once (the evaluation's JSON asks for the choice first)
+    assert m.som_readout_choice() == load_model(trained).som_readout_choice() is not None
     np.testing.assert_array_equal(m.som_readout_validation_,
                                   load_model(trained).som_readout_validation_)
 

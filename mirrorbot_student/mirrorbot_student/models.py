@@ -2435,9 +2435,12 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         """The practised read-outs as a dict, or None before they practised.
 
         ``{"readout": the one 'practised' answers with, "success": {kept, union, mean:
-        [go, pick, lift]}}`` (kept: the kept map's row of the map choice).
+        [go, pick, lift]}}`` (kept: the kept map's row of the map choice).  With
+        'practised' a file from before practises now (:meth:`som_readout_in_use`).
         """
         self._check_fitted()
+        if self.params["som_readout"] == "practised":
+            self.som_readout_in_use()
         if not (practice.validated(self.som_validation_) and self.som_others_
                 and practice.validated(self.som_readout_validation_)):
             return None
