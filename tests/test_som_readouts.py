@@ -119,3 +119,29 @@ def test_one_map_and_an_unknown_readout():
     one = make_model("hierarchical", config="best", som_maps=1, som_readout="mean")
     one._initialise()
     assert one.som_readout_in_use() == "kept" and one.answering_maps() == [one.som_area_]
+
+
+def test_compare_readouts_gives_each_readouts_figures_and_the_practised_record(trained, tmp_path,
+                                                                               capsys):
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import compare_readouts as cr
+
+    out = tmp_path / "r.jsonl"
+    assert cr.main(["--weights", str(trained), "--seeds", "11", "--episodes", "3",
+                    "--validation", "--out", str(out)]) == 0
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    m = load_model(trained)
+    assert [r["seed"] for r in rows] == [11, practice.validation_seed(m.seed)]
+    choice = m.som_readout_choice()
+    assert rows[1]["kept"] == choice["success"]["kept"]          # the record, reproduced
+    assert rows[1]["union"] == choice["success"]["union"]
+    assert rows[1]["mean"] == choice["success"]["mean"]
+    assert {r["practised"] for r in rows} == {choice["readout"]}
+    for readout in Mo.SOM_ANSWERS:                # an evaluation seed: evaluate's episodes
+        score = practice.practice_success(_with(load_model(trained), readout), Mo.WORDS, 3, 11)
+        assert rows[0][readout] == [round(float(v), 4) for v in score], readout
+    assert cr.main(["--weights", "bags/weights/single.npz", "--seeds", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "expected a hierarchical model with som_maps > 1" in err
