@@ -232,7 +232,8 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
         assert probe.set_param("student", "network_only", value).successful == ok, value
     for value, ok in (("dot_present", True), ("cosine", False), ("model", True)):
         assert probe.set_param("student", "winner_rule", value).successful == ok, value
-    for value, ok in (("kept", True), ("all", False), ("model", True)):
+    # 'mean' is a hierarchical read-out: refused for this single layer
+    for value, ok in (("kept", True), ("all", False), ("mean", False), ("model", True)):
         assert probe.set_param("student", "readout", value).successful == ok, value
     probe.spin_for(0.5)
     n_after = len(recog)
