@@ -6,11 +6,13 @@
 Pools the network-only figures that docs/results/issue16 holds for the two `best` students
 as they are configured now -- single `best` with five staggered layers whose units all
 answer (``candidate_start="staggered"``, ``candidate_readout="union"``, since the
-twenty-eighth session) and hierarchical `best` with three staggered SOM maps whose units all
-answer (``som_stagger=0.2``, ``som_readout="union"``, since the thirtieth) -- whichever
+twenty-eighth session) and hierarchical `best` with three staggered SOM maps and the
+read-out its practice chose among the kept map, the union and the mean of the maps
+(``som_stagger=0.2``, ``som_readout="practised"``, since the thirty-first) -- whichever
 session measured them and in whatever file shape, for both `best` students as they were
-before (single: ``candidates=5``, the kept layer answering; hierarchical: ``som_maps=3`` on
-the same blocks, the kept map answering), and for the hierarchical `paper` model and
+before (single: ``candidates=5``, the kept layer answering; hierarchical: the union of the
+staggered maps answering, the thirtieth session, and before it ``som_maps=3`` on the same
+blocks, the kept map answering), and for the hierarchical `paper` model and
 single `paper` with Part 4's readings at 1M steps (docs/models.md), and prints one row per
 word: cells, mean (min) success, cells at the issue's bar (0.90 for `best`, 0.80 for
 `paper`), and the wall contacts and steps ratio against the issue's aims (<= 0.2, <= 1.25).
@@ -19,6 +21,7 @@ Sources, one cell per (training seed, evaluation seed), the first source that ha
 
 - ``mirrorbot evaluate --json`` files ``single_best_union_S.evalE.json``,
   ``single_best_candidates5_S.evalE.json``,
+  ``hierarchical_best_staggered_practised_S.evalE.json``,
   ``hierarchical_best_staggered_union_S.evalE.json`` (then
   ``hierarchical_best_som_staggered_union_S.evalE.json``, the twenty-ninth session's probe:
   the same maps learned by ``scripts/probe_som_orders.py --order staggered`` after training,
@@ -53,11 +56,15 @@ PAPER_STEMS = {"hierarchical_paper": "hierarchical_paper",
 #: evaluation seeds that informed a choice of each row's options (docs/models.md): single
 #: `best`'s read-out (the union of staggered layers), its layers before (candidates 3, then
 #: 5), hierarchical `best`'s maps (som_maps), their staggered union (the probe's 8191 and
-#: 12391, with the maps' seeds before), the `paper` readings (seed 7)
+#: 12391, with the maps' seeds before), the practised read-out (compared with the union and
+#: the mean on 15013, 16411 and 17519, where the union lost a word), the `paper` readings
+#: (seed 7)
 HIERARCHICAL_MAPS_CHOSEN_ON = {1733, 2311, 2741, 3089, 3331}
 CHOSEN_ON = {"single_best": {9473},
              "single_best_kept": {3089, 4127, 5237, 6007, 6521},
-             "hierarchical_best": HIERARCHICAL_MAPS_CHOSEN_ON | {8191, 12391},
+             "hierarchical_best": HIERARCHICAL_MAPS_CHOSEN_ON | {8191, 12391, 15013, 16411,
+                                                                 17519},
+             "hierarchical_best_union": HIERARCHICAL_MAPS_CHOSEN_ON | {8191, 12391},
              "hierarchical_best_kept": HIERARCHICAL_MAPS_CHOSEN_ON,
              "hierarchical_paper": {7}, "single_paper_part4_1m": {7}}
 
@@ -110,7 +117,14 @@ def _kept_map(validation):
 
 
 def hierarchical_best_cells(results):
-    """{(training seed, evaluation seed): cell} of hierarchical `best` (staggered maps, union)."""
+    """{(training seed, evaluation seed): cell} of hierarchical `best` (staggered maps, the
+    practised read-out)."""
+    return _whole_models(results, "hierarchical_best_staggered_practised")
+
+
+def hierarchical_best_union_cells(results):
+    """{(training seed, evaluation seed): cell} of hierarchical `best` of the thirtieth
+    session (staggered maps, their union answering)."""
     cells = _whole_models(results, "hierarchical_best_staggered_union")
     for key, cell in _whole_models(results, "hierarchical_best_som_staggered_union").items():
         cells.setdefault(key, cell)
@@ -208,6 +222,7 @@ def main(argv=None):
         cells = {"single_best": _whole_models(args.results, "single_best_union"),
                  "single_best_kept": single_best_kept_cells(args.results),
                  "hierarchical_best": hierarchical_best_cells(args.results),
+                 "hierarchical_best_union": hierarchical_best_union_cells(args.results),
                  "hierarchical_best_kept": hierarchical_best_kept_cells(args.results),
                  **{name: _whole_models(args.results, stem) for name, stem in PAPER_STEMS.items()}}
         if args.held_out:
@@ -225,8 +240,11 @@ def main(argv=None):
         names = {"single_best": "single `best` (five staggered layers, their union answering)",
                  "single_best_kept": "single `best` to the twenty-seventh session "
                                      "(candidates=5, the kept layer answering)",
-                 "hierarchical_best": "hierarchical `best` (three staggered SOM maps, their "
-                                      "union answering)",
+                 "hierarchical_best": "hierarchical `best` (three staggered SOM maps, the "
+                                      "practised read-out answering)",
+                 "hierarchical_best_union": "hierarchical `best` of the thirtieth session "
+                                            "(three staggered SOM maps, their union "
+                                            "answering)",
                  "hierarchical_best_kept": "hierarchical `best` to the twenty-ninth session "
                                            "(som_maps=3, the kept map answering)",
                  "hierarchical_paper": "hierarchical `paper`",

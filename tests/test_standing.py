@@ -76,14 +76,19 @@ def test_a_retrained_file_adds_its_new_cells_and_leaves_the_earlier_files(tmp_pa
     assert {k: v["go"][0] for k, v in hier.items() if k[0] == 7} == {(7, 9): 0.9, (7, 11): 0.96}
 
 
-def test_the_learners_staggered_maps_come_before_the_probes(tmp_path):
+def test_the_union_row_takes_the_learners_maps_first_and_best_the_practised(tmp_path):
     for name, success in (("hierarchical_best_staggered_union_3.eval9.json", 0.97),
                           ("hierarchical_best_som_staggered_union_3.eval9.json", 0.5),
                           ("hierarchical_best_som_staggered_union_3.eval11.json", 0.93)):
         (tmp_path / name).write_text(json.dumps({"performance_network_only": {
             w: _word(success) for w in standing.WORDS}}))
-    hier = standing.hierarchical_best_cells(str(tmp_path))
+    hier = standing.hierarchical_best_union_cells(str(tmp_path))
     assert {k: v["lift"][0] for k, v in hier.items()} == {(3, 9): 0.97, (3, 11): 0.93}
+    # the `best` row now: the practised read-out's files only
+    assert standing.hierarchical_best_cells(str(tmp_path)) == {}
+    (tmp_path / "hierarchical_best_staggered_practised_3.eval13.json").write_text(json.dumps(
+        {"performance_network_only": {w: _word(0.99) for w in standing.WORDS}}))
+    assert list(standing.hierarchical_best_cells(str(tmp_path))) == [(3, 13)]
 
 
 def test_a_row_without_cells_says_so(tmp_path, capsys):
@@ -110,7 +115,8 @@ def test_the_shipped_results_pool_every_seed_once(capsys):
     assert standing.main(["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"single_best", "single_best_kept", "hierarchical_best",
-                        "hierarchical_best_kept", *standing.PAPER_STEMS}
+                        "hierarchical_best_union", "hierarchical_best_kept",
+                        *standing.PAPER_STEMS}
     assert out["hierarchical_paper"]["bar"] == 0.80 and out["single_best"]["bar"] == 0.90
     for model in ("single_best", "single_best_kept", "hierarchical_best_kept"):
         s = out[model]
