@@ -20,22 +20,13 @@ import json
 import sys
 
 from mirrorbot_student import practice
-from mirrorbot_student.codes import WORDS
 from mirrorbot_student.models import SOM_ANSWERS, load_model
 
 
 def compare(model, seed, episodes, said=None):
     """``{readout: [go, pick, lift]}`` of each of :data:`SOM_ANSWERS` on one seed's episodes."""
-    own = model.params["som_readout"]
-    out = {}
-    try:
-        for readout in SOM_ANSWERS:
-            model.params["som_readout"] = readout
-            out[readout] = [round(float(v), 4) for v in
-                            practice.practice_success(model, WORDS, episodes, seed, said=said)]
-    finally:
-        model.params["som_readout"] = own
-    return out
+    scores = model.readout_success(SOM_ANSWERS, seed, episodes, said=said)
+    return {r: [round(float(v), 4) for v in row] for r, row in zip(SOM_ANSWERS, scores)}
 
 
 def _seeds(text):

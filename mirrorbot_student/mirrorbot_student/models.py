@@ -2387,17 +2387,30 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         0.555 on a fresh evaluation seed, the kept map 0.995), and the practice that chose
         the map saw each map alone (docs/models.md).
         """
-        said = practice.taught_words(self)
+        self.som_readout_validation_ = self.readout_success(
+            SOM_ANSWERS[1:], practice.validation_seed(self.seed),
+            self.params["som_validation_episodes"], said=practice.taught_words(self))
+
+    def readout_success(self, readouts, seed, episodes, said=None):
+        """Network-only success per word of each SOM read-out, shape (len(readouts), 3).
+
+        ``practice_success`` on ``seed``'s start states with ``som_readout`` set to each of
+        ``readouts`` in turn (the model's own value after); ``said`` as there.
+        """
         own = self.params["som_readout"]
-        scores = np.empty((len(SOM_ANSWERS) - 1, len(WORDS)), np.float32)
+        scores = np.empty((len(readouts), len(WORDS)), np.float32)
         try:
-            for i, readout in enumerate(SOM_ANSWERS[1:]):
+            for i, readout in enumerate(readouts):
                 self.params["som_readout"] = readout
-                scores[i] = practice_success(self, WORDS, self.params["som_validation_episodes"],
-                                             practice.validation_seed(self.seed), said=said)
+                scores[i] = practice_success(self, WORDS, episodes, seed, said=said)
         finally:
             self.params["som_readout"] = own
-        self.som_readout_validation_ = scores
+        return scores
+
+    def _readout_rows(self):
+        """The practised success (3, 3) of kept (the kept map's row), union and mean."""
+        kept = self.som_validation_[practice.kept_draw(self.som_validation_)]
+        return np.vstack([kept, self.som_readout_validation_])
 
     def som_readout_in_use(self):
         """The read-out that answers now: 'kept', 'union' or 'mean' (``som_readout``).
@@ -2417,8 +2430,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
             return "kept"                               # no choice yet: the map of draw 0
         if not practice.validated(self.som_readout_validation_):
             self._practise_readouts()
-        kept = self.som_validation_[practice.kept_draw(self.som_validation_)]
-        return SOM_ANSWERS[practice.kept_draw(np.vstack([kept, self.som_readout_validation_]))]
+        return SOM_ANSWERS[practice.kept_draw(self._readout_rows())]
 
     def som_map_choice(self):
         """The map choice of ``som_maps`` > 1 as a dict, or None before it (or with one map).
@@ -2444,8 +2456,7 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         if not (practice.validated(self.som_validation_) and self.som_others_
                 and practice.validated(self.som_readout_validation_)):
             return None
-        kept = self.som_validation_[practice.kept_draw(self.som_validation_)]
-        rows = np.vstack([kept, self.som_readout_validation_])
+        rows = self._readout_rows()
         return {"readout": SOM_ANSWERS[practice.kept_draw(rows)],
                 "success": {r: [round(float(v), 4) for v in row]
                             for r, row in zip(SOM_ANSWERS, rows)}}
@@ -2505,11 +2516,12 @@ class HierarchicalStudent(_HMOwner, _StudentBase):
         """``read(map, units)`` of each row's answering unit (:meth:`_som_nearest`).
 
         With the 'mean' read-out, the mean over :meth:`answering_maps` of each map's read
-        of its own winner (a map's winner is its nearest unit, as :func:`nearest_of` ranks).
+        of its own winner (:meth:`SOMArea.winner`, the nearest unit as :func:`nearest_of`
+        ranks).
         """
         keyed = motor_omitted and bool(self.params["som_key"])
         if self.som_readout_in_use() == "mean":
-            reads = [read(a, np.argmin(a.distances(language, r_hm, present, keyed), axis=1))
+            reads = [read(a, a.winner(language, r_hm, present, keyed=keyed))
                      for a in self.answering_maps()]
             return np.mean(reads, axis=0, dtype=np.float64).astype(reads[0].dtype)
         maps, at, k = self._som_nearest(language, r_hm, present, keyed)

@@ -500,11 +500,10 @@ class LiveOption:
             raise ValueError(f"parameter {self.PARAM}={value!r} is not valid for the "
                              f"{self.model.MODEL} model ({self._not_here()}): expected "
                              "'model'")
-        own = RULES[self.option].choices if self.option is not None else ()
-        if value != "model" and value not in own:
+        if value != "model" and value not in RULES[self.option].choices:
             raise ValueError(f"parameter {self.PARAM}={value!r} is not valid for the "
                              f"{self.model.MODEL} model ({self.option}): expected one of "
-                             f"{['model', *own]}")
+                             f"{['model', *RULES[self.option].choices]}")
 
     def set(self, value):
         """Use ``value`` from now on (after :meth:`check`)."""
