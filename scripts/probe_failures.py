@@ -2,7 +2,7 @@
 """Issue 16, Part 2: how a student's network-only episodes of one word fail.
 
     python scripts/probe_failures.py --weights W.npz --word go [--episodes 200] [--seed 7]
-        [--json F]
+        [--set KEY=VALUE ...] [--json F]
 
 Runs ``--episodes`` episodes of ``--word`` from the start poses ``mirrorbot evaluate --seed``
 uses for that word, network only (no controller memory), and sorts the failures by how they
@@ -10,7 +10,12 @@ end: a **turn cycle** (the last :data:`CYCLE` actions alternate turn right / tur
 two-step loop the ``no_turn_reversal`` memory stops), **stuck** (the last :data:`CYCLE`
 actions each hit a wall), or **other**. Prints one JSON object: the counts, the episodes' end
 reasons and, per failure, its start pose, its steps, how many of its actions the teacher would
-have taken differently, and its last actions (F, B, R, L). NumPy only, no ROS.
+have taken differently, its wall contacts and its last actions (F, B, R, L). The wall
+contacts are also summed: over all episodes (``contacts_per_episode``, ``mirrorbot
+evaluate``'s ``collisions_per_episode``), over the successful ones, and per kind of failure,
+so a cell over the contacts aim shows whether its contacts come from a few episodes pushing
+into a wall until the cap. ``--set`` takes ``mirrorbot evaluate``'s inference-time options
+(e.g. ``som_readout='"practised"'`` for a file trained before it). NumPy only, no ROS.
 """
 import argparse
 import json
@@ -47,20 +52,28 @@ def run(model, word, pose):
 
 def failures(model, word, episodes, seed):
     """The report of :func:`main` for one word (call it inside ``network_only``)."""
-    ends, kinds, listed = Counter(), Counter(), []
+    ends, kinds, kind_contacts, listed = Counter(), Counter(), Counter(), []
+    contacts = success_contacts = 0
     for p in loop_start_poses(word, episodes, start_pose_seed(WORDS.index(word), seed)):
         res, off = run(model, word, p)
+        hits = int(sum(res.hits))
+        contacts += hits
         ends[f"{'success' if res.success else 'failure'}: {res.end_reason}"] += 1
         if res.success:
+            success_contacts += hits
             continue
         kind = kind_of_failure(res.actions, res.hits)
         kinds[kind] += 1
+        kind_contacts[kind] += hits
         listed.append(dict(start_pose=[round(float(v), 3) for v in p], steps=int(res.steps),
-                           unlike_teacher=off, kind=kind,
+                           unlike_teacher=off, kind=kind, contacts=hits,
                            last=''.join(LETTERS[a] for a in res.actions[-2 * CYCLE:])))
     return dict(word=word, episodes=episodes, eval_seed=seed,
                 success_rate=float(1.0 - sum(kinds.values()) / max(episodes, 1)),
-                ends=dict(ends), failures=dict(kinds), listed=listed)
+                contacts_per_episode=contacts / max(episodes, 1),
+                contacts_in_successes=success_contacts,
+                ends=dict(ends), failures=dict(kinds), failure_contacts=dict(kind_contacts),
+                listed=listed)
 
 
 def main(argv=None):
@@ -69,15 +82,23 @@ def main(argv=None):
     ap.add_argument("--word", choices=WORDS, default="go")
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--seed", type=seed_arg, default=7)
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="an inference-time option of the loaded model, as in mirrorbot evaluate")
     ap.add_argument("--json", help="also write the report to this file")
     a = ap.parse_args(argv)
     if a.episodes < 1:
         raise SystemExit(f"probe_failures: --episodes must be >= 1, got {a.episodes}")
+    from mirrorbot_student.cliargs import parse_overrides
+    from mirrorbot_student.evaluate import apply_inference_options
     from mirrorbot_student.models import load_model
     try:
         model = load_model(a.weights)
     except (OSError, ValueError) as exc:
         raise SystemExit(f"probe_failures: {a.weights}: {exc}") from None
+    try:
+        apply_inference_options(model, parse_overrides(a.set))
+    except ValueError as exc:
+        raise SystemExit(f"probe_failures: {exc}") from None
     with network_only(model):
         report = dict(weights=a.weights, **failures(model, a.word, a.episodes, a.seed))
     text = json.dumps(report)

@@ -43,6 +43,37 @@ def test_the_counts_of_a_real_run_add_up(capsys):
     assert sum(report["failures"].values()) == failed == len(report["listed"])
     assert report["success_rate"] == pytest.approx(1 - failed / 4)
     assert all(set(f["last"]) <= set("FBRL") for f in report["listed"])
+    # every contact is either a successful episode's or one listed failure's
+    listed = sum(f["contacts"] for f in report["listed"])
+    assert listed == sum(report["failure_contacts"].values())
+    assert report["contacts_per_episode"] * 4 == pytest.approx(
+        listed + report["contacts_in_successes"])
+
+
+def test_contacts_are_counted_per_episode_and_kind(monkeypatch):
+    class Res:
+        def __init__(self, success, hits, actions):
+            self.success, self.hits, self.actions = success, hits, actions
+            self.steps, self.end_reason = len(actions), "goal" if success else "cap"
+
+    episodes = iter([Res(True, [False, True, False], [F, F, R]),
+                     Res(False, [False] + [True] * 8, [F] * 9),
+                     Res(False, [False] * 8, [R, L] * 4)])
+    monkeypatch.setattr(probe, "run", lambda model, word, pose: (next(episodes), 0))
+    report = probe.failures(None, "pick", 3, 5)
+    assert report["contacts_in_successes"] == 1
+    assert report["failure_contacts"] == {"stuck": 8, "turn cycle": 0}
+    assert report["contacts_per_episode"] == pytest.approx(9 / 3)
+    assert [f["contacts"] for f in report["listed"]] == [8, 0]
+    assert report["success_rate"] == pytest.approx(1 / 3)
+
+
+def test_a_training_option_is_refused_in_one_line():
+    weights = ROOT / "bags" / "weights" / "single.npz"
+    with pytest.raises(SystemExit) as exc:
+        probe.main(["--weights", str(weights), "--set", "sigma_wake=3"])
+    msg = str(exc.value)
+    assert msg.startswith("probe_failures: --set sigma_wake") and "\n" not in msg
 
 
 def test_a_missing_weights_file_is_refused_in_one_line(tmp_path):
