@@ -56,7 +56,7 @@ def failures(model, word, episodes, seed):
     contacts = success_contacts = 0
     for p in loop_start_poses(word, episodes, start_pose_seed(WORDS.index(word), seed)):
         res, off = run(model, word, p)
-        hits = int(sum(res.hits))
+        hits = int(res.collisions)
         contacts += hits
         ends[f"{'success' if res.success else 'failure'}: {res.end_reason}"] += 1
         if res.success:

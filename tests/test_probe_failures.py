@@ -54,6 +54,7 @@ def test_contacts_are_counted_per_episode_and_kind(monkeypatch):
     class Res:
         def __init__(self, success, hits, actions):
             self.success, self.hits, self.actions = success, hits, actions
+            self.collisions = sum(hits)                 # as run_episode counts them
             self.steps, self.end_reason = len(actions), "goal" if success else "cap"
 
     episodes = iter([Res(True, [False, True, False], [F, F, R]),
