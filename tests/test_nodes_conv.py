@@ -127,6 +127,31 @@ def test_step_events_match_the_arena():
         assert step_events(prev, action, pose) == ev
 
 
+def test_step_explains_the_arenas_steps_through_a_message_and_not_a_teleport():
+    """``step_explains``: every step of the arena (moves, turns, moves blocked by a wall) and
+    a stay, seen through a pose message, is explained by its answer; a teleport, or the
+    answer to a pose the robot had left, is not."""
+    from mirrorbot_sim.arena import Arena, random_pose, step_explains
+
+    arena, rng = Arena(), np.random.default_rng(5)
+    pose, blocked = arena.reset(seed=5), 0
+    for _ in range(400):
+        action = int(rng.integers(4))
+        prev = pose
+        pose, ev = arena.step(action)
+        heard = rosconv.pose_from_msg(rosconv.pose_to_msg(pose, 0))   # via a quaternion
+        blocked += ev.collision
+        assert step_explains(prev, action, heard)
+        assert step_explains(prev, None, prev) and step_explains(prev, action, prev)
+        if max(abs(a - b) for a, b in zip(prev, pose)) > 1e-3:   # it moved: no stay
+            assert not step_explains(prev, None, heard)
+    assert blocked > 0                                  # walls were met on the way
+    elsewhere = random_pose(rng)
+    assert not step_explains(pose, 0, elsewhere) and not step_explains(pose, None, elsewhere)
+    turned = (pose[0], pose[1], pose[2] + 0.1)
+    assert not step_explains(pose, None, turned)
+
+
 def test_sim_start_pose_parsing():
     from mirrorbot_ros.sim_node import parse_start
 

@@ -307,10 +307,56 @@ def test_perform_loop_starts_where_the_robot_first_acts_after_a_teleport():
     assert loop.instruct("pick", ("go", "pick", "lift")) == []   # not "goal met at the start"
     (r,), pose, k = _drive(loop, start)
     assert (r["success"], r["steps"]) == (offline.success, offline.steps)
-    # not moved since the word: a goal met where it stands ends at the next pose, 0 steps
+    # not moved since the word: a goal met where it stands is judged once the robot is seen
+    # to stay there (it answers "stay"), 0 steps
     loop.instruct("pick", ("go", "pick", "lift"))
-    action, (r,) = loop.on_pose(k, pose)
+    assert loop.on_pose(k, pose) == (None, [])
+    action, (r,) = loop.on_pose(k + 1, pose)
     assert action is None and (r["steps"], r["end_reason"]) == (0, "goal")
+
+
+@pytest.mark.parametrize("word,trial", [("go", 4), ("lift", 3)])
+def test_perform_loop_restarts_where_a_late_pose_shows_the_robot_was_moved(word, trial):
+    """The failure seen in demo runs: a pose sample held back by the transport (a lost
+    sample of a reliable topic is re-sent later, and the ones after it wait for it) arrives
+    after the word, with the teleport's pose just behind it.  The old pose must neither end
+    the behaviour ('lift': "goal met at the start", 0 steps) nor be its start ('go': 1 step
+    from there to the new pose); the behaviour is the offline episode from the new pose."""
+    from mirrorbot_student.evaluate import student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+    from mirrorbot_teacher.teacher_eval import loop_start_poses_all
+
+    model = load_model("bags/weights/single.npz")
+    starts = loop_start_poses_all(5, seed=101)[word]     # the demo's starts and trials
+    old = tuple(run_episode(word, tuple(starts[trial - 1]), student_policy(model)).poses[-1])
+    new = tuple(starts[trial])
+    offline = run_episode(word, new, student_policy(model))
+    assert offline.success and offline.steps > 5
+    loop = PerformLoop(model)
+    loop.on_pose(0, old)                        # the previous behaviour's end: answered
+    loop.instruct(word, ("go", "pick", "lift"))
+    action, results = loop.on_pose(1, old)      # held back, delivered after the word
+    assert results == []
+    (r,), _, _ = _drive(loop, new, k=2)         # the teleport's pose and the steps from it
+    assert (r["success"], r["steps"], r["collisions"]) == (
+        offline.success, offline.steps, offline.collisions)
+
+
+def test_perform_loop_restarts_once_so_a_robot_moved_by_something_else_reaches_its_cap():
+    """Every pose unexplained by the answer before it (another controller drives the robot):
+    the behaviour restarts once, then counts each pose as a step and ends at its step cap."""
+    from mirrorbot_sim.arena import random_pose
+
+    rng = np.random.default_rng(2)
+    loop = PerformLoop(load_model("bags/weights/single.npz"), cap=6)
+    loop.on_pose(0, tuple(random_pose(rng)))
+    loop.instruct("pick", ("go", "pick", "lift"))    # (docked by chance: not on this seed)
+    results, k = [], 1
+    while not results and k < 20:
+        _, results = loop.on_pose(k, tuple(random_pose(rng)))
+        k += 1
+    (r,) = results
+    assert (r["steps"], r["end_reason"], k) == (6, "cap", 9)   # 1 restart + 1 start + 6 steps
 
 
 def test_perform_loop_network_only_performs_as_the_network_only_figures():

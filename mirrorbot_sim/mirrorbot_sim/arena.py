@@ -215,3 +215,22 @@ def step_events(prev_pose, action, pose):
     if prev_pose is not None and action is not None:
         collided = bool(fast_step(prev_pose[0], prev_pose[1], prev_pose[2], action)[3])
     return Events(collision=collided, target_reached=bool(fast_docked(*pose)))
+
+
+def step_explains(prev_pose, action, pose, tol=1e-6):
+    """Whether the observed ``pose`` can follow ``prev_pose`` answered with ``action``.
+
+    True when ``pose`` is where ``action`` takes the robot from ``prev_pose`` (the motion
+    model, :func:`fast_step`) or ``prev_pose`` itself (a stay, a move blocked by a wall, or,
+    on the sim's timer, an answer not applied yet).  False: something else moved the robot
+    in between (a teleport), or the answer was given to a pose the robot had already left
+    (its pose message came late).  ``tol`` is in metres and radians: a pose that went through
+    a message differs from the sim's by about 1e-15.
+    """
+    def near(a, b):
+        turn = (a[2] - b[2] + math.pi) % _TWO_PI - math.pi
+        return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol and abs(turn) <= tol
+
+    if near(pose, prev_pose):
+        return True
+    return action is not None and near(pose, fast_step(*prev_pose, action)[:3])

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mirrorbot_sim.arena import step_events
+from mirrorbot_sim.arena import step_events, step_explains
 from mirrorbot_teacher.behaviours import EpisodeTracker
 
 from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
@@ -364,6 +364,7 @@ class PerformLoop:
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
+        self._restarted = False   # the running task was restarted at an unexplained pose
         self.repeated = False     # the last on_pose was a re-published, already answered pose
 
     def instruct(self, word, words, cap=None, network_only=False):
@@ -392,8 +393,8 @@ class PerformLoop:
         results += self.stop(f"new instruction {word!r}")
         task = (word, cap, self.next_id, bool(network_only))
         self.next_id += 1
-        if self.pose is not None:   # judged at the next pose: this one may be out of date
-            results += self._start(task, self.pose, judge=False)
+        if self.pose is not None:   # it starts at the next pose: this one may be out of date
+            self._start(task, self.pose)
         else:
             self.waiting = task
         return results
@@ -409,7 +410,7 @@ class PerformLoop:
                  "task": task_id, "network_only": not memory.controller_on,
                  "motor_readout": memory.motor_readout}]
 
-    def _start(self, task, pose, judge=True):
+    def _start(self, task, pose):
         word, cap, task_id, alone = task
         self.waiting = None
         cap = cap or self.cap
@@ -417,27 +418,54 @@ class PerformLoop:
         memory = self.model.new_memory(motor_readout=self.motor_readout,
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
-        self._acted = False
-        return self.stop("goal met at the start") if judge and self.task[1].done else []
+        self._acted = self._restarted = False
 
-    def _first_pose(self, pose):
-        """Before the first action: the behaviour starts where the robot is now.
+    def _start_here(self, pose, fresh_memory=False):
+        """Start the behaviour at ``pose``, the pose of its first answer.
 
-        The newest pose when the word came can be out of date (the robot was teleported and
-        its new pose is still on its way), so the episode is judged from the pose of its first
-        action, as an offline episode from that start is.
+        As an offline episode from there; ``fresh_memory``: the controller memories forget
+        what they recorded (an answer given to a pose the robot was not at).
         """
         word, tracker, memory, task_id = self.task
-        if tuple(float(v) for v in pose) != tuple(tracker.start_pose):
-            tracker = EpisodeTracker(tracker.word, pose, cap=tracker.cap)   # memory unused yet
-            self.task = (word, tracker, memory, task_id)
-        return self.stop("goal met at the start") if tracker.done else []
+        if fresh_memory:
+            memory = self.model.new_memory(motor_readout=memory.motor_readout,
+                                           network_only=not memory.controller_on)
+        if fresh_memory or tuple(float(v) for v in pose) != tuple(tracker.start_pose):
+            tracker = EpisodeTracker(tracker.word, pose, cap=tracker.cap)
+        self.task = (word, tracker, memory, task_id)
+        self._acted = False
+
+    def _account(self, pose):
+        """``pose`` follows the running behaviour's last answer: count that step.
+
+        Until the first step is counted, the behaviour's start is only a pose the robot was
+        said to be at.  The newest pose when the word came can be out of date (a teleport
+        whose new pose is still on its way), and a pose held back by the transport can even
+        come after the word (its successors arrive with it).  So a pose the first answer
+        cannot explain (:func:`~mirrorbot_sim.arena.step_explains`) restarts the behaviour
+        here, once (so a robot that something else keeps moving still reaches its step
+        cap), and a goal met at the start is judged once the robot is seen to stay there.
+        """
+        tracker = self.task[1]
+        prev_pose, prev_action = self.last[1], self.last[2]
+        if (tracker.steps == 0 and not self._restarted
+                and not step_explains(prev_pose, prev_action, pose)):
+            self._start_here(pose, fresh_memory=True)
+            self._restarted = True
+            return []
+        if tracker.done:
+            return self.stop("goal met at the start")
+        if tracker.update(pose, step_events(prev_pose, prev_action, pose)):
+            return self.stop("done")
+        return []
 
     def on_pose(self, stamp, pose):
         """The robot's pose at ``stamp``; returns ``(action or None, results)``.
 
         A pose re-published with the stamp already answered (the answer was lost) gets the
         same answer again (and sets :attr:`repeated`, so a caller reports each step once).
+        A behaviour whose goal is met where it starts answers None (stay) and ends, with 0
+        steps, at the next pose.
         """
         self.repeated = self.last is not None and stamp == self.last[0]
         if self.repeated:
@@ -445,17 +473,16 @@ class PerformLoop:
         results = []
         self.pose = pose
         if self.task is not None and self._acted:
-            prev_pose, prev_action = self.last[1], self.last[2]
-            if self.task[1].update(pose, step_events(prev_pose, prev_action, pose)):
-                results += self.stop("done")
+            results += self._account(pose)
         if self.task is None and self.waiting is not None:
-            results += self._start(self.waiting, pose)
+            self._start(self.waiting, pose)
         elif self.task is not None and not self._acted:
-            results += self._first_pose(pose)
+            self._start_here(pose)
         action = None
         if self.task is not None:
-            vision = np.asarray(vision_code_world(pose), np.float32)
-            action = int(self.model.act(vision, self.task[0], self.task[2]))
+            if not self.task[1].done:
+                vision = np.asarray(vision_code_world(pose), np.float32)
+                action = int(self.model.act(vision, self.task[0], self.task[2]))
             self._acted = True
         self.last = (stamp, pose, action)
         return action, results
