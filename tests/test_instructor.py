@@ -155,6 +155,34 @@ def test_performer_holds_interrupts_and_ignores_duplicates():
         perf.on_word("dance")
 
 
+def test_performer_restarts_go_where_a_late_held_pose_shows_the_reset_moved_it():
+    """The instructor resets the teacher before 'go'; if the pose it held was delivered late
+    (the reset's pose right behind it), its first answer never moved the robot.  That first
+    pose after the word must not count as a step (it was: 'go' ended at once, 1 step, since
+    the old pose is near a wall); the episode is the offline one from the reset's pose."""
+    from mirrorbot_teacher.behaviours import run_episode, teacher_action
+    from mirrorbot_teacher.teacher_eval import loop_start_poses_all
+
+    starts = loop_start_poses_all(5, seed=101)["go"]
+    for before, reset in zip(starts[:-1], starts[1:]):
+        old = tuple(run_episode("go", tuple(before), teacher_action).poses[-1])
+        offline = run_episode("go", tuple(reset), teacher_action)
+        perf = Performer(session="S")
+        perf.on_pose(0, old)                        # held: delivered late
+        first = perf.on_word("go").answer           # answered at once, at the old pose
+        assert first is not None and first.pose == old
+        arena, k, reply = Arena(), 1, None
+        arena.reset(pose=tuple(reset))
+        while not (reply and reply.ended):
+            reply = perf.on_pose(k, arena.pose_)
+            if reply.answer is not None:
+                arena.step(reply.answer.action)
+            k += 1
+        (tracker,) = reply.ended
+        assert (tracker.steps, tracker.success) == (offline.steps, offline.success)
+        assert offline.steps > 10 and perf.status()["episode"] == 1
+
+
 def test_performer_ends_episodes_with_one_report_each_and_applies_a_new_cap():
     arena = Arena()
     arena.reset(seed=1)

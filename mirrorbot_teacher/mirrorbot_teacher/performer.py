@@ -16,7 +16,9 @@
 * **Steps.**  Each pose is where the last action took the robot: the step's events are
   re-derived with the arena's motion model (``step_events``) and fed to the episode's
   :class:`~mirrorbot_teacher.behaviours.EpisodeTracker`; a pose stamp already answered
-  (the sim re-published it: our answer was lost) gets the same answer again.
+  (the sim re-published it: our answer was lost) gets the same answer again.  A pose the
+  episode's first answer cannot explain (``step_explains``: the held pose was delivered
+  late, a reset's pose behind it) restarts the episode there, once, under its number.
 * **Status.**  Every transition yields a status report (``status()``): which teacher
   (``teacher``, a random id per process, so a restarted teacher is told apart), its
   ``episode`` number (1, 2, ...), the ``word``, ``state`` (``idle`` | ``running`` |
@@ -35,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mirrorbot_sim.arena import step_events
+from mirrorbot_sim.arena import step_events, step_explains
 from mirrorbot_teacher.behaviours import STEP_CAP, EpisodeTracker, check_word, fast_teacher_action
 from mirrorbot_teacher.sequencer import Perturbation
 
@@ -102,6 +104,7 @@ class Performer:
         self.pending = None         # (stamp ns, pose): newest pose not answered (holding)
         self.last = None            # Answer: the last command
         self.last_in_episode = False
+        self._restarted = False     # the running episode restarted at an unexplained pose
         self.episode = 0
         self._ended = None          # the last ended tracker
 
@@ -170,7 +173,10 @@ class Performer:
         if self.tracker is not None and self.last_in_episode:
             # This pose is where our last action took the robot: account for that step.
             prev, action = self.last.pose, self.last.action
-            if self.tracker.update(pose, step_events(prev, action, pose)):
+            if (self.tracker.steps == 0 and not self._restarted
+                    and not step_explains(prev, action, pose)):
+                self._restart_here(pose, reply)
+            elif self.tracker.update(pose, step_events(prev, action, pose)):
                 self._finish(reply)
         if self.tracker is None and self.next_word is not None:
             word, self.next_word = self.next_word, None
@@ -187,11 +193,23 @@ class Performer:
         behaviour = self.behaviour(word)
         self.tracker = EpisodeTracker(behaviour, pose, cap=self.cap_of(behaviour))
         self.word = word
-        self.last_in_episode = False
+        self.last_in_episode = self._restarted = False
         self.perturbation.reset()
         self.episode += 1
         reply.statuses.append(self.status())
         if self.tracker.done:  # goal already met at the start (a 0-step episode)
+            self._finish(reply)
+
+    def _restart_here(self, pose, reply):
+        """The first answer was given to a pose the robot had left: the episode starts here.
+
+        The pose held when the word came can be one the transport delivered late, its
+        successors (a reset's pose) right behind it, so our first answer never moved the
+        robot; the episode keeps its number and is judged from here, once.
+        """
+        self.tracker = EpisodeTracker(self.tracker.word, pose, cap=self.tracker.cap)
+        self.last_in_episode, self._restarted = False, True
+        if self.tracker.done:  # goal already met here (a 0-step episode)
             self._finish(reply)
 
     def _finish(self, reply):
