@@ -14,8 +14,13 @@ have taken differently, its wall contacts and its last actions (F, B, R, L). The
 contacts are also summed: over all episodes (``contacts_per_episode``, ``mirrorbot
 evaluate``'s ``collisions_per_episode``), over the successful ones, and per kind of failure,
 so a cell over the contacts aim shows whether its contacts come from a few episodes pushing
-into a wall until the cap. ``--set`` takes ``mirrorbot evaluate``'s inference-time options
-(e.g. ``som_readout='"practised"'`` for a file trained before it). NumPy only, no ROS.
+into a wall until the cap. A successful episode over :data:`LONG` times the teacher's steps
+from the same start is listed too (``long``), with where it first parts from the teacher: the
+step, the student's and the teacher's action there, and the coded state's distance to the
+nearest wall and free distance ahead (the teacher's 'go' turns where the wall distance is
+under ``GO_D_ZONE`` or the free distance short). ``--set`` takes ``mirrorbot evaluate``'s
+inference-time options (e.g. ``som_readout='"practised"'`` for a file trained before it).
+NumPy only, no ROS.
 """
 import argparse
 import json
@@ -23,11 +28,15 @@ from collections import Counter
 
 from mirrorbot_sim.constraints import seed_arg
 from mirrorbot_student.evaluate import network_only, start_pose_seed, student_policy
-from mirrorbot_teacher.behaviours import WORDS, run_episode, teacher_action
+from mirrorbot_teacher.behaviours import (
+    TABLES, WORDS, coded_state, run_episode, teacher_action,
+)
 from mirrorbot_teacher.teacher_eval import loop_start_poses
 
 #: Trailing actions that decide the kind of failure.
 CYCLE = 8
+#: A successful episode this many times the teacher's steps (same start) or more is listed.
+LONG = 1.5
 #: One letter per motor action (FORWARD, BACKWARD, TURN_RIGHT, TURN_LEFT).
 LETTERS = "FBRL"
 
@@ -50,9 +59,27 @@ def run(model, word, pose):
     return res, off
 
 
+def teacher_steps(word, pose):
+    """The teacher's steps from ``pose``."""
+    return int(run_episode(word, pose, teacher_action).steps)
+
+
+def parting(word, res):
+    """Where an episode first parts from the teacher: the step (None: never), the student's
+    and the teacher's action, the coded state's wall and free distances (m)."""
+    for k, (q, a) in enumerate(zip(res.poses, res.actions)):
+        t = teacher_action(word, q)
+        if a != t:
+            state = coded_state(q)
+            return dict(step=k, student=LETTERS[a], teacher=LETTERS[t],
+                        wall_m=round(float(TABLES["dwall"][state]), 3),
+                        free_m=round(float(TABLES["free"][state]), 3))
+    return dict(step=None)
+
+
 def failures(model, word, episodes, seed):
     """The report of :func:`main` for one word (call it inside ``network_only``)."""
-    ends, kinds, kind_contacts, listed = Counter(), Counter(), Counter(), []
+    ends, kinds, kind_contacts, listed, long = Counter(), Counter(), Counter(), [], []
     contacts = success_contacts = 0
     for p in loop_start_poses(word, episodes, start_pose_seed(WORDS.index(word), seed)):
         res, off = run(model, word, p)
@@ -61,6 +88,11 @@ def failures(model, word, episodes, seed):
         ends[f"{'success' if res.success else 'failure'}: {res.end_reason}"] += 1
         if res.success:
             success_contacts += hits
+            t_steps = teacher_steps(word, p)
+            if res.steps >= LONG * t_steps:
+                long.append(dict(start_pose=[round(float(v), 3) for v in p],
+                                 steps=int(res.steps), teacher_steps=t_steps,
+                                 parts=parting(word, res)))
             continue
         kind = kind_of_failure(res.actions, res.hits)
         kinds[kind] += 1
@@ -73,7 +105,7 @@ def failures(model, word, episodes, seed):
                 contacts_per_episode=contacts / max(episodes, 1),
                 contacts_in_successes=success_contacts,
                 ends=dict(ends), failures=dict(kinds), failure_contacts=dict(kind_contacts),
-                listed=listed)
+                listed=listed, long_successes=len(long), long=long)
 
 
 def main(argv=None):

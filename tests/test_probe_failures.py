@@ -61,12 +61,43 @@ def test_contacts_are_counted_per_episode_and_kind(monkeypatch):
                      Res(False, [False] + [True] * 8, [F] * 9),
                      Res(False, [False] * 8, [R, L] * 4)])
     monkeypatch.setattr(probe, "run", lambda model, word, pose: (next(episodes), 0))
+    monkeypatch.setattr(probe, "teacher_steps", lambda word, pose: 3)   # not long
     report = probe.failures(None, "pick", 3, 5)
+    assert report["long_successes"] == 0 and report["long"] == []
     assert report["contacts_in_successes"] == 1
     assert report["failure_contacts"] == {"stuck": 8, "turn cycle": 0}
     assert report["contacts_per_episode"] == pytest.approx(9 / 3)
     assert [f["contacts"] for f in report["listed"]] == [8, 0]
     assert report["success_rate"] == pytest.approx(1 / 3)
+
+
+def test_a_long_success_is_listed_where_it_parts_from_the_teacher(monkeypatch):
+    """A 'go' that makes the teacher's turn one step early: outside go's wall zone, so it
+    goes round again; listed as long, parting from the teacher at that step, L against F."""
+    from mirrorbot_teacher.behaviours import run_episode, teacher_action
+
+    start = (0.0, 0.0, 0.0)
+    teacher = run_episode("go", start, teacher_action)
+    actions = [int(a) for a in teacher.actions]
+    k = next(i for i, a in enumerate(actions) if a in (R, L))   # the teacher's first turn
+    assert k > 1 and probe.parting("go", teacher) == {"step": None}
+    # the teacher's whole turn, one step early (as seed 191's hierarchical 'go' does)
+    early = iter(actions[:k - 1] + [actions[k]] * (len(actions) - k))
+
+    def student(word, pose):
+        a = next(early, None)
+        return teacher_action(word, pose) if a is None else a
+
+    res = run_episode("go", start, student)
+    parts = probe.parting("go", res)
+    assert (parts["step"], parts["student"], parts["teacher"]) == (k - 1, "L", "F")
+    assert parts["wall_m"] >= 0 and parts["free_m"] >= 0
+    assert res.success and res.steps >= probe.LONG * teacher.steps   # round again: long
+    monkeypatch.setattr(probe, "run", lambda model, word, pose: (res, 0))
+    monkeypatch.setattr(probe, "teacher_steps", lambda word, pose: int(teacher.steps))
+    report = probe.failures(None, "go", 2, 5)
+    assert report["long_successes"] == 2 and report["long"][0]["parts"] == parts
+    assert report["long"][0]["teacher_steps"] == teacher.steps
 
 
 def test_a_training_option_is_refused_in_one_line():
