@@ -14,13 +14,13 @@ have taken differently, its wall contacts and its last actions (F, B, R, L). The
 contacts are also summed: over all episodes (``contacts_per_episode``, ``mirrorbot
 evaluate``'s ``collisions_per_episode``), over the successful ones, and per kind of failure,
 so a cell over the contacts aim shows whether its contacts come from a few episodes pushing
-into a wall until the cap. A successful episode over :data:`LONG` times the teacher's steps
-from the same start is listed too (``long``), with where it first parts from the teacher: the
-step, the student's and the teacher's action there, and the coded state's distance to the
-nearest wall and free distance ahead (the teacher's 'go' turns where the wall distance is
-under ``GO_D_ZONE`` or the free distance short). ``--set`` takes ``mirrorbot evaluate``'s
-inference-time options (e.g. ``som_readout='"practised"'`` for a file trained before it).
-NumPy only, no ROS.
+into a wall until the cap. A successful episode at :data:`LONG` times the teacher's steps
+or more from the same start is listed too (``long``), with where it first parts from the
+teacher: the step, the student's and the teacher's action there, and the coded state's
+distance to the nearest wall and free distance ahead (the teacher's 'go' turns where the
+wall distance is under ``GO_D_ZONE`` or the free distance short). ``--set`` takes
+``mirrorbot evaluate``'s inference-time options (e.g. ``som_readout='"practised"'`` for a
+file trained before it). NumPy only, no ROS.
 """
 import argparse
 import json
