@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mirrorbot_sim.arena import step_events, step_explains
+from mirrorbot_sim.arena import step_events
 from mirrorbot_teacher.behaviours import EpisodeTracker
 
 from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
@@ -364,7 +364,6 @@ class PerformLoop:
         self.pose = None          # newest pose of the robot
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
-        self._restarted = False   # the running task was restarted at an unexplained pose
         self.repeated = False     # the last on_pose was a re-published, already answered pose
 
     def instruct(self, word, words, cap=None, network_only=False):
@@ -418,7 +417,7 @@ class PerformLoop:
         memory = self.model.new_memory(motor_readout=self.motor_readout,
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
-        self._acted = self._restarted = False
+        self._acted = False
 
     def _start_here(self, pose, fresh_memory=False):
         """Start the behaviour at ``pose``, the pose of its first answer.
@@ -430,7 +429,8 @@ class PerformLoop:
         if fresh_memory:
             memory = self.model.new_memory(motor_readout=memory.motor_readout,
                                            network_only=not memory.controller_on)
-        if fresh_memory or tuple(float(v) for v in pose) != tuple(tracker.start_pose):
+            tracker = tracker.restarted_at(pose)
+        elif tuple(float(v) for v in pose) != tuple(tracker.start_pose):
             tracker = EpisodeTracker(tracker.word, pose, cap=tracker.cap)
         self.task = (word, tracker, memory, task_id)
         self._acted = False
@@ -442,16 +442,13 @@ class PerformLoop:
         said to be at.  The newest pose when the word came can be out of date (a teleport
         whose new pose is still on its way), and a pose held back by the transport can even
         come after the word (its successors arrive with it).  So a pose the first answer
-        cannot explain (:func:`~mirrorbot_sim.arena.step_explains`) restarts the behaviour
-        here, once (so a robot that something else keeps moving still reaches its step
-        cap), and a goal met at the start is judged once the robot is seen to stay there.
+        cannot explain (:meth:`EpisodeTracker.unexplained`) starts the behaviour again here,
+        and a goal met at the start is judged once the robot is seen to stay there.
         """
         tracker = self.task[1]
         prev_pose, prev_action = self.last[1], self.last[2]
-        if (tracker.steps == 0 and not self._restarted
-                and not step_explains(prev_pose, prev_action, pose)):
+        if tracker.unexplained(prev_pose, prev_action, pose):
             self._start_here(pose, fresh_memory=True)
-            self._restarted = True
             return []
         if tracker.done:
             return self.stop("goal met at the start")

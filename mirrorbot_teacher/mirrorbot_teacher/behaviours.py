@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mirrorbot_sim.arena import Arena, docked, validate_action, validate_pose
+from mirrorbot_sim.arena import Arena, docked, step_explains, validate_action, validate_pose
 from mirrorbot_sim.frame import (
     BACKWARD, FORWARD, LIMIT, N_PHI, N_X, N_Y, PHI_CENTRES, TURN_LEFT, TURN_RIGHT, X_CENTRES,
     Y_CENTRES, perceived_bins, perceived_to_world, world_to_perceived, wrap_deg,
@@ -298,6 +298,8 @@ class EpisodeTracker:
     done: bool = field(default=False, init=False)
     end_reason: str | None = field(default=None, init=False)
     turned_near_wall: bool = field(default=False, init=False)
+    #: started again by :meth:`restarted_at` (an episode restarts at most once)
+    restarted: bool = field(default=False, init=False)
     _state: tuple = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
@@ -321,6 +323,24 @@ class EpisodeTracker:
     def _finish(self, reason):
         self.done = True
         self.end_reason = reason
+
+    def unexplained(self, prev_pose, action, pose):
+        """Whether ``pose`` should start this episode again (:meth:`restarted_at`).
+
+        True when no step is counted yet, it was not started again before, and its first
+        answer, ``action`` given at ``prev_pose``, cannot explain ``pose``
+        (:func:`~mirrorbot_sim.arena.step_explains`: the robot was moved meanwhile, or the
+        pose answered was one it had left, delivered late).  Once only, so a robot that
+        something else keeps moving still reaches the step cap.
+        """
+        return (self.steps == 0 and not self.restarted
+                and not step_explains(prev_pose, action, pose))
+
+    def restarted_at(self, pose):
+        """This episode started again at ``pose`` (a fresh tracker; it restarts no more)."""
+        tracker = EpisodeTracker(self.word, pose, cap=self.cap)
+        tracker.restarted = True
+        return tracker
 
     @property
     def success(self):

@@ -17,8 +17,9 @@
   re-derived with the arena's motion model (``step_events``) and fed to the episode's
   :class:`~mirrorbot_teacher.behaviours.EpisodeTracker`; a pose stamp already answered
   (the sim re-published it: our answer was lost) gets the same answer again.  A pose the
-  episode's first answer cannot explain (``step_explains``: the held pose was delivered
-  late, a reset's pose behind it) restarts the episode there, once, under its number.
+  episode's first answer cannot explain (``EpisodeTracker.unexplained``: the held pose was
+  delivered late, a reset's pose behind it) restarts the episode there, once, under its
+  number.
 * **Status.**  Every transition yields a status report (``status()``): which teacher
   (``teacher``, a random id per process, so a restarted teacher is told apart), its
   ``episode`` number (1, 2, ...), the ``word``, ``state`` (``idle`` | ``running`` |
@@ -37,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mirrorbot_sim.arena import step_events, step_explains
+from mirrorbot_sim.arena import step_events
 from mirrorbot_teacher.behaviours import STEP_CAP, EpisodeTracker, check_word, fast_teacher_action
 from mirrorbot_teacher.sequencer import Perturbation
 
@@ -104,7 +105,6 @@ class Performer:
         self.pending = None         # (stamp ns, pose): newest pose not answered (holding)
         self.last = None            # Answer: the last command
         self.last_in_episode = False
-        self._restarted = False     # the running episode restarted at an unexplained pose
         self.episode = 0
         self._ended = None          # the last ended tracker
 
@@ -173,8 +173,7 @@ class Performer:
         if self.tracker is not None and self.last_in_episode:
             # This pose is where our last action took the robot: account for that step.
             prev, action = self.last.pose, self.last.action
-            if (self.tracker.steps == 0 and not self._restarted
-                    and not step_explains(prev, action, pose)):
+            if self.tracker.unexplained(prev, action, pose):
                 self._restart_here(pose, reply)
             elif self.tracker.update(pose, step_events(prev, action, pose)):
                 self._finish(reply)
@@ -193,7 +192,7 @@ class Performer:
         behaviour = self.behaviour(word)
         self.tracker = EpisodeTracker(behaviour, pose, cap=self.cap_of(behaviour))
         self.word = word
-        self.last_in_episode = self._restarted = False
+        self.last_in_episode = False
         self.perturbation.reset()
         self.episode += 1
         reply.statuses.append(self.status())
@@ -207,8 +206,8 @@ class Performer:
         successors (a reset's pose) right behind it, so our first answer never moved the
         robot; the episode keeps its number and is judged from here, once.
         """
-        self.tracker = EpisodeTracker(self.tracker.word, pose, cap=self.tracker.cap)
-        self.last_in_episode, self._restarted = False, True
+        self.tracker = self.tracker.restarted_at(pose)
+        self.last_in_episode = False
         if self.tracker.done:  # goal already met here (a 0-step episode)
             self._finish(reply)
 
