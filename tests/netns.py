@@ -48,6 +48,14 @@ def _ip(*args, check=True):
     return r.stdout
 
 
+def _tc(ns, *args):
+    """Run ``tc ARGS`` inside namespace ns; return stdout. Raises with tc's stderr on failure."""
+    r = subprocess.run(["ip", "netns", "exec", ns, "tc", *args], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"tc {' '.join(args)} (in {ns}): {r.stderr.strip()}")
+    return r.stdout
+
+
 def skip_reason() -> str | None:
     """Why network namespaces can't be used here (for ``pytest.skip``), or None if they can."""
     if sys.platform != "linux":
@@ -461,6 +469,34 @@ class Lab:
         s = data[0]["stats64"]
         return {"rx_packets": s["rx"]["packets"], "rx_bytes": s["rx"]["bytes"],
                 "tx_packets": s["tx"]["packets"], "tx_bytes": s["tx"]["bytes"]}
+
+    def shape(self, host, rate: str, burst: int, limit: int) -> list[tuple[str, str]]:
+        """Make host's link lossy: a token bucket (``tc qdisc ... tbf``) on both its ends.
+
+        One on the host's veth (what the host sends) and one on its port in the bridge
+        namespace (what it is sent). A packet that finds ``limit`` bytes queued is dropped
+        (tail drop), so the link loses packets in bursts whenever the traffic outruns ``rate``
+        (e.g. ``"2mbit"``); ``burst`` bytes may pass at once. The kernels here have no
+        ``netem``, so this is the loss we can make; it is congestion loss, not random loss.
+        Returns the (namespace, device) pairs shaped, for :meth:`link_drops`.
+        """
+        h = self.host(host)
+        spec = ["tbf", "rate", str(rate), "burst", str(int(burst)), "limit", str(int(limit))]
+        ends = [(h.ns, h.ifname), (self.bridge_ns, h.peer)]
+        for ns, dev in ends:
+            _tc(ns, "qdisc", "add", "dev", dev, "root", *spec)
+        return ends
+
+    def link_drops(self, host) -> dict:
+        """Packets sent and dropped by the queues of host's link: ``{"sent": {...}, "dropped":
+        {...}}`` keyed ``"out"`` (the host's veth) and ``"in"`` (its bridge port)."""
+        h = self.host(host)
+        got = {"sent": {}, "dropped": {}}
+        for key, (ns, dev) in {"out": (h.ns, h.ifname), "in": (self.bridge_ns, h.peer)}.items():
+            qs = json.loads(_tc(ns, "-s", "-j", "qdisc", "show", "dev", dev) or "[]")
+            got["sent"][key] = sum(q.get("packets", 0) for q in qs)
+            got["dropped"][key] = sum(q.get("drops", 0) for q in qs)
+        return got
 
     def describe(self) -> str:
         lines = [f"lab {self.id}: subnet {self.subnet}, bridge {self.bridge} in {self.bridge_ns}, "

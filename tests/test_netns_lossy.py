@@ -1,0 +1,70 @@
+"""The student performs across a link that loses packets, as it does offline (needs root).
+
+``scripts/lossy_link.py`` builds a 2-host lab (tests/netns.py): the sim, the teacher and the
+language node on host 0, the student on host 1, whose link gets a token bucket on both ends
+(``Lab.shape``: tail drop whenever the traffic outruns 2 Mbit/s). For three start poses per
+word of the teacher's loop the student is moved there and sent a ``Perform`` goal (network
+only); each live episode must be its offline twin (outcome, steps, collisions) although the
+link dropped packets both ways. Before the thirty-third session's first-step rule
+(``EpisodeTracker.unexplained``) this setting gave a wrong episode (a 0-step 'pick' against
+20-21 offline) in 3 of 5 runs of 30 trials, and before the loop's own readers were best
+effort (``contract.CONTROL_READERS``) the loop stood still for minutes in 1 of 9
+(docs/multihost.md).
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import netns
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "lossy_link.py"
+
+_why = netns.skip_reason()
+pytestmark = [
+    pytest.mark.ros, pytest.mark.slow,
+    pytest.mark.skipif(_why is not None, reason=f"network namespaces unavailable: {_why}"),
+]
+
+
+def test_lab_shape_drops_what_outruns_the_bucket():
+    """A token bucket on a host's link is there on both ends and its counters are read."""
+    with netns.Lab(2, "simple") as lab:
+        ends = lab.shape(1, "1mbit", 1600, 1600)
+        assert [ns for ns, _ in ends] == [lab.host(1).ns, lab.bridge_ns]
+        before = lab.link_drops(1)
+        assert before == {"sent": {"in": 0, "out": 0}, "dropped": {"in": 0, "out": 0}}
+        # 200 datagrams of 1400 B at once from host 1: 280 kB into a 1.6 kB queue
+        r = lab.run(1, [sys.executable, "-c", (
+            "import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)\n"
+            f"[s.sendto(b'x' * 1400, ('{lab.host(0).ip}', 9)) for _ in range(200)]")])
+        assert r.returncode == 0, r.stderr
+        after = lab.link_drops(1)
+        assert after["dropped"]["out"] > 100, after
+        assert 0 < after["sent"]["out"] < 100, after
+
+
+def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
+    out = tmp_path / "lossy"
+    res_file = tmp_path / "lossy.json"
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--out", str(out), "--weights", str(weights),
+         "--trials", "3", "--seed", "1", "--timeout", "300", "--json", str(res_file)],
+        cwd=ROOT, capture_output=True, text=True, timeout=420)
+    assert res_file.exists(), (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
+    res = json.loads(res_file.read_text())
+    print("\n" + r.stdout[-1500:])
+    assert res["driver_exit"] == 0 and all(res["alive"].values()), (
+        res["alive"], (out / "driver.log").read_text()[-2000:])
+    assert len(res["trials"]) == 9
+    # the link really lost packets on the way to the student and from it
+    assert res["link"]["dropped"]["in"] > 0 and res["link"]["dropped"]["out"] > 0, res["link"]
+    differ = [t for t in res["trials"] if t["live"] is None or any(
+        t["live"][k] != t["offline"][k] for k in ("success", "steps", "collisions"))]
+    assert not differ, differ
+    assert r.returncode == 0, r.stdout[-2000:]
