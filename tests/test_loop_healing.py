@@ -317,3 +317,38 @@ def test_a_non_finite_number_is_never_a_setting(value):
         with pytest.raises(ValueError, match=r"is not valid: expected a finite number$"):
             check_choice(p, value)
     check_choice(Param("free", 0.0, "any"), 1e308)          # large but finite: bounds decide
+
+
+def test_the_loops_own_readers_are_best_effort_the_writers_reliable(system, probe, weights):
+    """The lock-step loop's control readers (``contract.CONTROL_READERS``) repair a loss by
+    re-publication, so they are best effort; the writers, and every other reader (the
+    student's of the teacher's stream: training data), stay reliable."""
+    from geometry_msgs.msg import PoseStamped
+
+    system.start("sim", rate_hz=RATE, seed=1, log_every=0.0, lockstep=True)
+    system.start("teacher", rate_hz=RATE)
+    system.start("student", mode="recognise", weights=str(weights), publish_activations=False)
+    probe.listen(PoseStamped, "/student/pose")
+    node = probe.node
+
+    def reliability(endpoints):
+        return {(i.node_namespace.rstrip("/") + "/" + i.node_name): i.qos_profile.reliability.name
+                for i in endpoints}
+
+    want = {("/student/pose", "sub"): {"/student/student": "BEST_EFFORT", "/probe": "RELIABLE"},
+            ("/teacher/pose", "sub"): {"/teacher/teacher": "BEST_EFFORT",
+                                       "/student/student": "RELIABLE"},
+            ("/student/cmd_vel", "sub"): {"/sim": "BEST_EFFORT"},
+            ("/teacher/cmd_vel", "sub"): {"/sim": "BEST_EFFORT", "/student/student": "RELIABLE"},
+            ("/student/pose", "pub"): {"/sim": "RELIABLE"},
+            ("/teacher/pose", "pub"): {"/sim": "RELIABLE"},
+            ("/teacher/cmd_vel", "pub"): {"/teacher/teacher": "RELIABLE"}}
+    info = {"sub": node.get_subscriptions_info_by_topic, "pub": node.get_publishers_info_by_topic}
+
+    def seen():
+        return {(topic, kind): reliability(info[kind](topic)) for topic, kind in want}
+
+    def met():
+        got = seen()
+        return all(all(got[k].get(n) == r for n, r in w.items()) for k, w in want.items())
+    assert probe.spin_until(met, 60, system), (seen(), system.report())

@@ -46,7 +46,20 @@ QOS = {q.name: q for q in (
             "a lost tick is superseded by the next, as ROS 2 publishes /clock"),
     QosSpec("view", "best_effort", "volatile", 1,
             "live views: a viewer wants the newest frame, never a backlog"),
+    QosSpec("control", "best_effort", "volatile", 10,
+            "the lock-step loop's own readers (CONTROL_READERS): the loop repairs a loss itself "
+            "(the sim re-publishes the poses after answer_timeout, the robot answers again), "
+            "whereas a reliable reader delivers in order, so one lost sample held back every "
+            "later pose until DDS repaired it: across a lossy link the loop stood still for "
+            "minutes (docs/multihost.md). Reader side only: a best-effort reader matches the "
+            "topic's reliable writer, so recorders and probes still get every sample"),
 )}
+
+#: The subscriptions that use the ``control`` profile instead of their topic's: (relative
+#: topic name, the node that reads it with it). Each robot's node reads its own pose, the sim
+#: each robot's command; every other reader of these topics keeps the topic's profile.
+CONTROL_READERS = (("pose", "read by the robot's own node, teacher or student"),
+                   ("cmd_vel", "read by the sim"))
 
 POSE = "geometry_msgs/msg/PoseStamped"
 TWIST = "geometry_msgs/msg/TwistStamped"
@@ -242,6 +255,10 @@ def markdown():
         q = QOS[t.qos]
         rows.append(f"| `{t.name}` | `{t.relative}` | {t.type} | {t.qos}: {q.reliability}, "
                     f"{q.durability}, depth {q.depth} | {t.publisher} | {t.meaning} |")
+    c = QOS["control"]
+    rows += ["", f"Readers with the `control` profile ({c.reliability}, {c.durability}, depth "
+             f"{c.depth}) instead of the topic's: " + ", ".join(
+                 f"`{name}` ({who})" for name, who in CONTROL_READERS) + "."]
     rows += ["", "| service / action (default graph) | node creates | type | server | meaning |",
              "|---|---|---|---|---|"]
     for s in SERVICES:

@@ -47,6 +47,8 @@ LATCHED_QOS = qos_profile(QOS["latched"])
 EVENT_QOS = qos_profile(QOS["event"])
 CLOCK_QOS = qos_profile(QOS["clock"])
 VIEW_QOS = qos_profile(QOS["view"])
+#: The lock-step loop's own readers (``contract.CONTROL_READERS``).
+CONTROL_QOS = qos_profile(QOS["control"])
 
 #: topic -> QoSProfile of the topic contract (used by nodes, bags and tests alike).
 TOPIC_QOS = {t.name: qos_profile(QOS[t.qos]) for t in TOPICS}

@@ -38,8 +38,8 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.contract import NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    CLOCK_QOS, LATCHED_QOS, MAX_HZ, MAX_SECONDS, STEP_QOS, Param, declare_params, param_callback,
-    robot_ns, run_node, steady_timer,
+    CLOCK_QOS, CONTROL_QOS, LATCHED_QOS, MAX_HZ, MAX_SECONDS, STEP_QOS, Param, declare_params,
+    param_callback, robot_ns, run_node, steady_timer,
 )
 from mirrorbot_sim.arena import Arena, random_pose, validate_pose
 from mirrorbot_sim.frame import perceived_to_world
@@ -174,8 +174,9 @@ class SimNode(Node):
         self.target_pub = self.create_publisher(PoseStamped, "/arena/target", LATCHED_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, "/arena/markers", LATCHED_QOS)
         for r, ns in self.robots.items():
+            # best effort: a lost answer is repaired by the re-publication (answer_timeout)
             self.create_subscription(TwistStamped, f"{ns}/cmd_vel",
-                                     lambda msg, r=r: self.on_cmd(r, msg), STEP_QOS)
+                                     lambda msg, r=r: self.on_cmd(r, msg), CONTROL_QOS)
             self.create_service(Trigger, f"{ns}/reset",
                                 lambda req, res, r=r: self.on_reset(r, res))
 

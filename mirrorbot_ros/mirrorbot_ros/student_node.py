@@ -57,8 +57,8 @@ from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, MAX_HZ, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params, param_callback,
-    request_stop, robot_ns, run_node, vocabulary_from_param,
+    CONTROL_QOS, EVENT_QOS, MAX_HZ, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params,
+    param_callback, request_stop, robot_ns, run_node, vocabulary_from_param,
 )
 from mirrorbot_sim.constraints import check_output
 from mirrorbot_student.codes import (
@@ -299,7 +299,7 @@ class StudentNode(Node):
         sub(TwistStamped, f"{t}/cmd_vel", self.on_teacher_cmd, STEP_QOS)
         sub(Marker, f"{t}/behaviour", self.on_teacher_word, STEP_QOS)
         sub(String, f"{t}/behaviour_done", self.on_teacher_done, EVENT_QOS)
-        sub(PoseStamped, "pose", self.on_my_pose, STEP_QOS)
+        sub(PoseStamped, "pose", self.on_my_pose, CONTROL_QOS)   # the loop repairs a loss
         sub(String, "instruction", self.on_instruction, EVENT_QOS)
         self.action = PerformAction(self, "perform", self.start_task, self.cancel_task)
         self.create_service(Recognise, "recognise", self.on_recognise)

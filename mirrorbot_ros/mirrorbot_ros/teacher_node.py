@@ -33,7 +33,7 @@ from mirrorbot_ros import conv
 from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.rosutil import (
-    EVENT_QOS, LATCHED_QOS, MAX_HZ, STEP_QOS, VOCABULARY_PARAM, Param, declare_params,
+    CONTROL_QOS, EVENT_QOS, LATCHED_QOS, MAX_HZ, STEP_QOS, VOCABULARY_PARAM, Param, declare_params,
     param_callback, run_node, vocabulary_from_param,
 )
 from mirrorbot_teacher.behaviours import WORDS
@@ -79,7 +79,7 @@ class TeacherNode(Node):
         self.done_pub = self.create_publisher(String, "behaviour_done", EVENT_QOS)
         self.status_pub = self.create_publisher(String, "status", LATCHED_QOS)
         self.create_subscription(String, "word", self.on_word, LATCHED_QOS)
-        self.create_subscription(PoseStamped, "pose", self.on_pose, STEP_QOS)
+        self.create_subscription(PoseStamped, "pose", self.on_pose, CONTROL_QOS)
         self.add_on_set_parameters_callback(param_callback(PARAMS, self._apply))
         self.publish_status(self.performer.status())
         vocab = self.performer.vocabulary
