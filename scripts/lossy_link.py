@@ -129,7 +129,7 @@ def run(a) -> dict:
         # The link turns lossy, and the teacher is told its first word, only once the student
         # is discovered and performs (the driver says READY), as the classroom test starts
         # the language node once every reader matched. Shaped from the start, discovery
-        # missed the 60 s budget in 1 of 4 runs, and the teacher, running alone before the
+        # missed the 60 s budget in 1 of 3 runs, and the teacher, running alone before the
         # student joined the lock-step loop, sent faster than the link and collapsed it in 3
         # of 10 (docs/multihost.md).
         while procs["driver"].poll() is None and time.monotonic() - t0 < a.timeout:

@@ -5,11 +5,11 @@ language node on host 0, the student on host 1, whose link gets a token bucket o
 (``Lab.shape``: tail drop whenever the traffic outruns 2 Mbit/s). For three start poses per
 word of the teacher's loop the student is moved there and sent a ``Perform`` goal (network
 only); each live episode must be its offline twin (outcome, steps, collisions) although the
-link dropped packets both ways. Before the thirty-third session's first-step rule
-(``EpisodeTracker.unexplained``) this setting gave a wrong episode (a 0-step 'pick' against
-20-21 offline) in 3 of 5 runs of 30 trials, and before the loop's own readers were best
-effort (``contract.CONTROL_READERS``) the loop stood still for minutes in 1 of 9
-(docs/multihost.md).
+link dropped packets both ways. With the code before the thirty-third session's first-step
+rule (``EpisodeTracker.unexplained``) the script's runs of 30 trials had an episode that
+differs in 4 of 8 ('lift' 0 steps against 13-14 offline, or one step more); before the loop's
+own readers were best effort (``contract.CONTROL_READERS``) the loop stood still for minutes
+in 1 of 9 runs of the session's probe (docs/multihost.md).
 """
 from __future__ import annotations
 
@@ -37,8 +37,8 @@ def test_lab_shape_drops_what_outruns_the_bucket():
     with netns.Lab(2, "simple") as lab:
         ends = lab.shape(1, "1mbit", 1600, 1600)
         assert [ns for ns, _ in ends] == [lab.host(1).ns, lab.bridge_ns]
-        before = lab.link_drops(1)
-        assert before == {"sent": {"in": 0, "out": 0}, "dropped": {"in": 0, "out": 0}}
+        before = lab.link_drops(1)      # a fresh link: at most a few IPv6 neighbour packets
+        assert set(before) == {"sent", "dropped"} and before["dropped"] == {"in": 0, "out": 0}
         # 200 datagrams of 1400 B at once from host 1: 280 kB into a 1.6 kB queue
         r = lab.run(1, [sys.executable, "-c", (
             "import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)\n"
@@ -46,7 +46,7 @@ def test_lab_shape_drops_what_outruns_the_bucket():
         assert r.returncode == 0, r.stderr
         after = lab.link_drops(1)
         assert after["dropped"]["out"] > 100, after
-        assert 0 < after["sent"]["out"] < 100, after
+        assert 0 < after["sent"]["out"] - before["sent"]["out"] < 100, (before, after)
 
 
 def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
