@@ -14,6 +14,7 @@ in 1 of 9 runs of the session's probe (docs/multihost.md).
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -25,7 +26,7 @@ import netns
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "lossy_link.py"
 
-_why = netns.skip_reason()
+_why = netns.skip_reason() or (None if shutil.which("tc") else "no 'tc' binary (iproute2)")
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,
     pytest.mark.skipif(_why is not None, reason=f"network namespaces unavailable: {_why}"),
