@@ -198,7 +198,13 @@ def main(argv=None) -> int:
         sys.exit(f"lossy_link: {why}")
     if not Path(a.weights).exists():
         sys.exit(f"lossy_link: no weight file {a.weights}")
-    res = run(a)
+    for name in ("trials", "burst", "limit"):
+        if getattr(a, name) < 1:
+            sys.exit(f"lossy_link: --{name} must be >= 1, got {getattr(a, name)}")
+    try:
+        res = run(a)
+    except RuntimeError as exc:       # ip / tc refused (e.g. a --rate tc cannot read)
+        sys.exit(f"lossy_link: {exc}")
     print(report(res), flush=True)
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
