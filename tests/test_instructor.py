@@ -337,6 +337,138 @@ def test_lockstep_an_answer_during_an_all_stay_step_joins_it_not_the_next():
     assert s.idle is None and s.answers == {} and s.in_loop["s3"]
 
 
+def test_lockstep_capped_holds_a_step_until_its_gap_and_an_answer_meanwhile_joins_it():
+    # at most 2 sim s per wall s at 10 Hz: a step no sooner than 0.05 s after the last
+    s = Stepper(("teacher", "student"), True, 10.0, 0.25, {"teacher": "always",
+                                                           "student": "never"}, 2.0)
+    assert s.min_gap == pytest.approx(0.05)
+    s.sent(0.0)
+    assert s.command("teacher", s.stamp_ns, 0, 0.001) == {"teacher": 0}    # the first: at once
+    s.advanced(0.001)
+    assert s.command("teacher", s.stamp_ns, 1, 0.002) is None and s.held == {"teacher": 1}
+    assert s.due == pytest.approx(0.051)
+    assert s.watchdog(0.3, {}) is None                     # all answered: nothing re-published
+    assert s.command("student", s.stamp_ns, 3, 0.01) is None     # joins the held step
+    assert s.tick(0.05) is None
+    assert s.tick(0.0515) == {"teacher": 1, "student": 3}
+    s.advanced(0.0515)
+    assert s.held is None and s.due is None
+    assert s.command("teacher", s.stamp_ns, 2, 0.2) == {"teacher": 2}    # late: no hold
+    s.advanced(0.2)
+    s.command("teacher", s.stamp_ns, 0, 0.21)
+    assert s.moved("student") == {"teacher": 0, "student": None}   # a teleport goes at once
+    s.advanced(0.21)
+    assert s.held is None
+    # uncapped (0): never held
+    free = Stepper(("teacher",), True, 10.0, 0.25, {"teacher": "always"})
+    free.sent(0.0)
+    for k in range(3):
+        assert free.command("teacher", free.stamp_ns, 0, 0.001 * k) == {"teacher": 0}
+        free.advanced(0.001 * k)
+    with pytest.raises(ValueError, match="max_real_time_factor"):
+        Stepper(("teacher",), True, 10.0, 0.25, {}, -1.0)
+
+
+def test_lockstep_a_robot_whose_answers_arrive_stays_in_the_loop_before_the_graph_shows_it():
+    # across a lossy link the student's answers came for a second before the graph counted its
+    # cmd_vel publisher; the watchdog took it out of the loop at every check, so the sim went
+    # on without it, and a capped step took its answer only when it came in time: a 'go' of
+    # 60 steps against 2 offline (3 runs of 20, scripts/lossy_link.py --shape-from-start)
+    s = Stepper(("teacher", "student"), True, 10.0, 0.25, {"teacher": "always"})
+    s.sent(0.0)
+    assert s.command("student", s.stamp_ns, None, 0.01) is None and s.in_loop["student"]
+    assert s.watchdog(0.1, {"student": False}) is None
+    assert s.in_loop["student"]                     # answered 0.09 s ago: still waited for
+    assert s.command("teacher", s.stamp_ns, 1, 0.12) == {"teacher": 1, "student": None}
+    s.advanced(0.12)
+    assert s.command("teacher", s.stamp_ns, 1, 0.13) is None          # the student's awaited
+    assert s.watchdog(0.2, {"student": False}) is None and s.in_loop["student"]
+    # no answer for answer_timeout and no publisher: it left (a robot that died)
+    assert s.watchdog(0.4, {"student": False}) == ("step", {"teacher": 1})
+    assert not s.in_loop["student"]
+
+
+def _policy(robot, pose):
+    """A robot's deterministic answer to a pose (an int id): an action or None (stay)."""
+    v = (pose * 31 + len(robot)) % 7
+    return None if v == 0 else v
+
+
+def _lossy_loop(seed, factor, events=6000, p_drop=0.01):
+    """The sim's use of a Stepper on a simulated clock: poses and answers delayed 0.2-6 ms and
+    lost at ``p_drop``, the student sometimes silent and out of the loop (auto), random
+    teleports; asserts every applied action is the robot's answer to its pose right then, and
+    that no answer that reached the sim for the step is left out of it."""
+    import heapq
+    import random
+
+    rng, robots = random.Random(seed), ("teacher", "student")
+    s = Stepper(robots, True, 10.0, 0.25, {"teacher": "always", "student": "auto"}, factor)
+    pose = {r: rng.randrange(1000) for r in robots}
+    queue, now, delivered = [], 0.0, {}     # delivered: the answers to this step so far
+
+    def push(t, *ev):
+        heapq.heappush(queue, (t, rng.random(), ev))
+
+    def publish(only=None):
+        for r in robots:
+            if (only is None or r in only) and rng.random() > p_drop:
+                push(now + rng.uniform(2e-4, 6e-3), "pose", r, s.stamp_ns, pose[r])
+        s.sent(now)
+
+    def advance(actions, teleported=None):
+        if actions is None:
+            if s.due is not None:
+                push(s.due, "release")
+            return
+        for r in set(delivered) - {teleported}:
+            assert actions.get(r, "left out") == delivered[r], (seed, factor, s.k, r)
+        delivered.clear()
+        for r, a in actions.items():
+            if a is not None:
+                assert a == _policy(r, pose[r]), (seed, factor, s.k, r)
+                pose[r] = (pose[r] * 13 + a) % 1000
+        s.advanced(now)
+        publish([r for r in robots if r not in s.carry] if s.carry else None)
+
+    publish()
+    for t, ev in ((0.0, "tick"), (0.0, "watchdog"), (0.05, "teleport")):
+        push(t, ev)
+    for _ in range(events):
+        now, _, ev = heapq.heappop(queue)
+        if ev[0] == "pose" and not (ev[1] == "student" and rng.random() < 0.01) \
+                and rng.random() > p_drop:
+            push(now + rng.uniform(2e-4, 6e-3), "cmd", ev[1], ev[2], _policy(ev[1], ev[3]))
+        elif ev[0] == "cmd":
+            r, stamp = ev[1], ev[2]
+            if stamp == s.stamp_ns or (r in s.carry and stamp == step_to_ns(s.k - 1, 10.0)):
+                delivered[r] = ev[3]
+            advance(s.command(r, stamp, ev[3], now))
+        elif ev[0] in ("tick", "release"):
+            advance(s.tick(now))
+            if ev[0] == "tick":
+                push(now + 0.1, "tick")
+        elif ev[0] == "watchdog":
+            d = s.watchdog(now, {"teacher": True, "student": rng.random() < 0.8})
+            if d is not None:
+                advance(d[1]) if d[0] == "step" else publish(d[1] or None)
+            push(now + 0.125, "watchdog")
+        elif ev[0] == "teleport":
+            r = rng.choice(robots)
+            pose[r] = rng.randrange(1000)
+            advance(s.moved(r), teleported=r)
+            push(now + rng.uniform(0.01, 0.3), "teleport")
+    return s.k / now
+
+
+@pytest.mark.parametrize("factor", [0.0, 20.0, 2.0], ids=["uncapped", "cap-200", "cap-20"])
+def test_lockstep_applies_each_answer_to_the_pose_it_answers_under_loss_and_teleports(factor):
+    rates = [_lossy_loop(seed, factor) for seed in range(4)]    # steps per simulated second
+    assert min(rates) > 10, rates          # it goes on: a held step is released, never lost
+    if factor:      # sim time never runs faster than the factor (teleports step at once)
+        assert max(rates) <= factor * 10.0 * 1.05 + 5, rates
+
+
 SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"
 
 

@@ -273,6 +273,26 @@ def test_lockstep_a_reset_of_one_robot_does_not_cost_another_its_step(system, pr
     assert "reset: teacher at" in system.log("sim")
 
 
+def test_lockstep_capped_the_sim_time_runs_at_most_the_real_time_factor(system, probe):
+    """The teacher alone answers in about a millisecond (hundreds of steps/s, 30x real time at
+    20 Hz); capped at 2.5 sim seconds per wall second, the stamps it is sent advance no faster
+    (a teleport steps at once, so a few steps of slack)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from mirrorbot_ros import conv
+
+    factor = 2.5
+    loop = Loop(probe, system)
+    loop.start(sim={"lockstep": True, "max_real_time_factor": factor})
+    assert f"at most {factor * RATE:g} steps/s" in system.log("sim")
+    poses = probe.listen(PoseStamped, "/teacher/pose")
+    assert probe.spin_until(lambda: poses, 30, system), system.report()
+    t0, k0 = time.monotonic(), conv.stamp_to_ns(poses[-1].header.stamp)
+    probe.spin_for(4.0)
+    wall, sim = time.monotonic() - t0, (conv.stamp_to_ns(poses[-1].header.stamp) - k0) / 1e9
+    assert 0 < sim <= factor * wall * 1.1 + 10 / RATE, (sim, wall, system.log("sim")[-600:])
+
+
 def test_teacher_and_language_run_on_sim_time(system, probe):
     loop = Loop(probe, system)
     loop.start(sim={"use_sim_time": True}, teacher={"use_sim_time": True},

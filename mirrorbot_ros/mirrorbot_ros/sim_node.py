@@ -54,6 +54,10 @@ PARAMS = (
           read_only=True, low=0.0, low_open=True, high=MAX_HZ),
     Param("lockstep", False, "advance as soon as every commanded robot answered the current "
           "pose stamp instead of on a timer", read_only=True),
+    Param("max_real_time_factor", 0.0, "lock-step: at most this many sim seconds per wall "
+          "second (at most max_real_time_factor * rate_hz steps/s); 0 = as fast as the robots "
+          "answer. A cap keeps a fast loop from sending faster than a slow link carries",
+          read_only=True, low=0.0, high=MAX_HZ),
     Param("answer_timeout", 0.25, "lock-step: seconds to wait for an answer before the poses "
           "are re-published", read_only=True, low=0.0, low_open=True, high=MAX_SECONDS),
     Param("robots", ["teacher", "student"], "the robots, one namespace each (teacher, s2, "
@@ -70,7 +74,8 @@ PARAMS = (
 #: The parameters every robot gets, ``<robot>`` = its key (``s2``, ``lab_s7``).
 ROBOT_PARAMS = (
     Param("wait_for_<robot>", "auto", "lock-step: wait for the robot's cmd_vel answers; auto = "
-          "whenever something publishes its cmd_vel", choices=WAIT_CHOICES),
+          "whenever something publishes its cmd_vel or its last answer is less than "
+          "answer_timeout old", choices=WAIT_CHOICES),
     Param("<robot>_start", None, "the robot's start pose [x, y, phi] in the perceptual frame "
           "(m from the front wall, m lateral + right, degrees, 0 = facing the table); unset = "
           "random from seed; setting it at run time moves the robot there", dynamic=True),
@@ -136,7 +141,8 @@ class SimNode(Node):
         p.update(declare_params(self, self.params[len(PARAMS):]))
         self.rate_hz = float(p["rate_hz"])
         self.stepper = Stepper(tuple(self.robots), p["lockstep"], self.rate_hz,
-                               p["answer_timeout"], {r: p[f"wait_for_{r}"] for r in self.robots})
+                               p["answer_timeout"], {r: p[f"wait_for_{r}"] for r in self.robots},
+                               p["max_real_time_factor"])
         self.markers_period = 1.0 / p["markers_hz"] if p["markers_hz"] > 0 else math.inf
         self.log_every = float(p["log_every"])
         self.rng = np.random.default_rng(int(p["seed"]))
@@ -153,11 +159,18 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(param_callback(self.params, self._apply,
                                                            self._check))
         self.target_pub.publish(conv.pose_to_msg(conv.target_pose(), 0))
+        self.release_timer = None           # lock-step, capped: fires when a held step is due
+        self.in_loop_logged = set()
         if self.stepper.lockstep:
             steady_timer(self, self.stepper.timeout / 2, self.on_watchdog)
+            if self.stepper.min_gap > 0:
+                self.release_timer = steady_timer(self, self.stepper.min_gap, self.on_release)
+                self.release_timer.cancel()
         steady_timer(self, 1.0 / self.rate_hz, self.on_tick)
         self.publish_step()
         mode = "lock-step" if self.stepper.lockstep else f"timer {self.rate_hz:g} Hz"
+        if self.release_timer is not None:
+            mode += f" (at most {1.0 / self.stepper.min_gap:g} steps/s)"
         self.get_logger().info(f"arena ready: {mode}, " + ", ".join(
             f"{self.robots[r]} at {fmt(a.pose_)}" for r, a in self.arenas.items()))
 
@@ -208,8 +221,12 @@ class SimNode(Node):
             s.answer_wait, s.republished, s.stale = 0.0, 0, 0
 
     def advance(self, actions):
-        """Apply each robot's action (None = stay), go to step k+1, publish its poses."""
+        """Apply each robot's action (None = stay), go to step k+1, publish its poses.
+
+        ``None``: no step now; when the cap holds one, the release timer is set for it.
+        """
         if actions is None:
+            self._arm_release()
             return
         for r, a in actions.items():
             if a is not None:
@@ -219,7 +236,19 @@ class SimNode(Node):
         carry = self.stepper.carry          # after a teleport: they still answer the last stamp
         self.publish_step([r for r in self.arenas if r not in carry] if carry else None)
 
+    def _arm_release(self):
+        due, timer = self.stepper.due, self.release_timer
+        if due is None or timer is None or not timer.is_canceled():
+            return
+        # a one-shot: the period is what is left of the gap, the callback cancels it again
+        timer.timer_period_ns = max(int((due - time.monotonic()) * 1e9), 100_000)
+        timer.reset()
+
     # ------------------------------------------------------------ callbacks
+    def on_release(self):
+        self.release_timer.cancel()
+        self.advance(self.stepper.tick(time.monotonic()))
+
     def on_cmd(self, robot, msg):
         try:
             action = conv.twist_to_action(msg)
@@ -236,6 +265,7 @@ class SimNode(Node):
     def on_watchdog(self):
         publishing = {r: self.count_publishers(t) > 0 for r, t in self.cmd_topic.items()}
         decision = self.stepper.watchdog(time.monotonic(), publishing)
+        self._log_loop()
         if decision is None:
             return
         if decision[0] == "step":
@@ -243,6 +273,16 @@ class SimNode(Node):
         else:  # an answer is missing (a robot not up yet, holding, or a lost message)
             # only to the robots missing (all when none is in the loop yet)
             self.publish_step(decision[1] or None)
+
+    def _log_loop(self):
+        """Say when a robot joins or leaves the lock-step loop (who the steps wait for)."""
+        now = {r for r, on in self.stepper.in_loop.items() if on}
+        if now != self.in_loop_logged:
+            joined, left = now - self.in_loop_logged, self.in_loop_logged - now
+            self.get_logger().info("lock-step loop: " + ", ".join(
+                [f"{self.robots[r]} joined" for r in sorted(joined)]
+                + [f"{self.robots[r]} left" for r in sorted(left)]))
+            self.in_loop_logged = now
 
     def on_reset(self, robot, response):
         pose = self.move(robot, random_pose(self.rng))
