@@ -177,3 +177,57 @@ def test_help_lists_every_parameter_without_starting_ros(module, capsys):
     for p in mod.PARAMS:
         assert p.name in out and p.description.split()[0] in out
     assert mod.main(["bogus"]) == 2
+
+
+class _Answer:
+    def __init__(self, answered):
+        self.answered = answered
+
+    def done(self):
+        return self.answered
+
+    def result(self):
+        class R:
+            results = ["set"]
+        return R()
+
+
+def _probe_whose_service_answers(answers):
+    """A Probe on a stand-in node: the parameter service is "ready" and answers the
+    requests whose entry in ``answers`` is True (a lost request: False)."""
+    from mirrorbot_ros.processes import Probe
+
+    sent = []
+
+    class Client:
+        def service_is_ready(self):
+            return True
+
+        def call_async(self, request):
+            sent.append(request)
+            return _Answer(answers[len(sent) - 1] if len(sent) <= len(answers) else False)
+
+    class Node:
+        def create_client(self, *args):
+            return Client()
+
+    class Executor:
+        def spin_once(self, timeout_sec=None):
+            pass
+
+    probe = Probe.__new__(Probe)
+    probe.node, probe.ex = Node(), Executor()
+    return probe, sent
+
+
+def test_set_param_sends_its_request_again_until_one_is_answered():
+    # across a lossy link a service is "ready" in the graph before it matched the request
+    # writer; the request sent then is lost, and waiting for its answer never ends
+    probe, sent = _probe_whose_service_answers([False, False, True])
+    assert probe.set_param("sim", "student_start", [0.5, 0.0, 0.0], timeout=5.0,
+                           resend=0.05) == "set"
+    assert len(sent) == 3
+    probe, sent = _probe_whose_service_answers([])
+    with pytest.raises(RuntimeError, match="set_parameters did not answer in 0.3 s"):
+        probe.set_param("sim", "seed", 1, timeout=0.3, resend=0.1)
+    assert 3 <= len(sent) <= 4

@@ -174,7 +174,9 @@ def test_a_failed_save_keeps_the_student_serving_and_the_old_file(system, probe,
     out = folder / "w.npz"
     system.start("student", mode="recognise", weights=str(weights), out=str(out),
                  publish_activations=False)
-    s = probe.call(Trigger, "/student/save", Trigger.Request(), 30)
+    # a fresh client: its first request (or answer) can be lost before the server matched
+    # it, so it is sent again (a second save of the same weights is harmless)
+    s = probe.call(Trigger, "/student/save", Trigger.Request(), 30, resend=5.0)
     assert s.success and s.message == str(out), s.message
     shutil.rmtree(folder)
     folder.write_text("a file where the folder was")

@@ -279,8 +279,13 @@ class Probe:
     def spin_for(self, seconds):
         self.spin_until(lambda: False, seconds)
 
-    def set_param(self, node_name, name, value, timeout=10.0):
+    def set_param(self, node_name, name, value, timeout=10.0, resend=5.0):
         """Set one parameter of a running node; the ``SetParametersResult``.
+
+        The request is sent again every ``resend`` s until one is answered: a service that
+        is "ready" in the graph may not have matched this client's endpoints yet (a request,
+        or its answer, sent before is lost), which across a lossy link takes seconds; setting
+        a parameter twice to one value is harmless.
 
         Raises RuntimeError when the node's parameter service does not answer.
         """
@@ -289,24 +294,41 @@ class Probe:
 
         from .contract import node_fqn
 
-        cli = self.node.create_client(SetParameters, f"{node_fqn(node_name)}/set_parameters")
-        if not self.spin_until(cli.service_is_ready, timeout):
-            raise RuntimeError(f"/{node_name}/set_parameters is not available")
-        fut = cli.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
-        if not self.spin_until(fut.done, timeout):
-            raise RuntimeError(f"/{node_name}/set_parameters did not answer in {timeout} s")
-        return fut.result().results[0]
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.call(SetParameters, f"{node_fqn(node_name)}/set_parameters", request,
+                         timeout, resend).results[0]
 
-    def call(self, srv_type, name, request, timeout=10.0):
-        """Call service ``name``; its response (RuntimeError when it does not answer)."""
-        cli = self.node.create_client(srv_type, name)
+    def client(self, srv_type, name):
+        """The probe's one client of service ``name``, made on first use.
+
+        A new client has new endpoints, which the server must match before a request and
+        its answer get through: "ready" in the graph can come first, and what is sent in
+        between is lost (a ``/student/save`` once got no answer in 10 s under the full
+        suite's load).
+        """
+        clients = self.__dict__.setdefault("_clients", {})
+        if (srv_type, name) not in clients:
+            clients[srv_type, name] = self.node.create_client(srv_type, name)
+        return clients[srv_type, name]
+
+    def call(self, srv_type, name, request, timeout=10.0, resend=None):
+        """Call service ``name``; its response (RuntimeError when it does not answer).
+
+        ``resend`` (s): send the request again that often until one is answered, for a
+        service where a repeated request is harmless (see :meth:`set_param`); None: once.
+        """
+        cli = self.client(srv_type, name)
         if not self.spin_until(cli.service_is_ready, timeout):
             raise RuntimeError(f"{name} is not available")
-        fut = cli.call_async(request)
-        if not self.spin_until(fut.done, timeout):
-            raise RuntimeError(f"{name} did not answer in {timeout} s")
-        return fut.result()
+        end, futures = time.monotonic() + timeout, []
+        while not futures or (resend is not None and time.monotonic() < end):
+            futures.append(cli.call_async(request))
+            wait = end - time.monotonic() if resend is None else \
+                min(resend, end - time.monotonic())
+            if self.spin_until(lambda: any(f.done() for f in futures), max(wait, 0.0)):
+                return next(f for f in futures if f.done()).result()
+        raise RuntimeError(f"{name} did not answer in {timeout} s")
 
     def diagnostics(self):
         """``{node FQN: {key: value}}`` of the newest ``/diagnostics`` report of each node."""
