@@ -13,6 +13,11 @@ the teacher's loop, moves the student there (the sim's ``student_start``), sends
 live episodes had the offline episode's length and outcome, and the packets the link dropped;
 ``--json`` writes every trial. A report, not a test (tests/test_netns_lossy.py is the test):
 how much is lost depends on the machine's load.
+
+``--shape-from-start`` shapes the link before any node starts and starts the language node
+with the others (the teacher then runs alone, as fast as it answers, until the student
+joins); ``--max-real-time-factor F`` caps the sim's lock-step loop (its parameter
+``max_real_time_factor``), which keeps that start from outrunning the link.
 """
 from __future__ import annotations
 
@@ -117,11 +122,16 @@ def run(a) -> dict:
                 procs[name] = lab.popen(host, argv, stdout=f, stderr=subprocess.STDOUT,
                                         cwd=ROOT, env=env)
 
+        if a.shape_from_start and a.rate:
+            lab.shape(1, a.rate, a.burst, a.limit)
         start(1, "student", [*CLI, "student", "--ros-args", "-p", "mode:=recognise", "-p",
                              f"weights:={a.weights}", "-p", "publish_activations:=false"])
         start(0, "sim", [*CLI, "sim", "--ros-args", "-p", "lockstep:=true",
-                         "-p", f"seed:={a.seed}", "-p", "log_every:=5.0"])
+                         "-p", f"seed:={a.seed}", "-p", "log_every:=5.0",
+                         "-p", f"max_real_time_factor:={a.max_real_time_factor!r}"])
         start(0, "teacher", [*CLI, "teacher"])
+        if a.shape_from_start:
+            start(0, "language", [*CLI, "language", "--ros-args", "-p", f"seed:={a.seed}"])
         t0 = time.monotonic()
         start(0, "driver", [sys.executable, __file__, "drive", "--out", out / "trials.json",
                             "--weights", a.weights, "--trials", a.trials, "--seed", a.seed,
@@ -134,9 +144,11 @@ def run(a) -> dict:
         # of 10 (docs/multihost.md).
         while procs["driver"].poll() is None and time.monotonic() - t0 < a.timeout:
             if not go.exists() and READY in (out / "driver.log").read_text():
-                if a.rate:
-                    lab.shape(1, a.rate, a.burst, a.limit)
-                start(0, "language", [*CLI, "language", "--ros-args", "-p", f"seed:={a.seed}"])
+                if not a.shape_from_start:
+                    if a.rate:
+                        lab.shape(1, a.rate, a.burst, a.limit)
+                    start(0, "language", [*CLI, "language", "--ros-args", "-p",
+                                          f"seed:={a.seed}"])
                 go.touch()
             time.sleep(0.2)
         seconds = time.monotonic() - t0
@@ -146,6 +158,7 @@ def run(a) -> dict:
             netns._stop(p)
     rows = json.loads((out / "trials.json").read_text()) if (out / "trials.json").exists() else []
     return {"rate": a.rate, "burst": a.burst, "limit": a.limit, "seed": a.seed,
+            "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
 
@@ -191,6 +204,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1, help="sim and language seed; starts: +100")
     ap.add_argument("--timeout", type=float, default=1200.0, help="s for the whole driver")
     ap.add_argument("--json", default="", help="write the summary here too")
+    ap.add_argument("--shape-from-start", action="store_true",
+                    help="shape the link before the nodes start; the language node starts "
+                    "with them")
+    ap.add_argument("--max-real-time-factor", type=float, default=0.0,
+                    help="the sim's max_real_time_factor (0 = no cap)")
     a = ap.parse_args(argv)
     if a.cmd == "drive":
         return drive(a)
@@ -201,6 +219,9 @@ def main(argv=None) -> int:
     for name in ("trials", "burst", "limit"):
         if getattr(a, name) < 1:
             sys.exit(f"lossy_link: --{name} must be >= 1, got {getattr(a, name)}")
+    if not 0 <= a.max_real_time_factor < float("inf"):
+        sys.exit(f"lossy_link: --max-real-time-factor must be a number >= 0 (0 = no cap), "
+                 f"got {a.max_real_time_factor}")
     try:
         res = run(a)
     except RuntimeError as exc:       # ip / tc refused (e.g. a --rate tc cannot read)

@@ -69,3 +69,13 @@ def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
         t["live"][k] != t["offline"][k] for k in ("success", "steps", "collisions"))]
     assert not differ, differ
     assert r.returncode == 0, r.stdout[-2000:]
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "inf"])
+def test_a_bad_cap_is_one_line_naming_it(value):
+    r = subprocess.run([sys.executable, str(SCRIPT), "--max-real-time-factor", value],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        f"lossy_link: --max-real-time-factor must be a number >= 0 (0 = no cap), got "
+        f"{float(value)}"], r.stderr
