@@ -5,7 +5,7 @@
 # (ROS_DOMAIN_ID, loopback-only discovery unless the caller set ROS_AUTOMATIC_DISCOVERY_RANGE);
 # Ctrl-C stops them all.  Node logs go to $LOGDIR (default runs/classroom-<time>/).
 #
-#   scripts/run_classroom.sh [--students N] [--prefix s] [--lockstep]
+#   scripts/run_classroom.sh [--students N] [--prefix s] [--lockstep] [--max-real-time-factor F]
 #                            [--mode train|recognise|perform|auto] [--weights FILE]
 #                            [--out-dir DIR] [--model single|hierarchical] [--config paper|best]
 #                            [--total-steps N] [--seed N] [--exit-when-trained]
@@ -17,13 +17,14 @@
 set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
-N=2 PREFIX=s LOCKSTEP=false MODE=recognise WEIGHTS="" OUTDIR="" MODEL=single CONFIG=paper
+N=2 PREFIX=s LOCKSTEP=false RTF=0.0 MODE=recognise WEIGHTS="" OUTDIR="" MODEL=single CONFIG=paper
 TOTAL=0 SEED=0 EXIT_TRAINED=false TEACHER=1 EXTRA=() REC=0.0 RUN=1.0
 while [ $# -gt 0 ]; do
     case "$1" in
         --students) N="$2"; shift 2 ;;
         --prefix) PREFIX="$2"; shift 2 ;;
         --lockstep) LOCKSTEP=true; shift ;;
+        --max-real-time-factor) RTF="$2"; shift 2 ;;
         --mode) MODE="$2"; shift 2 ;;
         --weights) WEIGHTS="$2"; shift 2 ;;
         --out-dir) OUTDIR="$2"; shift 2 ;;
@@ -70,7 +71,8 @@ done
 for ns in "${STUDENTS[@]}"; do
     for _ in $(seq 600); do grep -q "student ready" "$LOGDIR/$ns.log" 2>/dev/null && break; sleep 0.2; done
 done
-start sim sim --ros-args -p lockstep:="$LOCKSTEP" -p seed:="$SEED" -p "robots:=[$ROBOTS]"
+start sim sim --ros-args -p lockstep:="$LOCKSTEP" -p max_real_time_factor:="$(as_float "$RTF")" \
+    -p seed:="$SEED" -p "robots:=[$ROBOTS]"
 if [ "$TEACHER" = 1 ]; then
     start teacher teacher --ros-args -p recovery:="$(as_float "$REC")" \
         -p recovery_run:="$(as_float "$RUN")" -p seed:="$SEED"

@@ -3,7 +3,8 @@
 # process, in a ROS domain of its own (ROS_DOMAIN_ID, loopback-only discovery); Ctrl-C stops
 # them all together.  Node logs go to $LOGDIR (default runs/system-<time>/).
 #
-#   scripts/run_system.sh [--lockstep] [--mode train|recognise|perform|auto] [--weights FILE]
+#   scripts/run_system.sh [--lockstep] [--max-real-time-factor F]
+#                         [--mode train|recognise|perform|auto] [--weights FILE]
 #                         [--out FILE] [--model single|hierarchical] [--config paper|best]
 #                         [--total-steps N] [--seed N] [--student-start "[x, y, phi]"]
 #                         [--no-teacher] [--no-student] [--student-arg NAME:=VALUE ...]
@@ -13,14 +14,16 @@
 # --total-steps 0 (the default): the config's training length (500000; single best 1000000).
 # --respawn restarts a node that died (as launch's respawn=True does) instead of stopping
 # everything; the student restarts from its last save (--out) when there is one.
+# --max-real-time-factor F (lock-step): at most F sim seconds per wall second; 0 = no cap.
 set -euo pipefail
 source "$(dirname "$0")/_env.sh"
 cd "$ROOT"
-LOCKSTEP=false MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=0 SEED=0
+LOCKSTEP=false RTF=0.0 MODE=recognise WEIGHTS="" OUT="" MODEL=single CONFIG=paper TOTAL=0 SEED=0
 START="" TEACHER=1 STUDENT=1 EXTRA=() RESPAWN=0 REC=0.0 RUN=1.0
 while [ $# -gt 0 ]; do
     case "$1" in
         --lockstep) LOCKSTEP=true; shift ;;
+        --max-real-time-factor) RTF="$2"; shift 2 ;;
         --mode) MODE="$2"; shift 2 ;;
         --weights) WEIGHTS="$2"; shift 2 ;;
         --out) OUT="$2"; shift 2 ;;
@@ -35,7 +38,7 @@ while [ $# -gt 0 ]; do
         --recovery) REC="$2"; shift 2 ;;
         --recovery-run) RUN="$2"; shift 2 ;;
         --respawn) RESPAWN=1; shift ;;
-        -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
         *) echo "run_system.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     esac
 done
@@ -57,7 +60,8 @@ start_student() {  # after a crash (restart), from its last save
     start student student --ros-args "${sargs[@]}" ${EXTRA[@]+"${EXTRA[@]}"}
 }
 start_sim() {
-    local sim=(-p lockstep:="$LOCKSTEP" -p seed:="$SEED")
+    local sim=(-p lockstep:="$LOCKSTEP" -p max_real_time_factor:="$(as_float "$RTF")"
+               -p seed:="$SEED")
     [ -n "$START" ] && sim+=(-p "student_start:=$START")
     start sim sim --ros-args "${sim[@]}"
 }

@@ -282,7 +282,8 @@ def test_system_launch_defaults(launch_stub):
         assert [Path(f).name for f in files] == [f"{exe}.yaml"]
         assert all(Path(f).is_file() for f in files)
         assert n.kwargs["ros_arguments"] == ["--log-level", "info"]
-    assert _params(nodes["sim"])[1] == {"lockstep": False, "seed": 0}
+    assert _params(nodes["sim"])[1] == {"lockstep": False, "max_real_time_factor": 0.0,
+                                        "seed": 0}
     assert _params(nodes["language"])[1] == {"seed": 0}
     assert _params(nodes["teacher"])[1] == {"recovery": 0.0, "recovery_run": 1.0, "seed": 0}
     student = _params(nodes["student"])[1]
@@ -294,11 +295,12 @@ def test_system_launch_overrides(launch_stub):
     mod = launch_stub(LAUNCH / "system.launch.py")
     actions = _run(mod.generate_launch_description(), mode="train", lockstep="true", seed="7",
                    weights="w.npz", out="o.npz", total_steps="1000", respawn="true",
-                   student_start="[0.5, 0.1, 10]", teacher="false", log_level="warn")
+                   student_start="[0.5, 0.1, 10]", teacher="false", log_level="warn",
+                   max_real_time_factor="20")
     nodes = {a.kwargs["executable"]: a for a in actions}
     assert set(nodes) == {"sim", "student"}   # teacher:=false = --no-teacher
-    assert _params(nodes["sim"])[1] == {"lockstep": True, "seed": 7,
-                                        "student_start": [0.5, 0.1, 10.0]}
+    assert _params(nodes["sim"])[1] == {"lockstep": True, "max_real_time_factor": 20.0,
+                                        "seed": 7, "student_start": [0.5, 0.1, 10.0]}
     s = _params(nodes["student"])[1]
     assert (s["mode"], s["seed"], s["weights"], s["out"], s["total_steps"]) == \
         ("train", 7, "w.npz", "o.npz", 1000)

@@ -16,6 +16,7 @@
   <arg name="total_steps" default="0" description="training length of a new student (--total-steps; 0 = its config's)"/>
   <arg name="seed" default="0" description="seed of the sim, the teacher's perturbations, the language node and the student (--seed)"/>
   <arg name="lockstep" default="false" description="true: the sim steps as soon as the commanded robots answered (--lockstep)"/>
+  <arg name="max_real_time_factor" default="0.0" description="lock-step: at most this many sim seconds per wall second (the sim's max_real_time_factor; 0 = as fast as the robots answer; --max-real-time-factor)"/>
   <arg name="teacher" default="true" description="start the teacher and language nodes (false = --no-teacher)"/>
   <arg name="student" default="true" description="start the student node (false = --no-student)"/>
   <arg name="respawn" default="false" description="restart a node that exits (launch respawn=True)"/>
@@ -27,6 +28,7 @@
   <node pkg="mirrorbot_ros" exec="sim" name="sim" output="screen" respawn="$(var respawn)" respawn_delay="$(var respawn_delay)" ros_args="--log-level $(var log_level)">
     <param from="$(find-pkg-share mirrorbot_bringup)/config/sim.yaml"/>
     <param name="lockstep" value="$(var lockstep)"/>
+    <param name="max_real_time_factor" value="$(var max_real_time_factor)" type="float"/>
     <param name="seed" value="$(var seed)"/>
   </node>
   <group if="$(var teacher)">

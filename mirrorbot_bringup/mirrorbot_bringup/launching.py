@@ -35,6 +35,9 @@ SYSTEM_ARGUMENTS = {
                   'student (--seed)'),
     'lockstep': ('false', 'true: the sim steps as soon as the commanded robots answered '
                           '(--lockstep)'),
+    'max_real_time_factor': ('0.0', 'lock-step: at most this many sim seconds per wall second '
+                                    "(the sim's max_real_time_factor; 0 = as fast as the "
+                                    'robots answer; --max-real-time-factor)'),
     'student_start': ('', "the student robot's start pose '[x, y, phi]' (m, m, deg); "
                           "'' = random (--student-start)"),
     'teacher': ('true', 'start the teacher and language nodes (false = --no-teacher)'),
@@ -143,12 +146,16 @@ def node(executable, values, params, namespace=None):
 
 
 def sim_node(values, students=None):
-    """The sim node: sim.yaml, then ``lockstep``, ``seed`` and ``student_start``.
+    """The sim node: sim.yaml, then the arguments' lock-step, cap, seed and start pose.
 
-    ``students``: the students' namespaces (a classroom); their robots join the teacher's
-    (``robots``), each starting at ``student_start`` if given.
+    (``lockstep``, ``max_real_time_factor``, ``seed``, ``student_start``.) ``students``: the
+    students' namespaces (a classroom); their robots join the teacher's (``robots``), each
+    starting at ``student_start`` if given.
     """
-    over = {'lockstep': truth(values['lockstep']), 'seed': integer('seed', values['seed'])}
+    over = {'lockstep': truth(values['lockstep']),
+            'max_real_time_factor': number('max_real_time_factor',
+                                           values['max_real_time_factor']),
+            'seed': integer('seed', values['seed'])}
     names = ['student'] if students is None else list(students)
     if students is not None:
         over['robots'] = ['teacher'] + names
