@@ -122,6 +122,7 @@ def run(a) -> dict:
                 procs[name] = lab.popen(host, argv, stdout=f, stderr=subprocess.STDOUT,
                                         cwd=ROOT, env=env)
 
+        language = [*CLI, "language", "--ros-args", "-p", f"seed:={a.seed}"]
         if a.shape_from_start and a.rate:
             lab.shape(1, a.rate, a.burst, a.limit)
         start(1, "student", [*CLI, "student", "--ros-args", "-p", "mode:=recognise", "-p",
@@ -131,24 +132,23 @@ def run(a) -> dict:
                          "-p", f"max_real_time_factor:={a.max_real_time_factor!r}"])
         start(0, "teacher", [*CLI, "teacher"])
         if a.shape_from_start:
-            start(0, "language", [*CLI, "language", "--ros-args", "-p", f"seed:={a.seed}"])
+            start(0, "language", language)
         t0 = time.monotonic()
         start(0, "driver", [sys.executable, __file__, "drive", "--out", out / "trials.json",
                             "--weights", a.weights, "--trials", a.trials, "--seed", a.seed,
                             "--go", go])
-        # The link turns lossy, and the teacher is told its first word, only once the student
-        # is discovered and performs (the driver says READY), as the classroom test starts
-        # the language node once every reader matched. Shaped from the start, discovery
-        # missed the 60 s budget in 1 of 3 runs, and the teacher, running alone before the
-        # student joined the lock-step loop, sent faster than the link and collapsed it in 3
-        # of 10 (docs/multihost.md).
+        # By default the link turns lossy, and the teacher is told its first word, only once
+        # the student is discovered and performs (the driver says READY), as the classroom
+        # test starts the language node once every reader matched. Shaped from the start, the
+        # driver missed discovery's 60 s budget in 3 of 30 capped runs, and uncapped the
+        # teacher, alone before the student joined the loop, flooded the link in 9 of 20
+        # (docs/multihost.md, "A cap on the loop's rate").
         while procs["driver"].poll() is None and time.monotonic() - t0 < a.timeout:
             if not go.exists() and READY in (out / "driver.log").read_text():
                 if not a.shape_from_start:
                     if a.rate:
                         lab.shape(1, a.rate, a.burst, a.limit)
-                    start(0, "language", [*CLI, "language", "--ros-args", "-p",
-                                          f"seed:={a.seed}"])
+                    start(0, "language", language)
                 go.touch()
             time.sleep(0.2)
         seconds = time.monotonic() - t0

@@ -216,7 +216,7 @@ def _probe_whose_service_answers(answers):
             pass
 
     probe = Probe.__new__(Probe)
-    probe.node, probe.ex = Node(), Executor()
+    probe.node, probe.ex, probe._clients = Node(), Executor(), {}
     return probe, sent
 
 

@@ -228,6 +228,7 @@ class Probe:
         self.node = rclpy.create_node(name, context=self.ctx)
         # the nodes' own fast loop, so the probe keeps up with a lock-step system
         self.ex = LeanExecutor(self.node)
+        self._clients = {}          # (service type, name) -> the probe's one client of it
 
     #: the probe's reader history: the contract's QoS otherwise.  A lock-step loop does not
     #: wait for a probe, and on a loaded 2-core machine its Python take rate falls behind the
@@ -307,10 +308,9 @@ class Probe:
         between is lost (a ``/student/save`` once got no answer in 10 s under the full
         suite's load).
         """
-        clients = self.__dict__.setdefault("_clients", {})
-        if (srv_type, name) not in clients:
-            clients[srv_type, name] = self.node.create_client(srv_type, name)
-        return clients[srv_type, name]
+        if (srv_type, name) not in self._clients:
+            self._clients[srv_type, name] = self.node.create_client(srv_type, name)
+        return self._clients[srv_type, name]
 
     def call(self, srv_type, name, request, timeout=10.0, resend=None):
         """Call service ``name``; its response (RuntimeError when it does not answer).
@@ -321,14 +321,15 @@ class Probe:
         cli = self.client(srv_type, name)
         if not self.spin_until(cli.service_is_ready, timeout):
             raise RuntimeError(f"{name} is not available")
+        period = timeout if resend is None else resend
         end, futures = time.monotonic() + timeout, []
-        while not futures or (resend is not None and time.monotonic() < end):
+        while True:
             futures.append(cli.call_async(request))
-            wait = end - time.monotonic() if resend is None else \
-                min(resend, end - time.monotonic())
-            if self.spin_until(lambda: any(f.done() for f in futures), max(wait, 0.0)):
+            wait = max(min(period, end - time.monotonic()), 0.0)
+            if self.spin_until(lambda: any(f.done() for f in futures), wait):
                 return next(f for f in futures if f.done()).result()
-        raise RuntimeError(f"{name} did not answer in {timeout} s")
+            if resend is None or time.monotonic() >= end:
+                raise RuntimeError(f"{name} did not answer in {timeout} s")
 
     def diagnostics(self):
         """``{node FQN: {key: value}}`` of the newest ``/diagnostics`` report of each node."""
