@@ -4,7 +4,8 @@
 
 Builds a 2-host lab (tests/netns.py), UDPv4 only: host 0 runs the sim (lock-step), the teacher,
 the language node and a driver; host 1 runs the student (the shipped weights unless
-``--weights``). Once the student is discovered and performs, both ends of host 1's link get a
+``--weights``). Once the student performs and it and the sim have matched each other's
+endpoints of the loop (their ``/diagnostics``), both ends of host 1's link get a
 token bucket (``Lab.shape``: tc tbf, tail drop past ``--limit`` queued bytes), so packets to and
 from the student are lost whenever the traffic outruns ``--rate``; then the teacher is told
 its first word. The driver, for each word and each of ``--trials`` start poses of
@@ -18,6 +19,10 @@ how much is lost depends on the machine's load.
 with the others (the teacher then runs alone, as fast as it answers, until the student
 joins); ``--max-real-time-factor F`` caps the sim's lock-step loop (its parameter
 ``max_real_time_factor``), which keeps that start from outrunning the link.
+``--discovery server`` runs Fast DDS's discovery server in a third namespace of the lab
+(unshaped) and makes every node its client; ``--discover-timeout S`` is how long the driver
+waits for the student's action server (the summary's ``ready_after``: seconds from the
+driver's start until it said it was ready, ``None`` if it never did).
 """
 from __future__ import annotations
 
@@ -36,6 +41,9 @@ import netns  # noqa: E402
 CLI = (sys.executable, "-m", "mirrorbot_ros.cli")
 READY = "DRIVER READY"     # the driver's line once the student performs
 GOAL_TIMEOUT = 90.0       # s for one Perform goal's result (a cap of 100 steps takes ~2 s)
+#: The student's side of the lock-step loop, matched both ways (``Probe.wait_matched``).
+LOOP_MATCHED = {"sim": {"publishers/student/cmd_vel": 1, "subscribers/student/pose": 1},
+                "student": {"publishers/student/pose": 1, "subscribers/student/cmd_vel": 1}}
 
 
 def _trial(probe, client, model, word, pose):
@@ -83,10 +91,14 @@ def drive(a) -> int:
     rows = []
     try:
         client = ActionClient(probe.node, Perform, "/student/perform")
-        if not probe.spin_until(client.server_is_ready, 60):
-            raise RuntimeError("no /student/perform action server after 60 s")
+        if not probe.spin_until(client.server_is_ready, a.discover_timeout):
+            raise RuntimeError(f"no /student/perform action server after {a.discover_timeout} s")
         if not probe.set_param("student", "mode", "perform", timeout=30).successful:
             raise RuntimeError("the student refused mode perform")
+        # The driver seeing the action server does not mean the sim hears the student: under
+        # load the sim's reader of /student/cmd_vel matched 3-4 s later in 4 of 80 runs, and
+        # the first trial ran unanswered ('go' 60 steps against 2 offline).
+        probe.wait_matched(LOOP_MATCHED, timeout=a.discover_timeout)
         print(READY, flush=True)
         if not probe.spin_until(Path(a.go).exists, 60):
             raise RuntimeError(f"no {a.go} 60 s after {READY}")
@@ -115,7 +127,8 @@ def run(a) -> dict:
     procs = {}
     go = out / "shaped"
     go.unlink(missing_ok=True)
-    with netns.Lab(2, "simple", log_dir=out / "ros_log") as lab:
+    ready_after = None
+    with netns.Lab(2, a.discovery, log_dir=out / "ros_log") as lab:
 
         def start(host, name, argv):
             with open(out / f"{name}.log", "w") as f:
@@ -136,7 +149,7 @@ def run(a) -> dict:
         t0 = time.monotonic()
         start(0, "driver", [sys.executable, __file__, "drive", "--out", out / "trials.json",
                             "--weights", a.weights, "--trials", a.trials, "--seed", a.seed,
-                            "--go", go])
+                            "--go", go, "--discover-timeout", a.discover_timeout])
         # By default the link turns lossy, and the teacher is told its first word, only once
         # the student is discovered and performs (the driver says READY), as the classroom
         # test starts the language node once every reader matched. Shaped from the start, the
@@ -145,6 +158,7 @@ def run(a) -> dict:
         # (docs/multihost.md, "A cap on the loop's rate").
         while procs["driver"].poll() is None and time.monotonic() - t0 < a.timeout:
             if not go.exists() and READY in (out / "driver.log").read_text():
+                ready_after = round(time.monotonic() - t0, 1)
                 if not a.shape_from_start:
                     if a.rate:
                         lab.shape(1, a.rate, a.burst, a.limit)
@@ -159,6 +173,8 @@ def run(a) -> dict:
     rows = json.loads((out / "trials.json").read_text()) if (out / "trials.json").exists() else []
     return {"rate": a.rate, "burst": a.burst, "limit": a.limit, "seed": a.seed,
             "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
+            "discovery": a.discovery, "discover_timeout": a.discover_timeout,
+            "ready_after": ready_after,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
 
@@ -182,6 +198,10 @@ def report(res) -> str:
         if not same(r):
             lines.append(f"  differs: {r['word']} from {[round(v, 2) for v in r['pose']]}: "
                          f"live {r['live']}, offline {r['offline']}")
+    ready = res["ready_after"]
+    lines.append(f"{res['discovery']} discovery; the driver " + (
+        f"was ready after {ready} s" if ready is not None else
+        f"never saw the student perform (waited {res['discover_timeout']} s)"))
     lines.append(f"nodes alive at the end: {res['alive']}; {res['seconds']} s")
     return "\n".join(lines)
 
@@ -195,6 +215,7 @@ def main(argv=None) -> int:
     d.add_argument("--trials", type=int, required=True)
     d.add_argument("--seed", type=int, required=True)
     d.add_argument("--go", required=True, help="start the trials once this file exists")
+    d.add_argument("--discover-timeout", type=float, required=True)
     ap.add_argument("--out", default="runs/lossy-link", help="logs and trials.json go here")
     ap.add_argument("--weights", default=str(ROOT / "bags" / "weights" / "single.npz"))
     ap.add_argument("--rate", default="2mbit", help="tbf rate ('' = no shaping)")
@@ -209,9 +230,17 @@ def main(argv=None) -> int:
                     "with them")
     ap.add_argument("--max-real-time-factor", type=float, default=0.0,
                     help="the sim's max_real_time_factor (0 = no cap)")
+    ap.add_argument("--discovery", choices=("simple", "server"), default="simple",
+                    help="simple discovery, or every node a client of a discovery server")
+    ap.add_argument("--discover-timeout", type=float, default=60.0,
+                    help="s the driver waits for the student's action server")
     a = ap.parse_args(argv)
     if a.cmd == "drive":
-        return drive(a)
+        try:
+            return drive(a)
+        except (RuntimeError, AssertionError) as exc:   # no student, or not matched in time
+            print(f"lossy_link driver: {exc}", file=sys.stderr, flush=True)
+            return 1
     if (why := netns.skip_reason()) is not None:
         sys.exit(f"lossy_link: {why}")
     if not Path(a.weights).exists():
@@ -219,6 +248,9 @@ def main(argv=None) -> int:
     for name in ("trials", "burst", "limit"):
         if getattr(a, name) < 1:
             sys.exit(f"lossy_link: --{name} must be >= 1, got {getattr(a, name)}")
+    if not 0 < a.discover_timeout < float("inf"):
+        sys.exit(f"lossy_link: --discover-timeout must be a number of seconds > 0, "
+                 f"got {a.discover_timeout}")
     if not 0 <= a.max_real_time_factor < float("inf"):
         sys.exit(f"lossy_link: --max-real-time-factor must be a number >= 0 (0 = no cap), "
                  f"got {a.max_real_time_factor}")

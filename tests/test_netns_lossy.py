@@ -9,7 +9,10 @@ link dropped packets both ways. With the code before the thirty-third session's 
 rule (``EpisodeTracker.unexplained``) the script's runs of 30 trials had an episode that
 differs in 4 of 8 ('lift' 0 steps against 13-14 offline, or one step more); before the loop's
 own readers were best effort (``contract.CONTROL_READERS``) the loop stood still for minutes
-in 1 of 9 runs of the session's probe (docs/multihost.md).
+in 1 of 9 runs of the session's probe (docs/multihost.md). Before the driver waited for the
+sim and the student to match each other's endpoints of the loop, the first trial ran
+unanswered in 4 of 80 runs with both cores busy (one of them a failure of this test in a full
+suite).
 """
 from __future__ import annotations
 
@@ -78,4 +81,14 @@ def test_a_bad_cap_is_one_line_naming_it(value):
     assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.strip().splitlines() == [
         f"lossy_link: --max-real-time-factor must be a number >= 0 (0 = no cap), got "
+        f"{float(value)}"], r.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf"])
+def test_a_bad_discover_timeout_is_one_line_naming_it(value):
+    r = subprocess.run([sys.executable, str(SCRIPT), "--discover-timeout", value],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        f"lossy_link: --discover-timeout must be a number of seconds > 0, got "
         f"{float(value)}"], r.stderr
