@@ -152,8 +152,13 @@ def test_two_students_perform_different_words_at_once_each_as_offline(system, pr
                      publish_activations=False)
     system.start("sim", lockstep=True, seed=3, robots=["teacher", "s1", "s2"], s1_start=start1,
                  s2_start=start2, log_every=0.0, answer_timeout=answer_timeout)
-    probe.wait_matched({"/s1/student": {"publishers/s1/pose": 1},
-                        "/s2/student": {"publishers/s2/pose": 1}})
+    # each student and the sim hear each other before the goals (an answer the sim has no
+    # reader for yet is lost, and the episode would count a step the robot never took)
+    probe.wait_matched({"sim": {f"{end}/{ns}/{topic}": 1 for ns in ("s1", "s2")
+                                for end, topic in (("publishers", "cmd_vel"),
+                                                   ("subscribers", "pose"))},
+                        "/s1/student": {"publishers/s1/pose": 1, "subscribers/s1/cmd_vel": 1},
+                        "/s2/student": {"publishers/s2/pose": 1, "subscribers/s2/cmd_vel": 1}})
     # both goals out before either ends: the two robots act in the same lock-step steps
     f1, f2 = _perform(probe, "/s1", "pick"), _perform(probe, "/s2", "go")
     assert probe.spin_until(lambda: f1.done() and f2.done(), 60, system), system.report()

@@ -67,6 +67,11 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     cmds = probe.listen(TwistStamped, "/student/cmd_vel")
     system.start("student", mode="perform", weights=str(weights), publish_activations=False)
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
+    # the sim and the student hear each other before the goal: an answer the sim has no
+    # reader for yet is lost, and the episode would count a step the robot never took
+    probe.wait_matched({"sim": {"publishers/student/cmd_vel": 1, "subscribers/student/pose": 1},
+                        "student": {"publishers/student/pose": 1,
+                                    "subscribers/student/cmd_vel": 2}})     # sim, probe
 
     # pick from the start pose: the very episode of the offline run, one feedback per step
     _, handle, feedback = _send(probe, "pick")
