@@ -128,7 +128,11 @@ def run(a) -> dict:
     go = out / "shaped"
     go.unlink(missing_ok=True)
     ready_after = None
-    with netns.Lab(2, a.discovery, log_dir=out / "ros_log") as lab:
+    # Fast DDS sends datagrams of up to 64 kB, which IP splits into frames; one frame lost
+    # loses the datagram. --max-msg-size caps them (the builtin transport's max_msg_size).
+    transports = {"FASTDDS_BUILTIN_TRANSPORTS": f"UDPv4?max_msg_size={a.max_msg_size}"} \
+        if a.max_msg_size else {}
+    with netns.Lab(2, a.discovery, log_dir=out / "ros_log", env=transports) as lab:
 
         def start(host, name, argv):
             with open(out / f"{name}.log", "w") as f:
@@ -174,7 +178,7 @@ def run(a) -> dict:
     return {"rate": a.rate, "burst": a.burst, "limit": a.limit, "seed": a.seed,
             "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
             "discovery": a.discovery, "discover_timeout": a.discover_timeout,
-            "ready_after": ready_after,
+            "ready_after": ready_after, "max_msg_size": a.max_msg_size,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
 
@@ -234,6 +238,8 @@ def main(argv=None) -> int:
                     help="simple discovery, or every node a client of a discovery server")
     ap.add_argument("--discover-timeout", type=float, default=60.0,
                     help="s the driver waits for the student's action server")
+    ap.add_argument("--max-msg-size", type=int, default=0,
+                    help="bytes: Fast DDS's largest datagram (0 = its default, 65500)")
     a = ap.parse_args(argv)
     if a.cmd == "drive":
         try:
@@ -245,6 +251,9 @@ def main(argv=None) -> int:
         sys.exit(f"lossy_link: {why}")
     if not Path(a.weights).exists():
         sys.exit(f"lossy_link: no weight file {a.weights}")
+    if a.max_msg_size and not 576 <= a.max_msg_size <= 65500:
+        sys.exit(f"lossy_link: --max-msg-size must be 0 (Fast DDS's default) or 576..65500 "
+                 f"bytes, got {a.max_msg_size}")
     for name in ("trials", "burst", "limit"):
         if getattr(a, name) < 1:
             sys.exit(f"lossy_link: --{name} must be >= 1, got {getattr(a, name)}")

@@ -282,11 +282,14 @@ class Lab:
     (and ROS_SUPER_CLIENT=TRUE when super_client).
 
     ``multicast=False`` leaves out the hosts' 224.0.0.0/4 route (it does not filter multicast).
+    ``env``: more environment for every process of the lab, the discovery server's too (e.g.
+    ``FASTDDS_BUILTIN_TRANSPORTS``), after the lab's own settings.
     """
 
     def __init__(
         self, n_hosts: int, discovery: str = "simple", *, domain_id: int | None = None,
-        super_client: bool = True, multicast: bool = True, log_dir: str | Path | None = None
+        super_client: bool = True, multicast: bool = True, log_dir: str | Path | None = None,
+        env: dict | None = None
     ):
         if not 1 <= n_hosts <= 99:
             raise ValueError("n_hosts must be 1..99")
@@ -299,6 +302,7 @@ class Lab:
         )
         self.id = PREFIX + os.urandom(3).hex()
         self.log_dir = Path(log_dir) if log_dir else None
+        self.extra_env = dict(env or {})
         self.subnet: ipaddress.IPv4Network | None = None
         self.hosts: list[Host] = []
         self.server: Host | None = None
@@ -432,6 +436,7 @@ class Lab:
             env["ROS_DISCOVERY_SERVER"] = self.server_address
             if self.super_client:
                 env["ROS_SUPER_CLIENT"] = "TRUE"
+        env.update(self.extra_env)
         env.update(extra or {})
         return env
 
@@ -469,6 +474,16 @@ class Lab:
         s = data[0]["stats64"]
         return {"rx_packets": s["rx"]["packets"], "rx_bytes": s["rx"]["bytes"],
                 "tx_packets": s["tx"]["packets"], "tx_bytes": s["tx"]["bytes"]}
+
+    def ip_counters(self, host) -> dict:
+        """The IPv4 counters of host's namespace (``/proc/net/snmp``, its ``Ip:`` lines), e.g.
+        ``FragCreates``: fragments made of datagrams larger than the link's MTU."""
+        h = self.host(host)
+        r = subprocess.run(["ip", "netns", "exec", h.ns, "cat", "/proc/net/snmp"],
+                           capture_output=True, text=True, check=True)
+        names, values = [line.split()[1:] for line in r.stdout.splitlines()
+                         if line.startswith("Ip:")][:2]
+        return dict(zip(names, map(int, values)))
 
     def shape(self, host, rate: str, burst: int, limit: int) -> list[tuple[str, str]]:
         """Make host's link lossy: a token bucket (``tc qdisc ... tbf``) on both its ends.

@@ -1,6 +1,7 @@
 """Tiny rclpy nodes that tests/test_netns.py and scripts/netns_latency.py run inside lab hosts.
 
-    python tests/netns_nodes.py talker   [--topic T] [--side S]    publish "hello <n>" at 20 Hz
+    python tests/netns_nodes.py talker   [--topic T] [--side S] [--pad N]
+                                                                    publish "hello <n>" at 20 Hz
     python tests/netns_nodes.py listener [--topic T] [--count K] [--timeout S] [--look-for TOPIC]
     python tests/netns_nodes.py pong                                echo /mb_ping -> /mb_pong
     python tests/netns_nodes.py ping     [--n N]                    round trips over /mb_ping,
@@ -29,7 +30,7 @@ def talker(a):
 
     def tick():
         n[0] += 1
-        pub.publish(String(data=f"hello {n[0]}"))
+        pub.publish(String(data=f"hello {n[0]}".ljust(a.pad, ".")))
         if side is not None:
             side.publish(String(data=f"side {n[0]}"))
 
@@ -110,6 +111,7 @@ def main(argv=None):
     ap.add_argument("--count", type=int, default=5)
     ap.add_argument("--timeout", type=float, default=20.0)
     ap.add_argument("--look-for", default="")
+    ap.add_argument("--pad", type=int, default=0, help="talker: pad each message to N bytes")
     ap.add_argument("--graph-wait", type=float, default=3.0)
     ap.add_argument("--n", type=int, default=200)
     a = ap.parse_args(argv)

@@ -197,3 +197,29 @@ def test_localhost_range_stays_home_unless_static_peers(tmp_path):
             r = lab.run(b, listen + ["--timeout", "15" if peers else "5"], env=eb, timeout=50)
             netns._stop(talker)
             assert r.returncode == expect, (peers, r.stdout[-1000:], r.stderr[-2000:])
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("max_msg_size", [0, 1400], ids=["fast-dds-default", "1400"])
+def test_max_msg_size_keeps_datagrams_within_the_mtu(tmp_path, max_msg_size):
+    """Fast DDS sends datagrams of up to 64 kB; IP splits one of 6 kB into five frames, and a
+    lost frame loses the datagram. ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4?max_msg_size=1400``
+    makes DDS split it itself (DATA_FRAG): no IP fragment, and the messages still arrive.
+    Across a link shaped from the start the discovery server matched nothing in 300 s without
+    it, and in seconds with it (docs/multihost.md, "Datagrams within the MTU")."""
+    env = {"FASTDDS_BUILTIN_TRANSPORTS": f"UDPv4?max_msg_size={max_msg_size}"} \
+        if max_msg_size else None
+    with netns.Lab(2, "simple", log_dir=tmp_path / "ros_log", env=env) as lab:
+        before = lab.ip_counters(0)["FragCreates"]
+        talker = lab.popen(0, [sys.executable, NODES, "talker", "--pad", "6000"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        heard = lab.run(1, [sys.executable, NODES, "listener", "--count", "5"], timeout=60)
+        made = lab.ip_counters(0)["FragCreates"] - before
+        assert talker.poll() is None, talker.stderr.read()[-2000:]
+    assert heard.returncode == 0, heard.stdout[-500:] + heard.stderr[-2000:]
+    got = [line[4:] for line in heard.stdout.splitlines() if line.startswith("GOT ")]
+    assert len(got) >= 5 and all(len(g) == 6000 and g.startswith("hello ") for g in got)
+    if max_msg_size:
+        assert made == 0, made
+    else:
+        assert made > 0, made           # here 25: five frames for each of the 5 messages

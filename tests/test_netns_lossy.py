@@ -92,3 +92,13 @@ def test_a_bad_discover_timeout_is_one_line_naming_it(value):
     assert r.stderr.strip().splitlines() == [
         f"lossy_link: --discover-timeout must be a number of seconds > 0, got "
         f"{float(value)}"], r.stderr
+
+
+@pytest.mark.parametrize("value", ["100", "70000", "-1"])
+def test_a_bad_max_msg_size_is_one_line_naming_it(value):
+    r = subprocess.run([sys.executable, str(SCRIPT), "--max-msg-size", value],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.strip().splitlines() == [
+        f"lossy_link: --max-msg-size must be 0 (Fast DDS's default) or 576..65500 bytes, got "
+        f"{int(value)}"], r.stderr
