@@ -171,6 +171,9 @@ def run(a) -> dict:
             time.sleep(0.2)
         seconds = time.monotonic() - t0
         drops = lab.link_drops(1) if a.rate else None
+        # datagrams over the MTU that IP split: one frame lost loses the datagram
+        frags = {h: lab.ip_counters(h)["FragCreates"]
+                 for h in (0, 1, *(["ds"] if lab.server else []))}
         alive = {n: p.poll() is None for n, p in procs.items() if n != "driver"}
         for p in procs.values():
             netns._stop(p)
@@ -178,7 +181,7 @@ def run(a) -> dict:
     return {"rate": a.rate, "burst": a.burst, "limit": a.limit, "seed": a.seed,
             "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
             "discovery": a.discovery, "discover_timeout": a.discover_timeout,
-            "ready_after": ready_after, "max_msg_size": a.max_msg_size,
+            "ready_after": ready_after, "max_msg_size": a.max_msg_size, "ip_fragments": frags,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
 
@@ -202,6 +205,8 @@ def report(res) -> str:
         if not same(r):
             lines.append(f"  differs: {r['word']} from {[round(v, 2) for v in r['pose']]}: "
                          f"live {r['live']}, offline {r['offline']}")
+    lines.append("IP fragments made, per host: " + ", ".join(
+        f"{h} {n}" for h, n in res["ip_fragments"].items()))
     ready = res["ready_after"]
     lines.append(f"{res['discovery']} discovery; the driver " + (
         f"was ready after {ready} s" if ready is not None else

@@ -74,6 +74,30 @@ def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
     assert r.returncode == 0, r.stdout[-2000:]
 
 
+def test_from_a_cold_start_with_the_discovery_server_and_small_datagrams(tmp_path, weights):
+    """The slow-link recipe from a cold start (docs/multihost.md, "Datagrams within the
+    MTU"): the link shaped before any node starts, every node a client of the discovery
+    server, Fast DDS's datagrams capped at 1400 B, the loop capped at 20x real time. With
+    Fast DDS's default 64 kB datagrams the driver matched nothing in 120 s in every run."""
+    out, res_file = tmp_path / "lossy", tmp_path / "lossy.json"
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--out", str(out), "--weights", str(weights),
+         "--trials", "3", "--seed", "2", "--timeout", "300", "--json", str(res_file),
+         "--shape-from-start", "--discovery", "server", "--max-msg-size", "1400",
+         "--max-real-time-factor", "20", "--discover-timeout", "120"],
+        cwd=ROOT, capture_output=True, text=True, timeout=420)
+    assert res_file.exists(), (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
+    res = json.loads(res_file.read_text())
+    print("\n" + r.stdout[-1500:])
+    assert res["ready_after"] is not None and res["driver_exit"] == 0, (
+        (out / "driver.log").read_text()[-2000:])
+    assert all(res["alive"].values()) and len(res["trials"]) == 9, res["alive"]
+    assert res["link"]["dropped"]["in"] > 0, res["link"]       # the link did lose packets
+    differ = [t for t in res["trials"] if t["live"] is None or any(
+        t["live"][k] != t["offline"][k] for k in ("success", "steps", "collisions"))]
+    assert not differ, differ
+
+
 @pytest.mark.parametrize("value", ["-1", "nan", "inf"])
 def test_a_bad_cap_is_one_line_naming_it(value):
     r = subprocess.run([sys.executable, str(SCRIPT), "--max-real-time-factor", value],
