@@ -53,12 +53,12 @@ def test_lab_shape_drops_what_outruns_the_bucket():
         assert 0 < after["sent"]["out"] - before["sent"]["out"] < 100, (before, after)
 
 
-def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
-    out = tmp_path / "lossy"
-    res_file = tmp_path / "lossy.json"
+def _run(tmp_path, weights, *options):
+    """``scripts/lossy_link.py`` with 3 trials per word and ``options``: (its summary, stdout)."""
+    out, res_file = tmp_path / "lossy", tmp_path / "lossy.json"
     r = subprocess.run(
         [sys.executable, str(SCRIPT), "--out", str(out), "--weights", str(weights),
-         "--trials", "3", "--seed", "1", "--timeout", "300", "--json", str(res_file)],
+         "--trials", "3", "--timeout", "300", "--json", str(res_file), *options],
         cwd=ROOT, capture_output=True, text=True, timeout=420)
     assert res_file.exists(), (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
     res = json.loads(res_file.read_text())
@@ -66,12 +66,17 @@ def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
     assert res["driver_exit"] == 0 and all(res["alive"].values()), (
         res["alive"], (out / "driver.log").read_text()[-2000:])
     assert len(res["trials"]) == 9
-    # the link really lost packets on the way to the student and from it
-    assert res["link"]["dropped"]["in"] > 0 and res["link"]["dropped"]["out"] > 0, res["link"]
     differ = [t for t in res["trials"] if t["live"] is None or any(
         t["live"][k] != t["offline"][k] for k in ("success", "steps", "collisions"))]
     assert not differ, differ
     assert r.returncode == 0, r.stdout[-2000:]
+    return res
+
+
+def test_perform_across_a_lossy_link_as_offline(tmp_path, weights):
+    res = _run(tmp_path, weights, "--seed", "1")
+    # the link really lost packets on the way to the student and from it
+    assert res["link"]["dropped"]["in"] > 0 and res["link"]["dropped"]["out"] > 0, res["link"]
 
 
 def test_from_a_cold_start_with_the_discovery_server_and_small_datagrams(tmp_path, weights):
@@ -79,50 +84,26 @@ def test_from_a_cold_start_with_the_discovery_server_and_small_datagrams(tmp_pat
     MTU"): the link shaped before any node starts, every node a client of the discovery
     server, Fast DDS's datagrams capped at 1400 B, the loop capped at 20x real time. With
     Fast DDS's default 64 kB datagrams the driver matched nothing in 120 s in every run."""
-    out, res_file = tmp_path / "lossy", tmp_path / "lossy.json"
-    r = subprocess.run(
-        [sys.executable, str(SCRIPT), "--out", str(out), "--weights", str(weights),
-         "--trials", "3", "--seed", "2", "--timeout", "300", "--json", str(res_file),
-         "--shape-from-start", "--discovery", "server", "--max-msg-size", "1400",
-         "--max-real-time-factor", "20", "--discover-timeout", "120"],
-        cwd=ROOT, capture_output=True, text=True, timeout=420)
-    assert res_file.exists(), (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
-    res = json.loads(res_file.read_text())
-    print("\n" + r.stdout[-1500:])
-    assert res["ready_after"] is not None and res["driver_exit"] == 0, (
-        (out / "driver.log").read_text()[-2000:])
-    assert all(res["alive"].values()) and len(res["trials"]) == 9, res["alive"]
+    res = _run(tmp_path, weights, "--seed", "2", "--shape-from-start", "--discovery", "server",
+               "--max-msg-size", "1400", "--max-real-time-factor", "20",
+               "--discover-timeout", "120")
+    assert res["ready_after"] is not None
     assert res["link"]["dropped"]["in"] > 0, res["link"]       # the link did lose packets
-    differ = [t for t in res["trials"] if t["live"] is None or any(
-        t["live"][k] != t["offline"][k] for k in ("success", "steps", "collisions"))]
-    assert not differ, differ
+    assert not any(res["ip_fragments"].values()), res["ip_fragments"]
 
 
-@pytest.mark.parametrize("value", ["-1", "nan", "inf"])
-def test_a_bad_cap_is_one_line_naming_it(value):
-    r = subprocess.run([sys.executable, str(SCRIPT), "--max-real-time-factor", value],
+@pytest.mark.parametrize("option, value, expected", [
+    *[("--max-real-time-factor", v, "must be a number >= 0 (0 = no cap)")
+      for v in ("-1", "nan", "inf")],
+    *[("--discover-timeout", v, "must be a number of seconds > 0")
+      for v in ("0", "-5", "nan", "inf")],
+    *[("--max-msg-size", v, "must be 0 (Fast DDS's default) or 576..65500 bytes")
+      for v in ("100", "70000", "-1")],
+])
+def test_a_bad_setting_is_one_line_naming_it(option, value, expected):
+    r = subprocess.run([sys.executable, str(SCRIPT), option, value],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
-    assert r.stderr.strip().splitlines() == [
-        f"lossy_link: --max-real-time-factor must be a number >= 0 (0 = no cap), got "
-        f"{float(value)}"], r.stderr
-
-
-@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf"])
-def test_a_bad_discover_timeout_is_one_line_naming_it(value):
-    r = subprocess.run([sys.executable, str(SCRIPT), "--discover-timeout", value],
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
-    assert r.stderr.strip().splitlines() == [
-        f"lossy_link: --discover-timeout must be a number of seconds > 0, got "
-        f"{float(value)}"], r.stderr
-
-
-@pytest.mark.parametrize("value", ["100", "70000", "-1"])
-def test_a_bad_max_msg_size_is_one_line_naming_it(value):
-    r = subprocess.run([sys.executable, str(SCRIPT), "--max-msg-size", value],
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
-    assert r.stderr.strip().splitlines() == [
-        f"lossy_link: --max-msg-size must be 0 (Fast DDS's default) or 576..65500 bytes, got "
-        f"{int(value)}"], r.stderr
+    got = float(value) if option != "--max-msg-size" else int(value)
+    assert r.stderr.strip().splitlines() == [f"lossy_link: {option} {expected}, got {got}"], \
+        r.stderr
