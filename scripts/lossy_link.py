@@ -21,8 +21,10 @@ joins); ``--max-real-time-factor F`` caps the sim's lock-step loop (its paramete
 ``max_real_time_factor``), which keeps that start from outrunning the link.
 ``--discovery server`` runs Fast DDS's discovery server in a third namespace of the lab
 (unshaped) and makes every node its client; ``--discover-timeout S`` is how long the driver
-waits for the student's action server (the summary's ``ready_after``: seconds from the
-driver's start until it said it was ready, ``None`` if it never did).
+waits for the student's action server, and again for the loop matched both ways (the
+summary's ``ready_after``: seconds from the driver's start until it said it was ready,
+``None`` if it never did); ``--max-msg-size B`` caps Fast DDS's datagrams for every process
+of the lab (docs/multihost.md, "Datagrams within the MTU").
 """
 from __future__ import annotations
 
@@ -96,8 +98,8 @@ def drive(a) -> int:
         if not probe.set_param("student", "mode", "perform", timeout=30).successful:
             raise RuntimeError("the student refused mode perform")
         # The driver seeing the action server does not mean the sim hears the student: under
-        # load the sim's reader of /student/cmd_vel matched 3-4 s later in 4 of 80 runs, and
-        # the first trial ran unanswered ('go' 60 steps against 2 offline).
+        # load the sim's reader of /student/cmd_vel matched 3-4 s later in 4 of 70 runs with
+        # both cores busy, and the first trial ran unanswered ('go' 60 steps against 2).
         probe.wait_matched(LOOP_MATCHED, timeout=a.discover_timeout)
         print(READY, flush=True)
         if not probe.spin_until(Path(a.go).exists, 60):
@@ -155,11 +157,12 @@ def run(a) -> dict:
                             "--weights", a.weights, "--trials", a.trials, "--seed", a.seed,
                             "--go", go, "--discover-timeout", a.discover_timeout])
         # By default the link turns lossy, and the teacher is told its first word, only once
-        # the student is discovered and performs (the driver says READY), as the classroom
-        # test starts the language node once every reader matched. Shaped from the start, the
-        # driver missed discovery's 60 s budget in 3 of 30 capped runs, and uncapped the
-        # teacher, alone before the student joined the loop, flooded the link in 9 of 20
-        # (docs/multihost.md, "A cap on the loop's rate").
+        # the student performs and the loop is matched (the driver says READY), as the
+        # classroom test starts the language node once every reader matched. Shaped from the
+        # start, uncapped, the teacher alone before the student joined the loop flooded the
+        # link in 9 of 20 runs; with Fast DDS's default datagrams discovery missed 120 s in 3
+        # of 25 runs (the discovery server in 6 of 6), with --max-msg-size 1400 in none
+        # (docs/multihost.md, "A cap on the loop's rate", "Datagrams within the MTU").
         while procs["driver"].poll() is None and time.monotonic() - t0 < a.timeout:
             if not go.exists() and READY in (out / "driver.log").read_text():
                 ready_after = round(time.monotonic() - t0, 1)
@@ -242,7 +245,8 @@ def main(argv=None) -> int:
     ap.add_argument("--discovery", choices=("simple", "server"), default="simple",
                     help="simple discovery, or every node a client of a discovery server")
     ap.add_argument("--discover-timeout", type=float, default=60.0,
-                    help="s the driver waits for the student's action server")
+                    help="s the driver waits for the student's action server, and for the "
+                    "loop matched both ways")
     ap.add_argument("--max-msg-size", type=int, default=0,
                     help="bytes: Fast DDS's largest datagram (0 = its default, 65500)")
     a = ap.parse_args(argv)

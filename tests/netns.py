@@ -478,10 +478,8 @@ class Lab:
     def ip_counters(self, host) -> dict:
         """The IPv4 counters of host's namespace (``/proc/net/snmp``, its ``Ip:`` lines), e.g.
         ``FragCreates``: fragments made of datagrams larger than the link's MTU."""
-        h = self.host(host)
-        r = subprocess.run(["ip", "netns", "exec", h.ns, "cat", "/proc/net/snmp"],
-                           capture_output=True, text=True, check=True)
-        names, values = [line.split()[1:] for line in r.stdout.splitlines()
+        snmp = _ip("netns", "exec", self.host(host).ns, "cat", "/proc/net/snmp")
+        names, values = [line.split()[1:] for line in snmp.splitlines()
                          if line.startswith("Ip:")][:2]
         return dict(zip(names, map(int, values)))
 

@@ -205,8 +205,8 @@ def test_max_msg_size_keeps_datagrams_within_the_mtu(tmp_path, max_msg_size):
     """Fast DDS sends datagrams of up to 64 kB; IP splits one of 6 kB into five frames, and a
     lost frame loses the datagram. ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4?max_msg_size=1400``
     makes DDS split it itself (DATA_FRAG): no IP fragment, and the messages still arrive.
-    Across a link shaped from the start the discovery server matched nothing in 300 s without
-    it, and in seconds with it (docs/multihost.md, "Datagrams within the MTU")."""
+    Across a link shaped from the start the discovery server matched nothing in 120 s without
+    it (6 of 6 runs), and in about 5 s with it (docs/multihost.md, "Datagrams within the MTU")."""
     env = {"FASTDDS_BUILTIN_TRANSPORTS": f"UDPv4?max_msg_size={max_msg_size}"} \
         if max_msg_size else None
     with netns.Lab(2, "simple", log_dir=tmp_path / "ros_log", env=env) as lab:
