@@ -43,9 +43,6 @@ import netns  # noqa: E402
 CLI = (sys.executable, "-m", "mirrorbot_ros.cli")
 READY = "DRIVER READY"     # the driver's line once the student performs
 GOAL_TIMEOUT = 90.0       # s for one Perform goal's result (a cap of 100 steps takes ~2 s)
-#: The student's side of the lock-step loop, matched both ways (``Probe.wait_matched``).
-LOOP_MATCHED = {"sim": {"publishers/student/cmd_vel": 1, "subscribers/student/pose": 1},
-                "student": {"publishers/student/pose": 1, "subscribers/student/cmd_vel": 1}}
 
 
 def _trial(probe, client, model, word, pose):
@@ -83,6 +80,7 @@ def drive(a) -> int:
     from rclpy.action import ActionClient
 
     from mirrorbot_interfaces.action import Perform
+    from mirrorbot_ros import contract
     from mirrorbot_ros.processes import Probe
     from mirrorbot_student.models import load_model
     from mirrorbot_teacher.behaviours import WORDS
@@ -100,7 +98,7 @@ def drive(a) -> int:
         # The driver seeing the action server does not mean the sim hears the student: under
         # load the sim's reader of /student/cmd_vel matched 3-4 s later in 4 of 70 runs with
         # both cores busy, and the first trial ran unanswered ('go' 60 steps against 2).
-        probe.wait_matched(LOOP_MATCHED, timeout=a.discover_timeout)
+        probe.wait_matched(contract.loop_matched(), timeout=a.discover_timeout)
         print(READY, flush=True)
         if not probe.spin_until(Path(a.go).exists, 60):
             raise RuntimeError(f"no {a.go} 60 s after {READY}")

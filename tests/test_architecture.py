@@ -233,3 +233,47 @@ def test_design_md_holds_the_contract_table_of_the_code():
     from mirrorbot_ros import contract
 
     assert contract.markdown() in (ROOT / "docs" / "DESIGN.md").read_text()
+
+
+def test_a_robots_loop_is_matched_both_ways_on_its_own_names():
+    from mirrorbot_ros import contract
+
+    assert contract.loop_matched("/lab/s7") == {
+        "/sim": {"subscribers/lab/s7/pose": 1, "publishers/lab/s7/cmd_vel": 1},
+        "/lab/s7/student": {"publishers/lab/s7/pose": 1, "subscribers/lab/s7/cmd_vel": 1}}
+    teacher = contract.loop_matched("/teacher", "teacher")
+    assert teacher["/teacher/teacher"] == {"publishers/teacher/pose": 1,
+                                           "subscribers/teacher/cmd_vel": 1}
+    # every key names a contract topic, counted at the end that the contract says writes it
+    for want in (teacher, contract.loop_matched()):
+        for node, keys in want.items():
+            for key in keys:
+                end, name = key.split("/", 1)
+                row = contract.row_of("/" + name)
+                writes = (row.publisher == "sim") == (node == "/sim")
+                assert (end == "subscribers") == writes, (node, key)
+
+
+def test_watching_counts_every_reader_of_each_teacher_step():
+    from mirrorbot_ros import contract
+
+    want = contract.watching_matched(["/s1", "/s2", "/s3"], listeners=1)
+    # the pose: the teacher's loop reader, 3 students, a recorder; the behaviour: no loop reader
+    assert want["/sim"] == {"subscribers/teacher/pose": 5}
+    assert want["/teacher/teacher"] == {"subscribers/teacher/cmd_vel": 5,
+                                        "subscribers/teacher/behaviour": 4}
+    assert want["/s2/student"] == {f"publishers/teacher/{t}": 1 for t in (
+        "pose", "cmd_vel", "behaviour", "behaviour_done")}
+    assert set(want) == {"/sim", "/teacher/teacher", "/s1/student", "/s2/student", "/s3/student"}
+
+
+def test_merged_wants_keep_the_larger_count_under_one_name_per_node():
+    from mirrorbot_ros import contract
+
+    both = contract.merged(contract.loop_matched(), contract.watching_matched(["/student"]),
+                           {"student": {"subscribers/student/cmd_vel": 2}})
+    assert both["/sim"] == {"subscribers/student/pose": 1, "publishers/student/cmd_vel": 1,
+                            "subscribers/teacher/pose": 2}
+    assert both["/student/student"]["subscribers/student/cmd_vel"] == 2
+    assert both["/student/student"]["publishers/teacher/pose"] == 1
+    assert "student" not in both and "sim" not in both

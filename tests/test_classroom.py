@@ -19,6 +19,7 @@ import time
 import numpy as np
 import pytest
 
+from mirrorbot_ros import contract
 from tests.test_nodes import offline_step_accuracy, pick_start
 
 pytestmark = pytest.mark.ros
@@ -95,12 +96,9 @@ def test_a_student_remapped_into_lab_s7_works_unchanged(system, probe, weights):
     system.start("sim", lockstep=True, seed=3, robots=["teacher", "lab/s7"], lab_s7_start=start,
                  log_every=0.0)
     system.start("teacher")
-    probe.wait_matched({
-        "sim": {"subscribers/teacher/pose": 3},                 # teacher, student, probe
-        "teacher": {"subscribers/teacher/cmd_vel": 3, "subscribers/teacher/behaviour": 2},
-        "/lab/s7/student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
-                            "publishers/teacher/behaviour": 1, "publishers/lab/s7/pose": 1,
-                            "subscribers/lab/s7/recognition": 1}})
+    probe.wait_matched(contract.merged(                       # the probe listens to each step
+        contract.watching_matched(["/lab/s7"], listeners=1), contract.loop_matched("/lab/s7"),
+        {"/lab/s7/student": {"subscribers/lab/s7/recognition": 1}}))
     system.start("language", seed=3)
 
     # it recognises the live teacher as offline does, on the very same steps
@@ -154,11 +152,7 @@ def test_two_students_perform_different_words_at_once_each_as_offline(system, pr
                  s2_start=start2, log_every=0.0, answer_timeout=answer_timeout)
     # each student and the sim hear each other before the goals (an answer the sim has no
     # reader for yet is lost, and the episode would count a step the robot never took)
-    probe.wait_matched({"sim": {f"{end}/{ns}/{topic}": 1 for ns in ("s1", "s2")
-                                for end, topic in (("publishers", "cmd_vel"),
-                                                   ("subscribers", "pose"))},
-                        "/s1/student": {"publishers/s1/pose": 1, "subscribers/s1/cmd_vel": 1},
-                        "/s2/student": {"publishers/s2/pose": 1, "subscribers/s2/cmd_vel": 1}})
+    probe.wait_matched(contract.merged(contract.loop_matched("/s1"), contract.loop_matched("/s2")))
     # both goals out before either ends: the two robots act in the same lock-step steps
     f1, f2 = _perform(probe, "/s1", "pick"), _perform(probe, "/s2", "go")
     assert probe.spin_until(lambda: f1.done() and f2.done(), 60, system), system.report()
@@ -202,11 +196,8 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
         system.start("sim", lockstep=True, seed=4, robots=["teacher", *names], log_every=0.0)
         system.start("teacher")
         system.wait_log("teacher", " ready; words", 60)
-        want = {f"/{ns}/student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
-                                   "publishers/teacher/behaviour": 1} for ns in names}
-        want["sim"] = {"subscribers/teacher/pose": 5}           # teacher, 3 students, recorder
-        want["teacher"] = {"subscribers/teacher/cmd_vel": 5, "subscribers/teacher/behaviour": 4}
-        probe.wait_matched(want)
+        # every student and the recorder hear every step before the first word
+        probe.wait_matched(contract.watching_matched([f"/{ns}" for ns in names], listeners=1))
         system.start("language", seed=4)
         assert _wait_exits(system, names, 300) == [0, 0, 0]
     finally:

@@ -51,21 +51,13 @@ def _matched_wants(students):
     The probe's own subscriptions count: it listens to the teacher's pose, cmd_vel and
     behaviour and to each student's recognition.
     """
-    n = len(students)
-    want = {
-        "sim": {"subscribers/teacher/pose": 2 + n, "publishers/teacher/cmd_vel": 1},
-        "teacher": {"subscribers/teacher/cmd_vel": 2 + n, "subscribers/teacher/behaviour": 1 + n,
-                    "publishers/teacher/pose": 1},
-    }
-    for s in students:
-        want["sim"].update({f"subscribers/{s}/pose": 1, f"publishers/{s}/cmd_vel": 1})
-        want[f"/{s}/student"] = {
-            "publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
-            "publishers/teacher/behaviour": 1, "publishers/teacher/behaviour_done": 1,
-            f"publishers/{s}/pose": 1, f"subscribers/{s}/cmd_vel": 1,
-            f"subscribers/{s}/recognition": 1,
-        }
-    return want
+    from mirrorbot_ros import contract
+
+    ns = [f"/{s}" for s in students]
+    return contract.merged(contract.watching_matched(ns, listeners=1),
+                           contract.loop_matched("/teacher", "teacher"),
+                           *(contract.loop_matched(s) for s in ns),
+                           *({f"{s}/student": {f"subscribers{s}/recognition": 1}} for s in ns))
 
 
 def probe_main(argv=None) -> int:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mirrorbot_ros import contract
 from mirrorbot_ros.processes import episode_answers, teacher_steps
 
 pytestmark = pytest.mark.ros
@@ -111,12 +112,9 @@ def test_live_recognition_bad_input_mode_switch_and_say_pick(system, probe, weig
     assert probe.spin_until(lambda: all(subs[t].get_publisher_count() > 0 for t in watched), 60,
                             system), system.report()
     # ... and that the student hears them too (its readers and the writers matched)
-    probe.wait_matched({
-        "sim": {"subscribers/teacher/pose": 3},                   # teacher, student, probe
-        "teacher": {"subscribers/teacher/cmd_vel": 3, "subscribers/teacher/behaviour": 2},
-        "student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
-                    "publishers/teacher/behaviour": 1, "publishers/teacher/behaviour_done": 1,
-                    "subscribers/student/recognised_behaviour": 1}})
+    probe.wait_matched(contract.merged(                         # the probe listens to each step
+        contract.watching_matched(["/student"], listeners=1),
+        {"student": {"subscribers/student/recognised_behaviour": 1}}))
     probe.spin_for(0.5)
     # a model parameter beside weights is said, not silently lost
     assert (f"parameter total_steps=5000 has no effect: the model comes from weights {weights}"

@@ -15,19 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mirrorbot_ros import contract
+
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Before the teacher demonstrates: every step topic's writer matched to the student and the
 #: recorder (and the sim / the teacher), and the student's readers matched to the writers.
-STEP_ENDPOINTS = {
-    "sim": {"subscribers/teacher/pose": 3},                       # teacher, student, recorder
-    "teacher": {"subscribers/teacher/cmd_vel": 3,                 # sim, student, recorder
-                "subscribers/teacher/behaviour": 2},              # student, recorder
-    "student": {"publishers/teacher/pose": 1, "publishers/teacher/cmd_vel": 1,
-                "publishers/teacher/behaviour": 1},
-}
+STEP_ENDPOINTS = contract.watching_matched(["/student"], listeners=1)    # +the recorder
 
 
 def _spawn(cmd, env, log):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from mirrorbot_ros import contract
 from tests.test_nodes import pick_start
 
 pytestmark = pytest.mark.ros
@@ -69,9 +70,8 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
     # the sim and the student hear each other before the goal: an answer the sim has no
     # reader for yet is lost, and the episode would count a step the robot never took
-    probe.wait_matched({"sim": {"publishers/student/cmd_vel": 1, "subscribers/student/pose": 1},
-                        "student": {"publishers/student/pose": 1,
-                                    "subscribers/student/cmd_vel": 2}})     # sim, probe
+    probe.wait_matched(contract.merged(contract.loop_matched(),
+                                       {"student": {"subscribers/student/cmd_vel": 2}}))  # +probe
 
     # pick from the start pose: the very episode of the offline run, one feedback per step
     _, handle, feedback = _send(probe, "pick")

@@ -10,6 +10,8 @@ import json
 
 import pytest
 
+from mirrorbot_ros import contract
+
 pytestmark = pytest.mark.ros
 
 SYNONYMS = "go=go,run;pick=pick,fetch;lift=lift,raise"
@@ -72,11 +74,10 @@ def test_the_live_loop_speaks_synonyms_and_the_student_understands_them(system, 
     system.start("sim", lockstep=True, seed=3, student_start=start, log_every=0.0)
     system.start("teacher", vocabulary=SYNONYMS)
     system.wait_log("student", "vocabulary of the weights", 120)
-    probe.wait_matched({
-        "sim": {"subscribers/teacher/pose": 2},
-        "teacher": {"subscribers/teacher/cmd_vel": 2, "subscribers/teacher/behaviour": 2},
-        "student": {"publishers/teacher/pose": 1, "publishers/teacher/behaviour": 1,
-                    "subscribers/student/recognised_behaviour": 1}})
+    probe.wait_matched(contract.merged(                         # the probe: words, answers
+        contract.watching_matched(["/student"]),
+        {"teacher": {"subscribers/teacher/behaviour": 2},
+         "student": {"subscribers/student/recognised_behaviour": 1}}))
     system.start("language", seed=3, vocabulary=SAYS, p_restart=0.0)
 
     def ended():

@@ -247,6 +247,59 @@ def in_namespace(name, ns):
     return f"{ns.rstrip('/')}/{_relative(name)}" if ns.strip("/") else f"/{_relative(name)}"
 
 
+def loop_matched(ns=ROBOT_NS["student"], kind="student"):
+    """The endpoints a robot's lock-step loop needs matched, both ways, before a step counts.
+
+    The loop's topics are :data:`CONTROL_READERS`': the sim writes the robot's ``pose`` and
+    reads its ``cmd_vel``, the robot's node (``kind`` in namespace ``ns``) the other way round.
+    An answer sent before the sim's reader matched is lost, and a goal then counts a step the
+    robot never took, so a driver waits for these (``Probe.wait_matched``'s form:
+    ``{node: {"subscribers/s2/pose": 1, ...}}``, each end's own count of the other).
+    """
+    node, sim = node_fqn(f"{ns.rstrip('/')}/{kind}"), node_fqn("sim")
+    want = {sim: {}, node: {}}
+    for rel, _ in CONTROL_READERS:
+        name = in_namespace(f"{ROBOT_NS[kind]}/{rel}", ns)
+        writer = sim if TOPIC[f"{ROBOT_NS[kind]}/{rel}"].publisher == "sim" else node
+        reader = node if writer == sim else sim
+        want[writer][f"subscribers{name}"] = 1
+        want[reader][f"publishers{name}"] = 1
+    return want
+
+
+def watching_matched(students, listeners=0, teacher=ROBOT_NS["teacher"]):
+    """The endpoints matched once every student hears every step of the teacher it watches.
+
+    ``students``: their namespaces (``["/s1", "/s2"]``).  Each student's readers of the
+    :data:`STEP_TOPICS` and :data:`DONE_TOPIC` see the one writer; each step topic's writer
+    (the sim, the teacher) sees every reader: the teacher's own loop reader, the students,
+    and ``listeners`` more (a recorder, a probe) that read every step topic.  Until then a
+    demonstration can reach some students and not others.
+    """
+    want = {node_fqn(f"{ns.rstrip('/')}/student"): {
+        f"publishers{in_namespace(name, teacher)}": 1 for name in (*STEP_TOPICS, DONE_TOPIC)}
+        for ns in students}
+    loop_readers = {rel for rel, _ in CONTROL_READERS}
+    for name in STEP_TOPICS:
+        row = TOPIC[name]
+        writer = node_fqn(row.publisher if row.publisher == "sim"
+                          else f"{teacher.rstrip('/')}/{row.publisher}")
+        n = len(students) + listeners + (row.relative in loop_readers)
+        want.setdefault(writer, {})[f"subscribers{in_namespace(name, teacher)}"] = n
+    return want
+
+
+def merged(*wants):
+    """One ``{node: {key: count}}`` of several, the larger count where two name one key."""
+    out = {}
+    for want in wants:
+        for node, keys in want.items():
+            mine = out.setdefault(node_fqn(node), {})
+            for key, n in keys.items():
+                mine[key] = max(n, mine.get(key, 0))
+    return out
+
+
 def markdown():
     """The contract as the markdown table of docs/DESIGN.md (a test keeps the two equal)."""
     rows = ["| topic (default graph) | node creates | type | QoS | publisher | meaning |",
