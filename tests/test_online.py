@@ -359,6 +359,55 @@ def test_perform_loop_restarts_once_so_a_robot_moved_by_something_else_reaches_i
     assert (r["steps"], r["end_reason"], k) == (6, "cap", 9)   # 1 restart + 1 start + 6 steps
 
 
+@pytest.mark.parametrize("word", ["go", "pick", "lift"])
+def test_perform_loop_counts_no_step_the_sim_took_without_its_first_answer(word):
+    """A goal sent before the sim hears the robot (its reader of cmd_vel not matched yet):
+    the sim steps with the teacher, the robot stands still under new stamps.  Those poses are
+    no steps; once the answers move the robot, the behaviour is the offline episode from
+    where it stood (before, each was counted, and 'go' from 2 steps took the cap)."""
+    from mirrorbot_student.evaluate import network_only, student_policy
+    from mirrorbot_teacher.behaviours import run_episode
+    from mirrorbot_teacher.teacher_eval import loop_start_poses_all
+
+    model = load_model("bags/weights/single.npz")
+    start = tuple(loop_start_poses_all(3, seed=7)[word][1])
+    with network_only(model):
+        offline = run_episode(word, start, student_policy(model))
+    loop = PerformLoop(model, network_only=True)
+    loop.on_pose(0, start)
+    loop.instruct(word, ("go", "pick", "lift"))
+    for k in range(1, 31):                       # 30 steps of the sim without this robot
+        action, results = loop.on_pose(k, start)
+        assert action is not None and results == []
+    (r,), _, _ = _drive(loop, start, k=31)
+    assert (r["success"], r["steps"], r["collisions"]) == (
+        offline.success, offline.steps, offline.collisions)
+
+
+def test_perform_loop_whose_answers_never_move_the_robot_ends_saying_so():
+    """No answer ever applied (the sim does not hear this robot): after the cap's worth of
+    poses the behaviour ends, unsuccessful, with 0 steps and a reason naming cmd_vel; a move
+    blocked by a wall still counts as a step (the robot was stepped, the wall held it)."""
+    from mirrorbot_sim.arena import LIMIT, answer_not_applied
+    from mirrorbot_sim.frame import FORWARD, TURN_LEFT
+
+    loop = PerformLoop(load_model("bags/weights/single.npz"), cap=5)
+    start = (0.1, -0.2, 1.0)
+    loop.on_pose(0, start)
+    loop.instruct("pick", ("go", "pick", "lift"))
+    results, k = [], 1
+    while not results and k < 20:
+        _, results = loop.on_pose(k, start)
+        k += 1
+    (r,) = results
+    assert (r["success"], r["steps"], k) == (False, 0, 8)      # 1 start + 5 waits + 1 more
+    assert "no answer applied" in r["end_reason"] and "cmd_vel" in r["end_reason"]
+    at_wall = (LIMIT, 0.0, 0.0)
+    assert not answer_not_applied(at_wall, FORWARD, at_wall)   # blocked: stepped, held
+    assert answer_not_applied(at_wall, TURN_LEFT, at_wall)     # a turn always moves it
+    assert not answer_not_applied(start, None, start)          # a stay moves nothing
+
+
 def test_perform_loop_network_only_performs_as_the_network_only_figures():
     """``network_only``: the behaviours started after it is set run without the controller
     memories, step for step as ``mirrorbot evaluate``'s network-only episodes; the model's

@@ -129,6 +129,41 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     assert system.alive("sim2", "student")
 
 
+def test_a_goal_whose_answers_the_sim_never_hears_counts_no_step_and_says_why(
+        system, probe, weights):  # noqa: F811
+    """The student's commands go where the sim does not listen (its ``cmd_vel`` remapped), as
+    they do before the sim's reader has matched: the sim steps (here on its 10 Hz timer; in
+    lock-step with a busy teacher alike) and the student's robot stands still under new
+    stamps.  Those poses are no steps: the goal is aborted after its cap's worth of them,
+    0 steps, the reason naming cmd_vel, and the student warns that it waits for the sim to
+    hear its commands (before, each pose counted and the goal ended at its cap as a failed
+    episode of the robot's own)."""
+    from action_msgs.msg import GoalStatus
+    from geometry_msgs.msg import PoseStamped
+
+    from mirrorbot_ros import conv
+
+    poses = probe.listen(PoseStamped, "/student/pose")
+    system.start("student", mode="perform", weights=str(weights), publish_activations=False,
+                 remap={"cmd_vel": "cmd_vel_unheard"})
+    system.start("sim", lockstep=False, rate_hz=10.0, seed=3, log_every=0.0)
+    probe.wait_matched({"sim": {"subscribers/student/pose": 2},              # student, probe
+                        "student": {"publishers/student/pose": 1}})
+    _, handle, feedback = _send(probe, "go", step_cap=15)
+    fut = handle.get_result_async()
+    assert probe.spin_until(fut.done, 60, system), (len(feedback), len(poses), system.report())
+    result, status = fut.result().result, fut.result().status
+    assert status == GoalStatus.STATUS_ABORTED, result
+    assert (result.success, result.steps) == (False, 0), result
+    assert result.end_reason.startswith("no answer applied") and "cmd_vel" in result.end_reason
+    assert len(feedback) >= 15 and all(f.step == 0 for f in feedback), len(feedback)
+    # the sim went on stepping: new stamps, the robot where it was
+    assert len({conv.stamp_to_ns(p.header.stamp) for p in poses}) >= 15, len(poses)
+    assert len({conv.pose_from_msg(p) for p in poses}) == 1
+    assert "waiting for the sim to hear /student/cmd_vel_unheard" in system.log("student")
+    assert system.alive("student", "sim")
+
+
 def test_recognise_and_save_services(system, probe, weights, tmp_path):  # noqa: F811
     from std_srvs.srv import Trigger
 

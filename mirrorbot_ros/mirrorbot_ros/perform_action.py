@@ -14,6 +14,9 @@ Policy (stated once, here and in docs/ros.md):
 * **Refused goals** (unknown or un-codable word, untrained model, a mode that does
   not perform) are accepted and aborted at once with the reason in ``end_reason``:
   a rejected ROS 2 goal carries no reason.
+* **Never carried out**: a goal whose answers leave the robot standing (the sim does not
+  hear the student's ``cmd_vel``) counts no step and is aborted after the step cap's worth
+  of such poses, ``end_reason`` "no answer applied: ..." (``online.NOT_APPLIED``).
 * **Cancel** stops the robot at once (a zero twist) and returns the partial result
   with ``end_reason`` "canceled".
 """
@@ -25,6 +28,7 @@ from rclpy.task import Future
 from mirrorbot_interfaces.action import Perform
 
 from mirrorbot_ros import conv
+from mirrorbot_student.online import NOT_APPLIED
 
 NO_ACTION = Perform.Feedback.ACTION_NONE
 
@@ -69,7 +73,7 @@ class PerformAction:
         if result["end_reason"] == "canceled" and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result["end_reason"].startswith(
-            ("new instruction", "mode change", "bad instruction")
+            ("new instruction", "mode change", "bad instruction", NOT_APPLIED)
         ):
             goal_handle.abort()
         else:

@@ -139,16 +139,19 @@ class NodeProcesses:
         self.procs = {}
         self.running = set()        # started and not deliberately stopped
 
-    def start(self, name, node=None, ns=None, **params):
+    def start(self, name, node=None, ns=None, remap=None, **params):
         """Start node ``node`` (default ``name``) with ROS parameters ``params``.
 
-        ``ns``: the node's namespace (``-r __ns:=NS``), e.g. ``/s2`` for a classroom's student.
+        ``ns``: the node's namespace (``-r __ns:=NS``), e.g. ``/s2`` for a classroom's student;
+        ``remap``: ``{from: to}`` name remappings (``-r from:=to``).
         """
         cmd = [*CLI, node or name]
-        if params or ns:
+        if params or ns or remap:
             cmd.append("--ros-args")
             if ns:
                 cmd += ["-r", f"__ns:={ns}"]
+            for old, new in (remap or {}).items():
+                cmd += ["-r", f"{old}:={new}"]
             for k, v in params.items():
                 cmd += ["-p", f"{k}:={param_arg(v)}"]
         log = open(self.logdir / f"{name}.log", "w")

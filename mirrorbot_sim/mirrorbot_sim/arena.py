@@ -227,10 +227,23 @@ def step_explains(prev_pose, action, pose, tol=1e-6):
     (its pose message came late).  ``tol`` is in metres and radians: a pose that went through
     a message differs from the sim's by about 1e-15.
     """
-    def near(a, b):
-        turn = (a[2] - b[2] + math.pi) % _TWO_PI - math.pi
-        return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol and abs(turn) <= tol
-
-    if near(pose, prev_pose):
+    if _near(pose, prev_pose, tol):
         return True
-    return action is not None and near(pose, fast_step(*prev_pose, action)[:3])
+    return action is not None and _near(pose, fast_step(*prev_pose, action)[:3], tol)
+
+
+def answer_not_applied(prev_pose, action, pose, tol=1e-6):
+    """Whether ``pose`` shows that ``action``, answered at ``prev_pose``, never moved the robot.
+
+    True when the robot is still at ``prev_pose`` although the motion model moves it from
+    there (a move a wall does not block, or a turn): the sim stepped without that answer
+    (the robot was not in its lock-step loop yet, or the answer came after the timer's
+    step).  :func:`step_explains` takes such a pose as explained, since a stay is one.
+    """
+    return (action is not None and _near(pose, prev_pose, tol)
+            and not _near(fast_step(*prev_pose, action)[:3], prev_pose, tol))
+
+
+def _near(a, b, tol):
+    turn = (a[2] - b[2] + math.pi) % _TWO_PI - math.pi
+    return abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol and abs(turn) <= tol

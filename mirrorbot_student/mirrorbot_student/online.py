@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mirrorbot_sim.arena import step_events
+from mirrorbot_sim.arena import answer_not_applied, step_events
 from mirrorbot_teacher.behaviours import EpisodeTracker
 
 from .codes import INPUT_SIZE, WORDS, decode_word, encode, language_code, vision_code_world
@@ -326,6 +326,10 @@ class EpisodeAnswers:
         return str(word)
 
 
+#: How the end reason of a behaviour whose answers never moved the robot begins.
+NOT_APPLIED = "no answer applied"
+
+
 class PerformLoop:
     """Drives the student's own robot through one instructed behaviour at a time.
 
@@ -365,6 +369,7 @@ class PerformLoop:
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
         self.repeated = False     # the last on_pose was a re-published, already answered pose
+        self.unapplied = 0        # poses of the behaviour that its first answer did not move
 
     def instruct(self, word, words, cap=None, network_only=False):
         """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap).
@@ -418,6 +423,7 @@ class PerformLoop:
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
         self._acted = False
+        self.unapplied = 0
 
     def _start_here(self, pose, fresh_memory=False):
         """Start the behaviour at ``pose``, the pose of its first answer.
@@ -447,6 +453,8 @@ class PerformLoop:
         """
         tracker = self.task[1]
         prev_pose, prev_action = self.last[1], self.last[2]
+        if tracker.steps == 0 and answer_not_applied(prev_pose, prev_action, pose):
+            return self._first_answer_not_applied()
         if tracker.unexplained(prev_pose, prev_action, pose):
             self._start_here(pose, fresh_memory=True)
             return []
@@ -454,6 +462,26 @@ class PerformLoop:
             return self.stop("goal met at the start")
         if tracker.update(pose, step_events(prev_pose, prev_action, pose)):
             return self.stop("done")
+        return []
+
+    def _first_answer_not_applied(self):
+        """The sim stepped without the behaviour's first answer: answer again, count nothing.
+
+        A goal sent before the sim's reader of this robot's commands has matched (or before
+        the sim heard its first answer) sees new poses of a robot that does not move; counted,
+        they were steps it never took.  The behaviour waits where it stands, its memories
+        fresh (they recorded an answer never carried out), for at most ``cap`` such poses;
+        then it ends, unsuccessful, saying so.
+        """
+        word, tracker, memory, task_id = self.task
+        self.unapplied += 1
+        if self.unapplied > tracker.cap:
+            return self.stop(f"{NOT_APPLIED}: the robot stood still for {tracker.cap} poses "
+                             "(is the sim hearing this robot's cmd_vel?)")
+        memory = self.model.new_memory(motor_readout=memory.motor_readout,
+                                       network_only=not memory.controller_on)
+        self.task = (word, tracker, memory, task_id)
+        self._acted = False
         return []
 
     def on_pose(self, stamp, pose):
