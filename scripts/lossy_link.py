@@ -24,7 +24,9 @@ joins); ``--max-real-time-factor F`` caps the sim's lock-step loop (its paramete
 waits for the student's action server, and again for the loop matched both ways (the
 summary's ``ready_after``: seconds from the driver's start until it said it was ready,
 ``None`` if it never did); ``--max-msg-size B`` caps Fast DDS's datagrams for every process
-of the lab (docs/multihost.md, "Datagrams within the MTU").
+of the lab (docs/multihost.md, "Datagrams within the MTU"); ``--no-loop-wait`` starts the
+trials once the student performs, without the wait for the loop (a driver written without it:
+what the student's own guard against unapplied answers does, docs/multihost.md).
 """
 from __future__ import annotations
 
@@ -52,7 +54,7 @@ def _trial(probe, client, model, word, pose):
     from mirrorbot_student.evaluate import network_only, student_policy
     from mirrorbot_teacher.behaviours import run_episode
 
-    t0 = time.monotonic()
+    t0, started = time.monotonic(), time.time()    # wall clock: the nodes' log stamps
     start = [float(v) for v in world_to_perceived(*pose)]
     moved = probe.set_param("sim", "student_start", start, timeout=30)
     if not moved.successful:
@@ -72,7 +74,7 @@ def _trial(probe, client, model, word, pose):
                 "collisions": int(live.collisions), "end_reason": live.end_reason},
             "offline": {"success": bool(off.success), "steps": int(off.steps),
                         "collisions": int(off.collisions)},
-            "seconds": round(time.monotonic() - t0, 2)}
+            "started": round(started, 3), "seconds": round(time.monotonic() - t0, 2)}
 
 
 def drive(a) -> int:
@@ -98,7 +100,8 @@ def drive(a) -> int:
         # The driver seeing the action server does not mean the sim hears the student: under
         # load the sim's reader of /student/cmd_vel matched 3-4 s later in 4 of 70 runs with
         # both cores busy, and the first trial ran unanswered ('go' 60 steps against 2).
-        probe.wait_matched(contract.loop_matched(), timeout=a.discover_timeout)
+        if not a.no_loop_wait:
+            probe.wait_matched(contract.loop_matched(), timeout=a.discover_timeout)
         print(READY, flush=True)
         if not probe.spin_until(Path(a.go).exists, 60):
             raise RuntimeError(f"no {a.go} 60 s after {READY}")
@@ -153,7 +156,8 @@ def run(a) -> dict:
         t0 = time.monotonic()
         start(0, "driver", [sys.executable, __file__, "drive", "--out", out / "trials.json",
                             "--weights", a.weights, "--trials", a.trials, "--seed", a.seed,
-                            "--go", go, "--discover-timeout", a.discover_timeout])
+                            "--go", go, "--discover-timeout", a.discover_timeout,
+                            *(["--no-loop-wait"] if a.no_loop_wait else [])])
         # By default the link turns lossy, and the teacher is told its first word, only once
         # the student performs and the loop is matched (the driver says READY), as the
         # classroom test starts the language node once every reader matched. Shaped from the
@@ -183,6 +187,7 @@ def run(a) -> dict:
             "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
             "discovery": a.discovery, "discover_timeout": a.discover_timeout,
             "ready_after": ready_after, "max_msg_size": a.max_msg_size, "ip_fragments": frags,
+            "loop_wait": not a.no_loop_wait,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
 
@@ -226,6 +231,7 @@ def main(argv=None) -> int:
     d.add_argument("--seed", type=int, required=True)
     d.add_argument("--go", required=True, help="start the trials once this file exists")
     d.add_argument("--discover-timeout", type=float, required=True)
+    d.add_argument("--no-loop-wait", action="store_true")
     ap.add_argument("--out", default="runs/lossy-link", help="logs and trials.json go here")
     ap.add_argument("--weights", default=str(ROOT / "bags" / "weights" / "single.npz"))
     ap.add_argument("--rate", default="2mbit", help="tbf rate ('' = no shaping)")
@@ -247,6 +253,10 @@ def main(argv=None) -> int:
                     "loop matched both ways")
     ap.add_argument("--max-msg-size", type=int, default=0,
                     help="bytes: Fast DDS's largest datagram (0 = its default, 65500)")
+    ap.add_argument("--no-loop-wait", action="store_true",
+                    help="start the trials once the student performs, without waiting for "
+                    "the loop matched both ways (measures the student's own guard against "
+                    "answers the sim never applied)")
     a = ap.parse_args(argv)
     if a.cmd == "drive":
         try:

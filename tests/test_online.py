@@ -360,11 +360,14 @@ def test_perform_loop_restarts_once_so_a_robot_moved_by_something_else_reaches_i
 
 
 @pytest.mark.parametrize("word", ["go", "pick", "lift"])
-def test_perform_loop_counts_no_step_the_sim_took_without_its_first_answer(word):
-    """A goal sent before the sim hears the robot (its reader of cmd_vel not matched yet):
-    the sim steps with the teacher, the robot stands still under new stamps.  Those poses are
-    no steps; once the answers move the robot, the behaviour is the offline episode from
-    where it stood (before, each was counted, and 'go' from 2 steps took the cap)."""
+@pytest.mark.parametrize("lost_at", [0, 3], ids=["first answer", "mid-episode"])
+def test_perform_loop_counts_no_step_the_sim_took_without_its_answer(word, lost_at):
+    """A goal sent before the sim hears the robot (its reader of cmd_vel not matched yet), or
+    a robot out of the sim's loop for a while: the sim steps without its answers, the robot
+    stands still under new stamps.  Those poses are no steps and get the same answer again;
+    the behaviour is the offline episode (before, each was counted: a 'go' of 2 steps ran to
+    its cap)."""
+    from mirrorbot_sim.arena import Arena
     from mirrorbot_student.evaluate import network_only, student_policy
     from mirrorbot_teacher.behaviours import run_episode
     from mirrorbot_teacher.teacher_eval import loop_start_poses_all
@@ -373,15 +376,21 @@ def test_perform_loop_counts_no_step_the_sim_took_without_its_first_answer(word)
     start = tuple(loop_start_poses_all(3, seed=7)[word][1])
     with network_only(model):
         offline = run_episode(word, start, student_policy(model))
-    loop = PerformLoop(model, network_only=True)
-    loop.on_pose(0, start)
+    assert offline.steps > lost_at + 1
+    loop, arena, pose = PerformLoop(model, network_only=True), Arena(), start
+    arena.reset(pose=start)
+    loop.on_pose(0, pose)
     loop.instruct(word, ("go", "pick", "lift"))
-    for k in range(1, 31):                       # 30 steps of the sim without this robot
-        action, results = loop.on_pose(k, start)
-        assert action is not None and results == []
-    (r,), _, _ = _drive(loop, start, k=31)
+    results, i = [], 0
+    while not results:
+        action, results = loop.on_pose(i + 1, pose)
+        if action is not None and not lost_at <= i < lost_at + 30:   # 30 answers not applied
+            pose, _ = arena.step(action)
+        i += 1
+    (r,) = results
     assert (r["success"], r["steps"], r["collisions"]) == (
         offline.success, offline.steps, offline.collisions)
+    assert i == offline.steps + 30 + 1      # each lost answer given again; the last pose ends it
 
 
 def test_perform_loop_whose_answers_never_move_the_robot_ends_saying_so():

@@ -612,9 +612,9 @@ class StudentNode(Node):
         task = self.perform.task
         if task is not None and self.perform.unapplied > unapplied:
             self.get_logger().warning(
-                f"perform {task[0]!r}: the robot stood still after its first answer "
-                f"({self.perform.unapplied} poses, not counted as steps): waiting for the sim "
-                f"to hear {self.cmd_pub.topic_name}", throttle_duration_sec=5.0)
+                f"perform {task[0]!r}: the robot stood still after its answer "
+                f"({self.perform.unapplied} poses in a row, not counted as steps): waiting for "
+                f"the sim to hear {self.cmd_pub.topic_name}", throttle_duration_sec=5.0)
         self.cmd_pub.publish(conv.action_to_twist(action, stamp, self.rate_hz))
         if task is not None and action is not None and not self.perform.repeated:
             self.action.feedback(task[3], task[1].steps, pose, action)

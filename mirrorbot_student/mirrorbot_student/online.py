@@ -369,7 +369,7 @@ class PerformLoop:
         self.last = None          # (stamp, pose, action) of the last answer
         self._acted = False       # self.last is an action of the running task
         self.repeated = False     # the last on_pose was a re-published, already answered pose
-        self.unapplied = 0        # poses of the behaviour that its first answer did not move
+        self.unapplied = 0        # poses in a row that the last answer did not move
 
     def instruct(self, word, words, cap=None, network_only=False):
         """Perform ``word`` next (at most ``cap`` steps, None = the loop's cap).
@@ -423,7 +423,6 @@ class PerformLoop:
                                        network_only=alone or self.network_only)
         self.task = (word, EpisodeTracker(behaviour, pose, cap=cap), memory, task_id)
         self._acted = False
-        self.unapplied = 0
 
     def _start_here(self, pose, fresh_memory=False):
         """Start the behaviour at ``pose``, the pose of its first answer.
@@ -453,8 +452,6 @@ class PerformLoop:
         """
         tracker = self.task[1]
         prev_pose, prev_action = self.last[1], self.last[2]
-        if tracker.steps == 0 and answer_not_applied(prev_pose, prev_action, pose):
-            return self._first_answer_not_applied()
         if tracker.unexplained(prev_pose, prev_action, pose):
             self._start_here(pose, fresh_memory=True)
             return []
@@ -464,25 +461,32 @@ class PerformLoop:
             return self.stop("done")
         return []
 
-    def _first_answer_not_applied(self):
-        """The sim stepped without the behaviour's first answer: answer again, count nothing.
+    def _answer_lost(self, pose):
+        """Whether ``pose`` shows the sim stepped without the running behaviour's last answer.
 
-        A goal sent before the sim's reader of this robot's commands has matched (or before
-        the sim heard its first answer) sees new poses of a robot that does not move; counted,
-        they were steps it never took.  The behaviour waits where it stands, its memories
-        fresh (they recorded an answer never carried out), for at most ``cap`` such poses;
-        then it ends, unsuccessful, saying so.
+        The robot stands where it was answered although the answer moves it
+        (:func:`~mirrorbot_sim.arena.answer_not_applied`): the answer never reached the sim
+        (a goal sent before the sim's reader of this robot's commands matched, or the robot
+        out of the sim's lock-step loop) or came after the timer's step.
         """
-        word, tracker, memory, task_id = self.task
+        return (self.task is not None and self._acted
+                and answer_not_applied(self.last[1], self.last[2], pose))
+
+    def _answer_again(self, stamp, pose):
+        """No step: the last answer again, as for a re-published pose (the memories keep it).
+
+        Counted as steps, these poses were steps the robot never took (a 'go' of 2 steps ran
+        to its cap).  After ``cap`` such poses in a row the behaviour ends, unsuccessful,
+        saying so.
+        """
+        self.pose, action, results = pose, self.last[2], []
         self.unapplied += 1
-        if self.unapplied > tracker.cap:
-            return self.stop(f"{NOT_APPLIED}: the robot stood still for {tracker.cap} poses "
-                             "(is the sim hearing this robot's cmd_vel?)")
-        memory = self.model.new_memory(motor_readout=memory.motor_readout,
-                                       network_only=not memory.controller_on)
-        self.task = (word, tracker, memory, task_id)
-        self._acted = False
-        return []
+        if self.unapplied > self.task[1].cap:
+            results = self.stop(f"{NOT_APPLIED}: the robot stood still for {self.unapplied} "
+                                "poses (is the sim hearing this robot's cmd_vel?)")
+            action = None
+        self.last = (stamp, pose, action)
+        return action, results
 
     def on_pose(self, stamp, pose):
         """The robot's pose at ``stamp``; returns ``(action or None, results)``.
@@ -495,7 +499,9 @@ class PerformLoop:
         self.repeated = self.last is not None and stamp == self.last[0]
         if self.repeated:
             return self.last[2], []
-        results = []
+        if self._answer_lost(pose):
+            return self._answer_again(stamp, pose)
+        results, self.unapplied = [], 0
         self.pose = pose
         if self.task is not None and self._acted:
             results += self._account(pose)
