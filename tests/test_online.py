@@ -394,23 +394,29 @@ def test_perform_loop_counts_no_step_the_sim_took_without_its_answer(word, lost_
 
 
 def test_perform_loop_whose_answers_never_move_the_robot_ends_saying_so():
-    """No answer ever applied (the sim does not hear this robot): after the cap's worth of
-    poses the behaviour ends, unsuccessful, with 0 steps and a reason naming cmd_vel; a move
-    blocked by a wall still counts as a step (the robot was stepped, the wall held it)."""
+    """No answer ever applied (the sim does not hear this robot): once the robot has stood
+    still for the movement time allowance (seconds, not poses: the sim runs at hundreds of
+    poses a second with the teacher) the behaviour ends, unsuccessful, with 0 steps and a
+    reason naming cmd_vel; a move blocked by a wall still counts as a step (the robot was
+    stepped, the wall held it)."""
     from mirrorbot_sim.arena import LIMIT, answer_not_applied
     from mirrorbot_sim.frame import FORWARD, TURN_LEFT
 
-    loop = PerformLoop(load_model("bags/weights/single.npz"), cap=5)
+    now = [0.0]
+    loop = PerformLoop(load_model("bags/weights/single.npz"), cap=3,    # poses don't end it
+                       movement_time_allowance=2.0, clock=lambda: now[0])
     start = (0.1, -0.2, 1.0)
     loop.on_pose(0, start)
     loop.instruct("pick", ("go", "pick", "lift"))
     results, k = [], 1
-    while not results and k < 20:
-        _, results = loop.on_pose(k, start)
+    while not results and k < 100:
+        _, results = loop.on_pose(k, start)     # 2 poses a second
+        now[0] += 0.5
         k += 1
     (r,) = results
-    assert (r["success"], r["steps"], k) == (False, 0, 8)      # 1 start + 5 waits + 1 more
-    assert "no answer applied" in r["end_reason"] and "cmd_vel" in r["end_reason"]
+    assert (r["success"], r["steps"], k) == (False, 0, 8)     # the start, 6 still from 0.5 s
+    assert r["end_reason"].startswith("no answer applied: the robot stood still for 2.5 s")
+    assert "cmd_vel" in r["end_reason"]
     at_wall = (LIMIT, 0.0, 0.0)
     assert not answer_not_applied(at_wall, FORWARD, at_wall)   # blocked: stepped, held
     assert answer_not_applied(at_wall, TURN_LEFT, at_wall)     # a turn always moves it

@@ -2,6 +2,7 @@
 
 Separate processes (sim + student, lock-step), an ActionClient of the test's own.
 """
+import re
 import signal
 from pathlib import Path
 
@@ -134,7 +135,8 @@ def test_a_goal_whose_answers_the_sim_never_hears_counts_no_step_and_says_why(
     """The student's commands go where the sim does not listen (its ``cmd_vel`` remapped), as
     they do before the sim's reader has matched: the sim steps (here on its 10 Hz timer; in
     lock-step with a busy teacher alike) and the student's robot stands still under new
-    stamps.  Those poses are no steps: the goal is aborted after its cap's worth of them,
+    stamps.  Those poses are no steps, however many (more than the step cap of 5 here): the
+    goal is aborted once the robot has stood still for the movement time allowance (1.5 s),
     0 steps, the reason naming cmd_vel, and the student warns that it waits for the sim to
     hear its commands (before, each pose counted and the goal ended at its cap as a failed
     episode of the robot's own)."""
@@ -145,20 +147,22 @@ def test_a_goal_whose_answers_the_sim_never_hears_counts_no_step_and_says_why(
 
     poses = probe.listen(PoseStamped, "/student/pose")
     system.start("student", mode="perform", weights=str(weights), publish_activations=False,
-                 remap={"cmd_vel": "cmd_vel_unheard"})
+                 movement_time_allowance=1.5, remap={"cmd_vel": "cmd_vel_unheard"})
     system.start("sim", lockstep=False, rate_hz=10.0, seed=3, log_every=0.0)
     probe.wait_matched({"sim": {"subscribers/student/pose": 2},              # student, probe
                         "student": {"publishers/student/pose": 1}})
-    _, handle, feedback = _send(probe, "go", step_cap=15)
+    _, handle, feedback = _send(probe, "go", step_cap=5)
     fut = handle.get_result_async()
     assert probe.spin_until(fut.done, 60, system), (len(feedback), len(poses), system.report())
     result, status = fut.result().result, fut.result().status
     assert status == GoalStatus.STATUS_ABORTED, result
     assert (result.success, result.steps) == (False, 0), result
     assert result.end_reason.startswith("no answer applied") and "cmd_vel" in result.end_reason
-    assert len(feedback) >= 15 and all(f.step == 0 for f in feedback), len(feedback)
+    assert len(feedback) >= 10 and all(f.step == 0 for f in feedback), len(feedback)
+    still = re.search(r"stood still for ([0-9.]+) s", result.end_reason)
+    assert still and 1.5 <= float(still.group(1)) < 5.0, result.end_reason
     # the sim went on stepping: new stamps, the robot where it was
-    assert len({conv.stamp_to_ns(p.header.stamp) for p in poses}) >= 15, len(poses)
+    assert len({conv.stamp_to_ns(p.header.stamp) for p in poses}) >= 10, len(poses)
     assert len({conv.pose_from_msg(p) for p in poses}) == 1
     assert "waiting for the sim to hear /student/cmd_vel_unheard" in system.log("student")
     assert system.alive("student", "sim")

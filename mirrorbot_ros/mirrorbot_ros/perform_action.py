@@ -15,8 +15,9 @@ Policy (stated once, here and in docs/ros.md):
   not perform) are accepted and aborted at once with the reason in ``end_reason``:
   a rejected ROS 2 goal carries no reason.
 * **Never carried out**: a goal whose answers leave the robot standing (the sim does not
-  hear the student's ``cmd_vel``) counts no step and is aborted after the step cap's worth
-  of such poses, ``end_reason`` "no answer applied: ..." (``online.NOT_APPLIED``).
+  hear the student's ``cmd_vel``) counts no step and is aborted once the robot has stood
+  still for the student's ``movement_time_allowance``, ``end_reason`` "no answer applied:
+  ..." (``online.NOT_APPLIED``).
 * **Cancel** stops the robot at once (a zero twist) and returns the partial result
   with ``end_reason`` "canceled".
 """

@@ -57,8 +57,8 @@ from mirrorbot_ros.contract import MARKER_NS, NODE_NS
 from mirrorbot_ros.health import Health
 from mirrorbot_ros.perform_action import PerformAction
 from mirrorbot_ros.rosutil import (
-    CONTROL_QOS, EVENT_QOS, MAX_HZ, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param, declare_params,
-    param_callback, request_stop, robot_ns, run_node, vocabulary_from_param,
+    CONTROL_QOS, EVENT_QOS, MAX_HZ, MAX_SECONDS, STEP_QOS, VIEW_QOS, VOCABULARY_PARAM, Param,
+    declare_params, param_callback, request_stop, robot_ns, run_node, vocabulary_from_param,
 )
 from mirrorbot_sim.constraints import check_output
 from mirrorbot_student.codes import (
@@ -134,6 +134,11 @@ PARAMS = (
           read_only=True, low=0.0, low_open=True, high=MAX_HZ),
     Param("step_cap", 0, "step cap of a performed behaviour; 0 = the behaviour's STEP_CAP",
           low=0),
+    Param("movement_time_allowance", 10.0, "seconds a performed behaviour waits while its "
+          "robot stands still under new poses though the answers move it (the sim does not "
+          "apply them: not yet matched, or out of its loop); such poses are no steps; then it "
+          "ends 'no answer applied' (the Perform goal is aborted)", low=0.0, low_open=True,
+          high=MAX_SECONDS),
     Param("motor_readout", "model", "which motor unit a performed step executes: the model's "
           "own option, the strongest ('argmax') or one drawn in proportion to the activations "
           "('sample'); applies from the next performed word, the saved model keeps its own",
@@ -221,7 +226,8 @@ class StudentNode(Node):
         self.perform = PerformLoop(self.model, cap=int(p["step_cap"]) or None,
                                    vocabulary=self.vocabulary,
                                    motor_readout=_readout(p["motor_readout"]),
-                                   network_only=p["network_only"])
+                                   network_only=p["network_only"],
+                                   movement_time_allowance=p["movement_time_allowance"])
         self.winner = WinnerRule(self.model)
         self.winner.set(p["winner_rule"])            # ValueError: a one-line exit
         self.readout = Readout(self.model)
@@ -358,6 +364,8 @@ class StudentNode(Node):
             self.exit_when_trained = bool(value)
         elif name == "step_cap":
             self.perform.cap = int(value) or None
+        elif name == "movement_time_allowance":
+            self.perform.movement_time_allowance = float(value)
         elif name == "motor_readout":
             self.perform.motor_readout = _readout(value)
         elif name == "network_only":

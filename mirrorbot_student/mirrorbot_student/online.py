@@ -15,6 +15,7 @@ blocks.
 from __future__ import annotations
 
 import hashlib
+import time
 from collections import Counter, OrderedDict, deque
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -356,12 +357,21 @@ class PerformLoop:
         Perform the behaviours started from now on without the controller memories
         (``no_turn_reversal``, ``cycle_escape``) whatever the model's options; False: the
         model's own.  The saved model keeps its own.
+    movement_time_allowance : float
+        Seconds (of ``clock``) the robot may stand still under new poses although its answer
+        moves it (the sim does not apply the answers) before the behaviour ends, as nav2's
+        progress checker allows; the sim runs with the teacher at hundreds of poses a second,
+        so a count of poses would not do.
+    clock : callable
+        Monotonic seconds (tests pass their own).
     """
 
     def __init__(self, model, cap=None, vocabulary=None, motor_readout=None,
-                 network_only=False):
+                 network_only=False, movement_time_allowance=10.0, clock=time.monotonic):
         self.model, self.cap, self.vocabulary = model, cap, vocabulary
         self.motor_readout, self.network_only = motor_readout, bool(network_only)
+        self.movement_time_allowance, self.clock = float(movement_time_allowance), clock
+        self.still_since = None   # clock time of the first pose in a row the answer did not move
         self.task = None          # (word, EpisodeTracker, ActionMemory, task id)
         self.waiting = None       # (word, cap, task id, network_only) waiting for a pose
         self.next_id = 1          # id of the next instructed behaviour
@@ -476,14 +486,18 @@ class PerformLoop:
         """No step: the last answer again, as for a re-published pose (the memories keep it).
 
         Counted as steps, these poses were steps the robot never took (a 'go' of 2 steps ran
-        to its cap).  After ``cap`` such poses in a row the behaviour ends, unsuccessful,
-        saying so.
+        to its cap).  Once the robot has stood still so for :attr:`movement_time_allowance`
+        the behaviour ends, unsuccessful, saying so.
         """
         self.pose, action, results = pose, self.last[2], []
         self.unapplied += 1
-        if self.unapplied > self.task[1].cap:
-            results = self.stop(f"{NOT_APPLIED}: the robot stood still for {self.unapplied} "
-                                "poses (is the sim hearing this robot's cmd_vel?)")
+        now = self.clock()
+        if self.still_since is None:
+            self.still_since = now
+        if now - self.still_since > self.movement_time_allowance:
+            results = self.stop(f"{NOT_APPLIED}: the robot stood still for "
+                                f"{now - self.still_since:.1f} s, {self.unapplied} poses (is the "
+                                "sim hearing this robot's cmd_vel?)")
             action = None
         self.last = (stamp, pose, action)
         return action, results
@@ -501,7 +515,7 @@ class PerformLoop:
             return self.last[2], []
         if self._answer_lost(pose):
             return self._answer_again(stamp, pose)
-        results, self.unapplied = [], 0
+        results, self.unapplied, self.still_since = [], 0, None
         self.pose = pose
         if self.task is not None and self._acted:
             results += self._account(pose)
