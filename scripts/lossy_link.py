@@ -26,7 +26,9 @@ summary's ``ready_after``: seconds from the driver's start until it said it was 
 ``None`` if it never did); ``--max-msg-size B`` caps Fast DDS's datagrams for every process
 of the lab (docs/multihost.md, "Datagrams within the MTU"); ``--no-loop-wait`` starts the
 trials once the student performs, without the wait for the loop (a driver written without it:
-what the student's own guard against unapplied answers does, docs/multihost.md).
+what the student's own guard against unapplied answers does, docs/multihost.md); ``--sniff``
+captures host 1's link and counts its datagrams (``Lab.sniff``; "Why the discovery server
+needs the cap").
 """
 from __future__ import annotations
 
@@ -136,6 +138,8 @@ def run(a) -> dict:
     transports = {"FASTDDS_BUILTIN_TRANSPORTS": f"UDPv4?max_msg_size={a.max_msg_size}"} \
         if a.max_msg_size else {}
     with netns.Lab(2, a.discovery, log_dir=out / "ros_log", env=transports) as lab:
+        if a.sniff:
+            lab.sniff(1, out / "sniff.jsonl", a.timeout + 60)
 
         def start(host, name, argv):
             with open(out / f"{name}.log", "w") as f:
@@ -180,6 +184,7 @@ def run(a) -> dict:
         frags = {h: lab.ip_counters(h)["FragCreates"]
                  for h in (0, 1, *(["ds"] if lab.server else []))}
         alive = {n: p.poll() is None for n, p in procs.items() if n != "driver"}
+        datagrams = _datagrams(out / "sniff.jsonl") if a.sniff else None
         for p in procs.values():
             netns._stop(p)
     rows = json.loads((out / "trials.json").read_text()) if (out / "trials.json").exists() else []
@@ -187,9 +192,17 @@ def run(a) -> dict:
             "shape_from_start": a.shape_from_start, "max_real_time_factor": a.max_real_time_factor,
             "discovery": a.discovery, "discover_timeout": a.discover_timeout,
             "ready_after": ready_after, "max_msg_size": a.max_msg_size, "ip_fragments": frags,
-            "loop_wait": not a.no_loop_wait,
+            "loop_wait": not a.no_loop_wait, "datagrams": datagrams,
             "weights": str(a.weights), "trials": rows, "link": drops, "alive": alive,
             "driver_exit": procs["driver"].returncode, "seconds": round(seconds, 1)}
+
+
+def _datagrams(path) -> dict:
+    """What crossed the student's link so far (``Lab.sniff``): ``netns_sniff.summarise``."""
+    import netns_sniff
+
+    return netns_sniff.summarise([json.loads(line) for line in path.read_text().splitlines()
+                                  if line.endswith("}")])     # the capture may be mid-line
 
 
 def report(res) -> str:
@@ -213,6 +226,9 @@ def report(res) -> str:
                          f"live {r['live']}, offline {r['offline']}")
     lines.append("IP fragments made, per host: " + ", ".join(
         f"{h} {n}" for h, n in res["ip_fragments"].items()))
+    for way, d in (res.get("datagrams") or {}).items():
+        lines.append(f"datagrams {way} 1: {d['datagrams']}, {d['split by IP']} split by IP "
+                     f"(largest {d['largest']} B; split: {d['split, by writer']})")
     ready = res["ready_after"]
     lines.append(f"{res['discovery']} discovery; the driver " + (
         f"was ready after {ready} s" if ready is not None else
@@ -253,6 +269,9 @@ def main(argv=None) -> int:
                     "loop matched both ways")
     ap.add_argument("--max-msg-size", type=int, default=0,
                     help="bytes: Fast DDS's largest datagram (0 = its default, 65500)")
+    ap.add_argument("--sniff", action="store_true",
+                    help="capture host 1's link (tests/netns_sniff.py) into OUT/sniff.jsonl; "
+                    "the summary counts its datagrams, those IP split and who sent them")
     ap.add_argument("--no-loop-wait", action="store_true",
                     help="start the trials once the student performs, without waiting for "
                     "the loop matched both ways (measures the student's own guard against "

@@ -34,6 +34,7 @@ from pathlib import Path
 
 PREFIX = "mblab"                      # every namespace / interface name starts with this
 RECORDS = Path("/run/mirrorbot-netns")  # one <id>.json per live lab
+SNIFF = Path(__file__).resolve().with_name("netns_sniff.py")
 SUBNET_POOL = ipaddress.ip_network("10.213.0.0/16")
 DS_PORT = 11811
 _ID_RE = re.compile(rf"^{PREFIX}[0-9a-f]{{6}}")
@@ -482,6 +483,29 @@ class Lab:
         names, values = [line.split()[1:] for line in snmp.splitlines()
                          if line.startswith("Ip:")][:2]
         return dict(zip(names, map(int, values)))
+
+    def sniff(self, host, path: str | Path, seconds: float = 3600.0) -> subprocess.Popen:
+        """Capture every UDP frame of host's link, on its bridge port, into ``path`` (JSON
+        lines, ``tests/netns_sniff.py``) for ``seconds`` or until ``close()``.
+
+        Returns once the capture is bound (its file exists); ``netns_sniff.summarise`` reads
+        the lines back.
+        """
+        path = Path(path)
+        path.unlink(missing_ok=True)
+        p = subprocess.Popen(
+            ["ip", "netns", "exec", self.bridge_ns, sys.executable, str(SNIFF),
+             self.host(host).peer, str(path), str(seconds)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            start_new_session=True)
+        self._procs.append(p)
+        end = time.monotonic() + 10.0
+        while not path.exists():
+            if p.poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f"the capture of {self.host(host).peer} did not start: "
+                                   f"{(p.stderr.read() if p.poll() is not None else '')[-300:]}")
+            time.sleep(0.02)
+        return p
 
     def shape(self, host, rate: str, burst: int, limit: int) -> list[tuple[str, str]]:
         """Make host's link lossy: a token bucket (``tc qdisc ... tbf``) on both its ends.

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import netns
+import netns_sniff
 
 HERE = Path(__file__).resolve().parent
 NODES = str(HERE / "netns_nodes.py")
@@ -211,15 +212,21 @@ def test_max_msg_size_keeps_datagrams_within_the_mtu(tmp_path, max_msg_size):
         if max_msg_size else None
     with netns.Lab(2, "simple", log_dir=tmp_path / "ros_log", env=env) as lab:
         before = lab.ip_counters(0)["FragCreates"]
+        lab.sniff(0, tmp_path / "sniff.jsonl")
         talker = lab.popen(0, [sys.executable, NODES, "talker", "--pad", "6000"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         heard = lab.run(1, [sys.executable, NODES, "listener", "--count", "5"], timeout=60)
         made = lab.ip_counters(0)["FragCreates"] - before
         assert talker.poll() is None, talker.stderr.read()[-2000:]
+    # what crossed the talker's link, seen on its bridge port
+    lines = (tmp_path / "sniff.jsonl").read_text().splitlines()
+    sent = netns_sniff.summarise([json.loads(line) for line in lines])["from host"]
     assert heard.returncode == 0, heard.stdout[-500:] + heard.stderr[-2000:]
     got = [line[4:] for line in heard.stdout.splitlines() if line.startswith("GOT ")]
     assert len(got) >= 5 and all(len(g) == 6000 and g.startswith("hello ") for g in got)
     if max_msg_size:
         assert made == 0, made
+        assert sent["split by IP"] == 0 and sent["largest"] <= max_msg_size + 8, sent
     else:
         assert made > 0, made           # here 25: five frames for each of the 5 messages
+        assert sent["largest"] > 6000 and sent["split, by writer"].get("user", 0) >= 5, sent
