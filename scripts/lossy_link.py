@@ -201,8 +201,7 @@ def _datagrams(path) -> dict:
     """What crossed the student's link so far (``Lab.sniff``): ``netns_sniff.summarise``."""
     import netns_sniff
 
-    return netns_sniff.summarise([json.loads(line) for line in path.read_text().splitlines()
-                                  if line.endswith("}")])     # the capture may be mid-line
+    return netns_sniff.summarise(netns_sniff.read(path))
 
 
 def report(res) -> str:

@@ -488,8 +488,8 @@ class Lab:
         """Capture every UDP frame of host's link, on its bridge port, into ``path`` (JSON
         lines, ``tests/netns_sniff.py``) for ``seconds`` or until ``close()``.
 
-        Returns once the capture is bound (its file exists); ``netns_sniff.summarise`` reads
-        the lines back.
+        Returns once the capture is bound (its file exists); ``netns_sniff.read`` reads the
+        lines back, ``netns_sniff.summarise`` counts them.
         """
         path = Path(path)
         path.unlink(missing_ok=True)

@@ -11,9 +11,9 @@ datagram's first frame also has ``sport``, ``dport``, ``udp`` (the UDP length: t
 datagram's, however many frames carry it) and ``rtps``: the RTPS submessages in that frame, as
 ``[id, writer entity id]`` for DATA / DATA_FRAG and ``[id]`` otherwise.
 
-:func:`summarise` turns the lines into datagram counts per direction: how many IP split, the
-largest, and the split ones by the DDS writer that sent them (:data:`WRITERS`: SPDP is the
-participant announcement, SEDP the endpoint announcements).
+:func:`read` reads the lines back; :func:`summarise` turns them into datagram counts per
+direction: how many IP split, the largest, and the split ones by the DDS writer that sent
+them (:data:`WRITERS`: SPDP is the participant announcement, SEDP the endpoint announcements).
 """
 from __future__ import annotations
 
@@ -70,6 +70,13 @@ def parse_frame(frame: bytes, outgoing: bool) -> dict | None:
         rec.update(sport=sport, dport=dport, udp=length,
                    rtps=rtps_submessages(ip[ihl + 8:]))
     return rec
+
+
+def read(path) -> list[dict]:
+    """The records of a capture file; a capture still running may have a last line cut short,
+    which is left out."""
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.endswith("}\n")]
 
 
 def _writers(rec: dict) -> str:

@@ -219,8 +219,7 @@ def test_max_msg_size_keeps_datagrams_within_the_mtu(tmp_path, max_msg_size):
         made = lab.ip_counters(0)["FragCreates"] - before
         assert talker.poll() is None, talker.stderr.read()[-2000:]
     # what crossed the talker's link, seen on its bridge port
-    lines = (tmp_path / "sniff.jsonl").read_text().splitlines()
-    sent = netns_sniff.summarise([json.loads(line) for line in lines])["from host"]
+    sent = netns_sniff.summarise(netns_sniff.read(tmp_path / "sniff.jsonl"))["from host"]
     assert heard.returncode == 0, heard.stdout[-500:] + heard.stderr[-2000:]
     got = [line[4:] for line in heard.stdout.splitlines() if line.startswith("GOT ")]
     assert len(got) >= 5 and all(len(g) == 6000 and g.startswith("hello ") for g in got)

@@ -49,3 +49,9 @@ def test_frames_other_than_ipv4_udp_are_skipped():
     assert netns_sniff.parse_frame(arp, False) is None
     assert netns_sniff.parse_frame(bytes(tcp), False) is None
     assert netns_sniff.rtps_submessages(b"not rtps") is None
+
+
+def test_a_capture_file_is_read_without_a_last_line_cut_short(tmp_path):
+    path = tmp_path / "sniff.jsonl"
+    path.write_text('{"t": 0.1, "out": true}\n{"t": 0.2, "out": false}\n{"t": 0.3, "o')
+    assert netns_sniff.read(path) == [{"t": 0.1, "out": True}, {"t": 0.2, "out": False}]
