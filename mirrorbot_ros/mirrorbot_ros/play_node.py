@@ -86,16 +86,11 @@ def main(argv=None):
     except (ValueError, bagio.BagError) as exc:
         print(f"mirrorbot play: {exc}", file=sys.stderr)
         return 2 if not isinstance(exc, bagio.BagError) else 1
-    topics = {t.name: t for t in info.topics}
-    if args.topics:
-        missing = [t for t in args.topics if t not in topics]
-        if missing:
-            print(f"mirrorbot play: {info.path} has no topic(s) {missing}; it has "
-                  f"{sorted(topics)}", file=sys.stderr)
-            return 1
-        topics = {t: topics[t] for t in args.topics}
-    if args.clock is not None:
-        topics.pop("/clock", None)  # the generated clock replaces the recorded one
+    try:
+        topics = _played_topics(args, info)
+    except LookupError as exc:
+        print(f"mirrorbot play: {exc.args[0]}", file=sys.stderr)
+        return 1
 
     import rclpy
 
@@ -110,62 +105,16 @@ def main(argv=None):
         pubs = {name: node.create_publisher(message_class(t.type), name,
                                             playback_qos(name, t.qos))
                 for name, t in topics.items()}
-        clock_pub = None
-        if args.clock is not None:
-            from rosgraph_msgs.msg import Clock
-
-            from mirrorbot_ros.rosutil import CLOCK_QOS
-            clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
-        if args.wait_subscribers is not None:
-            t_wait = time.monotonic() + args.wait_subscribers
-            while (not stop["flag"] and time.monotonic() < t_wait
-                   and any(p.get_subscription_count() == 0 for p in pubs.values())):
-                rclpy.spin_once(node, timeout_sec=0.05)
-            lonely = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
-            if lonely:
-                node.get_logger().warning(f"no subscriber after {args.wait_subscribers} s on "
-                                          f"{lonely}; playing anyway")
-        t_wait = time.monotonic() + args.delay
-        while time.monotonic() < t_wait and not stop["flag"]:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        clock = None if args.clock is None else _BagClock(node, args.clock, args.rate)
+        _wait_before_playing(node, pubs, args, stop)
         start_ns = info.start_ns + int(round(args.start_offset * 1e9))
         stop_ns = (None if args.duration is None
                    else start_ns + int(round(args.duration * 1e9)))
-        clock_period = None if clock_pub is None else 1.0 / args.clock
         while not stop["flag"]:
-            wall0 = time.monotonic()
-            next_clock = wall0
-            bag0 = None
-            for topic, _, t_ns, raw in bagio.iter_raw(info.path, set(topics), start_ns=start_ns,
-                                                      stop_ns=stop_ns):
-                if bag0 is None:
-                    bag0 = t_ns
-                due = wall0 + (t_ns - bag0) / 1e9 / args.rate
-                while True:
-                    now = time.monotonic()
-                    if stop["flag"] or now >= due:
-                        break
-                    if clock_pub is not None and now >= next_clock:
-                        _publish_clock(clock_pub, bag0 + int((now - wall0) * args.rate * 1e9))
-                        next_clock += clock_period
-                    wake = due if clock_pub is None else min(due, next_clock)
-                    time.sleep(max(0.0, min(wake - now, 0.05)))
-                if stop["flag"]:
-                    break
-                if clock_pub is not None and time.monotonic() >= next_clock:
-                    _publish_clock(clock_pub, t_ns)
-                    next_clock += clock_period
-                pubs[topic].publish(raw)
-                count += 1
+            count += _play_once(info.path, pubs, (start_ns, stop_ns), clock, args.rate, stop)
             if not args.loop:
                 break
-        # Reliable samples still in flight would die with the node: wait for the acks.
-        deadline = time.monotonic() + args.ack_timeout
-        for pub in pubs.values():
-            left = deadline - time.monotonic()
-            if left <= 0 or stop["flag"]:
-                break
-            pub.wait_for_all_acked(rclpy.duration.Duration(nanoseconds=int(left * 1e9)))
+        _wait_acked(pubs, args.ack_timeout, stop)
     except bagio.BagError as exc:
         print(f"mirrorbot play: {exc}", file=sys.stderr)
         return 1
@@ -174,6 +123,108 @@ def main(argv=None):
         rclpy.try_shutdown()
     print(f"mirrorbot play: published {count} messages from {info.path}", flush=True)
     return 0
+
+
+def _played_topics(args, info):
+    """The recorded topics to play, ``{name: topic info}``; LookupError names a missing one."""
+    topics = {t.name: t for t in info.topics}
+    if args.topics:
+        missing = [t for t in args.topics if t not in topics]
+        if missing:
+            raise LookupError(f"{info.path} has no topic(s) {missing}; it has {sorted(topics)}")
+        topics = {t: topics[t] for t in args.topics}
+    if args.clock is not None:
+        topics.pop("/clock", None)  # the generated clock replaces the recorded one
+    return topics
+
+
+def _wait_before_playing(node, pubs, args, stop):
+    """``--wait-subscribers`` (until every topic has one), then ``--delay`` for discovery."""
+    import rclpy
+
+    if args.wait_subscribers is not None:
+        t_wait = time.monotonic() + args.wait_subscribers
+        while (not stop["flag"] and time.monotonic() < t_wait
+               and any(p.get_subscription_count() == 0 for p in pubs.values())):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        lonely = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
+        if lonely:
+            node.get_logger().warning(f"no subscriber after {args.wait_subscribers} s on "
+                                      f"{lonely}; playing anyway")
+    t_wait = time.monotonic() + args.delay
+    while time.monotonic() < t_wait and not stop["flag"]:
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def _play_once(path, pubs, window, clock, rate, stop):
+    """One pass over the bag's ``window`` (start, stop ns) at ``rate``; the count published."""
+    count, wall0, bag0 = 0, time.monotonic(), None
+    for topic, _, t_ns, raw in bagio.iter_raw(path, set(pubs), start_ns=window[0],
+                                              stop_ns=window[1]):
+        if bag0 is None:
+            bag0 = t_ns
+            if clock is not None:
+                clock.start(wall0, bag0)
+        _sleep_until(wall0 + (t_ns - bag0) / 1e9 / rate, clock, stop)
+        if stop["flag"]:
+            break
+        if clock is not None:
+            clock.at_message(t_ns)
+        pubs[topic].publish(raw)
+        count += 1
+    return count
+
+
+def _sleep_until(due, clock, stop):
+    """Sleep until the wall time ``due``, ticking ``clock`` on the way; a stop ends it."""
+    while not stop["flag"]:
+        now = time.monotonic()
+        if now >= due:
+            return
+        wake = due if clock is None else min(due, clock.tick(now))
+        time.sleep(max(0.0, min(wake - now, 0.05)))
+
+
+def _wait_acked(pubs, timeout, stop):
+    """Reliable samples still in flight would die with the node: wait for the acks."""
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    for pub in pubs.values():
+        left = deadline - time.monotonic()
+        if left <= 0 or stop["flag"]:
+            break
+        pub.wait_for_all_acked(rclpy.duration.Duration(nanoseconds=int(left * 1e9)))
+
+
+class _BagClock:
+    """``--clock HZ``: ``/clock`` carrying the bag's time, every ``1 / HZ`` s of wall time."""
+
+    def __init__(self, node, hz, rate):
+        from rosgraph_msgs.msg import Clock
+
+        from mirrorbot_ros.rosutil import CLOCK_QOS
+
+        self.pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.period, self.rate = 1.0 / hz, rate
+        self.wall0 = self.bag0 = self.next = None
+
+    def start(self, wall0, bag0):
+        """A pass begins: wall time ``wall0`` plays the bag's ``bag0`` (ns)."""
+        self.wall0, self.bag0, self.next = wall0, bag0, wall0
+
+    def tick(self, now):
+        """Publish the bag time of wall time ``now`` if a tick is due; the next tick's time."""
+        if now >= self.next:
+            _publish_clock(self.pub, self.bag0 + int((now - self.wall0) * self.rate * 1e9))
+            self.next += self.period
+        return self.next
+
+    def at_message(self, t_ns):
+        """A message of bag time ``t_ns`` goes out: a due tick carries exactly that time."""
+        if time.monotonic() >= self.next:
+            _publish_clock(self.pub, t_ns)
+            self.next += self.period
 
 
 def _publish_clock(pub, t_ns):

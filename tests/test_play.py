@@ -1,0 +1,75 @@
+"""``mirrorbot play``'s pieces without DDS: the topics it plays, one pass, the bag clock."""
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+from mirrorbot_ros import bagio, play_node
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+class FakePub:
+    def __init__(self):
+        self.sent = []
+
+    def publish(self, msg):
+        self.sent.append(msg)
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    import make_demo_bag
+
+    out = tmp_path_factory.mktemp("play") / "demo"
+    make_demo_bag.main(["--steps", "40", "--out", str(out), "--level", "3"])
+    return out
+
+
+def _args(*argv):
+    return play_node.build_parser().parse_args([str(a) for a in argv])
+
+
+def test_played_topics_selects_names_the_missing_and_drops_the_recorded_clock(bag):
+    info = bagio.bag_info(bag)
+    assert set(play_node._played_topics(_args(bag), info)) == {t.name for t in info.topics}
+    assert list(play_node._played_topics(_args(bag, "--topics", "/teacher/pose"), info)) == \
+        ["/teacher/pose"]
+    assert "/clock" not in play_node._played_topics(_args(bag, "--clock"), info)
+    with pytest.raises(LookupError, match=r"no topic\(s\) \['/nope'\]; it has \["):
+        play_node._played_topics(_args(bag, "--topics", "/teacher/pose", "/nope"), info)
+
+
+def test_one_pass_publishes_the_window_raw_and_in_order(bag):
+    info = bagio.bag_info(bag)
+    topics = ["/teacher/pose", "/teacher/cmd_vel"]
+    pubs = {t: FakePub() for t in topics}
+    stop = {"flag": False}
+    window = (info.start_ns + 1_000_000_000, info.start_ns + 2_000_000_000)
+    count = play_node._play_once(bag, pubs, window, None, 1000.0, stop)
+    want = [(t, raw) for t, _, t_ns, raw in bagio.iter_raw(bag, set(topics), start_ns=window[0],
+                                                           stop_ns=window[1])]
+    assert count == len(want) > 10
+    for t in topics:
+        assert pubs[t].sent == [raw for name, raw in want if name == t]
+    # a stop (SIGINT) publishes nothing more
+    stop["flag"] = True
+    assert play_node._play_once(bag, {t: FakePub() for t in topics}, window, None, 1.0,
+                                stop) == 0
+
+
+def test_bag_clock_carries_the_bag_time_at_its_rate(monkeypatch):
+    node = types.SimpleNamespace(create_publisher=lambda *a: FakePub())
+    clock = play_node._BagClock(node, 10.0, 2.0)  # 10 Hz, the bag played twice as fast
+    clock.start(100.0, 5_000_000_000)
+    assert clock.tick(100.0) == pytest.approx(100.1)   # due at once: bag time 5 s
+    assert clock.tick(100.05) == pytest.approx(100.1)  # not due: nothing sent
+    assert clock.tick(100.25) == pytest.approx(100.2)  # late: one tick, bag time 5.5 s
+    sent = [m.clock.sec * 10**9 + m.clock.nanosec for m in clock.pub.sent]
+    assert sent == [5_000_000_000, 5_500_000_000]
+    monkeypatch.setattr(play_node.time, "monotonic", lambda: 100.3)
+    clock.at_message(5_600_000_000)                    # a message's own time when due
+    assert clock.pub.sent[-1].clock.sec == 5 and clock.pub.sent[-1].clock.nanosec == 600_000_000
+    assert clock.next == pytest.approx(100.3)
