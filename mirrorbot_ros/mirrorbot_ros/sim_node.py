@@ -258,6 +258,9 @@ class SimNode(Node):
             action = None
         self.advance(self.stepper.command(robot, conv.stamp_to_ns(msg.header.stamp), action,
                                           time.monotonic()))
+        # a robot joins the loop with its first answer: say so now, not at the next watchdog
+        # (every answer_timeout / 2 s), so the log dates a join to the answer
+        self._log_loop()
 
     def on_tick(self):
         self.advance(self.stepper.tick(time.monotonic()))
