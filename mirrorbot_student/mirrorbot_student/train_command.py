@@ -30,8 +30,7 @@ def _worker(kw):
     return train_one(**kw)
 
 
-def main(argv=None, load_bag=None):
-    """``mirrorbot train``; ``load_bag`` reads ``--bag`` directories (see training_data)."""
+def build_parser():
     ap = argparse.ArgumentParser(prog="mirrorbot train", description=__doc__.split("\n\n")[0])
     ap.add_argument("--model", required=True, choices=("single", "hierarchical", "hm-pick"))
     ap.add_argument("--config", default="paper", choices=("paper", "best"))
@@ -65,7 +64,38 @@ def main(argv=None, load_bag=None):
                     help="with --seeds: run them on the Dask cluster at ADDRESS instead")
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--out", required=True, help="weights file (.npz)")
+    return ap
+
+
+def main(argv=None, load_bag=None):
+    """``mirrorbot train``; ``load_bag`` reads ``--bag`` directories (see training_data)."""
+    ap = build_parser()
     args = ap.parse_args(argv)
+    overrides, seeds, vocabulary = _checked(ap, args)
+    common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
+                  overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
+                  epochs=args.epochs, load_bag=load_bag, block=args.block)
+    if vocabulary is not None:
+        common["vocabulary"] = vocabulary
+    try:
+        if seeds is None:
+            s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,
+                          evaluate_episodes=args.eval_episodes or 0, **common)
+            print(json.dumps(s))
+            return 0
+        episodes = 100 if args.eval_episodes is None else args.eval_episodes
+        jobs = [dict(common, seed=s, out=args.out.format(seed=s), progress=False,
+                     evaluate_episodes=episodes) for s in seeds]
+        for r in _train_many(jobs, args.dask, args.scheduler):
+            print(json.dumps(r))
+        return 0
+    except ValueError as exc:
+        print(f"mirrorbot train: {exc}", file=sys.stderr)
+        return 2
+
+
+def _checked(ap, args):
+    """The arguments checked (``ap.error`` names a bad one); (overrides, seeds, vocabulary)."""
     if args.steps is None:
         args.steps = MODELS[args.model].TOTAL_STEPS[args.config]
     if args.steps <= 0:
@@ -92,39 +122,24 @@ def main(argv=None, load_bag=None):
             check_output(args.out.format(seed=s) if seeds else args.out)
     except ValueError as exc:
         ap.error(str(exc))
-    common = dict(model_name=args.model, config=args.config, steps=args.steps, bag=args.bag,
-                  overrides=overrides, backend=args.backend, eval_seed=args.eval_seed,
-                  epochs=args.epochs, load_bag=load_bag, block=args.block)
-    if vocabulary is not None:
-        common["vocabulary"] = vocabulary
-    try:
-        if seeds is None:
-            s = train_one(seed=args.seed, out=args.out, progress=not args.no_progress,
-                          evaluate_episodes=args.eval_episodes or 0, **common)
-            print(json.dumps(s))
-            return 0
-        episodes = 100 if args.eval_episodes is None else args.eval_episodes
-        jobs = [dict(common, seed=s, out=args.out.format(seed=s), progress=False,
-                     evaluate_episodes=episodes) for s in seeds]
-        workers = min(len(jobs), os.cpu_count() or 1)
-        if args.dask or args.scheduler:
-            from .experiments import map_tasks
-            results = []
-            for r in map_tasks(_worker, jobs, args.scheduler, workers):
-                print(f"trained {r['out']} in {r['train_seconds']} s", file=sys.stderr)
-                results.append(r)
-        elif workers == 1:
-            results = [train_one(**j) for j in jobs]
-        else:
-            import multiprocessing as mp
-            with mp.get_context("spawn").Pool(workers) as pool:
-                results = []
-                for r in pool.imap(_worker, jobs):
-                    print(f"trained {r['out']} in {r['train_seconds']} s", file=sys.stderr)
-                    results.append(r)
-        for r in results:
-            print(json.dumps(r))
-        return 0
-    except ValueError as exc:
-        print(f"mirrorbot train: {exc}", file=sys.stderr)
-        return 2
+    return overrides, seeds, vocabulary
+
+
+def _train_many(jobs, dask, scheduler):
+    """Train ``jobs`` (``train_one``'s keywords) in parallel; their summaries as they finish."""
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if dask or scheduler:
+        from .experiments import map_tasks
+        return list(_reported(map_tasks(_worker, jobs, scheduler, workers)))
+    if workers == 1:
+        return [train_one(**j) for j in jobs]
+    import multiprocessing as mp
+    with mp.get_context("spawn").Pool(workers) as pool:
+        return list(_reported(pool.imap(_worker, jobs)))
+
+
+def _reported(results):
+    """Pass ``results`` on, saying on stderr which weight file each one wrote."""
+    for r in results:
+        print(f"trained {r['out']} in {r['train_seconds']} s", file=sys.stderr)
+        yield r
