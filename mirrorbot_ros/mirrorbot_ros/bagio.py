@@ -975,6 +975,32 @@ def load_demonstrations(bag_dir):
         complete step.
     """
     info = bag_info(bag_dir)
+    _check_step_topics(info)
+    from mirrorbot_student.online import INJECTED
+
+    poses, actions, words, cmd_log, done_log = _read_steps(info)
+    # A stop (all-zero twist) is no demonstrated action, so no training step.
+    paired = np.array(sorted(s for s in set(poses) & set(actions) & set(words)
+                             if actions[s] is not None), dtype=np.int64)
+    injected = np.array([words[s] == INJECTED for s in paired], dtype=bool)
+    stamps = paired[~injected]
+    if stamps.size == 0:
+        raise BagError(f"{info.path}: no complete training step (pose, cmd_vel and behaviour "
+                       "marker with equal header.stamp)")
+    action = np.array([actions[s] for s in stamps], dtype=np.int64)
+    word = np.array([words[s] for s in stamps])
+    episode = _episodes(word, np.array([cmd_log[s] for s in stamps], dtype=np.int64), done_log)
+    first = np.r_[True, episode[1:] != episode[:-1]]
+    start_idx = np.maximum.accumulate(np.where(first, np.arange(len(episode)), 0))
+    return {"pose": np.array([poses[s] for s in stamps], dtype=np.float64).reshape(-1, 3),
+            "action": action, "word": word, "episode": episode,
+            "t": np.arange(len(episode)) - start_idx, "teacher": np.ones(len(episode), bool),
+            "motor_changed": motor_changed(action), "stamp_ns": stamps,
+            "injected_before": np.diff(np.r_[0, np.cumsum(injected)[~injected]]).astype(np.int64)}
+
+
+def _check_step_topics(info):
+    """BagError unless the bag has every step topic with the contract's type."""
     types = {t.name: t.type for t in info.topics}
     for topic, want in STEP_TOPICS.items():
         if topic not in types:
@@ -982,18 +1008,24 @@ def load_demonstrations(bag_dir):
                            f"{', '.join(STEP_TOPICS)}")
         if types[topic] != want:
             raise BagError(f"{info.path}: {topic} has type {types[topic]}, expected {want}")
+
+
+def _read_steps(info):
+    """The step topics by stamp: poses, actions, words, cmd_vel log times; the done log times.
+
+    The very decoders the online student uses (``rosconv``), on the rosbags objects; a
+    message they refuse is a BagError naming its topic.
+    """
     from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.online import INJECTED
 
-    poses, actions, words, cmd_log = {}, {}, {}, {}
-    done_log = []
+    poses, actions, words, cmd_log, done_log = {}, {}, {}, {}, []
     for topic, msgtype, t_ns, raw in iter_raw(info.path, set(STEP_TOPICS) | {DONE_TOPIC}):
         if topic == DONE_TOPIC:
             done_log.append(t_ns)
             continue
         try:
             msg = deserialize(raw, msgtype)
-            # The very decoders the online student uses (rosconv), on the rosbags objects.
             stamp = rosconv.stamp_to_ns(msg.header.stamp)
             if topic == "/teacher/pose":
                 poses[stamp] = rosconv.pose_from_msg(msg)
@@ -1006,31 +1038,17 @@ def load_demonstrations(bag_dir):
         except (ValueError, AssertionError, struct.error, IndexError) as exc:
             raise BagError(f"{info.path}: a {topic} message is not a valid {msgtype} of the "
                            f"topic contract: {exc}") from None
-    # A stop (all-zero twist) is no demonstrated action, so no training step.
-    paired = np.array(sorted(s for s in set(poses) & set(actions) & set(words)
-                             if actions[s] is not None), dtype=np.int64)
-    injected = np.array([words[s] == INJECTED for s in paired], dtype=bool)
-    stamps = paired[~injected]
-    if stamps.size == 0:
-        raise BagError(f"{info.path}: no complete training step (pose, cmd_vel and behaviour "
-                       "marker with equal header.stamp)")
-    pose = np.array([poses[s] for s in stamps], dtype=np.float64).reshape(-1, 3)
-    action = np.array([actions[s] for s in stamps], dtype=np.int64)
-    word = np.array([words[s] for s in stamps])
-    if done_log:
-        # Behaviour runs as the teacher counted them: the ends announced before each command
-        # (0-step behaviours included, so the numbers match the sequencer's episodes).
-        logged = np.array([cmd_log[s] for s in stamps], dtype=np.int64)
-        episode = np.searchsorted(np.sort(np.array(done_log, dtype=np.int64)), logged)
-    else:
-        episode = np.concatenate([[0], np.cumsum(word[1:] != word[:-1])])
-    episode = episode.astype(np.int64)
-    first = np.r_[True, episode[1:] != episode[:-1]]
-    start_idx = np.maximum.accumulate(np.where(first, np.arange(len(episode)), 0))
-    return {"pose": pose, "action": action, "word": word, "episode": episode,
-            "t": np.arange(len(episode)) - start_idx, "teacher": np.ones(len(episode), bool),
-            "motor_changed": motor_changed(action), "stamp_ns": stamps,
-            "injected_before": np.diff(np.r_[0, np.cumsum(injected)[~injected]]).astype(np.int64)}
+    return poses, actions, words, cmd_log, done_log
+
+
+def _episodes(word, logged, done_log):
+    """Each step's behaviour run (n,) int64, from the done log or, without it, the words."""
+    if not done_log:
+        return np.concatenate([[0], np.cumsum(word[1:] != word[:-1])]).astype(np.int64)
+    # Behaviour runs as the teacher counted them: the ends announced before each command
+    # (0-step behaviours included, so the numbers match the sequencer's episodes).
+    return np.searchsorted(np.sort(np.array(done_log, dtype=np.int64)),
+                           logged).astype(np.int64)
 
 
 def motor_changed(action):
