@@ -814,79 +814,94 @@ def training_curve(entry, ctx):
     ``phase_boundary`` (hierarchical: steps where the SOM starts), ``source``,
     ``stopped_early``.
     """
-    from mirrorbot_teacher.sequencer import demonstrations
-    from .evaluate import (evaluate_performance, evaluate_performance_network_only,
-                           evaluate_recognition, memory_options_on)
-    from .models import WORDS, encode_demos, make_model
-    from .online import StreamLearner
-    from .training import DATA_SEED_OFFSET
+    from .evaluate import memory_options_on
+    from .models import WORDS
+
     m0 = entry.model
-    params = {k: v for k, v in m0.params.items()}
-    n = int(ctx.curve_steps) if ctx.curve_steps else min(int(m0.total_steps), CURVE_MAX_STEPS)
-    model = make_model(
-        m0.MODEL, config=m0.config, seed=m0.seed, total_steps=n, backend=m0.backend, **params
-    )
-    demos = demonstrations(
-        n * (3 if m0.MODEL == "hm-pick" else 1), seed=DATA_SEED_OFFSET + int(m0.seed)
-    )
-    if m0.MODEL == "hm-pick":
-        keep = np.asarray(demos["word"]).astype(str) == "pick"
-        demos = {k: np.asarray(v)[keep][:n] for k, v in demos.items()}
-    Z, changed = encode_demos(demos)
-    n = len(Z)
-    # the hierarchical model learns its HM area on the stream, then its SOM on the same stream
-    stream = [(Z, changed)] if m0.MODEL != "hierarchical" else [(Z, changed), (Z, changed)]
+    model, demos, stream, n = _curve_model_and_stream(m0, ctx)
     total = n * len(stream)
     # checkpoints: for the hierarchical model only while the SOM learns (before, it is random)
     lo = n if m0.MODEL == "hierarchical" else 0
     marks = np.unique(np.linspace(lo, total, ctx.curve_points + 1)[1:].round().astype(int))
-    d, Zs, y, ep = ctx.test_stream()
     words = ("pick",) if m0.MODEL == "hm-pick" else WORDS
-    eps_perf = max(3, ctx.episodes // 4)
     out = {
         "steps": [], "success": {w: [] for w in words}, "source": "trained here",
-        "stopped_early": False
+        "stopped_early": False, "n_stream": n, "performance_episodes": max(3, ctx.episodes // 4)
     }
     if m0.MODEL != "hm-pick":
         out["recognition"] = []
-    with_memory = bool(memory_options_on(model))
-    if with_memory:
+    if memory_options_on(model):
         out["success_with_memory"] = {w: [] for w in words}
     if m0.MODEL == "hierarchical":
         out["phase_boundary"] = n
-    t0 = time.time()
-    done = 0
-    flat = [(s, Zc, cc) for s, (Zc, cc) in enumerate(stream)]
+    t0, done = time.time(), 0
     for mark in marks:
-        while done < mark:
-            part = done // n
-            a = done - part * n
-            b = min(n, a + (mark - done))
-            Zc, cc = flat[part][1], flat[part][2]
-            if m0.MODEL == "hm-pick":
-                # its own fit: motor changes counted within the 'pick' episodes, as in training
-                model.fit({k: v[a:b] for k, v in demos.items()})
-            else:
-                # the online learner's path (HM first, then SOM for the hierarchical model);
-                # HierarchicalStudent.fit itself always trains the SOM on the chunk it gets
-                StreamLearner(model).add_encoded(Zc[a:b], cc[a:b]).flush()
-            done += b - a
+        done = _curve_train_to(model, demos, stream, done, mark)
         out["steps"].append(int(done))
-        if "recognition" in out:
-            out["recognition"].append(evaluate_recognition(model, Zs, y, ep)["step_accuracy"])
-        net = evaluate_performance_network_only(model, d, Zs, eps_perf, ctx.seed, words=words)
-        for w in words:
-            out["success"][w].append(net[w]["success_rate"])
-        if with_memory:
-            perf = evaluate_performance(model, d, Zs, eps_perf, ctx.seed, words=words)
-            for w in words:
-                out["success_with_memory"][w].append(perf[w]["success_rate"])
+        _curve_point(out, model, ctx, words)
         if time.time() - t0 > ctx.curve_seconds and mark != marks[-1]:
             out["stopped_early"] = True
             break
-    out["n_stream"] = n
-    out["performance_episodes"] = eps_perf
     return out
+
+
+def _curve_model_and_stream(m0, ctx):
+    """A fresh copy of ``m0`` for the curve, its demonstrations, its encoded stream, length."""
+    from mirrorbot_teacher.sequencer import demonstrations
+    from .models import encode_demos, make_model
+    from .training import DATA_SEED_OFFSET
+
+    n = int(ctx.curve_steps) if ctx.curve_steps else min(int(m0.total_steps), CURVE_MAX_STEPS)
+    model = make_model(m0.MODEL, config=m0.config, seed=m0.seed, total_steps=n,
+                       backend=m0.backend, **dict(m0.params))
+    demos = demonstrations(n * (3 if m0.MODEL == "hm-pick" else 1),
+                           seed=DATA_SEED_OFFSET + int(m0.seed))
+    if m0.MODEL == "hm-pick":
+        keep = np.asarray(demos["word"]).astype(str) == "pick"
+        demos = {k: np.asarray(v)[keep][:n] for k, v in demos.items()}
+    Z, changed = encode_demos(demos)
+    # the hierarchical model learns its HM area on the stream, then its SOM on the same stream
+    stream = [(Z, changed)] * (2 if m0.MODEL == "hierarchical" else 1)
+    return model, demos, stream, len(Z)
+
+
+def _curve_train_to(model, demos, stream, done, mark):
+    """Train ``model`` on ``stream`` (passes of n steps) from step ``done`` to ``mark``."""
+    from .online import StreamLearner
+
+    n = len(stream[0][0])
+    while done < mark:
+        part = done // n
+        a = done - part * n
+        b = min(n, a + (mark - done))
+        Zc, cc = stream[part]
+        if model.MODEL == "hm-pick":
+            # its own fit: motor changes counted within the 'pick' episodes, as in training
+            model.fit({k: v[a:b] for k, v in demos.items()})
+        else:
+            # the online learner's path (HM first, then SOM for the hierarchical model);
+            # HierarchicalStudent.fit itself always trains the SOM on the chunk it gets
+            StreamLearner(model).add_encoded(Zc[a:b], cc[a:b]).flush()
+        done += b - a
+    return done
+
+
+def _curve_point(out, model, ctx, words):
+    """Append the model's recognition and success now to the curve ``out``."""
+    from .evaluate import (evaluate_performance, evaluate_performance_network_only,
+                           evaluate_recognition)
+
+    d, Zs, y, ep = ctx.test_stream()
+    eps = out["performance_episodes"]
+    if "recognition" in out:
+        out["recognition"].append(evaluate_recognition(model, Zs, y, ep)["step_accuracy"])
+    net = evaluate_performance_network_only(model, d, Zs, eps, ctx.seed, words=words)
+    for w in words:
+        out["success"][w].append(net[w]["success_rate"])
+    if "success_with_memory" in out:
+        perf = evaluate_performance(model, d, Zs, eps, ctx.seed, words=words)
+        for w in words:
+            out["success_with_memory"][w].append(perf[w]["success_rate"])
 
 
 def draw_fig14(ctx, entry, fig):
