@@ -271,7 +271,7 @@ def trunc_study(seeds, steps, truncs=(0.01, 0.0), episodes=30, out=None):
 
 
 # --------------------------------------------------------------------------- main
-def main(argv=None):
+def build_parser():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     ap.add_argument("--steps", type=int, default=None,
@@ -289,6 +289,11 @@ def main(argv=None):
                     help="comma-separated trunc values for --trunc-study (default 0.01,0)")
     ap.add_argument("--study-steps", type=int, default=100_000,
                     help="training steps per student in --trunc-study (default 100,000)")
+    return ap
+
+
+def main(argv=None):
+    ap = build_parser()
     args = ap.parse_args(argv)
     if args.trunc_study:
         a, _, b = args.trunc_study.partition("-")
@@ -302,7 +307,6 @@ def main(argv=None):
     if N < 100 or NR < 10 or rep < 1:
         ap.error(f"need --steps >= 100, --ref-steps >= 10, --repeat >= 1, got {N}, {NR}, {rep}")
 
-    from mirrorbot_student import kernels as ref
     from mirrorbot_student import kernels_fast as fast
     t0 = time.perf_counter()
     fast.warmup()
@@ -310,46 +314,99 @@ def main(argv=None):
     ps, ph, pm = paper_params()
     Z, changed = demo_stream(N + NR, seed=0)
     rows = []
+    out = {"single": bench_single(Z, changed, ps, (N, NR, rep), rows)}
+    hm, out["hierarchical"] = bench_hm(Z, changed, ph, (N, NR, rep), rows)
+    som_input, som = bench_som(Z, hm, pm, (N, NR, rep), rows)
+    out["hierarchical"].update(som)
+    h = out["hierarchical"]
+    h["seconds_500k_total"] = TOTAL / h["hm_steps_per_s"] + TOTAL / h["som_steps_per_s"]
+    mini_sps = float("nan") if args.no_minisom else bench_minisom(som_input, pm, args.quick,
+                                                                  rows)
+    out["minisom"] = {"steps_per_s": mini_sps, "ratio": som["som_steps_per_s"] / mini_sps}
+    # two seeds in parallel processes vs one (workers started and warm before timing;
+    # 1- and 2-process trials alternate, best of rep each)
+    NP = max(N, 2_000)
+    load_before = os.getloadavg()[0]
+    one, cpu1, two, cpu2 = parallel_speedup(NP, passes=2, repeat=rep)
+    out["multi_seed"] = {
+        "speedup_2": two / one, "one_steps_per_s": one, "two_steps_per_s": two,
+        "cpu_us_per_step_one": cpu1 * 1e6, "cpu_us_per_step_two": cpu2 * 1e6,
+        "steps_per_trial": 2 * NP, "load_average": load_before
+    }
+    # peak RSS of this process (all models, their inputs and the reference runs)
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["load_average_end"] = os.getloadavg()[0]
+    if args.ros:
+        _bench_ros(out, args.quick)
+    report(out, rows, jit_s, rep)
+    if args.json:
+        Path(args.json).write_text(json.dumps(_public(out), indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
 
-    def row(name, steps_s, cpu_steps_s, note=""):
-        rows.append((name, steps_s, cpu_steps_s, TOTAL / steps_s, note))
 
-    # single layer: fast (best of rep, each from the same start) vs reference
-    def single_fast():
-        m = Single(Z, changed, ps)
-        m.run(fast, 0, N)
-    wall, cpu = best_time(single_fast, rep)
-    single_fast_sps, single_fast_cpu = N / wall, N / cpu
+def _row(rows, name, steps_s, cpu_steps_s, note=""):
+    rows.append((name, steps_s, cpu_steps_s, TOTAL / steps_s, note))
+
+
+def bench_single(Z, changed, ps, sizes, rows):
+    """The single layer: fast (best of rep, each from the same start) vs the reference."""
+    from mirrorbot_student import kernels as ref
+    from mirrorbot_student import kernels_fast as fast
+
+    N, NR, rep = sizes
+    wall, cpu = best_time(lambda: Single(Z, changed, ps).run(fast, 0, N), rep)
+    fast_sps, fast_cpu = N / wall, N / cpu
     # the reference gets the same best-of-rep treatment (a fresh model each time)
     wall, cpu = best_time(lambda: Single(Z, changed, ps).run(ref, 0, NR), rep)
-    single_ref_sps, single_ref_cpu = NR / wall, NR / cpu
-    row("single fast", single_fast_sps, single_fast_cpu, f"{N} steps, trunc {ps['trunc']:g}")
+    ref_sps, ref_cpu = NR / wall, NR / cpu
+    _row(rows, "single fast", fast_sps, fast_cpu, f"{N} steps, trunc {ps['trunc']:g}")
     if ps["trunc"] != fast.DEFAULT_TRUNC:
         p2 = dict(ps, trunc=fast.DEFAULT_TRUNC)
         wall, cpu = best_time(lambda: Single(Z, changed, p2).run(fast, 0, N), rep)
-        row("single fast", N / wall, N / cpu, f"{N} steps, trunc {p2['trunc']:g} (recommended)")
-    row("single reference", single_ref_sps, single_ref_cpu, f"{NR} steps, extrapolated")
+        _row(rows, "single fast", N / wall, N / cpu,
+             f"{N} steps, trunc {p2['trunc']:g} (recommended)")
+    _row(rows, "single reference", ref_sps, ref_cpu, f"{NR} steps, extrapolated")
+    return {"fast_steps_per_s": fast_sps, "reference_steps_per_s": ref_sps,
+            "ratio": fast_sps / ref_sps, "seconds_500k": TOTAL / fast_sps,
+            "trunc": ps["trunc"], "fast_cpu_steps_per_s": fast_cpu,
+            "reference_cpu_steps_per_s": ref_cpu, "ratio_cpu": fast_cpu / ref_cpu}
 
-    # HM area
+
+def bench_hm(Z, changed, ph, sizes, rows):
+    """The HM area, fast vs reference; (a trained-ish HM area for the SOM's inputs, figures)."""
+    from mirrorbot_student import kernels as ref
+    from mirrorbot_student import kernels_fast as fast
+
+    N, NR, rep = sizes
     hm = HM(Z, changed, ph)
     wall, cpu = best_time(lambda: HM(Z, changed, ph).run(fast, 0, N), rep)
     hm_sps, hm_cpu = N / wall, N / cpu
-    hm.run(fast, 0, N)                          # a trained-ish HM area for the SOM inputs
+    hm.run(fast, 0, N)
     wall, cpu = best_time(lambda: HM(Z, changed, ph).run(ref, 0, NR), rep)
-    hm_ref_sps, hm_ref_cpu = NR / wall, NR / cpu
-    row("HM fast", hm_sps, hm_cpu, f"{N} steps")
-    row("HM reference", hm_ref_sps, hm_ref_cpu, f"{NR} steps, extrapolated")
+    _row(rows, "HM fast", hm_sps, hm_cpu, f"{N} steps")
+    _row(rows, "HM reference", NR / wall, NR / cpu, f"{NR} steps, extrapolated")
+    return hm, {"hm_steps_per_s": hm_sps, "_hm_ratio": hm_sps / (NR / wall)}
 
-    # SOM on [language | HM activation], timed at ten phases of its 500k schedule; the
-    # inputs are built per segment so the benchmark's own data do not dominate peak RSS
+
+def bench_som(Z, hm, pm, sizes, rows):
+    """The SOM on [language | HM activation], timed at ten phases of its 500k schedule.
+
+    The inputs are built per segment so the benchmark's own data do not dominate peak RSS.
+    Returns the input builder and the figures.
+    """
+    from mirrorbot_student import kernels as ref
+    from mirrorbot_student import kernels_fast as fast
+
+    N, NR, rep = sizes
+
     def som_input(s, e):
         return np.ascontiguousarray(np.hstack([Z[s:e, 100:], hm.activation(Z[s:e])]),
                                     dtype=np.float32)
     rng = np.random.default_rng(0)
     seg = max(N // 10, 10)
-    som_s, som_cpu, work = 0.0, 0.0, []
     best_som = None
-    for r in range(rep):  # noqa: B007
+    for _ in range(rep):
         w = (rng.random((576, 80 + 1024)) * 0.01).astype(np.float32)
         tot_w, tot_c, wk = 0.0, 0.0, []
         for k in range(10):
@@ -367,103 +424,85 @@ def main(argv=None):
         if best_som is None or tot_w < best_som[0]:
             best_som = (tot_w, tot_c, wk)
     som_s, som_cpu, work = best_som
-    som_sps, som_cpu_sps = TOTAL / som_s, TOTAL / som_cpu
     I = som_input(0, max(NR, 200))  # noqa: E741
     w = (rng.random((576, I.shape[1])) * 0.01).astype(np.float32)
     sig = som_sigma(np.arange(NR), TOTAL, pm["sigma"], pm["coarse"])
     wall, cpu = best_time(lambda: ref.train_som(w, I[:NR], np.full(NR, pm["alpha"], np.float32),
                                                 sig, (24, 24), pm["trunc"]), 1)
-    som_ref_sps, som_ref_cpu = NR / wall, NR / cpu
-    row("SOM fast", som_sps, som_cpu_sps, f"10 x {seg} steps over the sigma schedule")
-    row("SOM reference", som_ref_sps, som_ref_cpu, f"{NR} steps, extrapolated")
+    _row(rows, "SOM fast", TOTAL / som_s, TOTAL / som_cpu,
+         f"10 x {seg} steps over the sigma schedule")
+    _row(rows, "SOM reference", NR / wall, NR / cpu, f"{NR} steps, extrapolated")
+    return I, {"som_steps_per_s": TOTAL / som_s, "_som_ratio": TOTAL / som_s / (NR / wall),
+               "_som_work": work}
 
-    # MiniSom: same map, same inputs, online winner + update
-    mini_sps = mini_cpu = float("nan")
-    if not args.no_minisom:
-        try:
-            from minisom import MiniSom
-            nm = 50 if args.quick else 200
-            sm = MiniSom(24, 24, I.shape[1], sigma=1.0, learning_rate=pm["alpha"],
-                         neighborhood_function="gaussian", random_seed=0)
 
-            def mini():
-                for t in range(nm):
-                    x = I[t]
-                    sm.update(x, sm.winner(x), t, nm)
-            wall, cpu = best_time(mini, 1)
-            mini_sps, mini_cpu = nm / wall, nm / cpu
-            row("MiniSom update", mini_sps, mini_cpu, f"{nm} steps (winner + update)")
-        except ImportError:
-            print("bench: MiniSom not installed (pip install -e '.[bench]'); skipped",
-                  file=sys.stderr)
+def bench_minisom(I, pm, quick, rows):  # noqa: E741
+    """MiniSom on the same map and inputs, online winner + update; its steps/s (nan: none)."""
+    try:
+        from minisom import MiniSom
+    except ImportError:
+        print("bench: MiniSom not installed (pip install -e '.[bench]'); skipped",
+              file=sys.stderr)
+        return float("nan")
+    nm = 50 if quick else 200
+    sm = MiniSom(24, 24, I.shape[1], sigma=1.0, learning_rate=pm["alpha"],
+                 neighborhood_function="gaussian", random_seed=0)
 
-    # two seeds in parallel processes vs one (workers started and warm before timing;
-    # 1- and 2-process trials alternate, best of rep each)
-    NP = max(N, 2_000)
-    load_before = os.getloadavg()[0]
-    one, cpu1, two, cpu2 = parallel_speedup(NP, passes=2, repeat=rep)
-    speedup_2 = two / one
+    def mini():
+        for t in range(nm):
+            x = I[t]
+            sm.update(x, sm.winner(x), t, nm)
+    wall, cpu = best_time(mini, 1)
+    _row(rows, "MiniSom update", nm / wall, nm / cpu, f"{nm} steps (winner + update)")
+    return nm / wall
 
-    # peak RSS of this process (all models, their inputs and the reference runs)
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
-    out = {
-        "single": {
-            "fast_steps_per_s": single_fast_sps, "reference_steps_per_s": single_ref_sps,
-            "ratio": single_fast_sps / single_ref_sps, "seconds_500k": TOTAL / single_fast_sps,
-            "trunc": ps["trunc"], "fast_cpu_steps_per_s": single_fast_cpu,
-            "reference_cpu_steps_per_s": single_ref_cpu,
-            "ratio_cpu": single_fast_cpu / single_ref_cpu
-        },
-        "hierarchical": {
-            "hm_steps_per_s": hm_sps, "som_steps_per_s": som_sps,
-            "seconds_500k_total": TOTAL / hm_sps + TOTAL / som_sps
-        },
-        "minisom": {"steps_per_s": mini_sps, "ratio": som_sps / mini_sps},
-        "multi_seed": {
-            "speedup_2": speedup_2, "one_steps_per_s": one, "two_steps_per_s": two,
-            "cpu_us_per_step_one": cpu1 * 1e6, "cpu_us_per_step_two": cpu2 * 1e6,
-            "steps_per_trial": 2 * NP, "load_average": load_before
-        },
-        "peak_rss_mb": peak_mb,
-        "load_average_end": os.getloadavg()[0],
-    }
-    if args.ros:
-        path = HERE / "bench_ros.py"
-        if path.exists():
-            import importlib.util
-            spec = importlib.util.spec_from_file_location("bench_ros", path)
-            mod = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(mod)
-            out["ros"] = mod.run(quick=args.quick)
-        else:
-            print("bench: scripts/bench_ros.py not found; --ros skipped", file=sys.stderr)
 
+def _bench_ros(out, quick):
+    path = HERE / "bench_ros.py"
+    if not path.exists():
+        print("bench: scripts/bench_ros.py not found; --ros skipped", file=sys.stderr)
+        return
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_ros", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out["ros"] = mod.run(quick=quick)
+
+
+def _public(out):
+    """``out`` without the keys (``_...``) kept only for the printed report."""
+    return {k: _public(v) if isinstance(v, dict) else v
+            for k, v in out.items() if not k.startswith("_")}
+
+
+def report(out, rows, jit_s, rep):
+    """Print the figures of ``out`` and the table of ``rows``."""
+    h, ms = out["hierarchical"], out["multi_seed"]
     print(f"kernels: JIT load/compile {jit_s:.2f} s (cached after the first run); "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"{'kernel':<18} {'steps/s':>10} {'cpu steps/s':>12} {'500k s':>9}  note")
     for name, sps, cps, s500, note in rows:
         print(f"{name:<18} {sps:>10.0f} {cps:>12.0f} {s500:>9.1f}  {note}")
     print(f"single: fast/reference = {out['single']['ratio']:.1f}x   "
-          f"HM fast/reference = {hm_sps / hm_ref_sps:.1f}x   SOM fast/reference = "
-          f"{som_sps / som_ref_sps:.1f}x")
-    print(f"hierarchical: HM 500k + SOM 500k = {out['hierarchical']['seconds_500k_total']:.1f} s"
+          f"HM fast/reference = {h['_hm_ratio']:.1f}x   SOM fast/reference = "
+          f"{h['_som_ratio']:.1f}x")
+    print(f"hierarchical: HM 500k + SOM 500k = {h['seconds_500k_total']:.1f} s"
           f"   SOM rows searched per step over the schedule: "
-          f"{' '.join(f'{v:.0f}' for v in work)} (of 576)")
-    print(f"MiniSom: {mini_sps:.0f} steps/s, ours {out['minisom']['ratio']:.0f}x faster")
+          f"{' '.join(f'{v:.0f}' for v in h['_som_work'])} (of 576)")
+    print(f"MiniSom: {out['minisom']['steps_per_s']:.0f} steps/s, ours "
+          f"{out['minisom']['ratio']:.0f}x faster")
+    one, two = ms["one_steps_per_s"], ms["two_steps_per_s"]
+    cpu1, cpu2 = ms["cpu_us_per_step_one"], ms["cpu_us_per_step_two"]
     print(
-        f"two seeds in parallel ({2 * NP} steps each, best of {rep}, load average "
-        f"{load_before:.1f} before): {two:.0f} vs one {one:.0f} steps/s -> speedup "
-        f"{speedup_2:.2f}x; CPU per step {cpu2 * 1e6:.1f} vs {cpu1 * 1e6:.1f} us (2 x "
+        f"two seeds in parallel ({ms['steps_per_trial']} steps each, best of {rep}, load "
+        f"average {ms['load_average']:.1f} before): {two:.0f} vs one {one:.0f} steps/s -> "
+        f"speedup {ms['speedup_2']:.2f}x; CPU per step {cpu2:.1f} vs {cpu1:.1f} us (2 x "
         f"{cpu1 / cpu2:.2f} = {2 * cpu1 / cpu2:.2f}x on two free cores)"
     )
-    print(f"peak RSS: {peak_mb:.0f} MB (children {peak_child_mb:.0f} MB)")
+    peak_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    print(f"peak RSS: {out['peak_rss_mb']:.0f} MB (children {peak_child_mb:.0f} MB)")
     if "ros" in out:
         print(f"ros: {out['ros']}")
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
-        print(f"wrote {args.json}")
-    return 0
 
 
 if __name__ == "__main__":
