@@ -153,19 +153,75 @@ def result_table(step, episode, perf):
     return rows
 
 
+def student_weights(args, nodes, out):
+    """The student's weight file and where it came from: learned online, shipped, or offline."""
+    if args.online:
+        weights = train_online(nodes, args.steps, out / "online_student.npz", args.model,
+                               args.config)
+        return weights, f"learned online through the topics ({args.steps} steps)"
+    if args.weights and Path(args.weights).exists():
+        return Path(args.weights), f"loaded from {args.weights}"
+    print("-- no shipped weights: training a small model offline first (60k steps)", flush=True)
+    return offline_weights(out / "offline_student.npz"), \
+        "trained offline (no shipped weights found)"
+
+
+def score_recognition(t_poses, t_cmds, t_words, recog, recog_ep):
+    """{word: [right, of]} per step (paired by stamp with the teacher's) and per episode."""
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros.processes import episode_answers, teacher_steps
+
+    steps = teacher_steps(t_poses, t_cmds, t_words)
+    R = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
+    step = {w: [0, 0] for w in WORDS}
+    for k in sorted(R):
+        if k in steps:
+            word = steps[k][2]
+            step[word][0] += R[k] == word
+            step[word][1] += 1
+    episode = {w: [0, 0] for w in WORDS}
+    for true, said in episode_answers(t_words, recog_ep):
+        episode[true][0] += said == true
+        episode[true][1] += 1
+    return step, episode
+
+
+def write_results(out, model, source, weights, figures, alive):
+    """Print the results and write system_results.txt / .json into ``out``."""
+    step, episode, perf = figures
+    lines = [f"MirrorBot over ROS 2 (student: {type(model).__name__}, {source})", ""]
+    lines += result_table(step, episode, perf)
+    same = sum(p[w]["same_steps"] for p in perf.values() for w in WORDS)
+    trials = sum(p[w]["n"] for p in perf.values() for w in WORDS)
+    differ = [d for p in perf.values() for w in WORDS for d in p[w]["differ"]]
+    lines += ["", "recognition: per step, the student's answer on /student/recognition paired by "
+              "stamp with the teacher's word; per episode, /student/recognised_behaviour.",
+              "performance: success by the teacher's own criteria (EpisodeTracker); network "
+              "only = the student's network_only parameter true (no controller memory)"
+              + ("" if "with_controller" in perf else "; this model has none") + "; live and "
+              f"offline episodes had the same length in {same}/{trials} trials"
+              + (" (" + "; ".join(differ) + ")." if differ else "."),
+              f"all nodes alive at the end: {alive}"]
+    text = "\n".join(lines)
+    print("\n" + text, flush=True)
+    (out / "system_results.txt").write_text(text + "\n")
+    (out / "system_results.json").write_text(json.dumps(
+        {"source": source, "weights": str(weights), "recognition_steps": step,
+         "recognition_episodes": episode, "performance": perf, "nodes_alive": alive}, indent=2))
+
+
 def run(args):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker
 
-    from mirrorbot_ros import conv as rosconv
     from mirrorbot_student.evaluate import memory_options_on
     from mirrorbot_student.models import load_model
     from mirrorbot_teacher.teacher_eval import loop_start_poses_all
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from mirrorbot_ros.processes import NodeProcesses, Probe, episode_answers, teacher_steps
+    from mirrorbot_ros.processes import NodeProcesses, Probe
 
     logdir = out / "system_logs"
     nodes = NodeProcesses(node_env(logdir), logdir)
@@ -173,17 +229,7 @@ def run(args):
           f"logs in {nodes.logdir}", flush=True)
     listener = None
     try:
-        if args.online:
-            weights = train_online(nodes, args.steps, out / "online_student.npz", args.model,
-                                   args.config)
-            source = f"learned online through the topics ({args.steps} steps)"
-        elif args.weights and Path(args.weights).exists():
-            weights, source = Path(args.weights), f"loaded from {args.weights}"
-        else:
-            print("-- no shipped weights: training a small model offline first (60k steps)",
-                  flush=True)
-            weights = offline_weights(out / "offline_student.npz")
-            source = "trained offline (no shipped weights found)"
+        weights, source = student_weights(args, nodes, out)
         model = load_model(weights)
         helped = bool(memory_options_on(model))     # else 'with the controller' = 'alone'
 
@@ -219,19 +265,7 @@ def run(args):
         if os.environ.get("DEMO_DEBUG"):
             print("debug", len(t_poses), len(t_cmds), len(t_words), len(t_done), len(recog),
                   [m.data for m in recog_ep][:20], [m.data for m in t_done][:20])
-        # steps: stamp-exact pairing of the teacher's step with the student's answer
-        steps = teacher_steps(t_poses, t_cmds, t_words)
-        R = {rosconv.stamp_to_ns(m.header.stamp): m.text for m in recog}
-        step = {w: [0, 0] for w in WORDS}
-        for k in sorted(R):
-            if k in steps:
-                word = steps[k][2]
-                step[word][0] += R[k] == word
-                step[word][1] += 1
-        episode = {w: [0, 0] for w in WORDS}
-        for true, said in episode_answers(t_words, recog_ep):
-            episode[true][0] += said == true
-            episode[true][1] += 1
+        step, episode = score_recognition(t_poses, t_cmds, t_words, recog, recog_ep)
 
         print(f"-- performance: switched to perform mode by a parameter set; {args.trials} "
               f"start poses per word (from the teacher's loop), each word said with "
@@ -250,25 +284,7 @@ def run(args):
             listener.close()
         nodes.stop_all()
 
-    lines = [f"MirrorBot over ROS 2 (student: {type(model).__name__}, {source})", ""]
-    lines += result_table(step, episode, perf)
-    same = sum(p[w]["same_steps"] for p in perf.values() for w in WORDS)
-    trials = sum(p[w]["n"] for p in perf.values() for w in WORDS)
-    differ = [d for p in perf.values() for w in WORDS for d in p[w]["differ"]]
-    lines += ["", "recognition: per step, the student's answer on /student/recognition paired by "
-              "stamp with the teacher's word; per episode, /student/recognised_behaviour.",
-              "performance: success by the teacher's own criteria (EpisodeTracker); network "
-              "only = the student's network_only parameter true (no controller memory)"
-              + ("" if "with_controller" in perf else "; this model has none") + "; live and "
-              f"offline episodes had the same length in {same}/{trials} trials"
-              + (" (" + "; ".join(differ) + ")." if differ else "."),
-              f"all nodes alive at the end: {alive}"]
-    text = "\n".join(lines)
-    print("\n" + text, flush=True)
-    (out / "system_results.txt").write_text(text + "\n")
-    (out / "system_results.json").write_text(json.dumps(
-        {"source": source, "weights": str(weights), "recognition_steps": step,
-         "recognition_episodes": episode, "performance": perf, "nodes_alive": alive}, indent=2))
+    write_results(out, model, source, weights, (step, episode, perf), alive)
     return 0 if alive else 1
 
 
