@@ -22,6 +22,10 @@ config (Eq. 2 as the delta rule, ``--sigma-sleep`` its sleep blob) and prints JS
   rates as at that point, no anneal), then the SOM learns its ``--steps`` on the frozen area:
   a diagnostic that takes the code where it passes through the sparse window.
 
+``--motor-amplitude A`` codes the four motor units at A instead of 1 (the paper prints "4
+motor units", not their value): the motor's share of ||[vision, motor]|| grows with it,
+against the vision-driven units that outvote the motor in the printed HM code.
+
 A probe, not a model option: the width is a module constant that the nodes, bags and shipped
 weights share, and weights trained here write no file (they would be read with the package's
 code).  NumPy only, no ROS.
@@ -58,6 +62,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vision-sigma", type=float, required=True,
                     help="width of the vision Gaussians in unit spacings (the package: 1)")
+    ap.add_argument("--motor-amplitude", type=float, default=1.0,
+                    help="value of the active motor unit (the package: 1)")
     ap.add_argument("--sigma-sleep", type=float, default=2.0)
     ap.add_argument("--seed", type=seed_arg, default=0)
     ap.add_argument("--steps", type=int, default=500_000)
@@ -71,6 +77,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if not (np.isfinite(a.vision_sigma) and a.vision_sigma > 0):
         ap.error(f"--vision-sigma must be a positive number, got {a.vision_sigma}")
+    if not (np.isfinite(a.motor_amplitude) and a.motor_amplitude > 0):
+        ap.error(f"--motor-amplitude must be a positive number, got {a.motor_amplitude}")
     if a.steps <= 0 or a.steps % 5000 or a.report <= 0 or a.report % 5000:
         ap.error(f"--steps and --report must be positive multiples of 5000, "
                  f"got {a.steps} and {a.report}")
@@ -78,6 +86,10 @@ def main(argv=None):
     if not 0 < stop <= a.steps or stop % 5000:
         ap.error(f"--hm-stop must be a positive multiple of 5000 up to --steps, got {stop}")
     codes.VISION_SIGMA = a.vision_sigma          # before anything is coded
+    if a.motor_amplitude != 1.0:
+        eye = (a.motor_amplitude * np.eye(codes.MOTOR_SIZE)).astype(np.float32)
+        eye.setflags(write=False)
+        codes._EYE4 = eye                        # what motor_code (and so encode) returns
     from mirrorbot_student.models import M, V, HierarchicalStudent, encode_demos
     from mirrorbot_student.training import fit_model, training_data
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
@@ -85,7 +97,8 @@ def main(argv=None):
     recovery = model.params["recovery"]
     Zt, _ = encode_demos(training_data("hierarchical", 6000, 999, recovery=recovery))
     norm = float(np.linalg.norm(np.c_[Zt[:, V], Zt[:, M]], axis=1).mean())
-    head = dict(vision_sigma=a.vision_sigma, sigma_sleep=a.sigma_sleep, seed=a.seed,
+    head = dict(vision_sigma=a.vision_sigma, motor_amplitude=a.motor_amplitude,
+                sigma_sleep=a.sigma_sleep, seed=a.seed,
                 steps=a.steps, hm_stop=stop, input_norm=norm)     # ||[vision, motor]||
     t0 = time.time()
     demos = training_data("hierarchical", a.steps, a.seed, recovery=recovery)

@@ -62,3 +62,26 @@ def test_an_hm_stop_off_the_schedule_is_refused(stop, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "--hm-stop must be a positive multiple of 5000 up to --steps" in err
+
+
+def test_the_streams_are_coded_with_the_probes_motor_amplitude(monkeypatch, capsys):
+    monkeypatch.setattr(codes, "VISION_SIGMA", codes.VISION_SIGMA)
+    monkeypatch.setattr(codes, "_EYE4", codes._EYE4)                  # restored after the test
+    probe_vision_width.main(["--vision-sigma", "1", "--motor-amplitude", "3", "--hm-only",
+                             "--steps", "5000", "--report", "5000"])
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert row["motor_amplitude"] == 3.0
+    assert codes.motor_code(2).tolist() == [0.0, 0.0, 3.0, 0.0]
+    # ||[v, 3 m]||^2 = ||v||^2 + 9 against ||v||^2 + 1 at the package's amplitude
+    v2 = _norm(1.0) ** 2 - 1.0
+    assert abs(row["input_norm"] - np.sqrt(v2 + 9.0)) < 0.15
+
+
+@pytest.mark.parametrize("amplitude", ["0", "-2", "inf"])
+def test_a_motor_amplitude_that_is_not_positive_is_refused(amplitude, capsys):
+    with pytest.raises(SystemExit) as e:
+        probe_vision_width.main(["--vision-sigma", "1", "--motor-amplitude", amplitude])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--motor-amplitude must be a positive number" in err
+    assert codes.motor_code(0).tolist() == [1.0, 0.0, 0.0, 0.0]
