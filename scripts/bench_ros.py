@@ -173,9 +173,10 @@ def _wait_ready(name, proc, logdir, deadline):
 
 
 def _wait_matched(node, ex, students, procs, logdir, timeout):
-    """Spin until /diagnostics shows the teacher's word, cmd_vel and behaviour matched to the
-    language node and every student (each end's own count), so no student misses a
-    demonstration because discovery was still going on when the loop started."""
+    """Spin until /diagnostics shows the teacher's word matched to the language node and its
+    step topics to every student (``contract.watching_matched(sim=False)``, each end's own
+    count), so no student misses a demonstration because discovery was still going on when
+    the loop started."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     diag = {}
@@ -184,13 +185,12 @@ def _wait_matched(node, ex, students, procs, logdir, timeout):
         for st in msg.status:
             diag[st.name] = {kv.key: kv.value for kv in st.values}
 
-    want = {"/teacher/teacher": {"publishers/teacher/word": 1}}
-    if students:
-        want["/teacher/teacher"].update({"subscribers/teacher/cmd_vel": len(students),
-                                         "subscribers/teacher/behaviour": len(students)})
-    for s in students:
-        want[f"/{s}/student"] = {"publishers/teacher/cmd_vel": 1,
-                                 "publishers/teacher/behaviour": 1}
+    from mirrorbot_ros import contract
+
+    # the sim starts last (every robot in the loop from step 0): the teacher's topics only,
+    # and the language node's word reaching the teacher
+    want = contract.merged(contract.watching_matched([f"/{s}" for s in students], sim=False),
+                           {"teacher": {"publishers/teacher/word": 1}})
 
     def met():
         return all(int(diag.get(n, {}).get(k, 0)) >= v

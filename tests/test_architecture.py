@@ -267,6 +267,18 @@ def test_watching_counts_every_reader_of_each_teacher_step():
     assert set(want) == {"/sim", "/teacher/teacher", "/s1/student", "/s2/student", "/s3/student"}
 
 
+def test_watching_before_the_sim_runs_counts_the_teachers_topics_without_the_loop():
+    from mirrorbot_ros import contract
+
+    want = contract.watching_matched(["/s1", "/s2"], sim=False)
+    # no sim: no pose, and the teacher's cmd_vel has no loop reader yet
+    assert want["/teacher/teacher"] == {"subscribers/teacher/cmd_vel": 2,
+                                        "subscribers/teacher/behaviour": 2}
+    assert want["/s1/student"] == {f"publishers/teacher/{t}": 1 for t in (
+        "cmd_vel", "behaviour", "behaviour_done")}
+    assert set(want) == {"/teacher/teacher", "/s1/student", "/s2/student"}
+
+
 def test_merged_wants_keep_the_larger_count_under_one_name_per_node():
     from mirrorbot_ros import contract
 

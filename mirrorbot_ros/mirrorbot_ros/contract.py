@@ -267,20 +267,22 @@ def loop_matched(ns=ROBOT_NS["student"], kind="student"):
     return want
 
 
-def watching_matched(students, listeners=0, teacher=ROBOT_NS["teacher"]):
+def watching_matched(students, listeners=0, teacher=ROBOT_NS["teacher"], sim=True):
     """The endpoints matched once every student hears every step of the teacher it watches.
 
     ``students``: their namespaces (``["/s1", "/s2"]``).  Each student's readers of the
     :data:`STEP_TOPICS` and :data:`DONE_TOPIC` see the one writer; each step topic's writer
     (the sim, the teacher) sees every reader: the teacher's own loop reader, the students,
     and ``listeners`` more (a recorder, a probe) that read every step topic.  Until then a
-    demonstration can reach some students and not others.
+    demonstration can reach some students and not others.  ``sim=False``: before the sim
+    runs, only the teacher's topics, without the sim's loop reader of its ``cmd_vel``.
     """
+    names = [n for n in (*STEP_TOPICS, DONE_TOPIC) if sim or TOPIC[n].publisher != "sim"]
     want = {node_fqn(f"{ns.rstrip('/')}/student"): {
-        f"publishers{in_namespace(name, teacher)}": 1 for name in (*STEP_TOPICS, DONE_TOPIC)}
+        f"publishers{in_namespace(name, teacher)}": 1 for name in names}
         for ns in students}
-    loop_readers = {rel for rel, _ in CONTROL_READERS}
-    for name in STEP_TOPICS:
+    loop_readers = {rel for rel, _ in CONTROL_READERS} if sim else set()
+    for name in (n for n in STEP_TOPICS if n in names):
         row = TOPIC[name]
         writer = node_fqn(row.publisher if row.publisher == "sim"
                           else f"{teacher.rstrip('/')}/{row.publisher}")
