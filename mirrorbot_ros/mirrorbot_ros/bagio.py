@@ -820,6 +820,23 @@ def read_messages(path, topics=None):
 
 
 # --------------------------------------------------------------------------------- repair
+def _the_mcap_file(path):
+    """The one ``.mcap`` file of a bag directory, or ``path`` itself; BagError otherwise."""
+    if not path.exists():
+        raise BagError(f"{path}: no such bag directory or MCAP file")
+    if path.is_dir():
+        files = _mcap_files(path)
+        if not files:
+            raise BagError(f"{path}: not a rosbag2 MCAP directory (no .mcap file)")
+        if len(files) > 1:
+            raise BagError(f"{path}: holds {len(files)} .mcap files; expected one")
+        path = files[0]
+    with path.open("rb") as fh:
+        if fh.read(8) != _MCAP_MAGIC:
+            raise BagError(f"{path}: not an MCAP file (bad magic)")
+    return path
+
+
 def salvage(path):
     """Read whatever complete chunks an MCAP bag (possibly cut short) holds.
 
@@ -840,21 +857,7 @@ def salvage(path):
     from mcap.stream_reader import StreamReader, breakup_chunk
     from rosbags.rosbag2.metadata import parse_qos
 
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f"{path}: no such bag directory or MCAP file")
-    if path.is_dir():
-        files = _mcap_files(path)
-        if not files:
-            raise BagError(f"{path}: not a rosbag2 MCAP directory (no .mcap file)")
-        if len(files) > 1:
-            raise BagError(f"{path}: holds {len(files)} .mcap files; expected one")
-        f = files[0]
-    else:
-        f = path
-    with f.open("rb") as fh:
-        if fh.read(8) != _MCAP_MAGIC:
-            raise BagError(f"{f}: not an MCAP file (bad magic)")
+    f = _the_mcap_file(Path(path))
     schemas, channels, messages = {}, {}, []
     truncated = True
 
