@@ -45,22 +45,24 @@ def test_the_streams_are_coded_with_the_probes_width(monkeypatch, capsys):
     assert 0.0 < row["mean_rs"] < 1.0 and row["units_above_half"] >= 0.0
 
 
+def _refused(argv, capsys):
+    """The probe's one-line refusal of ``argv`` (exit code 2)."""
+    with pytest.raises(SystemExit) as e:
+        probe_vision_width.main(argv)
+    assert e.value.code == 2
+    return capsys.readouterr().err.strip().splitlines()[-1]
+
+
 @pytest.mark.parametrize("width", ["0", "-1", "nan"])
 def test_a_width_that_is_not_positive_is_refused(width, capsys):
-    with pytest.raises(SystemExit) as e:
-        probe_vision_width.main(["--vision-sigma", width, "--hm-only"])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
+    err = _refused(["--vision-sigma", width, "--hm-only"], capsys)
     assert "--vision-sigma must be a positive number" in err
     assert codes.VISION_SIGMA == 1.0
 
 
 @pytest.mark.parametrize("stop", ["3000", "0", "505000"])
 def test_an_hm_stop_off_the_schedule_is_refused(stop, capsys):
-    with pytest.raises(SystemExit) as e:
-        probe_vision_width.main(["--vision-sigma", "2", "--hm-stop", stop])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
+    err = _refused(["--vision-sigma", "2", "--hm-stop", stop], capsys)
     assert "--hm-stop must be a positive multiple of 5000 up to --steps" in err
 
 
@@ -79,9 +81,6 @@ def test_the_streams_are_coded_with_the_probes_motor_amplitude(monkeypatch, caps
 
 @pytest.mark.parametrize("amplitude", ["0", "-2", "inf"])
 def test_a_motor_amplitude_that_is_not_positive_is_refused(amplitude, capsys):
-    with pytest.raises(SystemExit) as e:
-        probe_vision_width.main(["--vision-sigma", "1", "--motor-amplitude", amplitude])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
+    err = _refused(["--vision-sigma", "1", "--motor-amplitude", amplitude], capsys)
     assert "--motor-amplitude must be a positive number" in err
     assert codes.motor_code(0).tolist() == [1.0, 0.0, 0.0, 0.0]
