@@ -196,6 +196,35 @@ def test_play_timing_qos_and_clock(ros_env, tmp_path):
     assert got["clock"] >= 20  # ~20 Hz for ~2 s (best effort)
 
 
+def test_play_remaps_a_recorded_topic_onto_another_name(ros_env, tmp_path):
+    """``--remap FROM:=TO`` (ros2 bag play's): the recorded poses go out on TO only."""
+    import make_demo_bag
+    from geometry_msgs.msg import PoseStamped
+
+    from mirrorbot_ros import conv as rosconv
+    from mirrorbot_ros.processes import Probe
+
+    bag = tmp_path / "demo"
+    make_demo_bag.main(["--steps", "60", "--out", str(bag), "--level", "3"])
+    probe = Probe(ros_env["ROS_DOMAIN_ID"], name="remap_probe")
+    try:
+        moved = probe.listen(PoseStamped, "/s9/teacher/pose")
+        recorded = probe.listen(PoseStamped, "/teacher/pose")
+        player = spawn(MB + ["play", str(bag), "--topics", "/teacher/pose", "--remap",
+                             "/teacher/pose:=/s9/teacher/pose", "--rate", "20",
+                             "--wait-subscribers", "30", "--delay", "1"],
+                       ros_env, tmp_path / "play.log")
+        assert probe.spin_until(lambda: len(moved) >= 60, 60), (tmp_path / "play.log").read_text()
+        assert player.wait(30) == 0
+        probe.spin_until(lambda: False, 0.3)
+    finally:
+        probe.close()
+        stop(player)
+    assert [rosconv.stamp_to_ns(m.header.stamp) for m in moved] == \
+        [k * 100_000_000 for k in range(60)]
+    assert recorded == []
+
+
 def test_live_system_recording_trains_offline(ros_env, tmp_path):
     from mirrorbot_student.models import SingleLayerStudent
 

@@ -73,3 +73,23 @@ def test_bag_clock_carries_the_bag_time_at_its_rate(monkeypatch):
     clock.at_message(5_600_000_000)                    # a message's own time when due
     assert clock.pub.sent[-1].clock.sec == 5 and clock.pub.sent[-1].clock.nanosec == 600_000_000
     assert clock.next == pytest.approx(100.3)
+
+
+def test_remap_rules_rename_played_topics_and_bad_ones_are_named(bag):
+    info = bagio.bag_info(bag)
+    args = _args(bag, "--remap", "/teacher/pose:=/s2/teacher/pose")
+    play_node._check(args)
+    names = play_node._published_names(args, play_node._played_topics(args, info))
+    assert names["/teacher/pose"] == "/s2/teacher/pose"
+    assert all(names[t] == t for t in names if t != "/teacher/pose")
+    for rule, why in (("/teacher/pose", "expected FROM:=TO"),
+                      ("/teacher/pose:=s2/pose", "'s2/pose' is not an absolute topic name"),
+                      ("/a//b:=/c", "'/a//b' is not an absolute topic name")):
+        with pytest.raises(ValueError, match=why):
+            play_node._check(_args(bag, "--remap", rule))
+    for rule, why in (("/nope:=/x", "/nope is not a played topic"),
+                      ("/teacher/pose:=/teacher/cmd_vel", "two played topics would go out on "
+                                                          r"\['/teacher/cmd_vel'\]")):
+        args = _args(bag, "--remap", rule)
+        with pytest.raises(LookupError, match=why):
+            play_node._published_names(args, play_node._played_topics(args, info))

@@ -6,7 +6,9 @@ Messages go out raw (the recorded CDR bytes) on their topics, at their recorded 
 scaled by ``--rate``, with the QoS the recording's publishers offered (reliability and
 durability as recorded; transient-local topics stay latched for late subscribers; a depth the
 graph did not report is taken from the topic contract). ``--clock`` publishes ``/clock``
-carrying the bag's time (and then the recorded ``/clock`` is not replayed).
+carrying the bag's time (and then the recorded ``/clock`` is not replayed). ``--remap
+FROM:=TO`` publishes a recorded topic under another name (``ros2 bag play --remap``), with
+the recorded topic's QoS.
 """
 from __future__ import annotations
 
@@ -47,6 +49,9 @@ def build_parser():
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     ap.add_argument("--loop", action="store_true", help="play again from the start when done")
     ap.add_argument("--topics", nargs="+", default=None, help="play only these topics")
+    ap.add_argument("--remap", "-m", nargs="+", default=None, metavar="FROM:=TO",
+                    help="publish the recorded topic FROM on TO, e.g. /student/pose:=/s2/pose "
+                         "(as ros2 bag play --remap; both absolute)")
     ap.add_argument("--start-offset", type=float, default=0.0,
                     help="start this many seconds into the bag (default 0)")
     ap.add_argument("--duration", type=float, default=None,
@@ -76,6 +81,25 @@ def _check(args):
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     if args.delay < 0:
         raise ValueError(f"--delay must be >= 0 s, got {args.delay}")
+    for rule in args.remap or ():
+        _remap_rule(rule)
+
+
+def _remap_rule(rule):
+    """``FROM:=TO`` as (FROM, TO), both valid absolute topic names; ValueError otherwise."""
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    old, sep, new = rule.partition(":=")
+    if not sep:
+        raise ValueError(f"--remap {rule!r}: expected FROM:=TO, e.g. /student/pose:=/s2/pose")
+    for name in (old, new):
+        try:
+            validate_full_topic_name(name)
+        except InvalidTopicNameException as exc:
+            raise ValueError(f"--remap {rule!r}: {name!r} is not an absolute topic name "
+                             f"({str(exc).splitlines()[0].rstrip(':')})") from None
+    return old, new
 
 
 def main(argv=None):
@@ -88,6 +112,7 @@ def main(argv=None):
         return 2 if not isinstance(exc, bagio.BagError) else 1
     try:
         topics = _played_topics(args, info)
+        names = _published_names(args, topics)
     except LookupError as exc:
         print(f"mirrorbot play: {exc.args[0]}", file=sys.stderr)
         return 1
@@ -102,7 +127,8 @@ def main(argv=None):
     node = rclpy.create_node("mirrorbot_player")
     count = 0
     try:
-        pubs = {name: node.create_publisher(message_class(t.type), name,
+        # keyed by the recorded name; the QoS is the recorded topic's
+        pubs = {name: node.create_publisher(message_class(t.type), names[name],
                                             playback_qos(name, t.qos))
                 for name, t in topics.items()}
         clock = None if args.clock is None else _BagClock(node, args.clock, args.rate)
@@ -138,6 +164,21 @@ def _played_topics(args, info):
     return topics
 
 
+def _published_names(args, topics):
+    """``{recorded name: published name}`` after ``--remap``; LookupError names a bad rule."""
+    names = {t: t for t in topics}
+    for rule in args.remap or ():
+        old, new = _remap_rule(rule)
+        if old not in topics:
+            raise LookupError(f"--remap {rule!r}: {old} is not a played topic; played: "
+                              f"{sorted(topics)}")
+        names[old] = new
+    doubled = sorted({n for n in names.values() if list(names.values()).count(n) > 1})
+    if doubled:
+        raise LookupError(f"--remap: two played topics would go out on {doubled}")
+    return names
+
+
 def _wait_before_playing(node, pubs, args, stop):
     """``--wait-subscribers`` (until every topic has one), then ``--delay`` for discovery."""
     import rclpy
@@ -147,7 +188,7 @@ def _wait_before_playing(node, pubs, args, stop):
         while (not stop["flag"] and time.monotonic() < t_wait
                and any(p.get_subscription_count() == 0 for p in pubs.values())):
             rclpy.spin_once(node, timeout_sec=0.05)
-        lonely = sorted(t for t, p in pubs.items() if p.get_subscription_count() == 0)
+        lonely = sorted(p.topic_name for p in pubs.values() if p.get_subscription_count() == 0)
         if lonely:
             node.get_logger().warning(f"no subscriber after {args.wait_subscribers} s on "
                                       f"{lonely}; playing anyway")
