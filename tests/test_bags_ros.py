@@ -133,6 +133,48 @@ def test_record_round_trip_over_dds(ros_env, tmp_path):
         [rosconv.step_to_ns(k) for k in range(120)]
 
 
+GRAPH_PUBLISHER = textwrap.dedent("""
+    import time, rclpy
+    from std_msgs.msg import String
+    rclpy.init()
+    node = rclpy.create_node("graph_publisher")
+    pubs = [node.create_publisher(String, t, 10) for t in ("/s5/chatter", "/s5/_hidden",
+                                                           "/s6/other")]
+    print("up", flush=True)
+    while True:
+        for p in pubs:
+            p.publish(String(data="hi"))
+        rclpy.spin_once(node, timeout_sec=0.02)
+""")
+
+
+def test_record_all_finds_the_graphs_topics_as_they_appear(ros_env, tmp_path):
+    """``--all --exclude`` (ros2 bag record -a -x): a topic that appears later is recorded;
+    the excluded and the hidden ones are not."""
+    script = tmp_path / "graph_pub.py"
+    script.write_text(GRAPH_PUBLISHER)
+    out = tmp_path / "all"
+    rec = spawn(MB + ["record", "--out", str(out), "--all", "--exclude", "/s6/.*"], ros_env,
+                tmp_path / "rec.log")
+    pub = None
+    try:
+        assert wait_for(tmp_path / "rec.log", "writing", 30), (tmp_path / "rec.log").read_text()
+        pub = spawn([sys.executable, str(script)], ros_env, tmp_path / "pub.log")
+        assert wait_for(tmp_path / "rec.log", "recording /s5/chatter", 30), \
+            (tmp_path / "rec.log").read_text()
+        time.sleep(1.0)
+        assert stop(rec, signal.SIGTERM) == 0, (tmp_path / "rec.log").read_text()
+    finally:
+        if pub is not None:
+            stop(pub, signal.SIGKILL)
+        stop(rec, signal.SIGKILL)
+    topics = {t.name: t for t in bagio.bag_info(out).topics}
+    assert topics["/s5/chatter"].type == "std_msgs/msg/String"
+    assert topics["/s5/chatter"].count > 10
+    assert "/s6/other" not in topics and "/s5/_hidden" not in topics
+    assert "/parameter_events" in topics       # every node's: in the graph from the start
+
+
 def test_sigkill_mid_recording_then_repair(ros_env, tmp_path):
     script = tmp_path / "pub.py"
     script.write_text(PUBLISHER)

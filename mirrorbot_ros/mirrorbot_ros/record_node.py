@@ -3,7 +3,9 @@
 """``mirrorbot record``: record topics into an MCAP rosbag2 directory (our ``ros2 bag record``).
 
 Subscribes raw (the CDR bytes as they arrive, nothing re-serialised) to the chosen topics
-(default: everything the teacher side publishes, ``bagio.TEACHER_TOPICS``), takes each
+(default: everything the teacher side publishes, ``bagio.TEACHER_TOPICS``; ``--all`` or
+``--regex``: the graph's topics as they appear, less the hidden and ``--exclude``d ones, as
+``ros2 bag record -a / -e / -x``), takes each
 topic's type from the ROS graph (waiting up to ``--wait`` s for a publisher, else from the
 topic contract), and records the QoS profiles its publishers offer, like rosbag2: the
 subscription asks for reliable / transient-local only when every publisher offers it.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import time
 
@@ -82,17 +85,54 @@ def request_for_offers(offers, fallback):
         history=HistoryPolicy.KEEP_LAST, depth=max(depth, RECORD_DEPTH))
 
 
-class Recorder:
-    """The recording node: raw subscriptions feeding a :class:`bagio.BagWriter`."""
+def topic_is_hidden(name):
+    """A name with a segment that starts with ``_`` (rclpy's and rosbag2's hidden topics)."""
+    return any(part.startswith("_") for part in name.split("/") if part)
 
-    def __init__(self, node, writer, topics, wait_s):
+
+def graph_filter(all_topics=False, regex=None, exclude=None):
+    """Which topics found in the graph to record, as ``ros2 bag record -a / -e / -x`` chooses.
+
+    Returns None when neither ``all_topics`` nor ``regex`` asks for the graph's topics (then
+    only the listed topics are recorded), else ``wanted(name) -> bool``: not hidden, not
+    matching ``exclude``, and matching ``regex`` unless ``all_topics`` (both ``re.fullmatch``,
+    as rosbag2's ``std::regex_match``). ``re.error`` for a bad expression.
+    """
+    if not all_topics and not regex:
+        return None
+    inc = re.compile(regex) if regex else None
+    exc = re.compile(exclude) if exclude else None
+
+    def wanted(name):
+        return (not topic_is_hidden(name) and not (exc and exc.fullmatch(name))
+                and (all_topics or bool(inc.fullmatch(name))))
+    return wanted
+
+
+class Recorder:
+    """The recording node: raw subscriptions feeding a :class:`bagio.BagWriter`.
+
+    ``wanted``: :func:`graph_filter`'s predicate; the graph's topics it accepts are recorded
+    too, as they appear, for as long as the recording runs.
+    """
+
+    def __init__(self, node, writer, topics, wait_s, wanted=None):
         self.node = node
         self.writer = writer
         self.pending = list(topics)
+        self.wanted = wanted
+        self.skipped = set()        # graph topics of a type not importable here (warned once)
         self.subs = {}
         self.deadline = time.monotonic() + wait_s
         self.timer = node.create_timer(0.2, self._discover)
         self._discover()
+
+    def _from_graph(self):
+        """Add the graph's wanted topics not yet recorded to the pending ones."""
+        for name, _ in self.node.get_topic_names_and_types():
+            if (name not in self.subs and name not in self.pending
+                    and name not in self.skipped and self.wanted(name)):
+                self.pending.append(name)
 
     def _offered(self, topic):
         infos = self.node.get_publishers_info_by_topic(topic)
@@ -102,6 +142,8 @@ class Recorder:
         """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
         from mirrorbot_ros.rosutil import TOPIC_QOS, deeper
 
+        if self.wanted is not None:
+            self._from_graph()
         late = time.monotonic() >= self.deadline
         for topic in list(self.pending):
             offers, types = self._offered(topic)
@@ -114,6 +156,15 @@ class Recorder:
                 msgtype = bagio.CONTRACT_TOPICS[topic]
             else:
                 continue
+            try:
+                cls = message_class(msgtype)
+            except ValueError as exc:
+                if self.wanted is None:
+                    raise
+                self.node.get_logger().warning(f"not recording {topic}: {exc}")
+                self.pending.remove(topic)
+                self.skipped.add(topic)
+                continue
             fallback = TOPIC_QOS.get(topic)
             if fallback is None:
                 from rclpy.qos import QoSProfile
@@ -125,11 +176,11 @@ class Recorder:
                         else bagio.contract_qos(topic) if topic in bagio.CONTRACT_TOPICS else [])
             self.writer.add_topic(topic, msgtype, recorded)
             self.subs[topic] = self.node.create_subscription(
-                message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True)
+                cls, topic, self._callback(topic, msgtype), qos, raw=True)
             self.pending.remove(topic)
             self.node.get_logger().info(f"recording {topic} [{msgtype}] "
                                         f"({len(offers)} publisher(s))")
-        if not self.pending:
+        if not self.pending and self.wanted is None:
             self.timer.cancel()
 
     def _callback(self, topic, msgtype):
@@ -142,8 +193,14 @@ def build_parser():
     ap = argparse.ArgumentParser(prog="mirrorbot record", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="bag directory to create")
     ap.add_argument("--topics", nargs="+", default=None,
-                    help=f"topics to record (default: the teacher side, "
-                         f"{' '.join(bagio.TEACHER_TOPICS)})")
+                    help=f"topics to record (default, without --all or --regex: the teacher "
+                         f"side, {' '.join(bagio.TEACHER_TOPICS)})")
+    ap.add_argument("--all", "-a", action="store_true",
+                    help="record every topic of the graph, as it appears (hidden ones left out)")
+    ap.add_argument("--regex", "-e", metavar="REGEX",
+                    help="record the graph's topics whose whole name matches REGEX")
+    ap.add_argument("--exclude", "-x", metavar="REGEX",
+                    help="with --all or --regex: leave out the topics whose name matches REGEX")
     ap.add_argument("--duration", type=float, default=None,
                     help="stop after this many seconds (default: until SIGINT/SIGTERM)")
     ap.add_argument("--wait", type=float, default=2.0,
@@ -161,7 +218,16 @@ def main(argv=None):
     if args.duration is not None and args.duration <= 0:
         print(f"mirrorbot record: --duration must be > 0, got {args.duration}", file=sys.stderr)
         return 2
-    topics = args.topics or list(bagio.TEACHER_TOPICS)
+    try:
+        wanted = graph_filter(args.all, args.regex, args.exclude)
+    except re.error as exc:
+        print(f"mirrorbot record: --regex/--exclude is not a regular expression: {exc}",
+              file=sys.stderr)
+        return 2
+    if args.exclude and wanted is None:
+        print("mirrorbot record: --exclude goes with --all or --regex", file=sys.stderr)
+        return 2
+    topics = args.topics or ([] if wanted else list(bagio.TEACHER_TOPICS))
     bad = [t for t in topics if not t.startswith("/")]
     if bad:
         print(f"mirrorbot record: topic names must be absolute ('/name'), got {bad}",
@@ -191,7 +257,7 @@ def main(argv=None):
         # recorder stalled a lock-step system (measured); the classic executor keeps up.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        rec = Recorder(node, writer, topics, args.wait)
+        rec = Recorder(node, writer, topics, args.wait, wanted)
         t_end = None if args.duration is None else time.monotonic() + args.duration
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             executor.spin_once(timeout_sec=0.1)
