@@ -85,26 +85,24 @@ def request_for_offers(offers, fallback):
         history=HistoryPolicy.KEEP_LAST, depth=max(depth, RECORD_DEPTH))
 
 
-def topic_is_hidden(name):
-    """A name with a segment that starts with ``_`` (rclpy's and rosbag2's hidden topics)."""
-    return any(part.startswith("_") for part in name.split("/") if part)
-
-
 def graph_filter(all_topics=False, regex=None, exclude=None):
     """Which topics found in the graph to record, as ``ros2 bag record -a / -e / -x`` chooses.
 
     Returns None when neither ``all_topics`` nor ``regex`` asks for the graph's topics (then
     only the listed topics are recorded), else ``wanted(name) -> bool``: not hidden, not
     matching ``exclude``, and matching ``regex`` unless ``all_topics`` (both ``re.fullmatch``,
-    as rosbag2's ``std::regex_match``). ``re.error`` for a bad expression.
+    as rosbag2's ``std::regex_match``). ``re.error`` for a bad expression. Hidden is rclpy's
+    test, which rosbag2 follows: a name segment that starts with ``_``.
     """
     if not all_topics and not regex:
         return None
+    from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
     inc = re.compile(regex) if regex else None
     exc = re.compile(exclude) if exclude else None
 
     def wanted(name):
-        return (not topic_is_hidden(name) and not (exc and exc.fullmatch(name))
+        return (not topic_or_service_is_hidden(name) and not (exc and exc.fullmatch(name))
                 and (all_topics or bool(inc.fullmatch(name))))
     return wanted
 
