@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections import Counter
 
 from mirrorbot_ros import bagio
 
@@ -173,7 +174,7 @@ def _published_names(args, topics):
             raise LookupError(f"--remap {rule!r}: {old} is not a played topic; played: "
                               f"{sorted(topics)}")
         names[old] = new
-    doubled = sorted({n for n in names.values() if list(names.values()).count(n) > 1})
+    doubled = sorted(n for n, k in Counter(names.values()).items() if k > 1)
     if doubled:
         raise LookupError(f"--remap: two played topics would go out on {doubled}")
     return names
