@@ -106,11 +106,19 @@ def test_perform_action_pick_equals_the_offline_episode_and_cancel_stops(
     # go, cancelled mid-way (the sim now stepping at 10 Hz, as a real robot would): a zero
     # twist at once, then no further commands
     system.stop("sim")
+    # the new sim's loop matched before the goal, as the first one's: an answer sent before
+    # its reader matched is lost (CI once saw 3 feedbacks and 1 step).  The reports of the
+    # old sim are stale, so first the student's own count without it, then both ends anew.
+    student, key, diag = contract.node_fqn("student"), "subscribers/student/cmd_vel", \
+        probe.diagnostics()
+    assert probe.spin_until(lambda: int(diag.get(student, {}).get(key, 0)) == 1, 30), diag
+    diag.pop(contract.node_fqn("sim"), None)
     # sim2's poses on a reader made now: the probe may discover the new sim seconds after
     # the student does (seen under load: 2 s, the old sim's poses still last on an older reader)
     moved = probe.listen(PoseStamped, "/student/pose")
     system.start("sim2", node="sim", lockstep=False, rate_hz=10.0, seed=3, student_start=start,
                  log_every=0.0)
+    probe.wait_matched(contract.merged(contract.loop_matched(), {"student": {key: 2}}))
     _, handle, feedback = _send(probe, "go", step_cap=200)
     assert probe.spin_until(lambda: len(feedback) >= 3, 30)
     cancel = handle.cancel_goal_async()
