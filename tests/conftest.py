@@ -1,6 +1,9 @@
 """Shared test fixtures: a ROS environment of our own for every test run."""
 import os
 import random
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -72,3 +75,48 @@ def weights(tmp_path_factory):
     make_model("single", config="best", total_steps=30_000, seed=0).fit(
         demonstrations(30_000, seed=0)).save(path)
     return path
+
+
+# ---------------------------------------------------------------- colcon (slow tests)
+#: The ament_python packages (mirrorbot_interfaces is the CMake/rosidl one).
+PY_PACKAGES = ["mirrorbot_sim", "mirrorbot_teacher", "mirrorbot_student", "mirrorbot_ros",
+               "mirrorbot_bringup"]
+
+
+def build_leftovers():
+    """Build files colcon, setuptools or pytest could leave in the repository's folders."""
+    found = set()
+    for pkg in PY_PACKAGES:
+        for pattern in ("build", "*.egg-info", "install", "log", ".pytest_cache"):
+            found |= {str(p.relative_to(ROOT)) for p in (ROOT / pkg).glob(pattern)}
+    for pattern in ("build", "install", "log"):
+        found |= {str(p.relative_to(ROOT)) for p in (ROOT / "ros2_ws").glob(pattern)}
+    return found
+
+
+@pytest.fixture(scope="session")
+def colcon_build(tmp_path_factory):
+    """``colcon build`` of the whole ros2_ws into a temporary folder, once per run.
+
+    (colcon, base folder, the leftovers before it): tests/test_colcon.py checks what it
+    installed, tests/test_launch.py the launch files and ``colcon test``.  One build for both:
+    it is the slowest step of either (the rosidl package most of it).
+    """
+    colcon = (shutil.which("colcon", path=str(Path(sys.executable).parent))
+              or shutil.which("colcon"))
+    if colcon is None:
+        pytest.skip("colcon is not installed (pip install -e '.[test]')")
+    for pkg in PY_PACKAGES:   # a broken setup.py fails colcon's package discovery obscurely
+        src = (ROOT / pkg / "setup.py").read_text()
+        try:
+            compile(src, f"{pkg}/setup.py", "exec")
+        except SyntaxError as exc:
+            pytest.fail(f"{pkg}/setup.py does not parse: {exc}")
+    base = tmp_path_factory.mktemp("colcon")
+    before = build_leftovers()
+    res = subprocess.run(
+        [colcon, "--log-base", str(base / "log"), "build", "--base-paths", "src",
+         "--build-base", str(base / "build"), "--install-base", str(base / "install")],
+        cwd=ROOT / "ros2_ws", capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return colcon, base, before

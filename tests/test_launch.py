@@ -7,14 +7,14 @@
 * with a stand-in ``launch``/``launch_ros`` (classes that record their arguments),
   ``generate_launch_description()`` is called and its OpaqueFunction run with the arguments'
   defaults and with overrides: the nodes, their names, namespaces, typed parameters, respawn;
-* slow: ``colcon build`` into a temporary folder installs the launch and params files and the
-  executables they name, the launch files resolve the installed share folder, and
-  ``colcon test`` runs the packages' ament lint tests (more than zero, all passing).
+* slow: the run's one ``colcon build`` (tests/conftest.py) into a temporary folder installs
+  the launch and params files and the executables they name, the launch files resolve the
+  installed share folder, and ``colcon test`` runs the packages' ament lint tests (more than
+  zero, all passing).
 """
 import ast
 import importlib.util
 import os
-import shutil
 import subprocess
 import sys
 import types
@@ -22,6 +22,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+
+from tests.conftest import PY_PACKAGES, build_leftovers
 
 ROOT = Path(__file__).resolve().parents[1]
 BRINGUP = ROOT / "mirrorbot_bringup"
@@ -32,11 +34,8 @@ SYSTEM_NODES = {"sim", "teacher", "language", "student"}
 NODE_KWARGS = {"package", "executable", "name", "namespace", "parameters", "output", "respawn",
                "respawn_delay", "ros_arguments", "arguments", "remappings", "condition"}
 ARG_KWARGS = {"default_value", "description", "choices"}
-PY_PACKAGES = ["mirrorbot_sim", "mirrorbot_teacher", "mirrorbot_student", "mirrorbot_ros",
-               "mirrorbot_bringup"]
-#: The ament_python packages alone: mirrorbot_interfaces (CMake, rosidl) is left out of the
-#: workspace (an exec_depend colcon would otherwise want built first); tests/test_colcon.py and
-#: scripts/build_interfaces.sh build it.
+#: ``colcon test`` of the ament_python packages alone: mirrorbot_interfaces (CMake, rosidl)
+#: has no lint tests of its own.
 SELECT = ["--packages-ignore", "mirrorbot_interfaces"]
 
 
@@ -347,42 +346,9 @@ def test_classroom_launch_namespaces_the_students(launch_stub, tmp_path):
 
 
 # --------------------------------------------------------------------------- colcon (slow)
-def _colcon():
-    colcon = shutil.which("colcon", path=str(Path(sys.executable).parent)) or \
-        shutil.which("colcon")
-    if colcon is None:
-        pytest.skip("colcon is not installed (pip install -e '.[test]')")
-    return colcon
-
-
-def _junk():
-    found = set()
-    for pkg in PY_PACKAGES:
-        for pattern in ("build", "*.egg-info", "install", "log", ".pytest_cache"):
-            found |= {str(p.relative_to(ROOT)) for p in (ROOT / pkg).glob(pattern)}
-    for pattern in ("build", "install", "log"):
-        found |= {str(p.relative_to(ROOT)) for p in (ROOT / "ros2_ws").glob(pattern)}
-    return found
-
-
-@pytest.fixture(scope="module")
-def colcon_ws(tmp_path_factory):
-    """``colcon build`` of the ament_python packages into a temporary folder."""
-    colcon = _colcon()
-    base = tmp_path_factory.mktemp("colcon")
-    before = _junk()
-    res = subprocess.run(
-        [colcon, "--log-base", str(base / "log"), "build", "--base-paths", "src",
-         "--build-base", str(base / "build"), "--install-base", str(base / "install"),
-         *SELECT],
-        cwd=ROOT / "ros2_ws", capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    return colcon, base, before
-
-
 @pytest.mark.slow
-def test_colcon_installs_launch_files_params_and_executables(colcon_ws, launch_stub):
-    _, base, before = colcon_ws
+def test_colcon_installs_launch_files_params_and_executables(colcon_build, launch_stub):
+    _, base, before = colcon_build
     share = base / "install" / "mirrorbot_bringup" / "share" / "mirrorbot_bringup"
     for name in ("system.launch.py", "classroom.launch.py", "system.launch.xml"):
         assert (share / "launch" / name).is_file(), name
@@ -402,12 +368,12 @@ def test_colcon_installs_launch_files_params_and_executables(colcon_ws, launch_s
         if p.get("from"):
             rel = p.get("from").replace("$(find-pkg-share mirrorbot_bringup)/", "")
             assert (share / rel).is_file(), rel
-    assert _junk() == before, "colcon left build files in the repository"
+    assert build_leftovers() == before, "colcon left build files in the repository"
 
 
 @pytest.mark.slow
-def test_colcon_test_runs_the_packages_lint_tests(colcon_ws):
-    colcon, base, before = colcon_ws
+def test_colcon_test_runs_the_packages_lint_tests(colcon_build):
+    colcon, base, before = colcon_build
     results = base / "test_results"
     res = subprocess.run(
         [colcon, "--log-base", str(base / "log"), "test", "--base-paths", "src",
@@ -425,4 +391,4 @@ def test_colcon_test_runs_the_packages_lint_tests(colcon_ws):
     assert " 0 errors, 0 failures" in summary, out.stdout[-3000:]
     for pkg in PY_PACKAGES:
         assert list((results / pkg).glob("*.xml")), f"no test results of {pkg}"
-    assert _junk() == before, "colcon test left files in the repository"
+    assert build_leftovers() == before, "colcon test left files in the repository"
