@@ -150,27 +150,45 @@ GRAPH_PUBLISHER = textwrap.dedent("""
 
 def test_record_all_finds_the_graphs_topics_as_they_appear(ros_env, tmp_path):
     """``--all --exclude`` (ros2 bag record -a -x): a topic that appears later is recorded;
-    the excluded and the hidden ones are not."""
+    the excluded and the hidden ones are not.  ``--qos-profile-overrides-path``: the
+    recorder's subscription has the file's reliability, the bag the publisher's offer."""
+    from rclpy.qos import ReliabilityPolicy
+
+    from mirrorbot_ros.processes import Probe
+
     script = tmp_path / "graph_pub.py"
     script.write_text(GRAPH_PUBLISHER)
     out = tmp_path / "all"
-    rec = spawn(MB + ["record", "--out", str(out), "--all", "--exclude", "/s6/.*"], ros_env,
+    # and a QoS override (rosbag2's file): the reliable chatter recorded best-effort
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/s5/chatter: {reliability: best_effort}\n")
+    rec = spawn(MB + ["record", "--out", str(out), "--all", "--exclude", "/s6/.*",
+                      "--qos-profile-overrides-path", str(overrides)], ros_env,
                 tmp_path / "rec.log")
-    pub = None
+    pub, probe = None, Probe(ros_env["ROS_DOMAIN_ID"], name="record_all_probe")
     try:
         assert wait_for(tmp_path / "rec.log", "writing", 30), (tmp_path / "rec.log").read_text()
         pub = spawn([sys.executable, str(script)], ros_env, tmp_path / "pub.log")
         assert wait_for(tmp_path / "rec.log", "recording /s5/chatter", 30), \
             (tmp_path / "rec.log").read_text()
+
+        def recorders():
+            return [i.qos_profile.reliability
+                    for i in probe.node.get_subscriptions_info_by_topic("/s5/chatter")
+                    if i.node_name == "mirrorbot_recorder"]
+        assert probe.spin_until(recorders, 30)
+        assert recorders() == [ReliabilityPolicy.BEST_EFFORT]
         time.sleep(1.0)
         assert stop(rec, signal.SIGTERM) == 0, (tmp_path / "rec.log").read_text()
     finally:
+        probe.close()
         if pub is not None:
             stop(pub, signal.SIGKILL)
         stop(rec, signal.SIGKILL)
     topics = {t.name: t for t in bagio.bag_info(out).topics}
     assert topics["/s5/chatter"].type == "std_msgs/msg/String"
     assert topics["/s5/chatter"].count > 10
+    assert [q.reliability.name for q in topics["/s5/chatter"].qos] == ["RELIABLE"]
     assert "/s6/other" not in topics and "/s5/_hidden" not in topics
     assert "/parameter_events" in topics       # every node's: in the graph from the start
 
@@ -239,7 +257,8 @@ def test_play_timing_qos_and_clock(ros_env, tmp_path):
 
 
 def test_play_remaps_a_recorded_topic_onto_another_name(ros_env, tmp_path):
-    """``--remap FROM:=TO`` (ros2 bag play's): the recorded poses go out on TO only."""
+    """``--remap FROM:=TO`` (ros2 bag play's): the recorded poses go out on TO only, with
+    the QoS override of ``--qos-profile-overrides-path`` for the recorded name."""
     import make_demo_bag
     from geometry_msgs.msg import PoseStamped
 
@@ -248,15 +267,25 @@ def test_play_remaps_a_recorded_topic_onto_another_name(ros_env, tmp_path):
 
     bag = tmp_path / "demo"
     make_demo_bag.main(["--steps", "60", "--out", str(bag), "--level", "3"])
+    # a QoS override, keyed by the recorded name: the poses go out latched
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/teacher/pose: {durability: transient_local}\n")
     probe = Probe(ros_env["ROS_DOMAIN_ID"], name="remap_probe")
+    offered = []
+
+    def played():
+        offered.extend(i.qos_profile.durability.name
+                       for i in probe.node.get_publishers_info_by_topic("/s9/teacher/pose"))
+        return len(moved) >= 60
     try:
         moved = probe.listen(PoseStamped, "/s9/teacher/pose")
         recorded = probe.listen(PoseStamped, "/teacher/pose")
         player = spawn(MB + ["play", str(bag), "--topics", "/teacher/pose", "--remap",
                              "/teacher/pose:=/s9/teacher/pose", "--rate", "20",
-                             "--wait-subscribers", "30", "--delay", "1"],
+                             "--wait-subscribers", "30", "--delay", "1",
+                             "--qos-profile-overrides-path", str(overrides)],
                        ros_env, tmp_path / "play.log")
-        assert probe.spin_until(lambda: len(moved) >= 60, 60), (tmp_path / "play.log").read_text()
+        assert probe.spin_until(played, 60), (tmp_path / "play.log").read_text()
         assert player.wait(30) == 0
         probe.spin_until(lambda: False, 0.3)
     finally:
@@ -265,6 +294,7 @@ def test_play_remaps_a_recorded_topic_onto_another_name(ros_env, tmp_path):
     assert [rosconv.stamp_to_ns(m.header.stamp) for m in moved] == \
         [k * 100_000_000 for k in range(60)]
     assert recorded == []
+    assert offered and set(offered) == {"TRANSIENT_LOCAL"}, offered   # recorded: volatile
 
 
 def test_live_system_recording_trains_offline(ros_env, tmp_path):

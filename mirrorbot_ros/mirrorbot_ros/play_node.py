@@ -8,7 +8,8 @@ durability as recorded; transient-local topics stay latched for late subscribers
 graph did not report is taken from the topic contract). ``--clock`` publishes ``/clock``
 carrying the bag's time (and then the recorded ``/clock`` is not replayed). ``--remap
 FROM:=TO`` publishes a recorded topic under another name (``ros2 bag play --remap``), with
-the recorded topic's QoS.
+the recorded topic's QoS. ``--qos-profile-overrides-path`` sets chosen policies of chosen
+topics instead (:mod:`mirrorbot_ros.qos_overrides`; keyed by the recorded name).
 """
 from __future__ import annotations
 
@@ -44,6 +45,18 @@ def playback_qos(topic, offers):
                       depth=max(depths) if depths else max(int(base.depth), 1))
 
 
+def _publisher_qos(node, topic, offers, overrides):
+    """:func:`playback_qos`, with the topic's QoS override set on it (logged) if it has one."""
+    from mirrorbot_ros import qos_overrides
+
+    qos = playback_qos(topic, offers)
+    override = overrides.get(topic)
+    if not override:
+        return qos
+    node.get_logger().info(f"{topic}: QoS override: {qos_overrides.describe(override)}")
+    return qos_overrides.apply(qos, override)
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="mirrorbot play", description=__doc__.split("\n\n")[0])
     ap.add_argument("bag", help="rosbag2 directory (metadata.yaml + .mcap)")
@@ -53,6 +66,10 @@ def build_parser():
     ap.add_argument("--remap", "-m", nargs="+", default=None, metavar="FROM:=TO",
                     help="publish the recorded topic FROM on TO, e.g. /student/pose:=/s2/pose "
                          "(as ros2 bag play --remap; both absolute)")
+    ap.add_argument("--qos-profile-overrides-path", metavar="FILE", default=None,
+                    help="YAML of QoS policies per recorded topic for its publisher "
+                         "(rosbag2's format, e.g. '/teacher/pose: {durability: "
+                         "transient_local}')")
     ap.add_argument("--start-offset", type=float, default=0.0,
                     help="start this many seconds into the bag (default 0)")
     ap.add_argument("--duration", type=float, default=None,
@@ -72,6 +89,9 @@ def build_parser():
 
 
 def _check(args):
+    """The QoS overrides of ``args`` once every option is checked; ValueError if one is bad."""
+    from mirrorbot_ros import qos_overrides
+
     if not args.rate > 0:
         raise ValueError(f"--rate must be > 0, got {args.rate}")
     if args.start_offset < 0:
@@ -84,6 +104,7 @@ def _check(args):
         raise ValueError(f"--delay must be >= 0 s, got {args.delay}")
     for rule in args.remap or ():
         _remap_rule(rule)
+    return qos_overrides.load(args.qos_profile_overrides_path)
 
 
 def _remap_rule(rule):
@@ -106,7 +127,7 @@ def _remap_rule(rule):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        _check(args)
+        overrides = _check(args)
         info = bagio.bag_info(args.bag)
     except (ValueError, bagio.BagError) as exc:
         print(f"mirrorbot play: {exc}", file=sys.stderr)
@@ -130,7 +151,7 @@ def main(argv=None):
     try:
         # keyed by the recorded name; the QoS is the recorded topic's
         pubs = {name: node.create_publisher(message_class(t.type), names[name],
-                                            playback_qos(name, t.qos))
+                                            _publisher_qos(node, name, t.qos, overrides))
                 for name, t in topics.items()}
         clock = None if args.clock is None else _BagClock(node, args.clock, args.rate)
         _wait_before_playing(node, pubs, args, stop)

@@ -9,6 +9,8 @@ Subscribes raw (the CDR bytes as they arrive, nothing re-serialised) to the chos
 topic's type from the ROS graph (waiting up to ``--wait`` s for a publisher, else from the
 topic contract), and records the QoS profiles its publishers offer, like rosbag2: the
 subscription asks for reliable / transient-local only when every publisher offers it.
+``--qos-profile-overrides-path`` sets chosen policies of chosen topics' subscriptions
+instead (:mod:`mirrorbot_ros.qos_overrides`); the bag still lists the offers.
 
 The bag is written into ``OUT.partial/`` and renamed to ``OUT`` when closed (SIGINT,
 SIGTERM, ``--duration`` over): an existing OUT is never touched half-way (``--force`` replaces
@@ -111,11 +113,13 @@ class Recorder:
     """The recording node: raw subscriptions feeding a :class:`bagio.BagWriter`.
 
     ``wanted``: :func:`graph_filter`'s predicate; the graph's topics it accepts are recorded
-    too, as they appear, for as long as the recording runs.
+    too, as they appear, for as long as the recording runs.  ``overrides``:
+    :func:`mirrorbot_ros.qos_overrides.load`'s, set on the subscription of each topic named.
     """
 
-    def __init__(self, node, writer, topics, wait_s, wanted=None):
+    def __init__(self, node, writer, topics, wait_s, wanted=None, overrides=None):
         self.node = node
+        self.overrides = overrides or {}
         self.writer = writer
         self.pending = list(topics)
         self.wanted = wanted
@@ -138,7 +142,7 @@ class Recorder:
 
     def _discover(self):
         """Subscribe to topics as their publishers appear (contract topics at the deadline)."""
-        from mirrorbot_ros.rosutil import TOPIC_QOS, deeper
+        from mirrorbot_ros import qos_overrides
 
         if self.wanted is not None:
             self._from_graph()
@@ -163,12 +167,7 @@ class Recorder:
                 self.pending.remove(topic)
                 self.skipped.add(topic)
                 continue
-            fallback = TOPIC_QOS.get(topic)
-            if fallback is None:
-                from rclpy.qos import QoSProfile
-                fallback = QoSProfile(depth=10)
-            fallback = deeper(fallback, RECORD_DEPTH)
-            qos = request_for_offers(offers, fallback)
+            qos, override = self._subscription_qos(topic, offers)
             # Registered now, as rosbag2 does: a topic without messages is still listed.
             recorded = ([qos_from_rclpy(o) for o in offers] if offers
                         else bagio.contract_qos(topic) if topic in bagio.CONTRACT_TOPICS else [])
@@ -176,10 +175,23 @@ class Recorder:
             self.subs[topic] = self.node.create_subscription(
                 cls, topic, self._callback(topic, msgtype), qos, raw=True)
             self.pending.remove(topic)
+            said = f"; QoS override: {qos_overrides.describe(override)}" if override else ""
             self.node.get_logger().info(f"recording {topic} [{msgtype}] "
-                                        f"({len(offers)} publisher(s))")
+                                        f"({len(offers)} publisher(s){said})")
         if not self.pending and self.wanted is None:
             self.timer.cancel()
+
+    def _subscription_qos(self, topic, offers):
+        """The recording subscription's QoS: adapted to the offers, then the override if any."""
+        from rclpy.qos import QoSProfile
+
+        from mirrorbot_ros import qos_overrides
+        from mirrorbot_ros.rosutil import TOPIC_QOS, deeper
+
+        fallback = deeper(TOPIC_QOS.get(topic) or QoSProfile(depth=10), RECORD_DEPTH)
+        qos = request_for_offers(offers, fallback)
+        override = self.overrides.get(topic)
+        return (qos_overrides.apply(qos, override) if override else qos), override
 
     def _callback(self, topic, msgtype):
         def cb(data):
@@ -206,30 +218,39 @@ def build_parser():
                          "QoS from the topic contract (default 2)")
     ap.add_argument("--chunk-seconds", type=float, default=1.0,
                     help="flush a chunk to disk at least this often (default 1 s)")
+    ap.add_argument("--qos-profile-overrides-path", metavar="FILE", default=None,
+                    help="YAML of QoS policies per topic for the recording subscriptions "
+                         "(rosbag2's format, e.g. '/s2/pose: {reliability: best_effort}')")
     ap.add_argument("--force", action="store_true", help="replace an existing --out when done")
     ap.add_argument("--no-compression", action="store_true", help="no zstd chunk compression")
     return ap
 
 
-def main(argv=None):
-    args = build_parser().parse_args(argv)
+def _checked(args):
+    """The graph filter, listed topics and QoS overrides of ``args``; ValueError if bad."""
+    from mirrorbot_ros import qos_overrides
+
     if args.duration is not None and args.duration <= 0:
-        print(f"mirrorbot record: --duration must be > 0, got {args.duration}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--duration must be > 0, got {args.duration}")
     try:
         wanted = graph_filter(args.all, args.regex, args.exclude)
     except re.error as exc:
-        print(f"mirrorbot record: --regex/--exclude is not a regular expression: {exc}",
-              file=sys.stderr)
-        return 2
+        raise ValueError(f"--regex/--exclude is not a regular expression: {exc}") from None
     if args.exclude and wanted is None:
-        print("mirrorbot record: --exclude goes with --all or --regex", file=sys.stderr)
-        return 2
+        raise ValueError("--exclude goes with --all or --regex")
     topics = args.topics or ([] if wanted else list(bagio.TEACHER_TOPICS))
     bad = [t for t in topics if not t.startswith("/")]
     if bad:
-        print(f"mirrorbot record: topic names must be absolute ('/name'), got {bad}",
-              file=sys.stderr)
+        raise ValueError(f"topic names must be absolute ('/name'), got {bad}")
+    return wanted, topics, qos_overrides.load(args.qos_profile_overrides_path)
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        wanted, topics, overrides = _checked(args)
+    except ValueError as exc:
+        print(f"mirrorbot record: {exc}", file=sys.stderr)
         return 2
     try:
         writer = bagio.BagWriter(args.out, force=args.force, chunk_seconds=args.chunk_seconds,
@@ -255,7 +276,7 @@ def main(argv=None):
         # recorder stalled a lock-step system (measured); the classic executor keeps up.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        rec = Recorder(node, writer, topics, args.wait, wanted)
+        rec = Recorder(node, writer, topics, args.wait, wanted, overrides)
         t_end = None if args.duration is None else time.monotonic() + args.duration
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             executor.spin_once(timeout_sec=0.1)
