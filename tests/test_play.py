@@ -42,6 +42,37 @@ def test_played_topics_selects_names_the_missing_and_drops_the_recorded_clock(ba
         play_node._played_topics(_args(bag, "--topics", "/teacher/pose", "/nope"), info)
 
 
+def test_regex_and_excludes_choose_as_ros2_bag_play_does(bag):
+    info = bagio.bag_info(bag)
+    every = {t.name for t in info.topics}
+    teacher = {n for n in every if n.startswith("/teacher/")}
+    assert len(teacher) >= 3
+
+    def played(*argv):
+        return set(play_node._played_topics(_args(bag, *argv), info))
+    assert played("--regex", "/teacher/.*") == teacher
+    assert played("--regex", "/teacher/.*", "--topics", "/clock") == teacher | {"/clock"}
+    assert played("--exclude-topics", "/clock") == every - {"/clock"}
+    assert played("-x", "/teacher/.*") == every - teacher
+    assert played("-e", "/teacher/.*", "-x", ".*/cmd_vel") == teacher - {"/teacher/cmd_vel"}
+    # each expression must match the whole name (rosbag2's regex_match)
+    assert played("-x", "pose") == every
+    with pytest.raises(LookupError, match=r"no topic of .* is left to play"):
+        play_node._played_topics(_args(bag, "-e", "/teacher"), info)
+    with pytest.raises(LookupError, match=r"no topic\(s\) \['/nope'\]"):
+        play_node._played_topics(_args(bag, "--exclude-topics", "/nope"), info)
+
+
+@pytest.mark.parametrize("argv, why", [
+    (["--regex", "("], "--regex '(' is not a regular expression"),
+    (["--exclude-regex", "[a-"], "--exclude-regex '[a-' is not a regular expression"),
+])
+def test_a_bad_expression_is_refused_in_one_line(argv, why, bag, capsys):
+    assert play_node.main([str(bag)] + argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and why in err[0], err
+
+
 def test_one_pass_publishes_the_window_raw_and_in_order(bag):
     info = bagio.bag_info(bag)
     topics = ["/teacher/pose", "/teacher/cmd_vel"]

@@ -10,10 +10,13 @@ carrying the bag's time (and then the recorded ``/clock`` is not replayed). ``--
 FROM:=TO`` publishes a recorded topic under another name (``ros2 bag play --remap``), with
 the recorded topic's QoS. ``--qos-profile-overrides-path`` sets chosen policies of chosen
 topics instead (:mod:`mirrorbot_ros.qos_overrides`; keyed by the recorded name).
+``--topics / --regex / --exclude-topics / --exclude-regex`` choose the topics played, as
+``ros2 bag play`` does.
 """
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from collections import Counter
@@ -63,6 +66,13 @@ def build_parser():
     ap.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     ap.add_argument("--loop", action="store_true", help="play again from the start when done")
     ap.add_argument("--topics", nargs="+", default=None, help="play only these topics")
+    ap.add_argument("--regex", "-e", metavar="REGEX",
+                    help="play the topics whose whole name matches REGEX (with --topics: "
+                         "those too)")
+    ap.add_argument("--exclude-topics", nargs="+", default=None, metavar="T",
+                    help="leave out these topics")
+    ap.add_argument("--exclude-regex", "-x", metavar="REGEX",
+                    help="leave out the topics whose whole name matches REGEX")
     ap.add_argument("--remap", "-m", nargs="+", default=None, metavar="FROM:=TO",
                     help="publish the recorded topic FROM on TO, e.g. /student/pose:=/s2/pose "
                          "(as ros2 bag play --remap; both absolute)")
@@ -104,6 +114,11 @@ def _check(args):
         raise ValueError(f"--delay must be >= 0 s, got {args.delay}")
     for rule in args.remap or ():
         _remap_rule(rule)
+    for flag, expr in (("--regex", args.regex), ("--exclude-regex", args.exclude_regex)):
+        try:
+            re.compile(expr or "")
+        except re.error as exc:
+            raise ValueError(f"{flag} {expr!r} is not a regular expression: {exc}") from None
     return qos_overrides.load(args.qos_profile_overrides_path)
 
 
@@ -174,13 +189,30 @@ def main(argv=None):
 
 
 def _played_topics(args, info):
-    """The recorded topics to play, ``{name: topic info}``; LookupError names a missing one."""
+    """The recorded topics to play, ``{name: topic info}``; LookupError names a missing one.
+
+    As ``ros2 bag play`` filters: with ``--topics`` or ``--regex``, the topics listed or
+    matching; then less ``--exclude-topics`` and those ``--exclude-regex`` matches (each
+    expression must match the whole name, as rosbag2's ``regex_match``).
+    """
     topics = {t.name: t for t in info.topics}
-    if args.topics:
-        missing = [t for t in args.topics if t not in topics]
-        if missing:
-            raise LookupError(f"{info.path} has no topic(s) {missing}; it has {sorted(topics)}")
-        topics = {t: topics[t] for t in args.topics}
+    listed = [*(args.topics or ()), *(args.exclude_topics or ())]
+    missing = [t for t in listed if t not in topics]
+    if missing:
+        raise LookupError(f"{info.path} has no topic(s) {missing}; it has {sorted(topics)}")
+    inc = re.compile(args.regex) if args.regex else None
+    exc = re.compile(args.exclude_regex) if args.exclude_regex else None
+    wanted, dropped = args.topics or [], set(args.exclude_topics or ())
+
+    def played(name):
+        if (wanted or inc) and name not in wanted and not (inc and inc.fullmatch(name)):
+            return False
+        return name not in dropped and not (exc and exc.fullmatch(name))
+    order = [*wanted, *(n for n in topics if n not in wanted)]     # --topics' order first
+    topics = {n: topics[n] for n in order if played(n)}
+    if not topics:
+        raise LookupError(f"no topic of {info.path} is left to play; it has "
+                          f"{sorted(t.name for t in info.topics)}")
     if args.clock is not None:
         topics.pop("/clock", None)  # the generated clock replaces the recorded one
     return topics
