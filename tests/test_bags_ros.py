@@ -193,6 +193,61 @@ def test_record_all_finds_the_graphs_topics_as_they_appear(ros_env, tmp_path):
     assert "/parameter_events" in topics       # every node's: in the graph from the start
 
 
+SIM_CLOCK_PUBLISHER = textwrap.dedent("""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+    from mirrorbot_ros.rosutil import CLOCK_QOS
+    rclpy.init()
+    node = rclpy.create_node("sim_clock_publisher")
+    chatter = node.create_publisher(String, "/s5/chatter", 10)
+    clock = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+    k = 0
+    while True:                       # sim time 1000 s + 0.1 s per tick, 50 ticks a second
+        if clock.get_subscription_count() and chatter.get_subscription_count():
+            t = 1_000_000_000_000 + k * 100_000_000
+            clock.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
+            chatter.publish(String(data=str(k)))
+            k += 1
+        rclpy.spin_once(node, timeout_sec=0.02)
+""")
+
+
+def test_record_use_sim_time_logs_the_sim_clock(ros_env, tmp_path):
+    """``--use-sim-time`` (ros2 bag record's): the log times are the sim's ``/clock``, not
+    the wall clock; the recorded ``/clock`` messages carry those very times."""
+    script = tmp_path / "sim_clock.py"
+    script.write_text(SIM_CLOCK_PUBLISHER)
+    out = tmp_path / "sim_time"
+    rec = spawn(MB + ["record", "--out", str(out), "--use-sim-time", "--topics", "/s5/chatter",
+                      "/clock", "--wait", "30"], ros_env, tmp_path / "rec.log")
+    pub = spawn([sys.executable, str(script)], ros_env, tmp_path / "pub.log")
+    wall0 = time.time_ns()
+    try:
+        assert wait_for(tmp_path / "rec.log", "recording /clock", 30), \
+            (tmp_path / "rec.log").read_text()
+        assert wait_for(tmp_path / "rec.log", "recording /s5/chatter", 30), \
+            (tmp_path / "rec.log").read_text()
+        time.sleep(2.0)
+        assert stop(rec, signal.SIGTERM) == 0, (tmp_path / "rec.log").read_text()
+    finally:
+        stop(pub, signal.SIGKILL)
+        stop(rec, signal.SIGKILL)
+    clocks = []
+    for topic, msgtype, t_ns, raw in bagio.iter_raw(out, {"/clock", "/s5/chatter"}):
+        assert 1_000_000_000_000 <= t_ns < 2_000_000_000_000 < wall0, (topic, t_ns)
+        if topic == "/clock":
+            c = bagio.deserialize(raw, msgtype).clock
+            clocks.append((c.sec * 10**9 + c.nanosec, t_ns))
+    counts = {t.name: t.count for t in bagio.bag_info(out).topics}
+    assert counts["/s5/chatter"] > 10 and len(clocks) > 10, counts
+    # a /clock message is logged near the time it sets (the recorder's clock may be a few
+    # ticks behind or ahead of its recording queue: 2 s of sim time is 20 ticks)
+    assert all(abs(t - c) <= 2_000_000_000 for c, t in clocks), clocks[:5]
+    assert clocks[-1][1] - clocks[0][1] >= 0.5 * (clocks[-1][0] - clocks[0][0]) > 0
+
+
 def test_sigkill_mid_recording_then_repair(ros_env, tmp_path):
     script = tmp_path / "pub.py"
     script.write_text(PUBLISHER)

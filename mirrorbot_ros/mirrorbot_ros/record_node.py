@@ -12,6 +12,9 @@ subscription asks for reliable / transient-local only when every publisher offer
 ``--qos-profile-overrides-path`` sets chosen policies of chosen topics' subscriptions
 instead (:mod:`mirrorbot_ros.qos_overrides`); the bag still lists the offers.
 
+Log times are receive times on the wall clock, or with ``--use-sim-time`` on the sim's
+``/clock`` (as ``ros2 bag record --use-sim-time``).
+
 The bag is written into ``OUT.partial/`` and renamed to ``OUT`` when closed (SIGINT,
 SIGTERM, ``--duration`` over): an existing OUT is never touched half-way (``--force`` replaces
 it at the end). Chunks go to disk at least every ``--chunk-seconds``, so after a SIGKILL
@@ -120,13 +123,19 @@ class Recorder:
     def __init__(self, node, writer, topics, wait_s, wanted=None, overrides=None):
         self.node = node
         self.overrides = overrides or {}
+        # the log time of a message: the node's clock (sim time under use_sim_time, 0 until
+        # the first /clock: such messages are not written, as rosbag2 does) or the wall clock
+        self.sim_time = node.get_parameter("use_sim_time").value
+        self.before_clock = 0
         self.writer = writer
         self.pending = list(topics)
         self.wanted = wanted
         self.skipped = set()        # graph topics of a type not importable here (warned once)
         self.subs = {}
         self.deadline = time.monotonic() + wait_s
-        self.timer = node.create_timer(0.2, self._discover)
+        # on the steady clock: under use_sim_time a timer on the node's clock waits for /clock
+        from mirrorbot_ros.rosutil import steady_timer
+        self.timer = steady_timer(node, 0.2, self._discover)
         self._discover()
 
     def _from_graph(self):
@@ -194,9 +203,19 @@ class Recorder:
         return (qos_overrides.apply(qos, override) if override else qos), override
 
     def _callback(self, topic, msgtype):
-        def cb(data):
-            self.writer.write(topic, time.time_ns(), data)
-        return cb
+        if not self.sim_time:
+            def cb(data):
+                self.writer.write(topic, time.time_ns(), data)
+            return cb
+        clock = self.node.get_clock()
+
+        def cb_sim(data):
+            t_ns = clock.now().nanoseconds
+            if t_ns == 0:
+                self.before_clock += 1
+            else:
+                self.writer.write(topic, t_ns, data)
+        return cb_sim
 
 
 def build_parser():
@@ -218,6 +237,10 @@ def build_parser():
                          "QoS from the topic contract (default 2)")
     ap.add_argument("--chunk-seconds", type=float, default=1.0,
                     help="flush a chunk to disk at least this often (default 1 s)")
+    ap.add_argument("--use-sim-time", action="store_true",
+                    help="log times from /clock (the sim's time) instead of the wall clock, "
+                         "as ros2 bag record --use-sim-time; nothing is written before the "
+                         "first /clock")
     ap.add_argument("--qos-profile-overrides-path", metavar="FILE", default=None,
                     help="YAML of QoS policies per topic for the recording subscriptions "
                          "(rosbag2's format, e.g. '/s2/pose: {reliability: best_effort}')")
@@ -245,6 +268,22 @@ def _checked(args):
     return wanted, topics, qos_overrides.load(args.qos_profile_overrides_path)
 
 
+def _spin(rec, duration, stop):
+    """Record until a stop or ``duration`` s are over."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    # Not rclpy's experimental EventsExecutor: with raw subscriptions under it the
+    # recorder stalled a lock-step system (measured); the classic executor keeps up.
+    executor = SingleThreadedExecutor()
+    executor.add_node(rec.node)
+    t_end = None if duration is None else time.monotonic() + duration
+    while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
+        executor.spin_once(timeout_sec=0.1)
+    if rec.before_clock:
+        print(f"mirrorbot record: {rec.before_clock} messages before the first /clock "
+              "were not written (--use-sim-time)", flush=True)
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
@@ -264,23 +303,16 @@ def main(argv=None):
 
     from mirrorbot_ros.rosutil import init_with_stop_flag
 
+    from rclpy.parameter import Parameter
+
     stop = init_with_stop_flag()
-    node = rclpy.create_node("mirrorbot_recorder")
+    node = rclpy.create_node("mirrorbot_recorder", parameter_overrides=[
+        Parameter("use_sim_time", value=bool(args.use_sim_time))])
     print(f"mirrorbot record: writing {writer.partial} (becomes {args.out} when stopped)",
           flush=True)
     code = 0
     try:
-        from rclpy.executors import SingleThreadedExecutor
-
-        # Not rclpy's experimental EventsExecutor: with raw subscriptions under it the
-        # recorder stalled a lock-step system (measured); the classic executor keeps up.
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        rec = Recorder(node, writer, topics, args.wait, wanted, overrides)
-        t_end = None if args.duration is None else time.monotonic() + args.duration
-        while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
-            executor.spin_once(timeout_sec=0.1)
-        del rec
+        _spin(Recorder(node, writer, topics, args.wait, wanted, overrides), args.duration, stop)
     except Exception as exc:  # noqa: BLE001 - still close the bag with what it has
         print(f"mirrorbot record: {exc}", file=sys.stderr)
         code = 1
