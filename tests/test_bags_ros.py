@@ -216,12 +216,14 @@ SIM_CLOCK_PUBLISHER = textwrap.dedent("""
 
 def test_record_use_sim_time_logs_the_sim_clock(ros_env, tmp_path):
     """``--use-sim-time`` (ros2 bag record's): the log times are the sim's ``/clock``, not
-    the wall clock; the recorded ``/clock`` messages carry those very times."""
+    the wall clock; the recorded ``/clock`` messages carry those very times.  And
+    ``--max-bag-duration``: the bag split into files of 2 s of that (sim) time each."""
     script = tmp_path / "sim_clock.py"
     script.write_text(SIM_CLOCK_PUBLISHER)
     out = tmp_path / "sim_time"
     rec = spawn(MB + ["record", "--out", str(out), "--use-sim-time", "--topics", "/s5/chatter",
-                      "/clock", "--wait", "30"], ros_env, tmp_path / "rec.log")
+                      "/clock", "--wait", "30", "--max-bag-duration", "2"], ros_env,
+                tmp_path / "rec.log")
     pub = spawn([sys.executable, str(script)], ros_env, tmp_path / "pub.log")
     wall0 = time.time_ns()
     try:
@@ -246,6 +248,9 @@ def test_record_use_sim_time_logs_the_sim_clock(ros_env, tmp_path):
     # ticks behind or ahead of its recording queue: 2 s of sim time is 20 ticks)
     assert all(abs(t - c) <= 2_000_000_000 for c, t in clocks), clocks[:5]
     assert clocks[-1][1] - clocks[0][1] >= 0.5 * (clocks[-1][0] - clocks[0][0]) > 0
+    files = bagio.bag_info(out).files          # 2 s of sim time is 0.4 s of wall time here
+    assert len(files) >= 3 and files[0].name == "sim_time_0.mcap", files
+    assert "in %d files" % len(files) in (tmp_path / "rec.log").read_text()
 
 
 def test_sigkill_mid_recording_then_repair(ros_env, tmp_path):

@@ -323,11 +323,13 @@ def _storage_class():
     from rosbags.rosbag2.storage_mcap import McapWriter
 
     class _Storage(McapWriter):
-        def __init__(self, path, compression, *, filename, chunk_seconds, level, chunk_bytes):
+        def __init__(self, path, compression, *, directory, filename, chunk_seconds, level,
+                     chunk_bytes):
             super().__init__(path, compression)
-            # rosbag2 names the file '<bag>_0.mcap' after the final directory, not the
-            # '.partial' one we write into; the open handle survives the rename.
-            new = path / filename
+            # rosbag2 names the files '<bag>_<k>.mcap' after the final directory, not the
+            # '.partial' one we write into, and keeps them side by side in it (rosbags'
+            # writer has a directory of its own for each); the open handle survives the move.
+            new = directory / filename
             os.replace(self.path, new)
             self.path = new
             if self.compression and level is not None:
@@ -409,13 +411,20 @@ class BagWriter:
     chunk_seconds : float or None
         Also close (and flush) a chunk after this many wall-clock seconds: for live
         recordings, bounds what a crash can lose.
+    max_bytes, max_seconds : int, float or None
+        Split the bag, as rosbag2's ``--max-bag-size`` / ``--max-bag-duration``: a message
+        that would go into a file already this large (bytes on disk and in its open chunk)
+        or this long (log time since its first message) starts the next file,
+        ``<bag>_1.mcap``, ``<bag>_2.mcap`` ...; each file is a complete MCAP file with every
+        topic, and metadata.yaml lists them all. None or 0: one file.
 
     Use as a context manager; ``close()`` returns the final path. On an exception the
     partial directory is removed unless ``keep_partial`` is set.
     """
 
     def __init__(self, out, *, force=False, compression="zstd", level=None, chunk_seconds=None,
-                 chunk_bytes=1 << 20, keep_partial=False, work_dir=None):
+                 chunk_bytes=1 << 20, keep_partial=False, work_dir=None, max_bytes=None,
+                 max_seconds=None):
         self.out = Path(out)
         if compression not in ("zstd", "none"):
             raise ValueError(f"compression {compression!r}: expected 'zstd' or 'none'")
@@ -433,8 +442,17 @@ class BagWriter:
         self.keep_partial = keep_partial
         self.partial = (Path(work_dir) if work_dir is not None
                         else self.out.with_name(self.out.name + PARTIAL_SUFFIX))
+        for name, v in (("max_bytes", max_bytes), ("max_seconds", max_seconds)):
+            if v is not None and not v >= 0:
+                raise ValueError(f"{name} must be >= 0 (0: no splitting), got {v}")
+        self.max_bytes = int(max_bytes) if max_bytes else None
+        self.max_ns = int(max_seconds * 1e9) if max_seconds else None
         self._writer = None
         self._conns = {}
+        self._added = []          # add_connection's arguments of every topic, for each file
+        self._done_files = []     # the rosbag2 metadata of each file closed so far
+        self._file_start = None   # log time of the open file's first message
+        self._n_files = 0
         self.counts = {}
 
     # context manager ------------------------------------------------------------------
@@ -458,8 +476,6 @@ class BagWriter:
         return self
 
     def _open_writer(self):
-        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-
         self.out.parent.mkdir(parents=True, exist_ok=True)
         self.partial.parent.mkdir(parents=True, exist_ok=True)
         if self.partial.exists():
@@ -468,10 +484,23 @@ class BagWriter:
                                f"way; repair it with 'mirrorbot bag-repair {self.partial}', "
                                "delete it, or pass --force")
             shutil.rmtree(self.partial)
-        storage = partial(_storage_class(), filename=f"{self.out.name}_0.mcap",
+        self.partial.mkdir()
+        return self._file_writer(0)
+
+    def _file_writer(self, k):
+        """Open a rosbags writer of the bag's file ``k``, in a directory of its own.
+
+        Its own metadata.yaml goes there, so the bag has none until it is complete.
+        """
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+
+        self._n_files = k + 1
+        storage = partial(_storage_class(), directory=self.partial,
+                          filename=f"{self.out.name}_{k}.mcap",
                           chunk_seconds=self.chunk_seconds, level=self.level,
                           chunk_bytes=self.chunk_bytes)
-        writer = Writer(self.partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer = Writer(self.partial / f".file_{k}", version=9,
+                        storage_plugin=StoragePlugin.MCAP)
         writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: storage}
         if self.compression == "zstd":
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
@@ -517,9 +546,9 @@ class BagWriter:
                 from rosbags.typesys import get_types_from_msg
                 ts.register(get_types_from_msg(msgdef, msgtype))
             rihs01 = ts.hash_rihs01(msgtype)
-        conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01,
-                                           offered_qos_profiles=list(qos_profiles))
-        self._conns[topic] = conn
+        added = dict(msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=list(qos_profiles))
+        self._added.append((topic, msgtype, added))
+        conn = self._conns[topic] = self._writer.add_connection(topic, msgtype, **added)
         self.counts[topic] = 0
         return conn
 
@@ -531,8 +560,42 @@ class BagWriter:
             conn = self._conns[topic]
         except KeyError:
             raise BagError(f"topic {topic} was not added to {self.partial}") from None
-        self._writer.write(conn, int(t_ns), bytes(data))
+        t_ns = int(t_ns)
+        if self._full(t_ns):
+            self._next_file()
+            conn = self._conns[topic]
+        if self._file_start is None:
+            self._file_start = t_ns
+        self._writer.write(conn, t_ns, bytes(data))
         self.counts[topic] += 1
+
+    def _full(self, t_ns):
+        """Whether a message logged at ``t_ns`` starts the next file (``max_*``)."""
+        if self._file_start is None:
+            return False
+        storage = self._writer.storage
+        return bool((self.max_ns and t_ns - self._file_start >= self.max_ns) or (
+            self.max_bytes and storage.bio.tell() + storage.chunk.bio.tell() >= self.max_bytes))
+
+    def _next_file(self):
+        """Close the open file (complete, with its summary) and open the next one."""
+        self._done_files.append(self._close_file())
+        self._writer = self._file_writer(len(self._done_files))
+        self._conns = {topic: self._writer.add_connection(topic, msgtype, **added)
+                       for topic, msgtype, added in self._added}
+        self._file_start = None
+
+    def _close_file(self):
+        """Close the open file; its rosbag2 metadata (what its 'rosbag2' record holds)."""
+        writer, self._writer = self._writer, None
+        if self._file_start is None:
+            # An empty file starts at 0 (rosbags would write the 'no message yet' sentinel).
+            writer.min_timestamp = writer.max_timestamp = 0
+            writer.storage.message_start_time = writer.storage.message_end_time = 0
+        storage = writer.storage
+        writer.close()
+        shutil.rmtree(writer.path)        # rosbags' metadata.yaml of this file alone
+        return storage.bag_metadata
 
     def write_msg(self, topic, t_ns, msg):
         """Serialise a rosbags message object with the Jazzy typestore and write it."""
@@ -543,18 +606,13 @@ class BagWriter:
         """Finish the MCAP and metadata.yaml, then move the bag into place; returns its path."""
         if self._writer is None:
             return self.out
-        writer, self._writer = self._writer, None
-        if not any(self.counts.values()):
-            # An empty bag starts at 0 (rosbags would write the 'no message yet' sentinel).
-            writer.min_timestamp = writer.max_timestamp = 0
-            writer.storage.message_start_time = writer.storage.message_end_time = 0
-        storage = writer.storage
-        writer.close()
+        files = [*self._done_files, self._close_file()]
         # metadata.yaml as rosbag2's MetadataIo::write_metadata writes it (rosbags wrote its
-        # own layout with ros_distro 'rosbags'): the mapping of the MCAP 'rosbag2' record.
+        # own layout with ros_distro 'rosbags'): the mapping of the MCAP 'rosbag2' record,
+        # of every file together.
         meta = self.partial / "metadata.yaml"
         tmp = meta.with_suffix(".yaml.tmp")
-        tmp.write_text(to_yaml({"rosbag2_bagfile_information": storage.bag_metadata}),
+        tmp.write_text(to_yaml({"rosbag2_bagfile_information": _joined_metadata(files)}),
                        encoding="utf8")
         os.replace(tmp, meta)
         if self.out.exists():
@@ -569,6 +627,11 @@ class BagWriter:
             os.replace(self.partial, self.out)
         return self.out
 
+    @property
+    def files(self):
+        """The names of the bag's files so far (``<bag>_0.mcap``, ...)."""
+        return [f"{self.out.name}_{k}.mcap" for k in range(self._n_files)]
+
     def abort(self):
         """Drop the bag being written (the partial directory goes unless keep_partial)."""
         writer, self._writer = self._writer, None
@@ -579,6 +642,34 @@ class BagWriter:
                 pass
         if not self.keep_partial and self.partial.exists():
             shutil.rmtree(self.partial, ignore_errors=True)
+
+
+def _joined_metadata(files):
+    """Join the rosbag2 metadata of a bag's files (in file order) into the bag's.
+
+    The files listed, the counts summed, the bag spanning them all (empty files left out of
+    the span).
+    """
+    if len(files) == 1:
+        return files[0]
+    out = dict(files[0])
+    out["relative_file_paths"] = [p for f in files for p in f["relative_file_paths"]]
+    out["files"] = [e for f in files for e in f["files"]]
+    spans = [(e["starting_time"]["nanoseconds_since_epoch"], e["duration"]["nanoseconds"])
+             for e in out["files"] if e["message_count"]]
+    start = min((s for s, _ in spans), default=0)
+    out["starting_time"] = {"nanoseconds_since_epoch": start}
+    out["duration"] = {"nanoseconds": max((s + d for s, d in spans), default=0) - start}
+    out["message_count"] = sum(int(f["message_count"]) for f in files)
+    counts = {}
+    for f in files:
+        for entry in f["topics_with_message_count"]:
+            name = entry["topic_metadata"]["name"]
+            counts[name] = counts.get(name, 0) + int(entry["message_count"])
+    out["topics_with_message_count"] = [
+        {**entry, "message_count": counts[entry["topic_metadata"]["name"]]}
+        for entry in files[-1]["topics_with_message_count"]]
+    return jazzy_bag_metadata(out)
 
 
 # -------------------------------------------------------------------------------- reading
@@ -613,8 +704,15 @@ class BagInfo:
         return self.start_ns + self.duration_ns
 
 
+def _split_key(p):
+    """Sort key of a bag's files: by their split index (``bag_2`` before ``bag_10``)."""
+    head, _, k = p.stem.rpartition("_")
+    return (head, int(k), p.name) if head and k.isdigit() else (p.stem, -1, p.name)
+
+
 def _mcap_files(path):
-    return sorted(p for p in path.glob("*.mcap") if p.is_file())
+    """The ``.mcap`` files of a directory, in split order."""
+    return sorted((p for p in path.glob("*.mcap") if p.is_file()), key=_split_key)
 
 
 def check_bag_dir(path):
@@ -756,7 +854,8 @@ def format_info(info):
     start = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.start_ns // 10**9))
     end = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(info.end_ns // 10**9))
     lines = [
-        f"Files:             {', '.join(f.name for f in info.files)}",
+        # one file per line, as ros2 bag info lists a split bag's
+        "Files:             " + "\n                   ".join(f.name for f in info.files),
         f"Bag size:          {_fmt_size(info.size)}",
         f"Storage id:        {info.storage}",
         f"ROS Distro:        {info.ros_distro}",
@@ -820,21 +919,21 @@ def read_messages(path, topics=None):
 
 
 # --------------------------------------------------------------------------------- repair
-def _the_mcap_file(path):
-    """The one ``.mcap`` file of a bag directory, or ``path`` itself; BagError otherwise."""
+def _the_mcap_files(path):
+    """Return the ``.mcap`` files of a bag directory (split order), or ``[path]`` for one.
+
+    BagError when there is none, or one is no MCAP file.
+    """
     if not path.exists():
         raise BagError(f"{path}: no such bag directory or MCAP file")
-    if path.is_dir():
-        files = _mcap_files(path)
-        if not files:
-            raise BagError(f"{path}: not a rosbag2 MCAP directory (no .mcap file)")
-        if len(files) > 1:
-            raise BagError(f"{path}: holds {len(files)} .mcap files; expected one")
-        path = files[0]
-    with path.open("rb") as fh:
-        if fh.read(8) != _MCAP_MAGIC:
-            raise BagError(f"{path}: not an MCAP file (bad magic)")
-    return path
+    files = _mcap_files(path) if path.is_dir() else [path]
+    if not files:
+        raise BagError(f"{path}: not a rosbag2 MCAP directory (no .mcap file)")
+    for f in files:
+        with f.open("rb") as fh:
+            if fh.read(8) != _MCAP_MAGIC:
+                raise BagError(f"{f}: not an MCAP file (bad magic)")
+    return files
 
 
 def salvage(path):
@@ -843,21 +942,37 @@ def salvage(path):
     Parameters
     ----------
     path : str or Path
-        A bag directory (with or without metadata.yaml) or one ``.mcap`` file.
+        A bag directory (with or without metadata.yaml; one file or split into several)
+        or one ``.mcap`` file.
 
     Returns
     -------
     channels : dict
-        channel id -> (topic, msgtype, msgdef, encoding, qos list, topic_type_hash or '').
+        channel id -> (topic, msgtype, msgdef, encoding, qos list, topic_type_hash or '');
+        one id per topic over all the files.
     messages : list of (channel id, log_time_ns, bytes)
     truncated : bool
-        Whether the file ended before its footer.
+        Whether a file ended before its footer.
     """
+    channels, messages, truncated, ids = {}, [], False, {}
+    for f in _the_mcap_files(Path(path)):
+        file_channels, file_messages, cut = _salvage_file(f)
+        truncated |= cut
+        local = {}
+        for cid, channel in file_channels.items():
+            local[cid] = ids.setdefault(channel[0], len(ids) + 1)
+            channels.setdefault(local[cid], channel)
+        messages += [(local[cid], t, data) for cid, t, data in file_messages if cid in local]
+    messages.sort(key=lambda m: m[1])
+    return channels, messages, truncated
+
+
+def _salvage_file(f):
+    """:func:`salvage` of one ``.mcap`` file, its own channel ids."""
     from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
     from mcap.stream_reader import StreamReader, breakup_chunk
     from rosbags.rosbag2.metadata import parse_qos
 
-    f = _the_mcap_file(Path(path))
     schemas, channels, messages = {}, {}, []
     truncated = True
 
@@ -892,7 +1007,6 @@ def salvage(path):
                     take(rec)
         except Exception:  # noqa: BLE001 - the cut: keep what was complete before it
             truncated = True
-    messages.sort(key=lambda m: m[1])
     return channels, messages, truncated
 
 

@@ -235,6 +235,12 @@ def build_parser():
     ap.add_argument("--wait", type=float, default=2.0,
                     help="seconds to wait for a topic's publisher before taking its type and "
                          "QoS from the topic contract (default 2)")
+    ap.add_argument("--max-bag-size", "-b", type=int, default=0, metavar="BYTES",
+                    help="split the bag into files of about this size (a new file once one "
+                         "holds this many bytes), as ros2 bag record -b; 0: one file")
+    ap.add_argument("--max-bag-duration", "-d", type=float, default=0.0, metavar="S",
+                    help="split the bag into files of this many seconds of log time each, as "
+                         "ros2 bag record -d; 0: one file")
     ap.add_argument("--chunk-seconds", type=float, default=1.0,
                     help="flush a chunk to disk at least this often (default 1 s)")
     ap.add_argument("--use-sim-time", action="store_true",
@@ -255,6 +261,10 @@ def _checked(args):
 
     if args.duration is not None and args.duration <= 0:
         raise ValueError(f"--duration must be > 0, got {args.duration}")
+    for flag, v in (("--max-bag-size", args.max_bag_size),
+                    ("--max-bag-duration", args.max_bag_duration)):
+        if not v >= 0:
+            raise ValueError(f"{flag} must be >= 0 (0: no splitting), got {v}")
     try:
         wanted = graph_filter(args.all, args.regex, args.exclude)
     except re.error as exc:
@@ -294,7 +304,8 @@ def main(argv=None):
     try:
         writer = bagio.BagWriter(args.out, force=args.force, chunk_seconds=args.chunk_seconds,
                                  compression="none" if args.no_compression else "zstd",
-                                 keep_partial=True).open()
+                                 keep_partial=True, max_bytes=args.max_bag_size,
+                                 max_seconds=args.max_bag_duration).open()
     except (bagio.BagError, ValueError) as exc:
         print(f"mirrorbot record: {exc}", file=sys.stderr)
         return 1
@@ -321,8 +332,9 @@ def main(argv=None):
         rclpy.try_shutdown()
         out = writer.close()
     total = sum(writer.counts.values())
-    print(f"mirrorbot record: saved {total} messages on {len(writer.counts)} topics to {out}",
-          flush=True)
+    files = f" in {len(writer.files)} files" if len(writer.files) > 1 else ""
+    print(f"mirrorbot record: saved {total} messages on {len(writer.counts)} topics to "
+          f"{out}{files}", flush=True)
     for topic, n in writer.counts.items():
         print(f"  {topic}: {n}")
     return code
