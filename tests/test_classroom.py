@@ -209,13 +209,14 @@ def test_three_students_learn_online_from_one_teacher_each_as_offline(system, pr
     Z, _ = encode_demos(ev)
     y = np.array([WORDS.index(w) for w in ev["word"]])
     episodes = np.unique(ev["episode"], return_inverse=True)[1]
-    for i, ns in enumerate(names, 1):
-        res = system.run("train", "--model", "single", "--config", "best", "--bag", str(bag),
-                         "--steps", str(total), "--seed", str(i), "--block", str(block),
-                         "--no-progress", "--out", str(tmp_path / f"{ns}-offline.npz"),
-                         "--set", "candidate_validation_episodes=3", "--set", "init_block=2000",
-                         timeout=300)
-        assert res.returncode == 0, res.stderr
+    # the three offline students of the recording in one command (--seeds: one process each)
+    res = system.run("train", "--model", "single", "--config", "best", "--bag", str(bag),
+                     "--steps", str(total), "--seeds", "1-3", "--block", str(block),
+                     "--eval-episodes", "0", "--out", str(tmp_path / "s{seed}-offline.npz"),
+                     "--set", "candidate_validation_episodes=3", "--set", "init_block=2000",
+                     timeout=300)
+    assert res.returncode == 0, res.stderr
+    for ns in names:
         a, b = load_model(tmp_path / f"{ns}.npz"), load_model(tmp_path / f"{ns}-offline.npz")
         assert a.training_["stream_sha1"] == b.training_["stream_sha1"], ns   # the same steps
         for name in a.ARRAYS:
