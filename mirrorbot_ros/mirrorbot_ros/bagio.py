@@ -753,6 +753,19 @@ def check_bag_dir(path):
     return path
 
 
+def read_options_yaml(path, where):
+    """The YAML document of a user's options file (QoS overrides, convert options).
+
+    ValueError, one line starting with ``where``, when it cannot be read or is not YAML.
+    """
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f"{where}: cannot read it ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{where}: not YAML ({str(exc).splitlines()[0]})") from None
+
+
 def _read_metadata(meta):
     try:
         doc = yaml.safe_load(meta.read_text(encoding="utf8"))

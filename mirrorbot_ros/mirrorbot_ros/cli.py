@@ -25,6 +25,8 @@ COMMANDS = {
     "play": ("mirrorbot_ros.play_node", "play an MCAP rosbag2 directory"),
     "bag-info": ("mirrorbot_ros.bag_commands", "show a bag's topics, types, counts and duration"),
     "bag-repair": ("mirrorbot_ros.bag_commands", "rewrite a bag cut short by a crash"),
+    "bag-convert": ("mirrorbot_ros.bag_convert",
+                    "merge, filter, cut or split bags (as ros2 bag convert)"),
     # core
     "teacher-eval": ("mirrorbot_teacher.teacher_eval", "evaluate the teacher's behaviours"),
     "train-pick": (

@@ -200,16 +200,13 @@ def _played_topics(args, info):
     missing = [t for t in listed if t not in topics]
     if missing:
         raise LookupError(f"{info.path} has no topic(s) {missing}; it has {sorted(topics)}")
-    inc = re.compile(args.regex) if args.regex else None
-    exc = re.compile(args.exclude_regex) if args.exclude_regex else None
-    wanted, dropped = args.topics or [], set(args.exclude_topics or ())
+    from mirrorbot_ros.bag_convert import topic_chooser
 
-    def played(name):
-        if (wanted or inc) and name not in wanted and not (inc and inc.fullmatch(name)):
-            return False
-        return name not in dropped and not (exc and exc.fullmatch(name))
+    wanted = args.topics or []
+    played = topic_chooser(not (wanted or args.regex), wanted, args.regex,
+                           exclude_topics=args.exclude_topics, exclude_regex=args.exclude_regex)
     order = [*wanted, *(n for n in topics if n not in wanted)]     # --topics' order first
-    topics = {n: topics[n] for n in order if played(n)}
+    topics = {n: topics[n] for n in order if played(n, topics[n].type)}
     if not topics:
         raise LookupError(f"no topic of {info.path} is left to play; it has "
                           f"{sorted(t.name for t in info.topics)}")

@@ -20,8 +20,6 @@ recorded offer), so one line changes one policy.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 #: The policies by kind: enums by their rclpy short keys (``_policy_class``), durations.
 _ENUM_KEYS = ("history", "reliability", "durability", "liveliness")
 _DURATION_KEYS = ("deadline", "lifespan", "liveliness_lease_duration")
@@ -92,18 +90,12 @@ def load(path):
 
     Raises ValueError, one line naming the file and what in it was wrong.
     """
-    import yaml
+    from mirrorbot_ros.bagio import read_options_yaml
 
     if path is None:
         return {}
     where = f"--qos-profile-overrides-path {path}"
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f"{where}: cannot read it ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0]
-        raise ValueError(f"{where}: not YAML ({first})") from None
+    data = read_options_yaml(path, where)
     if not isinstance(data, dict) or not data:
         raise ValueError(f"{where}: expected a mapping of topic names to QoS policies")
     try:
