@@ -231,7 +231,12 @@ def test_record_use_sim_time_logs_the_sim_clock(ros_env, tmp_path):
             (tmp_path / "rec.log").read_text()
         assert wait_for(tmp_path / "rec.log", "recording /s5/chatter", 30), \
             (tmp_path / "rec.log").read_text()
-        time.sleep(2.0)
+        # until the third file is open (however fast the publisher's sim time runs), then on
+        third = tmp_path / "sim_time.partial" / "sim_time_2.mcap"
+        end = time.monotonic() + 60
+        while not third.exists() and time.monotonic() < end:
+            time.sleep(0.1)
+        time.sleep(0.5)
         assert stop(rec, signal.SIGTERM) == 0, (tmp_path / "rec.log").read_text()
     finally:
         stop(pub, signal.SIGKILL)
