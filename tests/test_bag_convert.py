@@ -77,15 +77,15 @@ def test_topics_a_window_and_splitting_in_one_pass(two_bags, tmp_path):
 
 
 def test_the_chooser_is_rosbag2s(two_bags):
-    choose = bag_convert.topic_chooser(topics=["/a"], regex="/s[0-9]/.*",
-                                       types=["std_msgs/msg/String"], exclude_topics=["/s1/x"],
-                                       exclude_regex=".*/hidden", exclude_types=["x/msg/Y"])
+    choose = bagio.topic_chooser(topics=["/a"], regex="/s[0-9]/.*",
+                                 types=["std_msgs/msg/String"], exclude_topics=["/s1/x"],
+                                 exclude_regex=".*/hidden", exclude_types=["x/msg/Y"])
     assert choose("/a", "t/msg/T") and choose("/s2/pose", "t/msg/T")
     assert choose("/word", "std_msgs/msg/String")
     assert not choose("/b", "t/msg/T") and not choose("/s1/x", "t/msg/T")
     assert not choose("/s2/hidden", "t/msg/T") and not choose("/a", "x/msg/Y")
     assert not choose("/x/s2/pose", "t/msg/T")            # the whole name must match
-    assert bag_convert.topic_chooser(all_topics=True)("/anything", "t/msg/T")
+    assert bagio.topic_chooser(all_topics=True)("/anything", "t/msg/T")
 
 
 BAD = [

@@ -3,14 +3,9 @@ record --max-bag-duration / --max-bag-size``, as rosbag2 splits), without DDS: m
 reader, training, the repair of a split recording cut short, the refusals."""
 import numpy as np
 import pytest
-import yaml
 
 from mirrorbot_ros import bagio, record_node
-from tests.test_bags import _check_jazzy_bag, make_bag
-
-
-def _meta(bag):
-    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+from tests.test_bags import _check_jazzy_bag, make_bag, meta_of as _meta
 
 
 @pytest.fixture(scope="module")

@@ -35,9 +35,9 @@ from pathlib import Path
 from mirrorbot_ros import bagio
 
 #: What the output options of one bag may set here (rosbag2's StorageOptions and
-#: RecordOptions names).
-CHOICE_KEYS = ("all_topics", "topics", "regex", "topic_types", "exclude_topics",
-               "exclude_regex", "exclude_topic_types")
+#: RecordOptions names); the topic choice's lists of names first.
+LIST_KEYS = ("topics", "topic_types", "exclude_topics", "exclude_topic_types")
+CHOICE_KEYS = ("all_topics", "regex", "exclude_regex", *LIST_KEYS)
 SUPPORTED_KEYS = ("uri", "storage_id", *CHOICE_KEYS, "start_time_ns", "end_time_ns",
                   "max_bagfile_size", "max_bagfile_duration", "storage_preset_profile")
 #: rosbag2 keys of a live recording: no meaning for a conversion (rosbag2 ignores them too).
@@ -49,28 +49,6 @@ IGNORED_KEYS = ("is_discovery_disabled", "rmw_serialization_format", "topic_poll
                 "storage_config_uri")
 #: Preset profiles of rosbag2's MCAP plugin -> chunk compression here.
 PRESETS = {"none": "zstd", "zstd_fast": "zstd", "zstd_small": "zstd", "fastwrite": "none"}
-
-
-def topic_chooser(all_topics=False, topics=(), regex=None, types=(), exclude_topics=(),
-                  exclude_regex=None, exclude_types=()):
-    """``chosen(name, type) -> bool``, as rosbag2 chooses topics.
-
-    A topic is taken when ``all_topics``, or when it is listed, its whole name matches
-    ``regex`` or its type is listed; then it is left out when listed in ``exclude_topics``,
-    its whole name matches ``exclude_regex`` or its type is in ``exclude_types``.
-    ``re.error`` for a bad expression.
-    """
-    inc = re.compile(regex) if regex else None
-    exc = re.compile(exclude_regex) if exclude_regex else None
-    topics, types = set(topics or ()), set(types or ())
-    dropped, dropped_types = set(exclude_topics or ()), set(exclude_types or ())
-
-    def chosen(name, msgtype):
-        taken = (all_topics or name in topics or msgtype in types
-                 or bool(inc and inc.fullmatch(name)))
-        return taken and not (name in dropped or msgtype in dropped_types
-                              or (exc and exc.fullmatch(name)))
-    return chosen
 
 
 @dataclass
@@ -125,14 +103,13 @@ def _checked_output(opts):
     preset = opts.get("storage_preset_profile", "none")
     if preset not in PRESETS:
         raise ValueError(f"storage_preset_profile {preset!r}: expected one of {list(PRESETS)}")
-    lists = {key: _names(opts.get(key), key) for key in CHOICE_KEYS if key not in
-             ("all_topics", "regex", "exclude_regex")}
+    lists = {key: _names(opts.get(key), key) for key in LIST_KEYS}
     if not (opts.get("all_topics") or lists["topics"] or lists["topic_types"]
             or opts.get("regex")):
         raise ValueError("no topic chosen: set all_topics, topics, topic_types or regex")
-    chosen = topic_chooser(bool(opts.get("all_topics")), lists["topics"], opts.get("regex"),
-                           lists["topic_types"], lists["exclude_topics"],
-                           opts.get("exclude_regex"), lists["exclude_topic_types"])
+    chosen = bagio.topic_chooser(bool(opts.get("all_topics")), lists["topics"], opts.get("regex"),
+                                 lists["topic_types"], lists["exclude_topics"],
+                                 opts.get("exclude_regex"), lists["exclude_topic_types"])
     window = (_number(opts, "start_time_ns", int), _number(opts, "end_time_ns", int))
     return Output(Path(opts["uri"]), chosen, window,
                   _number(opts, "max_bagfile_size", int) or 0,

@@ -672,6 +672,29 @@ def _joined_metadata(files):
     return jazzy_bag_metadata(out)
 
 
+# --------------------------------------------------------------------- choosing topics
+def topic_chooser(all_topics=False, topics=(), regex=None, types=(), exclude_topics=(),
+                  exclude_regex=None, exclude_types=()):
+    """``chosen(name, type) -> bool``, as rosbag2 chooses topics.
+
+    A topic is taken when ``all_topics``, or when it is listed, its whole name matches
+    ``regex`` or its type is listed; then it is left out when listed in ``exclude_topics``,
+    its whole name matches ``exclude_regex`` or its type is in ``exclude_types``.
+    ``re.error`` for a bad expression.
+    """
+    inc = re.compile(regex) if regex else None
+    exc = re.compile(exclude_regex) if exclude_regex else None
+    topics, types = set(topics or ()), set(types or ())
+    dropped, dropped_types = set(exclude_topics or ()), set(exclude_types or ())
+
+    def chosen(name, msgtype):
+        taken = (all_topics or name in topics or msgtype in types
+                 or bool(inc and inc.fullmatch(name)))
+        return taken and not (name in dropped or msgtype in dropped_types
+                              or (exc and exc.fullmatch(name)))
+    return chosen
+
+
 # -------------------------------------------------------------------------------- reading
 @dataclass
 class TopicStat:

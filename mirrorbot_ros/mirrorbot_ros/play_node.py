@@ -200,11 +200,10 @@ def _played_topics(args, info):
     missing = [t for t in listed if t not in topics]
     if missing:
         raise LookupError(f"{info.path} has no topic(s) {missing}; it has {sorted(topics)}")
-    from mirrorbot_ros.bag_convert import topic_chooser
-
     wanted = args.topics or []
-    played = topic_chooser(not (wanted or args.regex), wanted, args.regex,
-                           exclude_topics=args.exclude_topics, exclude_regex=args.exclude_regex)
+    played = bagio.topic_chooser(not (wanted or args.regex), wanted, args.regex,
+                                 exclude_topics=args.exclude_topics,
+                                 exclude_regex=args.exclude_regex)
     order = [*wanted, *(n for n in topics if n not in wanted)]     # --topics' order first
     topics = {n: topics[n] for n in order if played(n, topics[n].type)}
     if not topics:

@@ -103,12 +103,10 @@ def graph_filter(all_topics=False, regex=None, exclude=None):
         return None
     from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-    inc = re.compile(regex) if regex else None
-    exc = re.compile(exclude) if exclude else None
+    chosen = bagio.topic_chooser(all_topics, regex=regex, exclude_regex=exclude)
 
     def wanted(name):
-        return (not topic_or_service_is_hidden(name) and not (exc and exc.fullmatch(name))
-                and (all_topics or bool(inc.fullmatch(name))))
+        return not topic_or_service_is_hidden(name) and chosen(name, None)
     return wanted
 
 
