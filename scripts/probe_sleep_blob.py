@@ -2,8 +2,8 @@
 """Part 1 of issue 16: does a stochastically sampled sleep blob make the printed HM area sparse?
 
     python scripts/probe_sleep_blob.py --blob {threshold,stochastic} --sigma 2.0
-        [--decay-mode {inside,gated}] [--wake {mean,sample}] [--eq2-rule {delta,toward}]
-        [--eq2-sign {corrected,printed}]
+        [--decay-mode {inside,gated,gated-td,gated-bu}] [--wake {mean,sample}]
+        [--eq2-rule {delta,toward}] [--eq2-sign {corrected,printed}]
         [--steps 100000] [--seed 0]
         [--test-steps 6000] [--test-seed 999] [--report 25000]
     python scripts/probe_sleep_blob.py --weights W.npz [W.npz ...] [--test-steps 6000]
@@ -15,9 +15,11 @@ package has it (``threshold``: a unit is on where the Gaussian around the random
 >= 1/2) or sampled as binary stochastic units (``stochastic``: unit j on with probability
 exp(-d_j^2 / 2 sigma^2), section 5.3's "binary stochastic units"), and the weight decay
 either as the package's ``paper`` has it (``inside`` the rate product) or ``gated`` by the
-unit's activity as well (``decay_mode="gated"``), and the wake phase's hidden code either
-r^s as printed (``mean``) or binary stochastic units drawn with probability r^s (``sample``,
-the Helmholtz machine's units of [6]; ``kernels.train_hm(wake_sample=...)``), and Eq. (2)
+unit's activity as well (``decay_mode="gated"``; ``gated-td`` / ``gated-bu``: in Eq. (1) or
+Eq. (2) only, ``kernels.train_hm(gated="td" / "bu")``, not a model option), and the wake
+phase's hidden code either r^s as printed (``mean``) or binary stochastic units drawn with
+probability r^s (``sample``, the Helmholtz machine's units of [6];
+``kernels.train_hm(wake_sample=...)``), and Eq. (2)
 either as the delta rule of the ``paper`` config or as the sign-corrected printed form
 (``--eq2-rule toward``, the reading before issue 16; with ``--eq2-sign printed`` the same rule
 with Eq. (2)'s printed sign, ``eps (r~ (w - z^r) - 0.015 w)``).  Then prints,
@@ -51,6 +53,18 @@ def stochastic_blob(noise):
         g = np.exp(-kernels.grid_d2(grid_shape, centre) / (2.0 * float(sigma) ** 2))
         return (noise.random(g.shape) < g).astype(np.float32)
     return blob
+
+
+#: ``--decay-mode`` values that gate the decay in one equation only: the kernel's ``gated``.
+ONE_SIDED = {"gated-td": "td", "gated-bu": "bu"}
+
+
+def gated_in_one_equation(train_hm, which):
+    """``kernels.train_hm`` with its last positional argument (the model's ``gated``, False
+    under ``decay_mode="inside"``) replaced by ``which`` ("td" or "bu")."""
+    def train(*args, **kw):
+        return train_hm(*args[:-1], gated=which, **kw)
+    return train
 
 
 def code_statistics(model, Z):
@@ -92,7 +106,8 @@ def main(argv=None):
     ap.add_argument("--blob", choices=("threshold", "stochastic"))
     ap.add_argument("--weights", nargs="+", help="trained hierarchical weights: no training")
     ap.add_argument("--sigma", type=float, default=2.0)
-    ap.add_argument("--decay-mode", choices=("inside", "gated"), default="inside")
+    ap.add_argument("--decay-mode", choices=("inside", "gated", "gated-td", "gated-bu"),
+                    default="inside")
     ap.add_argument("--wake", choices=("mean", "sample"), default="mean")
     ap.add_argument("--eq2-rule", choices=("delta", "toward"), default="delta")
     ap.add_argument("--eq2-sign", choices=("corrected", "printed"), default="corrected",
@@ -123,9 +138,12 @@ def main(argv=None):
     if a.wake == "sample":
         kernels.train_hm = functools.partial(kernels.train_hm,
                                              wake_sample=np.random.default_rng(2000 + a.seed))
+    if a.decay_mode in ONE_SIDED:
+        kernels.train_hm = gated_in_one_equation(kernels.train_hm, ONE_SIDED[a.decay_mode])
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
                                 backend="reference", sigma_sleep=a.sigma,
-                                decay_mode=a.decay_mode, eq2_rule=a.eq2_rule,
+                                decay_mode="inside" if a.decay_mode in ONE_SIDED else a.decay_mode,
+                                eq2_rule=a.eq2_rule,
                                 eq2_sign=a.eq2_sign)
     recovery = model.params["recovery"]
     Z, changed = encode_demos(training_data("hierarchical", a.steps, a.seed, recovery=recovery))

@@ -117,12 +117,12 @@ def _hm_by_hand(w_bu, w_td, z, rule="toward", gated=False, wake=None):
     bu, td = w_bu.astype(np.float64), w_td.astype(np.float64)
     r_s = np.exp(beta * (bu @ z[0])) / (np.exp(beta * (bu @ z[0])) + n)
     h = r_s if wake is None else np.asarray(wake, np.float64)
-    g_td = h[None, :] if gated else 1.0
+    g_td = h[None, :] if gated in (True, "td") else 1.0
     td = np.maximum(td + eta * (np.outer(z[0] - td @ h, h) - decay * g_td * td), 0)
     r_r = np.array([1.0, 0.0])
     z_r = td @ r_r
     r_t = np.exp(beta * (bu @ z_r)) / (np.exp(beta * (bu @ z_r)) + n)
-    g_bu = r_t[:, None] if gated else 1.0
+    g_bu = r_t[:, None] if gated in (True, "bu") else 1.0
     if rule == "delta":
         drive = np.outer(r_r - r_t, z_r)
     else:                        # "toward", or "printed": its printed sign, (w - z^r)
@@ -208,6 +208,30 @@ def test_train_hm_gated_decay_by_hand(rule):
     # the gated decay takes less: every weight ends at least as large
     assert (w_td >= ungated[1] - 1e-7).all() and (w_td > ungated[1] + 1e-6).any()
     assert (w_bu >= ungated[0] - 1e-7).all() and (w_bu > ungated[0] + 1e-6).any()
+
+
+@pytest.mark.parametrize("which", ["td", "bu"])
+def test_train_hm_decay_gated_in_one_equation_by_hand(which):
+    """gated="td" / "bu" (a probe's reading): the decay is gated in Eq. (1) or Eq. (2) only;
+    the other equation's weights are exactly those of the ungated step."""
+    w_bu, w_td, z = _hm_case()
+    bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule="delta", gated=which)
+    ungated = (w_bu.copy(), w_td.copy())
+    _hm_kernel_step(w_bu, w_td, z, eq2_rule="delta", gated=which)
+    np.testing.assert_allclose(w_td, td, rtol=1e-5)
+    np.testing.assert_allclose(w_bu, bu, rtol=1e-5)
+    _hm_kernel_step(*ungated, z, eq2_rule="delta")
+    gated_w, ungated_w = (w_td, ungated[1]) if which == "td" else (w_bu, ungated[0])
+    # the gated decay takes less in its own equation ...
+    assert (gated_w >= ungated_w - 1e-7).all() and (gated_w > ungated_w + 1e-6).any()
+    if which == "bu":     # ... and Eq. (1), which comes first, is the ungated step's
+        np.testing.assert_array_equal(w_td, ungated[1])
+
+
+def test_train_hm_refuses_an_unknown_gate():
+    w_bu, w_td, z = _hm_case()
+    with pytest.raises(ValueError, match="gated must be"):
+        _hm_kernel_step(w_bu, w_td, z, eq2_rule="delta", gated="both")
 
 
 def test_train_som_by_hand():

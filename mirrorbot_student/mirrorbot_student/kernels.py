@@ -183,7 +183,8 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     place of the winner's envelope and a weight decay ``-decay * w`` inside
     both rate products (Eqs. 1 and 2; the decay is multiplied by the step's rate).
     With ``gated`` the decay is also multiplied by the unit's activity, the factor
-    Eqs. (1) and (2) carry: ``r^s_j`` in Eq. (1), ``r~_j`` in Eq. (2).
+    Eqs. (1) and (2) carry: ``r^s_j`` in Eq. (1), ``r~_j`` in Eq. (2) (``"td"`` / ``"bu"``:
+    in that equation only, a probe's reading).
 
     Parameters
     ----------
@@ -201,8 +202,10 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         Width of the sleep blob.
     eq2_rule : "toward", "delta" or "printed"
         Reading of Eq. (2), see :data:`EQ2_RULES` and :data:`HM_EQ2_FORMS`.
-    gated : bool
-        Decay gated by the unit's activity (``decay_mode="gated"``).
+    gated : bool, "td" or "bu"
+        Decay gated by the unit's activity (True: ``decay_mode="gated"``, in both
+        equations); ``"td"`` gates it in Eq. (1) only, ``"bu"`` in Eq. (2) only (not a model
+        option: ``scripts/probe_sleep_blob.py --decay-mode gated-td / gated-bu``).
     wake_sample : np.random.Generator or None
         A probe's reading, not a model option (``scripts/probe_sleep_blob.py --wake
         sample``): Eq. (1) and its reconstruction use binary stochastic hidden units drawn
@@ -216,6 +219,9 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
     H, D, T = _check_single(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape)
     if eq2_rule not in HM_EQ2_FORMS:
         raise ValueError(f"eq2_rule must be one of {HM_EQ2_FORMS}, got {eq2_rule!r}")
+    if gated not in (False, True, "td", "bu"):
+        raise ValueError(f"gated must be False, True, 'td' or 'bu', got {gated!r}")
+    gate_td, gate_bu = gated in (True, "td"), gated in (True, "bu")
     mean_rs = np.empty(T, dtype=np.float64)
     dec = np.float32(decay)
     for t in range(T):
@@ -223,13 +229,13 @@ def train_hm(w_bu, w_td, Z, eta, eps, sleep_centre, grid_shape, beta, n, decay, 
         r_s = transfer(w_bu @ z, beta, n)
         h = r_s if wake_sample is None else (wake_sample.random(H) < r_s).astype(np.float32)
         z_rec = w_td @ h
-        d_td = dec * (h[None, :] if gated else np.float32(1.0))
+        d_td = dec * (h[None, :] if gate_td else np.float32(1.0))
         w_td += np.float32(eta[t]) * (np.outer(z - z_rec, h) - d_td * w_td)   # Eq. (1) + decay
         np.maximum(w_td, 0, out=w_td)
         r_r = blob(grid_shape, sleep_centre[t], sigma_sleep)
         z_r = w_td @ r_r
         r_t = transfer(w_bu @ z_r, beta, n)
-        d_bu = dec * (r_t[:, None] if gated else np.float32(1.0))
+        d_bu = dec * (r_t[:, None] if gate_bu else np.float32(1.0))
         if eq2_rule == "delta":      # wake-sleep delta rule: W^bu reproduces the dream's code
             # Eq. (2) + decay
             w_bu += np.float32(eps[t]) * (np.outer(r_r - r_t, z_r) - d_bu * w_bu)
