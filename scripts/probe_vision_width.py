@@ -3,7 +3,7 @@
 
     python scripts/probe_vision_width.py --vision-sigma 4 [--sigma-sleep 2.5] [--seed 0]
         [--steps 500000] [--hm-stop N] [--hm-only [--report 50000]] [--episodes 100]
-        [--eval-seed 7]
+        [--eval-seed 7] [--motor-amplitude A] [--decay-mode {inside,gated-td,gated-bu}]
 
 The paper prints the vision code's layout (36 + 36 + 24 units, a Gaussian of activation on
 each) but not the Gaussians' width; the package's code uses one unit spacing
@@ -25,6 +25,10 @@ config (Eq. 2 as the delta rule, ``--sigma-sleep`` its sleep blob) and prints JS
 ``--motor-amplitude A`` codes the four motor units at A instead of 1 (the paper prints "4
 motor units", not their value): the motor's share of ||[vision, motor]|| grows with it,
 against the vision-driven units that outvote the motor in the printed HM code.
+
+``--decay-mode gated-td / gated-bu`` gates the HM area's weight decay by the unit's activity in
+Eq. (1) or Eq. (2) only, as ``probe_sleep_blob.py`` does (the reference kernel's ``gated="td"``
+/ ``"bu"`` stands in for the fast one while the HM area learns; the SOM is unchanged).
 
 A probe, not a model option: the width is a module constant that the nodes, bags and shipped
 weights share, and weights trained here write no file (they would be read with the package's
@@ -52,6 +56,14 @@ def code_statistics(model, Z):
                 inputs_with_a_unit_above_half=float((above > 0).mean()))
 
 
+def _gate_in_one_equation(decay_mode):
+    """Both kernel modules' ``train_hm`` become the reference kernel gated in one equation."""
+    from probe_sleep_blob import ONE_SIDED, gated_in_one_equation
+    from mirrorbot_student import kernels, kernels_fast
+    one_sided = gated_in_one_equation(kernels.train_hm, ONE_SIDED[decay_mode])
+    kernels.train_hm = kernels_fast.train_hm = one_sided
+
+
 def _network_only(res):
     perf = res["performance_network_only"]
     return {w: {k: perf[w][k] for k in ("success_rate", "collisions_per_episode")}
@@ -74,6 +86,9 @@ def main(argv=None):
                     help="--hm-only: print the statistics every N steps (a multiple of 5000)")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--eval-seed", type=seed_arg, default=7)
+    ap.add_argument("--decay-mode", choices=("inside", "gated-td", "gated-bu"),
+                    default="inside", help="the HM decay: as in `paper`, or gated in one "
+                    "equation (probe_sleep_blob.py's reading)")
     a = ap.parse_args(argv)
     if not (np.isfinite(a.vision_sigma) and a.vision_sigma > 0):
         ap.error(f"--vision-sigma must be a positive number, got {a.vision_sigma}")
@@ -92,13 +107,15 @@ def main(argv=None):
         codes._EYE4 = eye                        # what motor_code (and so encode) returns
     from mirrorbot_student.models import M, V, HierarchicalStudent, encode_demos
     from mirrorbot_student.training import fit_model, training_data
+    if a.decay_mode != "inside":
+        _gate_in_one_equation(a.decay_mode)
     model = HierarchicalStudent(config="paper", seed=a.seed, total_steps=a.steps,
                                 sigma_sleep=a.sigma_sleep)
     recovery = model.params["recovery"]
     Zt, _ = encode_demos(training_data("hierarchical", 6000, 999, recovery=recovery))
     norm = float(np.linalg.norm(np.c_[Zt[:, V], Zt[:, M]], axis=1).mean())
     head = dict(vision_sigma=a.vision_sigma, motor_amplitude=a.motor_amplitude,
-                sigma_sleep=a.sigma_sleep, seed=a.seed,
+                sigma_sleep=a.sigma_sleep, decay_mode=a.decay_mode, seed=a.seed,
                 steps=a.steps, hm_stop=stop, input_norm=norm)     # ||[vision, motor]||
     t0 = time.time()
     demos = training_data("hierarchical", a.steps, a.seed, recovery=recovery)

@@ -84,3 +84,25 @@ def test_a_motor_amplitude_that_is_not_positive_is_refused(amplitude, capsys):
     err = _refused(["--vision-sigma", "1", "--motor-amplitude", amplitude], capsys)
     assert "--motor-amplitude must be a positive number" in err
     assert codes.motor_code(0).tolist() == [1.0, 0.0, 0.0, 0.0]
+
+
+def test_the_decay_gated_in_one_equation_reaches_the_hm_kernel(monkeypatch, capsys):
+    """--decay-mode gated-bu: the HM area (fast backend) learns through the reference kernel
+    with gated="bu"; both modules' kernels are restored after the test."""
+    from mirrorbot_student import kernels, kernels_fast
+    seen = []
+    reference = kernels.train_hm
+
+    def spy(*args, **kw):
+        seen.append(kw.get("gated"))
+        return reference(*args, **kw)
+
+    monkeypatch.setattr(kernels, "train_hm", spy)
+    monkeypatch.setattr(kernels_fast, "train_hm", kernels_fast.train_hm)
+    monkeypatch.setattr(codes, "VISION_SIGMA", codes.VISION_SIGMA)
+    probe_vision_width.main(["--vision-sigma", "1", "--decay-mode", "gated-bu", "--hm-only",
+                             "--steps", "5000", "--report", "5000"])
+    row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert row["decay_mode"] == "gated-bu" and row["at_step"] == 5000
+    assert seen and set(seen) == {"bu"}
+    assert 0.0 < row["mean_rs"] < 1.0
