@@ -212,8 +212,9 @@ def test_train_hm_gated_decay_by_hand(rule):
 
 @pytest.mark.parametrize("which", ["td", "bu"])
 def test_train_hm_decay_gated_in_one_equation_by_hand(which):
-    """gated="td" / "bu" (a probe's reading): the decay is gated in Eq. (1) or Eq. (2) only;
-    the other equation's weights are exactly those of the ungated step."""
+    """gated="td" / "bu" (a probe's reading): the decay is gated in Eq. (1) or Eq. (2) only.
+    The gated equation's weights decay less than the ungated step's; with "bu", Eq. (1)'s
+    weights are exactly the ungated step's (with "td", Eq. (2) sees the new W^td)."""
     w_bu, w_td, z = _hm_case()
     bu, td, _ = _hm_by_hand(w_bu, w_td, z, rule="delta", gated=which)
     ungated = (w_bu.copy(), w_td.copy())

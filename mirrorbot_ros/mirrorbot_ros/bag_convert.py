@@ -177,9 +177,9 @@ def convert(inputs, outputs):
                              key=lambda m: m[2])
         for topic, _, t_ns, raw in merged:
             for out, w in zip(outputs, writers):
-                lo, hi = out.window
-                if topic in w.counts and (lo is None or t_ns >= lo) and (
-                        hi is None or t_ns <= hi):
+                start, end = out.window
+                if topic in w.counts and (start is None or t_ns >= start) and (
+                        end is None or t_ns <= end):
                     w.write(topic, t_ns, raw)
     except BaseException:
         for w in writers:

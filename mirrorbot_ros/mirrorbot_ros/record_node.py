@@ -198,7 +198,7 @@ class Recorder:
         fallback = deeper(TOPIC_QOS.get(topic) or QoSProfile(depth=10), RECORD_DEPTH)
         qos = request_for_offers(offers, fallback)
         override = self.overrides.get(topic)
-        return (qos_overrides.apply(qos, override) if override else qos), override
+        return qos_overrides.apply(qos, override), override     # apply: None keeps qos
 
     def _callback(self, topic, msgtype):
         if not self.sim_time:
